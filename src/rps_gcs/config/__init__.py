@@ -1,0 +1,5 @@
+"""Configuration: TOML files read in one place into frozen, validated dataclasses."""
+
+from rps_gcs.config.loader import ConfigError, build, load_toml, apply_overrides, parse_override
+
+__all__ = ["ConfigError", "build", "load_toml", "apply_overrides", "parse_override"]

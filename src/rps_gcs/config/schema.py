@@ -1,0 +1,65 @@
+"""The station's configuration sections (shared by rps-gcs and the lockstep simulation)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from rps_gcs.control.lqr import LqrParams
+from rps_gcs.control.spasm import SpasmParams
+from rps_gcs.pilot.reference import PrefilterParams, ProfileParams
+
+
+@dataclass(frozen=True)
+class PredictorConfig:
+    kind: Literal["paper", "history", "none"] = "history"
+    horizon: Literal["known"] = "known"
+    # Known link delays the predictor assumes. Unset: the simulation uses the true [link] values.
+    uplink_delay_s: float | None = None
+    downlink_delay_s: float | None = None
+    T_bar_s: float = 0.28
+    V_mps: float = 246.0
+    theta0_rad: float = 0.0
+
+    def validate(self) -> None:
+        for name in ("uplink_delay_s", "downlink_delay_s"):
+            v = getattr(self, name)
+            if v is not None and not 0.0 <= v <= 5.0:
+                raise ValueError(f"{name}: must lie in [0, 5] s, got {v}")
+        if self.T_bar_s <= 0:
+            raise ValueError("T_bar_s: must be > 0")
+        if self.V_mps <= 0:
+            raise ValueError("V_mps: must be > 0")
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    kind: Literal["spasm", "lqr", "direct"] = "spasm"
+    n_yc_min_g: float = -3.0  # incremental command limits the station applies
+    n_yc_max_g: float = 7.0
+    # ``direct``: a proportional pilot model on the displayed angle error (g per rad).
+    direct_gain_g_per_rad: float = 8.0
+    spasm: SpasmParams = field(default_factory=SpasmParams)
+    lqr: LqrParams = field(default_factory=LqrParams)
+
+    def validate(self) -> None:
+        if not self.n_yc_min_g < 0.0 < self.n_yc_max_g:
+            raise ValueError("n_yc_max_g: limits must satisfy n_yc_min_g < 0 < n_yc_max_g")
+
+
+@dataclass(frozen=True)
+class ReferenceConfig:
+    profile: ProfileParams = field(default_factory=ProfileParams)
+    prefilter: PrefilterParams = field(default_factory=PrefilterParams)
+    # x_c(t + tau) in eq. (29): "hold" = prefilter propagated across the uplink delay with the
+    # stick held; "now" = the prefilter's present value and rate.
+    preview: Literal["hold", "now"] = "hold"
+
+
+@dataclass(frozen=True)
+class StationConfig:
+    control_rate_hz: float = 100.0
+
+    def validate(self) -> None:
+        if not 1.0 <= self.control_rate_hz <= 1000.0:
+            raise ValueError(f"control_rate_hz: must lie in [1, 1000], got {self.control_rate_hz}")

@@ -1,0 +1,83 @@
+"""The SPASM control law, eq. (29), with the projection adaptive law (39)-(40).
+
+Reading of the garbled symbols (docs/paper.md): the adaptation gain is a separate
+``gamma_adapt`` = 0.2, d(lambda_hat)/dt = Proj(-gamma_adapt * s * c * Xi); the surface is
+s = c*(theta_hat - theta_c) + n_y_hat.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from rps_gcs.prediction.linear_model import LinearModel
+
+
+@dataclass(frozen=True)
+class SpasmParams:
+    gamma_adapt: float = 0.2
+    c: float = 15.0
+    eta: float = 5.0
+    epsilon: float = 0.1
+    k_s: float = 0.5
+    lambda_min: float = 0.1
+    lambda_max: float = 0.4
+    lambda_initial: float = 0.0  # the paper's zero start, below lambda_min (docs/paper.md)
+
+    def validate(self) -> None:
+        for name in ("gamma_adapt", "c", "epsilon"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name}: must be > 0")
+        for name in ("eta", "k_s"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name}: must be >= 0")
+        if not 0 < self.lambda_min < self.lambda_max:
+            raise ValueError("lambda_max: must satisfy 0 < lambda_min < lambda_max")
+        if self.lambda_initial < 0 or self.lambda_initial > self.lambda_max:
+            raise ValueError("lambda_initial: must lie in [0, lambda_max]")
+
+
+@dataclass(frozen=True)
+class SpasmOutput:
+    u_g: float  # incremental n_yc
+    s: float
+    lambda_hat: float
+    xi: float
+
+
+def project(lambda_hat: float, rate: float, lo: float, hi: float) -> float:
+    """Eq. (40): stop the estimate at a bound when it is moving further out."""
+    if lambda_hat >= hi and rate > 0:
+        return 0.0
+    if lambda_hat <= lo and rate < 0:
+        return 0.0
+    return rate
+
+
+class Spasm:
+    def __init__(self, params: SpasmParams, model: LinearModel):
+        self.p = params
+        self.A11 = float(model.A[0, 0])
+        self.A12 = float(model.A[0, 1])
+        self.lambda_hat = params.lambda_initial
+        self._inside = params.lambda_min <= self.lambda_hat <= params.lambda_max
+
+    def update(self, theta_hat: float, n_y_hat: float, theta_c: float, theta_c_dot: float,
+               dt_s: float) -> SpasmOutput:
+        """The command for this tick, from the predicted state; then lambda_hat moves by one
+        Euler step of the projected adaptive law."""
+        p = self.p
+        s = p.c * (theta_hat - theta_c) + n_y_hat
+        xi = -self.A11 * theta_hat - self.A12 * n_y_hat + theta_c_dot
+        lam = self.lambda_hat
+        u = lam * p.c * xi + n_y_hat - p.eta * math.tanh(s / p.epsilon) - p.k_s * s
+        rate = project(lam, -p.gamma_adapt * s * p.c * xi, p.lambda_min, p.lambda_max)
+        lam_next = lam + rate * dt_s
+        if self._inside:  # discrete projection: an Euler step may not carry it out again
+            lam_next = min(max(lam_next, p.lambda_min), p.lambda_max)
+        elif p.lambda_min <= lam_next <= p.lambda_max:
+            self._inside = True
+        elif lam_next > p.lambda_max:
+            lam_next, self._inside = p.lambda_max, True
+        self.lambda_hat = lam_next
+        return SpasmOutput(u, s, lam, xi)

@@ -1,0 +1,159 @@
+"""Every rerun call in rps lives here: the blueprint, static styles, live and bulk logging.
+
+Entity tree (angles in degrees on the display, load factors in g):
+
+- ``/fpa/ref``        pilot reference (prefiltered) gamma_ref
+- ``/fpa/delayed``    flight-path angle from telemetry, as received (late by the downlink)
+- ``/fpa/predicted``  the quickened state: predicted gamma at now + uplink
+- ``/fpa/truth``      (simulation only) the vehicle's true gamma, undelayed
+- ``/ny/delayed``, ``/ny/predicted``, ``/ny/truth``   incremental normal load n_y - 1
+- ``/ctrl/s``, ``/ctrl/lambda_hat``, ``/ctrl/n_yc``    controller internals; n_yc is total g
+- ``/link/uplink_s``, ``/link/downlink_s``, ``/link/telemetry_age_s``, ``/link/loss``
+- ``/events``         text log: failsafe, link lost/regained, mode changes
+
+All series are on the ``gcs_time`` timeline (station clock, seconds), which is what the
+pilot sees.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+TIMELINE = "gcs_time"
+DEG = 180.0 / math.pi
+
+STYLES: dict[str, dict] = {
+    "fpa/ref": dict(kind="line", color=(200, 200, 200), width=1.5, name="γ_ref (pilot)"),
+    "fpa/delayed": dict(kind="points", color=(255, 140, 0), width=2.0, name="γ telemetry (delayed)"),
+    "fpa/predicted": dict(kind="line", color=(0, 200, 255), width=3.0, name="γ predicted (quickened)"),
+    "fpa/truth": dict(kind="line", color=(120, 220, 120), width=1.0, name="γ true (sim only)"),
+    "ny/delayed": dict(kind="points", color=(255, 140, 0), width=2.0, name="Δn_y telemetry (delayed)"),
+    "ny/predicted": dict(kind="line", color=(0, 200, 255), width=3.0, name="Δn_y predicted"),
+    "ny/truth": dict(kind="line", color=(120, 220, 120), width=1.0, name="Δn_y true (sim only)"),
+    "ctrl/s": dict(kind="line", color=(230, 90, 200), width=1.5, name="sliding surface s"),
+    "ctrl/lambda_hat": dict(kind="line", color=(250, 220, 60), width=1.5, name="λ̂ [s]"),
+    "ctrl/n_yc": dict(kind="line", color=(255, 80, 80), width=1.5, name="n_yc [g]"),
+    "link/uplink_s": dict(kind="line", color=(100, 160, 255), width=1.5, name="uplink delay [s]"),
+    "link/downlink_s": dict(kind="line", color=(255, 160, 100), width=1.5, name="downlink delay [s]"),
+    "link/telemetry_age_s": dict(kind="line", color=(200, 200, 200), width=1.0, name="telemetry age [s]"),
+    "link/loss": dict(kind="line", color=(255, 60, 60), width=1.0, name="loss fraction"),
+}
+
+
+def blueprint(window_s: float = 20.0) -> rrb.Blueprint:
+    """The quickened-display layout: a pure function of the visible window."""
+    window = rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.cursor_relative(seconds=-window_s),
+                                  end=rrb.TimeRangeBoundary.cursor_relative())
+    legend = rrb.PlotLegend(corner="LeftTop")
+    return rrb.Blueprint(
+        rrb.Vertical(
+            rrb.TimeSeriesView(name="Flight-path angle γ [deg]: reference, delayed, predicted", origin="/fpa",
+                               time_ranges=[window], plot_legend=legend),
+            rrb.TimeSeriesView(name="Normal load Δn_y [g]", origin="/ny", time_ranges=[window], plot_legend=legend),
+            rrb.Horizontal(
+                rrb.TimeSeriesView(name="Sliding surface s", origin="/ctrl/s", time_ranges=[window]),
+                rrb.TimeSeriesView(name="λ̂ [s]", origin="/ctrl/lambda_hat", time_ranges=[window]),
+                rrb.TimeSeriesView(name="Command n_yc [g]", origin="/ctrl/n_yc", time_ranges=[window]),
+            ),
+            rrb.Horizontal(
+                rrb.TimeSeriesView(name="Link [s]", origin="/link", time_ranges=[window], plot_legend=legend),
+                rrb.TextLogView(name="Events", origin="/events"),
+            ),
+            row_shares=[3, 2, 1.5, 1.5],
+        ),
+        rrb.TimePanel(timeline=TIMELINE),
+        collapse_panels=True,
+    )
+
+
+class Display:
+    """One recording per run, always teed to ``rrd_path``; optionally a live viewer."""
+
+    def __init__(self, rrd_path: str | Path, application_id: str = "rps", recording_id: str | None = None,
+                 viewer: str = "none", memory_limit: str = "1GB", web_port: int = 9090, grpc_port: int = 9876):
+        if viewer not in ("none", "spawn", "web"):
+            raise ValueError(f"viewer must be none, spawn or web, got {viewer!r}")
+        self.rrd_path = Path(rrd_path)
+        self.rrd_path.parent.mkdir(parents=True, exist_ok=True)
+        self.rec = rr.RecordingStream(application_id, recording_id=recording_id,
+                                      batcher_config=rr.ChunkBatcherConfig(flush_tick=0.05))
+        bp = blueprint()
+        sinks: list = [rr.FileSink(str(self.rrd_path))]
+        if viewer == "spawn":
+            self.rec.spawn(memory_limit=memory_limit, connect=False)
+            sinks.append(rr.GrpcSink())
+        elif viewer == "web":
+            url = self.rec.serve_grpc(grpc_port=grpc_port, server_memory_limit=memory_limit)
+            rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=url)
+        if viewer != "web":
+            self.rec.set_sinks(*sinks)
+        self.rec.send_blueprint(bp)
+        self._log_styles()
+        self.closed = False
+
+    def _log_styles(self) -> None:
+        for path, st in STYLES.items():
+            if st["kind"] == "points":
+                arch = rr.SeriesPoints(colors=[st["color"]], markers="circle", marker_sizes=[st["width"]],
+                                       names=st["name"])
+            else:
+                arch = rr.SeriesLines(colors=[st["color"]], widths=[st["width"]], names=st["name"])
+            self.rec.log(path, arch, static=True)
+
+    def log_scalars(self, t_s: float, values: Mapping[str, float]) -> None:
+        """Live logging: one instant, several entities (NaN values are skipped)."""
+        self.rec.set_time(TIMELINE, duration=t_s)
+        for path, v in values.items():
+            if v is not None and math.isfinite(v):
+                self.rec.log(path, rr.Scalars(v))
+
+    def log_event(self, t_s: float, text: str, level: str = "INFO") -> None:
+        self.rec.set_time(TIMELINE, duration=t_s)
+        self.rec.log("events", rr.TextLog(text, level=level))
+
+    def log_columns(self, path: str, t_s: Sequence[float] | np.ndarray, values: Sequence[float] | np.ndarray) -> None:
+        """Bulk logging of a whole series (the lockstep simulation): one send_columns call."""
+        t = np.asarray(t_s, dtype=float)
+        v = np.asarray(values, dtype=float)
+        keep = np.isfinite(v)
+        if not keep.any():
+            return
+        self.rec.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=t[keep])],
+                              columns=rr.Scalars.columns(scalars=v[keep]))
+
+    def flush(self) -> None:
+        self.rec.flush(timeout_sec=5.0)
+
+    def close(self) -> None:
+        if not self.closed:
+            self.rec.flush(timeout_sec=10.0)
+            self.rec.disconnect()
+            self.closed = True
+
+    def __enter__(self) -> "Display":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def read_series(rrd_path: str | Path, entity: str) -> tuple[np.ndarray, np.ndarray]:
+    """(t_s, values) of one scalar entity from a recording, sorted by time (for tests/tools)."""
+    import pyarrow as pa
+    from rerun.chunk import RrdReader
+
+    chunks = list(RrdReader(str(rrd_path)).stream().filter(content=entity, is_static=False))
+    if not chunks:
+        return np.array([]), np.array([])
+    tbl = pa.Table.from_batches([c.to_record_batch() for c in chunks])
+    t = tbl.column(TIMELINE).combine_chunks()
+    t_s = np.asarray(t.cast(pa.int64()).to_numpy(zero_copy_only=False), dtype=float) * 1e-9
+    v = np.asarray(tbl.column("Scalars:scalars").combine_chunks().flatten(), dtype=float)
+    order = np.argsort(t_s, kind="stable")
+    return t_s[order], v[order]

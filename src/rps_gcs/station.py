@@ -1,0 +1,104 @@
+"""The station's control step, I/O-free: telemetry in, command out, every internal exposed.
+
+Both the lockstep simulation and the rps-gcs process drive this one object, so what is
+measured in simulation is what flies.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from rps_gcs.config.schema import ControllerConfig, PredictorConfig, ReferenceConfig
+from rps_gcs.control.lqr import Lqr
+from rps_gcs.control.spasm import Spasm
+from rps_gcs.pilot.reference import Prefilter, raw_command
+from rps_gcs.prediction.history import CommandHistory
+from rps_gcs.prediction.linear_model import LinearModel
+from rps_gcs.prediction.predictor import Predictor
+
+
+@dataclass(frozen=True)
+class Telemetry:
+    """One vehicle sample as the station sees it. ``n_y_g`` is the *total* load factor."""
+
+    t_meas_s: float  # vehicle timestamp (station clock, after any offset correction)
+    t_arrival_s: float  # station receive time
+    theta_rad: float  # flight-path angle gamma
+    n_y_g: float
+
+
+@dataclass(frozen=True)
+class StationTick:
+    t_s: float
+    theta_ref_rad: float  # prefiltered reference now
+    theta_c_rad: float  # reference used by the controller (previewed)
+    theta_c_dot_radps: float
+    raw_command_rad: float
+    theta_delayed_rad: float  # latest telemetry
+    n_y_delayed_g: float  # incremental
+    telemetry_age_s: float
+    theta_pred_rad: float
+    n_y_pred_g: float
+    horizon_s: float
+    s: float
+    lambda_hat: float
+    u_unlimited_g: float
+    u_g: float  # incremental, limited; the vehicle gets 1 + u_g
+
+
+class Station:
+    def __init__(self, controller: ControllerConfig, predictor: PredictorConfig, reference: ReferenceConfig,
+                 control_rate_hz: float, assumed_uplink_s: float, assumed_downlink_s: float):
+        self.dt_s = 1.0 / control_rate_hz
+        self.ctrl_cfg = controller
+        self.ref_cfg = reference
+        self.model = LinearModel.paper(predictor.V_mps, predictor.T_bar_s, predictor.theta0_rad)
+        self.uplink_s = assumed_uplink_s
+        self.downlink_s = assumed_downlink_s
+        self.predictor = Predictor(predictor.kind, self.model, assumed_uplink_s + assumed_downlink_s,
+                                   assumed_uplink_s)
+        self.history = CommandHistory(0.0, keep_s=max(5.0, 4 * (assumed_uplink_s + assumed_downlink_s)))
+        self.prefilter = Prefilter(reference.prefilter, self.dt_s)
+        self.spasm = Spasm(controller.spasm, self.model) if controller.kind == "spasm" else None
+        self.lqr = Lqr(controller.lqr, self.model) if controller.kind == "lqr" else None
+        self.latest: Telemetry | None = None
+
+    def ingest(self, tm: Telemetry) -> bool:
+        """Keep the newest sample by vehicle timestamp; older or duplicate ones are ignored."""
+        if self.latest is not None and tm.t_meas_s <= self.latest.t_meas_s:
+            return False
+        self.latest = tm
+        return True
+
+    def tick(self, now_s: float, raw_rad: float | None = None) -> StationTick:
+        """One control step at station time ``now_s``. ``raw_rad``: the pilot's command, or
+        the configured profile when None."""
+        raw = raw_command(self.ref_cfg.profile, now_s) if raw_rad is None else raw_rad
+        pf = self.prefilter
+        theta_ref, theta_ref_dot = pf.x_c, pf.x_c_dot
+        if self.ref_cfg.preview == "hold":
+            theta_c, theta_c_dot = pf.preview(raw, self.uplink_s)
+        else:
+            theta_c, theta_c_dot = theta_ref, theta_ref_dot
+        tm = self.latest
+        if tm is None:
+            theta_m, ny_m, age = 0.0, 0.0, self.downlink_s
+        else:
+            theta_m, ny_m = tm.theta_rad, tm.n_y_g - 1.0
+            age = self.downlink_s + (now_s - tm.t_arrival_s)  # known-delay mode (the paper's)
+        pred = self.predictor.predict(theta_m, ny_m, age, now_s, self.history)
+        s, lam = float("nan"), float("nan")
+        kind = self.ctrl_cfg.kind
+        if kind == "spasm":
+            out = self.spasm.update(pred.theta_rad, pred.n_y_g, theta_c, theta_c_dot, self.dt_s)
+            u, s, lam = out.u_g, out.s, out.lambda_hat
+        elif kind == "lqr":
+            u = self.lqr.update(pred.theta_rad, pred.n_y_g, theta_c, theta_c_dot, self.dt_s).u_g
+        else:  # direct: a pilot model (gain on the displayed error) flies n_yc, no station loop
+            u = (self.model.V_mps / 9.80665 * theta_c_dot
+                 + self.ctrl_cfg.direct_gain_g_per_rad * (theta_c - pred.theta_rad))
+        u_lim = min(max(u, self.ctrl_cfg.n_yc_min_g), self.ctrl_cfg.n_yc_max_g)
+        self.history.record(now_s, u_lim)
+        pf.step(raw)
+        return StationTick(now_s, theta_ref, theta_c, theta_c_dot, raw, theta_m, ny_m, age, pred.theta_rad,
+                           pred.n_y_g, pred.horizon_s, s, lam, u, u_lim)

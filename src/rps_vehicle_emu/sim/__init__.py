@@ -1,0 +1,1 @@
+"""The lockstep simulation: vehicle core + link core + station cores, no sockets, no sleeps."""

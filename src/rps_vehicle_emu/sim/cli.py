@@ -1,0 +1,90 @@
+"""rps-sim: the lockstep simulation from the command line.
+
+    rps-sim CONFIG --out DIR [--set section.key=value ...] [--seed N] [--no-figures] [--no-rrd]
+    rps-sim margin CONFIG [--set ...] [--max-delay S] [--step S] [--fixed-predictor]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from rps_gcs.config import ConfigError
+
+
+def _run(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(prog="rps-sim", description="Deterministic lockstep simulation of the rps loop.")
+    ap.add_argument("config", help="a case file, e.g. configs/case2.toml")
+    ap.add_argument("--out", required=True, help="output directory (metrics.json, figures/, run.rrd)")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="override a config value (repeatable)")
+    ap.add_argument("--seed", type=int, default=None, help="random seed (overrides sim.seed)")
+    ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    ap.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
+    a = ap.parse_args(argv)
+    from rps_vehicle_emu.sim.config import load_sim_config
+    from rps_vehicle_emu.sim.lockstep import run
+    from rps_vehicle_emu.sim.metrics import compute
+
+    cfg = load_sim_config(a.config, a.sets, a.seed)
+    result = run(cfg)
+    metrics = compute(result)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    if not a.no_figures:
+        from rps_vehicle_emu.sim.figures import run_figures
+
+        run_figures(result, out / "figures")
+    if not a.no_rrd:
+        from rps_vehicle_emu.sim.record import write_rrd
+
+        write_rrd(result, out / "run.rrd")
+    print(f"{metrics['name']}: {metrics['controller']}/{metrics['predictor']} up {metrics['uplink_delay_s']} s "
+          f"down {metrics['downlink_delay_s']} s -> {metrics['status']}; IAE {metrics['iae_theta_rad_s']:.3f} rad·s, "
+          f"final |e| {metrics['final_abs_error_rad']:.4f} rad, n_yc p-p (last 5 s) "
+          f"{metrics['n_yc_peak_to_peak_last_5s_g']:.3f} g, lambda_hat {metrics['lambda_hat_final']}; "
+          f"{metrics['sim_wall_s']:.2f} s wall")
+    print(f"outputs: {out / 'metrics.json'}" + ("" if a.no_figures else f", {out / 'figures'}/*.png")
+          + ("" if a.no_rrd else f", {out / 'run.rrd'} (open with: rerun {out / 'run.rrd'})"))
+    return 0
+
+
+def _margin(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(prog="rps-sim margin", description="Largest total link delay that still settles.")
+    ap.add_argument("config")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    ap.add_argument("--max-delay", type=float, default=2.0, help="largest total delay tried [s]")
+    ap.add_argument("--step", type=float, default=0.1, help="coarse scan step [s]")
+    ap.add_argument("--fixed-predictor", action="store_true",
+                    help="keep the predictor's configured delay instead of following the link")
+    ap.add_argument("--json", action="store_true", help="print the result as JSON")
+    a = ap.parse_args(argv)
+    from rps_vehicle_emu.sim.margin import delay_margin
+
+    r = delay_margin(a.config, a.sets, a.max_delay, a.step, follow_predictor=not a.fixed_predictor)
+    if a.json:
+        print(json.dumps({"margin_s": r.margin_s, "first_failure_s": r.first_failure_s,
+                          "first_failure_status": r.first_failure_status, "trace": r.trace}))
+    else:
+        for d, st in r.trace:
+            print(f"  total delay {d:.3f} s: {st}")
+        print(f"delay margin: {r.margin_s} s (first failure at {r.first_failure_s} s: {r.first_failure_status})")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        if argv and argv[0] == "margin":
+            return _margin(argv[1:])
+        return _run(argv)
+    except ConfigError as exc:
+        print(f"rps-sim: config error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

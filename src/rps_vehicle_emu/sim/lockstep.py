@@ -1,0 +1,96 @@
+"""The closed loop in lockstep: one integer plant-step clock drives vehicle, links and station.
+
+Order within an instant t: the vehicle is sampled and the sample enters the downlink; the
+station (on a control tick) takes what the downlink delivers by t, computes and sends its
+command into the uplink; the uplink delivers what is due by t to the vehicle; the plant
+advances one step with that command held.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from rps_gcs.station import Station, StationTick, Telemetry
+from rps_vehicle_emu.link.delay import FixedDelay
+from rps_vehicle_emu.sim.config import SimConfig
+from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
+from rps_vehicle_emu.vehicle.trim import trim
+from rps_vehicle_emu.vehicle.vehicle import Vehicle, VehicleSample
+
+ENVELOPE = {"gamma_rad": 1.2, "alpha_rad": 0.6, "n_y_g": 12.0, "V_min_mps": 120.0, "V_max_mps": 400.0}
+
+
+@dataclass
+class SimResult:
+    config: SimConfig
+    ticks: list[StationTick]
+    truth: list[VehicleSample]  # the vehicle at each control tick (no delay)
+    resolved_uncertainty: ResolvedUncertainty
+    stopped_early: str | None
+    sim_wall_s: float
+    predictor: object
+
+    def array(self, name: str) -> np.ndarray:
+        return np.array([getattr(k, name) for k in self.ticks])
+
+    def truth_array(self, name: str) -> np.ndarray:
+        return np.array([getattr(s, name) for s in self.truth])
+
+
+def left_envelope(s: VehicleSample) -> str | None:
+    if not all(math.isfinite(v) for v in (s.V_mps, s.alpha_rad, s.gamma_rad, s.n_y_g)):
+        return "nan"
+    if abs(s.gamma_rad) > ENVELOPE["gamma_rad"] or abs(s.alpha_rad) > ENVELOPE["alpha_rad"]:
+        return "envelope"
+    if abs(s.n_y_g) > ENVELOPE["n_y_g"] or not ENVELOPE["V_min_mps"] < s.V_mps < ENVELOPE["V_max_mps"]:
+        return "envelope"
+    return None
+
+
+def run(cfg: SimConfig) -> SimResult:
+    f = cfg.file
+    rng = np.random.default_rng(f.sim.seed)
+    unc = ResolvedUncertainty.resolve(f.uncertainty, rng)
+    af = cfg.airframe
+    tr = trim(af.params, unc, af.initial.V_mps, af.initial.H_m, af.initial.gamma_rad)
+    vehicle = Vehicle(af.params, unc, tr, f.sim.plant_rate_hz)
+    station = Station(f.controller, f.predictor, f.reference, f.station.control_rate_hz,
+                      cfg.predictor_uplink_s, cfg.predictor_downlink_s)
+    uplink, downlink = FixedDelay(f.link.uplink_delay_s), FixedDelay(f.link.downlink_delay_s)
+    dt = vehicle.dt_s
+    steps_per_tick = round(f.sim.plant_rate_hz / f.station.control_rate_hz)
+    steps_per_tm = f.sim.plant_rate_hz // f.sim.telemetry_rate_hz
+    n_steps = round(f.sim.duration_s * f.sim.plant_rate_hz)
+    lo, hi = af.limits.n_yc_min_g, af.limits.n_yc_max_g
+    ticks: list[StationTick] = []
+    truth: list[VehicleSample] = []
+    stopped = None
+    wall0 = time.perf_counter()
+    for k in range(n_steps + 1):
+        t = k * dt
+        if k % steps_per_tm == 0:
+            s = vehicle.sample()
+            downlink.send(t, (s.t_s, s.gamma_rad, s.n_y_g))
+        if k % steps_per_tick == 0:
+            for t_arr, (t_meas, gamma, n_y) in downlink.poll(t):
+                station.ingest(Telemetry(t_meas, t_arr, gamma, n_y))
+            tick = station.tick(t)
+            ticks.append(tick)
+            uplink.send(t, 1.0 + tick.u_g)
+            s = vehicle.sample()
+            truth.append(s)
+            stopped = left_envelope(s)
+            if stopped:
+                break
+        nxt = uplink.next_delivery_s()
+        if nxt is not None and nxt <= t + 1e-9:
+            for _, n_yc in uplink.poll(t):
+                vehicle.command(min(max(n_yc, lo), hi))
+        if k < n_steps:
+            vehicle.advance(1)
+    wall = time.perf_counter() - wall0
+    return SimResult(cfg, ticks, truth, unc, stopped, wall, station.predictor)

@@ -1,0 +1,63 @@
+"""Delay margin: the largest total link delay at which a controller/predictor pair settles.
+
+The delay is split between uplink and downlink in the config's ratio (half and half when the
+config has none), and the predictor's known delay follows the link (the paper's assumption
+that the link delay is known), unless ``follow_predictor`` is False.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from rps_vehicle_emu.sim.config import load_sim_config
+from rps_vehicle_emu.sim.lockstep import run
+from rps_vehicle_emu.sim.metrics import compute
+
+
+@dataclass(frozen=True)
+class MarginResult:
+    margin_s: float | None  # largest settled total delay found (None: not even the smallest)
+    first_failure_s: float | None
+    first_failure_status: str | None
+    trace: tuple[tuple[float, str], ...]
+
+
+def status_at(config: str, overrides: list[str], total_s: float, up_share: float, follow: bool) -> str:
+    up, down = total_s * up_share, total_s * (1.0 - up_share)
+    sets = list(overrides) + [f"link.uplink_delay_s={up}", f"link.downlink_delay_s={down}"]
+    if follow:
+        sets += [f"predictor.uplink_delay_s={up}", f"predictor.downlink_delay_s={down}"]
+    return compute(run(load_sim_config(config, sets)))["status"]
+
+
+def delay_margin(config: str, overrides: list[str] = (), max_s: float = 2.0, step_s: float = 0.1,
+                 tol_s: float = 0.01, follow_predictor: bool = True) -> MarginResult:
+    cfg = load_sim_config(config, list(overrides)).file
+    total = cfg.link.uplink_delay_s + cfg.link.downlink_delay_s
+    share = cfg.link.uplink_delay_s / total if total > 0 else 0.5
+    trace: list[tuple[float, str]] = []
+    good, bad, bad_status = None, None, None
+    n = int(round(max_s / step_s))
+    for i in range(n + 1):  # coarse scan from zero up: the first failure bounds the margin
+        d = i * step_s
+        st = status_at(config, list(overrides), d, share, follow_predictor)
+        trace.append((d, st))
+        if st == "settled":
+            good = d
+        else:
+            bad, bad_status = d, st
+            break
+    if good is None or bad is None:
+        return MarginResult(good, bad, bad_status, tuple(trace))
+    lo, hi = good, bad
+    for _ in range(20):  # bisection, bounded
+        if hi - lo <= tol_s:
+            break
+        mid = 0.5 * (lo + hi)
+        st = status_at(config, list(overrides), mid, share, follow_predictor)
+        trace.append((mid, st))
+        if st == "settled":
+            lo = mid
+        else:
+            hi, bad_status = mid, st
+    return MarginResult(lo, hi, bad_status, tuple(trace))
