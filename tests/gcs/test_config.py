@@ -1,0 +1,67 @@
+"""Bad configs fail with the file, the key and the reason."""
+
+import shutil
+
+import pytest
+
+from rps_gcs.config import ConfigError, apply_overrides, parse_override
+from rps_vehicle_emu.sim.config import load_sim_config
+
+
+def _write(tmp_path, configs_dir, text_edit):
+    shutil.copy(configs_dir / "vehicle.toml", tmp_path / "vehicle.toml")
+    src = (configs_dir / "case2.toml").read_text()
+    p = tmp_path / "bad.toml"
+    p.write_text(text_edit(src))
+    return p
+
+
+@pytest.mark.parametrize("edit, key, reason", [
+    (lambda s: s.replace("[link]\n", "[link]\nuplink_dely_s = 0.3\n"), "link.uplink_dely_s", "unknown key"),
+    (lambda s: s.replace("uplink_delay_s = 0.25", 'uplink_delay_s = "fast"'), "link.uplink_delay_s", "expected a number"),
+    (lambda s: s.replace("uplink_delay_s = 0.25", "uplink_delay_s = -0.1"), "link.uplink_delay_s", "must lie in [0, 5]"),
+    (lambda s: s.replace('kind = "spasm"', 'kind = "pid"'), "controller.kind", "must be one of"),
+    (lambda s: s.replace("plant_rate_hz = 1000", "plant_rate_hz = 100"), "sim.plant_rate_hz", ">= 500"),
+    (lambda s: s.replace("enabled = true", "enabled = 1"), "uncertainty.enabled", "true or false"),
+    (lambda s: s.replace("lambda_max = 0.4", "lambda_max = 0.05"), "controller.spasm.lambda_max", "lambda_min"),
+    (lambda s: s.replace("control_rate_hz = 200.0", "control_rate_hz = 300.0"), "station.control_rate_hz", "divide"),
+    (lambda s: s + "\n[", "<file>", "not valid TOML"),
+])
+def test_bad_config_names_file_key_and_reason(tmp_path, configs_dir, edit, key, reason):
+    p = _write(tmp_path, configs_dir, edit)
+    with pytest.raises(ConfigError) as exc:
+        load_sim_config(p)
+    assert exc.value.file == str(p)
+    assert exc.value.key == key
+    assert reason in exc.value.reason
+    assert str(p) in str(exc.value) and key in str(exc.value)
+
+
+def test_bad_airframe_file_is_named(tmp_path, configs_dir):
+    p = _write(tmp_path, configs_dir, lambda s: s)
+    (tmp_path / "vehicle.toml").write_text((configs_dir / "vehicle.toml").read_text()
+                                           .replace("mass_kg = 6000.0", "mass_kg = -1.0"))
+    with pytest.raises(ConfigError) as exc:
+        load_sim_config(p)
+    assert exc.value.file.endswith("vehicle.toml") and exc.value.key == "airframe.mass_kg"
+
+
+def test_missing_file_is_reported(tmp_path):
+    with pytest.raises(ConfigError, match="file not found"):
+        load_sim_config(tmp_path / "nope.toml")
+
+
+def test_overrides_parse_toml_values_and_bare_words():
+    assert parse_override("link.uplink_delay_s=0.4") == (["link", "uplink_delay_s"], 0.4)
+    assert parse_override("controller.kind=lqr") == (["controller", "kind"], "lqr")
+    assert parse_override("uncertainty.enabled=false") == (["uncertainty", "enabled"], False)
+    t = apply_overrides({"a": {"b": 1}}, ["a.c=2", "d.e.f=3"])
+    assert t == {"a": {"b": 1, "c": 2}, "d": {"e": {"f": 3}}}
+    with pytest.raises(ConfigError):
+        parse_override("novalue")
+
+
+def test_override_of_a_bad_value_is_rejected_with_its_key(configs_dir):
+    with pytest.raises(ConfigError) as exc:
+        load_sim_config(configs_dir / "case2.toml", ["link.downlink_delay_s=-1"])
+    assert exc.value.key == "link.downlink_delay_s"

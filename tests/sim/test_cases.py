@@ -1,0 +1,82 @@
+"""The paper's three cases in the lockstep simulation: what we measured, asserted.
+
+Statuses are defined in rps_vehicle_emu/sim/metrics.py and docs/results.md. Where our
+measurement disagrees with the paper, the test asserts the measurement and says why.
+"""
+
+import json
+
+import pytest
+
+from rps_vehicle_emu.sim.config import load_sim_config
+from rps_vehicle_emu.sim.lockstep import run
+from rps_vehicle_emu.sim.metrics import compute
+
+TUNED = ["controller.spasm.epsilon=1.0"]  # our station default: a 10x wider boundary layer
+
+
+def metrics(configs_dir, name, sets=()):
+    return compute(run(load_sim_config(configs_dir / name, list(sets))))
+
+
+def test_case1_lqr_settles(configs_dir):
+    m = metrics(configs_dir, "case1.toml", ["controller.kind=lqr"])
+    assert m["status"] == "settled"
+    assert m["final_abs_error_rad"] < 0.01
+
+
+def test_case1_spasm_with_paper_gains_limit_cycles_in_n_yc(configs_dir):
+    # Disagrees with the paper's Fig. 3. The boundary-layer gain eta/epsilon = 50 closes a
+    # loop on the measured n_y around a CAS that is not first order above a few rad/s:
+    # theta tracks, but n_yc chatters between the limits (docs/results.md).
+    m = metrics(configs_dir, "case1.toml")
+    assert m["status"] == "limit_cycle"
+    assert m["n_yc_peak_to_peak_last_5s_g"] > 2.0
+    assert m["final_abs_error_rad"] < 0.03
+
+
+def test_case1_spasm_with_wider_boundary_layer_settles(configs_dir):
+    m = metrics(configs_dir, "case1.toml", TUNED)
+    assert m["status"] == "settled"
+    assert m["final_abs_error_rad"] < 0.01
+
+
+def test_case2_spasm_history_settles_with_bounded_command(configs_dir):
+    m = metrics(configs_dir, "case2.toml")
+    assert m["status"] == "settled"
+    assert m["final_abs_error_rad"] < 0.01
+    assert m["n_yc_max_abs_g"] < 8.0
+    assert m["n_yc_peak_to_peak_last_5s_g"] < 0.5
+
+
+def test_case2_spasm_paper_predictor_does_not_converge(configs_dir):
+    # Eq. (12) read literally predicts with the command of a full delay ago, so the predicted
+    # state does not respond to the command being computed: the loop does not converge.
+    m = metrics(configs_dir, "case2.toml", ["predictor.kind=paper"])
+    assert m["status"] in ("diverged", "limit_cycle")
+    assert m["final_abs_error_rad"] > 0.05
+
+
+def test_case2_lqr_without_predictor_settles_at_half_a_second(configs_dir):
+    # Disagrees with the paper's Fig. 4 for our weights (docs/results.md gives its margin).
+    m = metrics(configs_dir, "case2.toml", ["controller.kind=lqr", "predictor.kind=none"])
+    assert m["status"] == "settled"
+
+
+@pytest.mark.parametrize("case", ["case3_short.toml", "case3_long.toml"])
+def test_case3_spasm_history_settles_with_mismatched_horizon(configs_dir, case):
+    m = metrics(configs_dir, case)
+    assert m["predictor_horizon_s"] == pytest.approx(0.3, abs=0.02)
+    assert m["status"] == "settled"
+    assert m["final_abs_error_rad"] < 0.01
+
+
+def test_same_seed_gives_identical_metrics(configs_dir):
+    sets = ["uncertainty.mode=random", "sim.duration_s=6"]
+    a = metrics(configs_dir, "case2.toml", sets + ["sim.seed=7"])
+    b = metrics(configs_dir, "case2.toml", sets + ["sim.seed=7"])
+    c = metrics(configs_dir, "case2.toml", sets + ["sim.seed=8"])
+    for m in (a, b, c):
+        m.pop("sim_wall_s")
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    assert a["uncertainty"] != c["uncertainty"]
