@@ -86,4 +86,5 @@ def test_margin_command_brackets_the_failure(configs_dir):
     r = json.loads(p.stdout)
     assert r["margin_s"] is not None and r["first_failure_s"] is not None
     assert r["margin_s"] < r["first_failure_s"] <= r["margin_s"] + 0.5
+    assert any(st == "settled" for d, st in r["trace"] if abs(d - r["margin_s"]) < 1e-9)
     assert r["first_failure_status"] in ("limit_cycle", "diverged", "nan")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 from rps_gcs.config import ConfigError, apply_overrides, build, load_toml
 from rps_gcs.config.schema import ControllerConfig, PredictorConfig, ReferenceConfig, StationConfig
@@ -32,6 +33,14 @@ class SimSection:
 @dataclass(frozen=True)
 class VehicleSection:
     file: str = "vehicle.toml"
+    # "nonlinear": eqs. (1)-(3) with the three-loop CAS. "first_order": the paper's own
+    # idealisation (eq. 5 + kinematics), to separate model from method (docs/results.md).
+    model: Literal["nonlinear", "first_order"] = "nonlinear"
+    first_order_T_s: float = 0.28
+
+    def validate(self) -> None:
+        if self.first_order_T_s <= 0:
+            raise ValueError("first_order_T_s: must be > 0")
 
 
 @dataclass(frozen=True)

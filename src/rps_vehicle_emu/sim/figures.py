@@ -15,7 +15,10 @@ DEG = 180.0 / np.pi
 
 def _label(r) -> str:
     f = r.config.file
-    return f"{f.controller.kind.upper()} / {f.predictor.kind} ({f.link.uplink_delay_s + f.link.downlink_delay_s:.2f} s)"
+    eps = f" ε={f.controller.spasm.epsilon:g}" if f.controller.kind == "spasm" else ""
+    plant = ", first-order plant" if f.vehicle.model == "first_order" else ""
+    return (f"{f.controller.kind.upper()}{eps} / {f.predictor.kind} "
+            f"({f.link.uplink_delay_s + f.link.downlink_delay_s:.2f} s{plant})")
 
 
 def tracking(results, title: str, path: Path) -> None:

@@ -17,6 +17,7 @@ import numpy as np
 from rps_gcs.station import Station, StationTick, Telemetry
 from rps_vehicle_emu.link.delay import FixedDelay
 from rps_vehicle_emu.sim.config import SimConfig
+from rps_vehicle_emu.vehicle.first_order import FirstOrderVehicle
 from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
 from rps_vehicle_emu.vehicle.trim import trim
 from rps_vehicle_emu.vehicle.vehicle import Vehicle, VehicleSample
@@ -57,7 +58,11 @@ def run(cfg: SimConfig) -> SimResult:
     unc = ResolvedUncertainty.resolve(f.uncertainty, rng)
     af = cfg.airframe
     tr = trim(af.params, unc, af.initial.V_mps, af.initial.H_m, af.initial.gamma_rad)
-    vehicle = Vehicle(af.params, unc, tr, f.sim.plant_rate_hz)
+    if f.vehicle.model == "first_order":
+        vehicle = FirstOrderVehicle(f.vehicle.first_order_T_s, af.initial.V_mps, af.initial.H_m, unc,
+                                    f.sim.plant_rate_hz)
+    else:
+        vehicle = Vehicle(af.params, unc, tr, f.sim.plant_rate_hz)
     station = Station(f.controller, f.predictor, f.reference, f.station.control_rate_hz,
                       cfg.predictor_uplink_s, cfg.predictor_downlink_s)
     uplink, downlink = FixedDelay(f.link.uplink_delay_s), FixedDelay(f.link.downlink_delay_s)

@@ -16,8 +16,8 @@ from rps_vehicle_emu.sim.metrics import compute
 
 @dataclass(frozen=True)
 class MarginResult:
-    margin_s: float | None  # largest settled total delay found (None: not even the smallest)
-    first_failure_s: float | None
+    margin_s: float | None  # largest settled total delay (None: settles nowhere on the grid)
+    first_failure_s: float | None  # the first failing delay above the margin (None: none up to max)
     first_failure_status: str | None
     trace: tuple[tuple[float, str], ...]
 
@@ -36,21 +36,19 @@ def delay_margin(config: str, overrides: list[str] = (), max_s: float = 2.0, ste
     total = cfg.link.uplink_delay_s + cfg.link.downlink_delay_s
     share = cfg.link.uplink_delay_s / total if total > 0 else 0.5
     trace: list[tuple[float, str]] = []
-    good, bad, bad_status = None, None, None
     n = int(round(max_s / step_s))
-    for i in range(n + 1):  # coarse scan from zero up: the first failure bounds the margin
+    for i in range(n + 1):  # the whole grid: settling need not be monotonic in the delay
         d = i * step_s
-        st = status_at(config, list(overrides), d, share, follow_predictor)
-        trace.append((d, st))
-        if st == "settled":
-            good = d
-        else:
-            bad, bad_status = d, st
-            break
-    if good is None or bad is None:
-        return MarginResult(good, bad, bad_status, tuple(trace))
-    lo, hi = good, bad
-    for _ in range(20):  # bisection, bounded
+        trace.append((d, status_at(config, list(overrides), d, share, follow_predictor)))
+    settled = [d for d, st in trace if st == "settled"]
+    if not settled:
+        return MarginResult(None, trace[0][0], trace[0][1], tuple(trace))
+    top = max(settled)
+    after = [(d, st) for d, st in trace if d > top]
+    if not after:
+        return MarginResult(top, None, None, tuple(trace))
+    lo, (hi, bad_status) = top, after[0]
+    for _ in range(20):  # bisection above the largest settled grid point, bounded
         if hi - lo <= tol_s:
             break
         mid = 0.5 * (lo + hi)
@@ -60,4 +58,4 @@ def delay_margin(config: str, overrides: list[str] = (), max_s: float = 2.0, ste
             lo = mid
         else:
             hi, bad_status = mid, st
-    return MarginResult(lo, hi, bad_status, tuple(trace))
+    return MarginResult(lo, hi, bad_status, tuple(sorted(trace)))

@@ -1,0 +1,81 @@
+"""``rps-emu``: the vehicle emulator process (docs/protocol.md).
+
+    rps-emu --config configs/emu.toml --gcs udpout:127.0.0.1:14550 \
+            [--uplink "delay 250ms 20ms loss 1%"] [--downlink "..."] [--seed N] [--duration S]
+
+Exit codes: 0 after SIGINT/SIGTERM or --duration, 2 on a configuration or usage error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import sys
+import time
+
+from rps_gcs.config import ConfigError
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="rps-emu", description="The rps vehicle as a MAVLink autopilot.")
+    p.add_argument("--config", default="configs/emu.toml", help="emulator config file (default %(default)s)")
+    p.add_argument("--gcs", default="udpout:127.0.0.1:14550",
+                   help="udpout:HOST:PORT (send there), udpin:HOST:PORT (bind, reply to last sender) or "
+                        "tcpin:HOST:PORT (listen) (default %(default)s)")
+    p.add_argument("--uplink", help="uplink impairment, tc-netem syntax, e.g. 'delay 250ms 20ms loss 1%%'")
+    p.add_argument("--downlink", help="downlink impairment, tc-netem syntax")
+    p.add_argument("--seed", type=int, help="overrides the config's seed")
+    p.add_argument("--duration", type=float, help="stop after this many seconds")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override a config value (repeatable)")
+    return p
+
+
+def _build_link(spec, seed: int, direction: str, cfg_path: str):
+    from rps_vehicle_emu.link.factory import build_link
+
+    try:
+        return build_link(dict(spec) if hasattr(spec, "keys") else spec, seed, direction)
+    except ValueError as exc:
+        raise ConfigError(cfg_path, f"link.{direction}", str(exc)) from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    from rps_vehicle_emu.emu.config import load_emu_config
+    from rps_vehicle_emu.emu.mavlink_vehicle import make_emulated_vehicle
+    from rps_vehicle_emu.emu.process import EmuProcess, parse_endpoint
+
+    try:
+        endpoint = parse_endpoint(args.gcs)
+    except ValueError as exc:
+        print(f"rps-emu: --gcs: {exc}", file=sys.stderr)
+        return 2
+    if args.duration is not None and not args.duration > 0:
+        print("rps-emu: --duration: must be > 0", file=sys.stderr)
+        return 2
+    try:
+        cfg = load_emu_config(args.config, args.set, seed=args.seed, uplink=args.uplink, downlink=args.downlink)
+        seed = cfg.file.seed
+        downlink = _build_link(cfg.link.downlink, seed, "downlink", cfg.path)
+        _build_link(cfg.link.uplink, seed, "uplink", cfg.path)  # reject a bad spec before starting
+
+        def make_uplink(channel: str):
+            # one model per input channel; every channel of a run draws the same stream
+            return _build_link(cfg.link.uplink, seed, "uplink", cfg.path)
+
+        core = make_emulated_vehicle(cfg.file, cfg.airframe, boot_unix_s=time.time())
+    except ConfigError as exc:
+        print(f"rps-emu: config error: {exc.file}: {exc.key}: {exc.reason}", file=sys.stderr)
+        return 2
+    shell = EmuProcess(core, endpoint, make_uplink, downlink, duration_s=args.duration,
+                       stats_interval_s=cfg.file.stats.interval_s)
+    try:
+        return asyncio.run(shell.run())
+    except OSError as exc:  # e.g. the port is taken
+        print(f"rps-emu: {endpoint}: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,294 @@
+"""The rps-emu process: a thin asyncio shell around ``MavlinkVehicle`` and two link models.
+
+    socket --recv--> uplink.send(t) ... uplink.poll(now) --> core.receive(now, bytes)
+    core.poll(now) --> downlink.send(now) ... downlink.poll(now) --> socket send
+
+The plant is ticked on absolute deadlines ``t_boot + k * dt`` from ``time.monotonic()``; a
+late wake-up steps the integer plant clock to catch up (the core integrates every missed
+step) and counts an overrun, so vehicle time never drifts from the wall clock.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import ipaddress
+import json
+import math
+import signal
+import sys
+import time
+import traceback
+from collections import deque
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from rps_vehicle_emu.emu.mavlink_vehicle import MavlinkVehicle
+
+UPLINK_QUEUE_LIMIT = 20_000  # packets held in an uplink model; beyond this a flood is dropped
+TCP_WRITE_BUFFER_LIMIT = 1 << 20  # a TCP client that stops reading is disconnected
+LATENESS_WINDOW = 200_000  # ticks kept for the lateness percentiles
+
+
+@dataclass(frozen=True)
+class Endpoint:
+    """A pymavlink/MAVProxy-style connection string."""
+
+    kind: str  # "udpout" | "udpin" | "tcpin"
+    host: str
+    port: int
+
+    def validate(self) -> None:
+        if self.kind not in ("udpout", "udpin", "tcpin"):
+            raise ValueError(f"kind: must be udpout, udpin or tcpin, got {self.kind!r}")
+        if not 0 <= self.port <= 65535 or (self.kind == "udpout" and self.port == 0):
+            raise ValueError(f"port: invalid port {self.port}")
+
+    def __str__(self) -> str:
+        return f"{self.kind}:{self.host}:{self.port}"
+
+
+def parse_endpoint(text: str) -> Endpoint:
+    """``udpout:127.0.0.1:14550``, ``udpin:0.0.0.0:14560``, ``tcpin:127.0.0.1:5760``."""
+    kind, sep, rest = text.partition(":")
+    host, sep2, port = rest.rpartition(":")
+    if not sep or not sep2 or not host or not port.isdigit():
+        raise ValueError(f"connection string must look like udpout:HOST:PORT, got {text!r}")
+    ep = Endpoint(kind, host, int(port))
+    ep.validate()
+    return ep
+
+
+def _is_loopback(host: str) -> bool:
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return host == "localhost"
+
+
+def percentile(values: list[float], p: float) -> float:
+    if not values:
+        return float("nan")
+    s = sorted(values)
+    return s[min(len(s) - 1, max(0, math.ceil(p / 100.0 * len(s)) - 1))]
+
+
+class _Udp(asyncio.DatagramProtocol):
+    def __init__(self, shell: "EmuProcess"):
+        self.shell = shell
+
+    def datagram_received(self, data: bytes, addr) -> None:
+        self.shell._on_datagram(data, addr)
+
+    def error_received(self, exc: Exception) -> None:
+        self.shell.io["tx_errors"] += 1
+
+
+class EmuProcess:
+    """Run ``core`` in real time behind ``endpoint``. ``make_uplink(name)`` builds one uplink
+    model per input channel ("udp", or one per TCP client); ``downlink`` is shared."""
+
+    def __init__(self, core: MavlinkVehicle, endpoint: Endpoint, make_uplink: Callable[[str], Any],
+                 downlink: Any, duration_s: float | None = None, stats_interval_s: float = 5.0,
+                 log: Callable[[str], None] | None = None, clock: Callable[[], float] = time.monotonic):
+        self.core = core
+        self.endpoint = endpoint
+        self.make_uplink = make_uplink
+        self.downlink = downlink
+        self.duration_s = duration_s
+        self.stats_interval_s = stats_interval_s
+        self.log = log or (lambda line: print(line, file=sys.stderr, flush=True))
+        self.clock = clock
+        self.io = {"rx_datagrams": 0, "rx_dropped_queue": 0, "tx_datagrams": 0, "tx_no_peer": 0,
+                   "tx_errors": 0, "internal_errors": 0, "tcp_clients": 0}
+        self.ticks = 0
+        self.overruns = 0  # plant steps integrated late (catch-up) because a wake-up missed its tick
+        self.lateness_s: deque[float] = deque(maxlen=LATENESS_WINDOW)
+        self._uplinks: dict[str, Any] = {}
+        self._udp: asyncio.DatagramTransport | None = None
+        self._udp_peer: tuple | None = None
+        self._tcp_writers: dict[str, asyncio.StreamWriter] = {}
+        self._stop: asyncio.Event | None = None
+        self._t_boot = 0.0
+        self._cpu0 = 0.0
+        self.bound_port: int | None = None
+
+    # ---------------------------------------------------------------- I/O edges
+
+    def _now(self) -> float:
+        return self.clock() - self._t_boot
+
+    def _uplink(self, channel: str):
+        up = self._uplinks.get(channel)
+        if up is None:
+            up = self._uplinks[channel] = self.make_uplink(channel)
+        return up
+
+    def _queue_uplink(self, channel: str, data: bytes) -> None:
+        up = self._uplink(channel)
+        if len(up) >= UPLINK_QUEUE_LIMIT:
+            self.io["rx_dropped_queue"] += 1
+            return
+        up.send(self._now(), bytes(data))
+
+    def _on_datagram(self, data: bytes, addr) -> None:
+        self.io["rx_datagrams"] += 1
+        if self.endpoint.kind == "udpin":
+            self._udp_peer = addr  # reply to the last sender
+        self._queue_uplink("udp", data)
+
+    async def _serve_tcp_client(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        self.io["tcp_clients"] += 1
+        channel = f"tcp{self.io['tcp_clients']}"
+        self._tcp_writers[channel] = writer
+        try:
+            while True:
+                data = await reader.read(65536)
+                if not data:
+                    break
+                self._queue_uplink(channel, data)
+        except (ConnectionError, OSError):
+            pass
+        finally:
+            self._drop_tcp(channel)
+
+    def _drop_tcp(self, channel: str) -> None:
+        writer = self._tcp_writers.pop(channel, None)
+        self._uplinks.pop(channel, None)
+        self.core.close_channel(channel)
+        if writer is not None:
+            writer.close()
+
+    def _transmit(self, frame: bytes) -> None:
+        kind = self.endpoint.kind
+        if kind == "tcpin":
+            if not self._tcp_writers:
+                self.io["tx_no_peer"] += 1
+            for channel, w in list(self._tcp_writers.items()):
+                if w.transport.get_write_buffer_size() > TCP_WRITE_BUFFER_LIMIT:
+                    self._drop_tcp(channel)
+                    continue
+                w.write(frame)
+                self.io["tx_datagrams"] += 1
+            return
+        peer = (self.endpoint.host, self.endpoint.port) if kind == "udpout" else self._udp_peer
+        if peer is None or self._udp is None:
+            self.io["tx_no_peer"] += 1
+            return
+        try:
+            self._udp.sendto(frame, peer)
+            self.io["tx_datagrams"] += 1
+        except OSError:
+            self.io["tx_errors"] += 1
+
+    async def _open(self) -> Any:
+        loop = asyncio.get_running_loop()
+        ep = self.endpoint
+        if ep.kind == "tcpin":
+            server = await asyncio.start_server(self._serve_tcp_client, ep.host, ep.port)
+            self.bound_port = server.sockets[0].getsockname()[1]
+            return server
+        local = (ep.host, ep.port) if ep.kind == "udpin" else \
+            ("127.0.0.1" if _is_loopback(ep.host) else "0.0.0.0", 0)
+        self._udp, _ = await loop.create_datagram_endpoint(lambda: _Udp(self), local_addr=local)
+        self.bound_port = self._udp.get_extra_info("sockname")[1]
+        return self._udp
+
+    # ---------------------------------------------------------------- the loop
+
+    def _step(self, now_s: float) -> None:
+        """One plant tick: deliver due uplink packets, poll the core, pass frames to the downlink."""
+        core = self.core
+        for channel, up in list(self._uplinks.items()):
+            for _, packet in up.poll(now_s):
+                try:
+                    if channel == "udp":
+                        core.receive(now_s, packet)
+                    else:
+                        core.receive_stream(now_s, packet, channel)
+                except Exception:
+                    self._internal_error()
+        try:
+            frames = core.poll(now_s)
+        except Exception:
+            self._internal_error()
+            frames = []
+        for f in frames:
+            self.downlink.send(now_s, f)
+        for _, f in self.downlink.poll(now_s):
+            self._transmit(f)
+
+    def _internal_error(self) -> None:
+        self.io["internal_errors"] += 1
+        if self.io["internal_errors"] <= 3:  # our bug: say so, keep flying
+            self.log(json.dumps({"event": "internal_error", "traceback": traceback.format_exc()}))
+
+    async def run(self) -> int:
+        """Serve until SIGINT/SIGTERM or ``duration_s``; print stats; return the exit code."""
+        loop = asyncio.get_running_loop()
+        self._stop = asyncio.Event()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                loop.add_signal_handler(sig, self._stop.set)
+            except (NotImplementedError, RuntimeError):
+                pass
+        handle = await self._open()
+        self._t_boot = self.clock()
+        self._cpu0 = time.process_time()
+        self.log(json.dumps({"event": "ready", "endpoint": str(self.endpoint), "bound_port": self.bound_port,
+                             "sysid": self.core.sysid, "plant_rate_hz": 1.0 / self.core.vehicle.dt_s}))
+        try:
+            await self._tick_loop()
+        finally:
+            handle.close()
+            for channel in list(self._tcp_writers):
+                self._drop_tcp(channel)
+            self.log(json.dumps(self.stats("exit")))
+        return 0
+
+    async def _tick_loop(self) -> None:
+        dt = self.core.vehicle.dt_s
+        k = 0
+        next_stats_s = self.stats_interval_s if self.stats_interval_s > 0 else math.inf
+        stats_wall0, stats_cpu0 = 0.0, self._cpu0
+        while not self._stop.is_set():
+            k += 1
+            deadline_s = k * dt
+            wait_s = deadline_s - self._now()
+            await asyncio.sleep(wait_s if wait_s > 0 else 0)
+            now_s = self._now()
+            self.lateness_s.append(now_s - deadline_s)
+            k_now = math.floor(now_s / dt + 1e-9)
+            if k_now > k:
+                self.overruns += k_now - k
+                k = k_now
+            self.ticks += 1
+            self._step(now_s)
+            if now_s >= next_stats_s:
+                cpu = time.process_time()
+                self.core.load_permille = round(1000 * (cpu - stats_cpu0) / max(now_s - stats_wall0, 1e-9))
+                stats_wall0, stats_cpu0 = now_s, cpu
+                self.log(json.dumps(self.stats("stats")))
+                next_stats_s += self.stats_interval_s
+            if self.duration_s is not None and now_s >= self.duration_s:
+                break
+
+    def stats(self, event: str) -> dict:
+        now_s = self._now()
+        late_ms = [x * 1e3 for x in self.lateness_s]
+        links = {"downlink": _link_counters(self.downlink)}
+        links.update({f"uplink_{c}": _link_counters(u) for c, u in self._uplinks.items()})
+        return {
+            "event": event, "t_s": round(now_s, 3), "vehicle_t_s": round(self.core.t_s, 3),
+            "mode": self.core.mode.name, "ticks": self.ticks, "overruns": self.overruns,
+            "late_ms_p50": round(percentile(late_ms, 50), 4), "late_ms_p99": round(percentile(late_ms, 99), 4),
+            "late_ms_max": round(max(late_ms), 4) if late_ms else None,
+            "cpu_pct": round(100.0 * (time.process_time() - self._cpu0) / max(now_s, 1e-9), 2),
+            "io": dict(self.io), "core": self.core.counters.as_dict(), "links": links,
+        }
+
+
+def _link_counters(link: Any) -> dict:
+    c = getattr(link, "counters", None)
+    if callable(c):
+        return c()
+    return {"sent": getattr(link, "sent", None), "delivered": getattr(link, "delivered", None)}

@@ -1,0 +1,271 @@
+"""rps-emu as a real process on 127.0.0.1, spoken to in real MAVLink bytes (and by real peers)."""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import random
+import shutil
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from pymavlink.dialects.v20 import common as mv
+
+from rps_gcs.mavlink.carrier import TYPE_MASK_PITCH_RATE_ONLY
+
+pytestmark = pytest.mark.slow
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIG = ROOT / "configs" / "emu.toml"
+VENV_BIN = Path(sys.executable).parent
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_emu(gcs: str, *args: str) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--config", str(CONFIG), "--gcs", gcs,
+           "--set", "stats.interval_s=0", *args]
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def stop(proc: subprocess.Popen) -> str:
+    """SIGTERM (the clean path), then SIGKILL if it hangs; returns its stderr."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+    try:
+        _, err = proc.communicate(timeout=5)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        _, err = proc.communicate(timeout=5)
+    return err or ""
+
+
+class UdpGcs:
+    """A minimal ground station: a UDP socket on an ephemeral port and a pymavlink parser."""
+
+    def __init__(self, sysid: int = 255, compid: int = 190):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.05)
+        self.port = self.sock.getsockname()[1]
+        self.mav = mv.MAVLink(None, sysid, compid)
+        self.rx = mv.MAVLink(None, 0, 0)
+        self.rx.robust_parsing = True
+        self.peer = None
+
+    def close(self):
+        self.sock.close()
+
+    def send(self, msg) -> None:
+        assert self.peer is not None, "no datagram from the emulator yet"
+        self.sock.sendto(self.frame(msg), self.peer)
+
+    def frame(self, msg) -> bytes:
+        buf = msg.pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) % 256
+        return buf
+
+    def read(self, duration_s: float, until=None) -> list[tuple[float, object]]:
+        """Collect (receive time, message) for ``duration_s`` or until ``until(msg)``; bounded."""
+        out, t_end = [], time.monotonic() + duration_s
+        for _ in range(1_000_000):
+            if time.monotonic() >= t_end:
+                break
+            try:
+                data, addr = self.sock.recvfrom(65536)
+            except socket.timeout:
+                continue
+            self.peer = addr
+            t = time.monotonic()
+            for m in self.rx.parse_buffer(data) or []:
+                out.append((t, m))
+                if until is not None and until(m):
+                    return out
+        return out
+
+    def wait_for(self, name: str, timeout_s: float, pred=lambda m: True):
+        msgs = self.read(timeout_s, until=lambda m: m.get_type() == name and pred(m))
+        hits = [m for _, m in msgs if m.get_type() == name and pred(m)]
+        assert hits, f"no {name} within {timeout_s} s"
+        return hits[-1]
+
+
+def count(msgs, name: str) -> int:
+    return sum(1 for _, m in msgs if m.get_type() == name)
+
+
+@pytest.fixture(scope="module")
+def delayed_emu():
+    """Emulator with 100 ms up / 150 ms down, and its ground station."""
+    gcs = UdpGcs()
+    proc = start_emu(f"udpout:127.0.0.1:{gcs.port}", "--uplink", "delay 100ms", "--downlink", "delay 150ms")
+    try:
+        gcs.wait_for("HEARTBEAT", 15.0)
+        yield proc, gcs
+    finally:
+        stop(proc)
+        gcs.close()
+
+
+def test_heartbeat_and_attitude_arrive(delayed_emu):
+    proc, gcs = delayed_emu
+    hb = gcs.wait_for("HEARTBEAT", 3.0)
+    assert hb.type == mv.MAV_TYPE_FIXED_WING and hb.get_srcSystem() == 1 and hb.get_srcComponent() == 1
+    att = gcs.wait_for("ATTITUDE", 1.0)
+    assert 0.0 < att.pitch < 0.1 and att.roll == 0.0
+
+
+def test_set_message_interval_changes_measured_rate(delayed_emu):
+    _, gcs = delayed_emu
+    gcs.read(0.2)
+    before = count(gcs.read(1.0), "ATTITUDE")
+    gcs.send(gcs.mav.command_long_encode(1, 1, mv.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+                                         mv.MAVLINK_MSG_ID_ATTITUDE, 5000, 0, 0, 0, 0, 0))
+    ack = gcs.wait_for("COMMAND_ACK", 2.0, lambda m: m.command == mv.MAV_CMD_SET_MESSAGE_INTERVAL)
+    assert ack.result == mv.MAV_RESULT_ACCEPTED
+    gcs.read(0.1)
+    after = count(gcs.read(1.0), "ATTITUDE")
+    gcs.send(gcs.mav.command_long_encode(1, 1, mv.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+                                         mv.MAVLINK_MSG_ID_ATTITUDE, 0, 0, 0, 0, 0, 0))
+    gcs.wait_for("COMMAND_ACK", 2.0)
+    print(f"\n[emu] measured ATTITUDE rate: default {before} Hz, after 5000 us interval {after} Hz")
+    assert 45 <= before <= 55
+    assert 185 <= after <= 210
+
+
+def test_timesync_round_trip_is_uplink_plus_downlink_delay(delayed_emu):
+    _, gcs = delayed_emu
+    rtts_ms = []
+    for _ in range(8):
+        ts1 = time.monotonic_ns()
+        gcs.send(gcs.mav.timesync_encode(0, ts1))
+        reply = gcs.wait_for("TIMESYNC", 2.0, lambda m: m.ts1 == ts1)
+        rtts_ms.append((time.monotonic_ns() - reply.ts1) / 1e6)
+    print(f"\n[emu] TIMESYNC RTT through 100 ms + 150 ms: median {statistics.median(rtts_ms):.1f} ms, "
+          f"range {min(rtts_ms):.1f}..{max(rtts_ms):.1f} ms")
+    assert all(230.0 <= r <= 270.0 for r in rtts_ms)
+
+
+def test_garbage_datagrams_leave_it_running_and_answering(delayed_emu):
+    proc, gcs = delayed_emu
+    gcs.read(0.1)
+    rnd = random.Random(1)
+    for i in range(1500):
+        junk = bytes(rnd.getrandbits(8) for _ in range(rnd.randint(0, 280)))
+        if i % 3 == 0 and junk:  # some that look like MAVLink2 starts
+            junk = b"\xfd" + junk
+        gcs.sock.sendto(junk, gcs.peer)
+        if i % 100 == 99:  # pace it: netem's default queue limit (1000 packets) would drop a burst
+            gcs.read(0.03)
+    ts1 = time.monotonic_ns()
+    gcs.send(gcs.mav.timesync_encode(0, ts1))
+    assert gcs.wait_for("TIMESYNC", 3.0, lambda m: m.ts1 == ts1)
+    assert proc.poll() is None
+    assert gcs.wait_for("HEARTBEAT", 2.0)
+
+
+def test_streamed_pitch_rate_moves_the_vehicle_then_failsafe():
+    gcs = UdpGcs()
+    proc = start_emu(f"udpout:127.0.0.1:{gcs.port}", "--uplink", "delay 10ms", "--downlink", "delay 10ms",
+                     "--set", "failsafe.timeout_s=0.5", "--set", "rates.scaled_imu_hz=50")
+    try:
+        gcs.wait_for("HEARTBEAT", 15.0)
+        level = gcs.wait_for("SCALED_IMU", 2.0)
+        q_cmd = 0.04  # rad/s: n_yc = 1 + q V / g ~ 2 g
+        msgs = []
+        for _ in range(75):  # 1.5 s at 50 Hz
+            gcs.send(gcs.mav.set_attitude_target_encode(0, 1, 1, TYPE_MASK_PITCH_RATE_ONLY, [1, 0, 0, 0],
+                                                        0.0, q_cmd, 0.0, 0.0))
+            msgs += gcs.read(0.02)
+        att = [m for _, m in msgs if m.get_type() == "ATTITUDE"][-10:]
+        imu = [m for _, m in msgs if m.get_type() == "SCALED_IMU"][-10:]
+        hb = [m for _, m in msgs if m.get_type() == "HEARTBEAT"]
+        print(f"\n[emu] q_cmd {q_cmd} rad/s -> pitchspeed {att[-1].pitchspeed:.4f} rad/s, "
+              f"zacc {imu[-1].zacc} mG (level {level.zacc} mG)")
+        assert statistics.mean(m.pitchspeed for m in att) == pytest.approx(q_cmd, rel=0.25)
+        assert statistics.mean(m.zacc for m in imu) < -1600  # ~2 g of specific force
+        assert any(m.custom_mode == 1 for m in hb)
+        # stop commanding: the failsafe must announce itself and switch mode
+        text = gcs.wait_for("STATUSTEXT", 3.0, lambda m: m.text.startswith("failsafe"))
+        assert text.text == "failsafe: no command for 0.5 s, holding 1 g"
+        assert gcs.wait_for("HEARTBEAT", 2.0).custom_mode == 2
+    finally:
+        err = stop(proc)
+        gcs.close()
+    assert '"event": "exit"' in err and '"failsafe_entries": 1' in err  # stats flushed on SIGTERM
+
+
+def test_config_error_names_file_key_reason_and_exits_2():
+    r = subprocess.run([sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--config", str(CONFIG),
+                        "--set", "failsafe.timeout_s=-1", "--duration", "1"],
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2
+    assert "emu.toml" in r.stderr and "failsafe.timeout_s" in r.stderr and "must lie in" in r.stderr
+
+
+@pytest.mark.skipif(not (VENV_BIN / "mavproxy.py").exists() and not shutil.which("mavproxy.py"),
+                    reason="MAVProxy not installed")
+def test_mavproxy_connects_and_forwards_our_telemetry(tmp_path):
+    master_port = free_udp_port()
+    out = UdpGcs()
+    mavproxy = str(VENV_BIN / "mavproxy.py") if (VENV_BIN / "mavproxy.py").exists() else "mavproxy.py"
+    mp = subprocess.Popen([sys.executable, mavproxy, f"--master=udpin:127.0.0.1:{master_port}",
+                           f"--out=udpout:127.0.0.1:{out.port}", "--daemon", "--non-interactive",
+                           f"--state-basedir={tmp_path}", "--default-modules=", "--streamrate=-1"],
+                          stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          cwd=tmp_path, text=True)
+    emu = start_emu(f"udpout:127.0.0.1:{master_port}", "--uplink", "delay 0ms", "--downlink", "delay 0ms")
+    try:
+        hb = out.wait_for("HEARTBEAT", 20.0, lambda m: m.get_srcSystem() == 1)
+        assert hb.type == mv.MAV_TYPE_FIXED_WING
+        assert out.wait_for("ATTITUDE", 3.0, lambda m: m.get_srcSystem() == 1)
+    finally:
+        stop(emu)
+        mp.send_signal(signal.SIGINT)
+        try:
+            mp.communicate(timeout=5)
+        except subprocess.TimeoutExpired:
+            mp.kill()
+            mp.communicate(timeout=5)
+        out.close()
+
+
+def test_mavsdk_connects_as_ground_station_and_reads_attitude():
+    mavsdk = pytest.importorskip("mavsdk")
+    from mavsdk.asyncio import Configuration, Mavsdk
+    from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+
+    port = free_udp_port()
+
+    async def session():
+        config = Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION)
+        async with Mavsdk(config) as sdk:
+            await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+            emu = start_emu(f"udpout:127.0.0.1:{port}", "--uplink", "delay 0ms", "--downlink", "delay 0ms")
+            try:
+                system = await sdk.first_autopilot(timeout_s=15.0)
+                assert system is not None, "MAVSDK saw no autopilot"
+                assert await system.has_autopilot()
+                telemetry = TelemetryAsync(system)
+                gen = telemetry.subscribe_attitude_euler()
+                angles = await asyncio.wait_for(gen.__anext__(), timeout=5.0)
+                await gen.aclose()
+                return angles, emu
+            except BaseException:
+                stop(emu)
+                raise
+
+    angles, emu = asyncio.run(asyncio.wait_for(session(), timeout=30.0))
+    stop(emu)
+    print(f"\n[emu] MAVSDK attitude: pitch {angles.pitch_deg:.3f} deg, roll {angles.roll_deg:.3f} deg")
+    assert 0.0 < angles.pitch_deg < 5.0 and abs(angles.roll_deg) < 0.01
