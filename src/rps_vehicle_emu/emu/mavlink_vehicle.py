@@ -23,7 +23,7 @@ from rps_gcs.mavlink.carrier import NYC_NAME, pitch_rate_to_n_yc
 from rps_vehicle_emu.config import CommandLimits
 from rps_vehicle_emu.emu.config import EmuFile
 from rps_vehicle_emu.vehicle.atmosphere import R_AIR_JPKGK, density_kgpm3
-from rps_vehicle_emu.vehicle.model import ALPHA, GAMMA, H, V, coefficients, scaled_aero
+from rps_vehicle_emu.vehicle.model import GAMMA, H, V, coefficients, scaled_aero
 from rps_vehicle_emu.vehicle.params import G_MPS2
 from rps_vehicle_emu.vehicle.vehicle import Vehicle, VehicleSample
 
