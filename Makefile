@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.rps-installed
 OUT    ?= out/demo
 
-.PHONY: install test demo bench clean
+.PHONY: install test demo sim-demo bench clean
 
 $(STAMP): pyproject.toml requirements-peers.txt
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -20,7 +20,10 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 demo: $(STAMP)
-	$(BIN)/rps-sim configs/case2.toml --out $(OUT)
+	$(BIN)/python -m rps_vehicle_emu.demo --out $(OUT)
+
+sim-demo: $(STAMP)
+	$(BIN)/rps-sim configs/case2.toml --out out/sim-case2
 
 bench: $(STAMP)
 	$(BIN)/python bench/sim_speed.py

@@ -27,7 +27,6 @@ import threading
 import time
 from pathlib import Path
 
-import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 STAMP = struct.Struct("!Id")
@@ -48,9 +47,9 @@ def _addr(text: str) -> tuple[str, int]:
 
 
 class RelayProc:
-    def __init__(self, uplink: str, downlink: str, selector: str):
+    def __init__(self, uplink: str, downlink: str, selector: str, rt: bool = False):
         self.client, self.sink = _udp(), _udp()
-        cmd = [sys.executable, "-m", "rps_vehicle_emu.link.cli", "--listen", "udp:127.0.0.1:0",
+        cmd = (["chrt", "-f", "20"] if rt else []) + [sys.executable, "-m", "rps_vehicle_emu.link.cli", "--listen", "udp:127.0.0.1:0",
                "--forward", f"udp:127.0.0.1:{self.sink.getsockname()[1]}", "--uplink", uplink,
                "--downlink", downlink, "--seed", "1", "--stats-interval", "0", "--selector", selector]
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
@@ -111,8 +110,9 @@ def pace(jobs: list[tuple[socket.socket, tuple[str, int]]], rate_hz: float, dura
     return n
 
 
-def scheduling_run(selector: str, duration_s: float) -> dict:
-    r = RelayProc(SPEC, SPEC, selector)
+def scheduling_run(selector: str, duration_s: float, rt: bool = False) -> dict:
+    load = os.getloadavg()[0]
+    r = RelayProc(SPEC, SPEC, selector, rt)
     up_rx, down_rx = Receiver(r.sink), Receiver(r.client)
     up_rx.start()
     down_rx.start()
@@ -120,7 +120,8 @@ def scheduling_run(selector: str, duration_s: float) -> dict:
     time.sleep(0.5)
     up_rx.stop_flag = down_rx.stop_flag = True
     stats = r.stop()
-    out = {"selector": selector, "rate_hz": 200, "duration_s": duration_s, "spec": SPEC}
+    out = {"selector": selector, "priority": "SCHED_FIFO 20" if rt else "normal", "loadavg_1min": round(load, 2),
+           "rate_hz": 200, "duration_s": duration_s, "spec": SPEC}
     for name, rx in (("uplink", up_rx), ("downlink", down_rx)):
         out[name] = {"sent": n, "received": rx.count, "sched_error_ms": stats[name]["sched_error_ms"]}
     return out
@@ -167,14 +168,16 @@ def write_doc(result: dict, command: str) -> None:
         "",
         "Error = time just before the relay's `sendto` minus the model's intended send time.",
         "Goal (docs/netem.md): never early, p50 <= 0.5 ms, p99 <= 2 ms, max <= 20 ms.",
+        "The host has 2 vCPUs shared with other work (see loadavg); tails above a few ms come from the",
+        "relay process not being scheduled, which `SCHED_FIFO` removes.",
         "",
-        "| selector | direction | packets | received | min ms | p50 ms | p99 ms | p99.9 ms | max ms |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| selector | relay priority | loadavg | direction | packets | received | min ms | p50 ms | p99 ms | p99.9 ms | max ms |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for run in result["scheduling"]:
         for d in ("uplink", "downlink"):
             e = run[d]["sched_error_ms"]
-            lines.append(f"| {run['selector']} | {d} | {run[d]['sent']} | {run[d]['received']} | {e['min']} | "
+            lines.append(f"| {run['selector']} | {run['priority']} | {run['loadavg_1min']} | {d} | {run[d]['sent']} | {run[d]['received']} | {e['min']} | "
                          f"{e['p50']} | {e['p99']} | {e['p999']} | {e['max']} |")
     lines += [
         "",
@@ -200,13 +203,18 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", type=float, default=10.0, help="seconds per scheduling run")
     ap.add_argument("--step", type=float, default=2.0, help="seconds per rate step")
-    ap.add_argument("--rates", default="500,1000,2000,4000,8000,12000,16000,24000")
+    ap.add_argument("--rates", default="1000,4000,8000,16000,24000,32000,48000,64000")
+    ap.add_argument("--repeat", type=int, default=2, help="scheduling runs per selector (host load varies)")
+    ap.add_argument("--rt", action="store_true", help="also run the relay under chrt -f 20 (needs privileges)")
     ap.add_argument("--no-doc", action="store_true")
     args = ap.parse_args()
+    runs = [("select", False), ("default", False)] * args.repeat
+    if args.rt:
+        runs += [("select", True), ("default", True)]
     result = {
         "host": f"{platform.platform()}, Python {platform.python_version()}, {os.cpu_count()} CPUs, "
                 f"loadavg {', '.join(f'{x:.2f}' for x in os.getloadavg())}",
-        "scheduling": [scheduling_run(sel, args.duration) for sel in ("select", "default")],
+        "scheduling": [scheduling_run(sel, args.duration, rt) for sel, rt in runs],
         "max_rate": [max_rate(d, [int(x) for x in args.rates.split(",")], args.step) for d in ("uplink", "downlink")],
     }
     print(json.dumps(result, indent=2))

@@ -28,6 +28,16 @@ class Telemetry:
 
 
 @dataclass(frozen=True)
+class LinkEstimate:
+    """The link as the station measures it (TIMESYNC and timestamps)."""
+
+    valid: bool
+    uplink_s: float
+    downlink_s: float
+    rtt_s: float
+
+
+@dataclass(frozen=True)
 class StationTick:
     t_s: float
     theta_ref_rad: float  # prefiltered reference now
@@ -62,6 +72,7 @@ class Station:
         self.spasm = Spasm(controller.spasm, self.model) if controller.kind == "spasm" else None
         self.lqr = Lqr(controller.lqr, self.model) if controller.kind == "lqr" else None
         self.latest: Telemetry | None = None
+        self.measured_horizon = predictor.horizon == "measured"
 
     def ingest(self, tm: Telemetry) -> bool:
         """Keep the newest sample by vehicle timestamp; older or duplicate ones are ignored."""
@@ -70,14 +81,19 @@ class Station:
         self.latest = tm
         return True
 
-    def tick(self, now_s: float, raw_rad: float | None = None) -> StationTick:
+    def tick(self, now_s: float, raw_rad: float | None = None, measured: "LinkEstimate | None" = None,
+             hold: bool = False) -> StationTick:
         """One control step at station time ``now_s``. ``raw_rad``: the pilot's command, or
-        the configured profile when None."""
+        the configured profile when None. ``measured``: the link as measured (used when the
+        predictor horizon is "measured"). ``hold``: the ground-side failsafe — command level
+        1 g flight (u = 0) while still running the predictor and the reference."""
         raw = raw_command(self.ref_cfg.profile, now_s) if raw_rad is None else raw_rad
         pf = self.prefilter
         theta_ref, theta_ref_dot = pf.x_c, pf.x_c_dot
+        use_measured = self.measured_horizon and measured is not None and measured.valid
+        uplink = measured.uplink_s if use_measured else self.uplink_s
         if self.ref_cfg.preview == "hold":
-            theta_c, theta_c_dot = pf.preview(raw, self.uplink_s)
+            theta_c, theta_c_dot = pf.preview(raw, uplink)
         else:
             theta_c, theta_c_dot = theta_ref, theta_ref_dot
         tm = self.latest
@@ -85,11 +101,17 @@ class Station:
             theta_m, ny_m, age = 0.0, 0.0, self.downlink_s
         else:
             theta_m, ny_m = tm.theta_rad, tm.n_y_g - 1.0
-            age = self.downlink_s + (now_s - tm.t_arrival_s)  # known-delay mode (the paper's)
-        pred = self.predictor.predict(theta_m, ny_m, age, now_s, self.history)
+            if use_measured:  # the sample's own timestamp on the station clock
+                age = max(now_s - tm.t_meas_s, 0.0)
+            else:  # known-delay mode (the paper's): configured downlink + time since arrival
+                age = self.downlink_s + (now_s - tm.t_arrival_s)
+        pred = self.predictor.predict(theta_m, ny_m, age, now_s, self.history, uplink)
         s, lam = float("nan"), float("nan")
         kind = self.ctrl_cfg.kind
-        if kind == "spasm":
+        if hold:  # ground-side failsafe: level 1 g; the controller's state is left alone
+            u = 0.0
+            lam = self.spasm.lambda_hat if self.spasm is not None else lam
+        elif kind == "spasm":
             out = self.spasm.update(pred.theta_rad, pred.n_y_g, theta_c, theta_c_dot, self.dt_s)
             u, s, lam = out.u_g, out.s, out.lambda_hat
         elif kind == "lqr":

@@ -13,7 +13,9 @@ from rps_gcs.pilot.reference import PrefilterParams, ProfileParams
 @dataclass(frozen=True)
 class PredictorConfig:
     kind: Literal["paper", "history", "none"] = "history"
-    horizon: Literal["known"] = "known"
+    # "known": the configured link delays (the paper); "measured": telemetry age from the
+    # vehicle's timestamps and the TIMESYNC clock offset, uplink = RTT/2 (rps-gcs only).
+    horizon: Literal["known", "measured"] = "known"
     # Known link delays the predictor assumes. Unset: the simulation uses the true [link] values.
     uplink_delay_s: float | None = None
     downlink_delay_s: float | None = None

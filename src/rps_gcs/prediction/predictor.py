@@ -42,23 +42,25 @@ class Predictor:
         self._runs = RunCache(model)
 
     def predict(self, theta_rad: float, n_y_g: float, age_s: float, now_s: float,
-                history: CommandHistory) -> Prediction:
+                history: CommandHistory, uplink_s: float | None = None) -> Prediction:
         """``age_s``: how long ago (station clock) the sample was measured, as far as the
-        station knows; ``now_s``: the station time of this control tick."""
+        station knows; ``now_s``: the station time of this control tick; ``uplink_s``: the
+        uplink delay to predict across (default: the configured one)."""
         if self.kind == "none":
             return Prediction(theta_rad, n_y_g, 0.0)
+        up = self.uplink_s if uplink_s is None else uplink_s
         t_meas = now_s - age_s
         if self.kind == "paper":
             # Eq. (12): x(t) and u(t), the command acting on the vehicle when x was measured,
             # i.e. the one sent an uplink delay before the measurement; fixed Phi, Theta.
-            u = history.value_at(t_meas - self.uplink_s)
+            u = history.value_at(t_meas - up)
             P, g = self.Phi, self._gamma
             return Prediction(P[0, 0] * theta_rad + P[0, 1] * n_y_g + g[0] * u,
                               P[1, 0] * theta_rad + P[1, 1] * n_y_g + g[1] * u, self.horizon_s)
         # History: integrate the model from the measurement instant to now + uplink with the
         # commands that act on the vehicle in that window (sent one uplink delay earlier).
         x = np.array([theta_rad, n_y_g])
-        segs = history.segments(t_meas - self.uplink_s, now_s)
+        segs = history.segments(t_meas - up, now_s)
         i, n = 0, len(segs)
         while i < n:  # group runs of equal durations (the control period) into one product
             dt = segs[i][0]
@@ -74,4 +76,4 @@ class Predictor:
                     p11, p12, p21, p22, g1, g2 = self._steps.get(dt_k)
                     x = np.array([p11 * x[0] + p12 * x[1] + g1 * u, p21 * x[0] + p22 * x[1] + g2 * u])
             i = j
-        return Prediction(float(x[0]), float(x[1]), age_s + self.uplink_s)
+        return Prediction(float(x[0]), float(x[1]), age_s + up)

@@ -1,0 +1,90 @@
+"""configs/gcs.toml: the ground-station process's configuration."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+from rps_gcs.config.loader import apply_overrides, build, load_toml
+from rps_gcs.config.schema import ControllerConfig, PredictorConfig, ReferenceConfig
+
+
+@dataclass(frozen=True)
+class GcsStation:
+    control_rate_hz: float = 50.0
+    sysid: int = 255
+    compid: int = 190
+    target_system: int = 0  # 0: follow the first autopilot heard
+    telemetry_rate_hz: float = 50.0
+    heartbeat_hz: float = 1.0
+    timesync_hz: float = 2.0
+    failsafe_timeout_s: float = 0.5
+    profile_duration_s: float = 30.0  # after this the pilot's profile ends (metrics window)
+
+    def validate(self) -> None:
+        if not 1.0 <= self.control_rate_hz <= 500.0:
+            raise ValueError(f"control_rate_hz: must lie in [1, 500], got {self.control_rate_hz}")
+        if not 1 <= self.sysid <= 255:
+            raise ValueError("sysid: must lie in [1, 255]")
+        if not 0 <= self.compid <= 255:
+            raise ValueError("compid: must lie in [0, 255]")
+        if not 0 <= self.target_system <= 255:
+            raise ValueError("target_system: must lie in [0, 255]")
+        if not 1.0 <= self.telemetry_rate_hz <= 500.0:
+            raise ValueError("telemetry_rate_hz: must lie in [1, 500]")
+        for name in ("heartbeat_hz", "timesync_hz"):
+            if not 0.1 <= getattr(self, name) <= 50.0:
+                raise ValueError(f"{name}: must lie in [0.1, 50]")
+        if not 0.05 <= self.failsafe_timeout_s <= 30.0:
+            raise ValueError("failsafe_timeout_s: must lie in [0.05, 30]")
+        if self.profile_duration_s <= 0:
+            raise ValueError("profile_duration_s: must be > 0")
+
+
+@dataclass(frozen=True)
+class KnownLink:
+    """The link delays the station is told (the paper's known transmission delay)."""
+
+    uplink_delay_s: float = 0.25
+    downlink_delay_s: float = 0.25
+
+    def validate(self) -> None:
+        for name in ("uplink_delay_s", "downlink_delay_s"):
+            v = getattr(self, name)
+            if not 0.0 <= v <= 5.0:
+                raise ValueError(f"{name}: must lie in [0, 5] s, got {v}")
+
+
+@dataclass(frozen=True)
+class PilotConfig:
+    source: Literal["profile", "manual_control"] = "profile"
+    # MANUAL_CONTROL.x = -1000 (stick back, nose up) maps to +stick_full_scale_rad
+    stick_full_scale_rad: float = 0.35
+
+    def validate(self) -> None:
+        if not 0.0 < self.stick_full_scale_rad <= 1.2:
+            raise ValueError("stick_full_scale_rad: must lie in (0, 1.2]")
+
+
+@dataclass(frozen=True)
+class DisplayConfig:
+    viewer: Literal["none", "spawn", "web"] = "none"
+    memory_limit: str = "1GB"
+    web_port: int = 9090
+    grpc_port: int = 9876
+
+
+@dataclass(frozen=True)
+class GcsFile:
+    station: GcsStation = field(default_factory=GcsStation)
+    link: KnownLink = field(default_factory=KnownLink)
+    predictor: PredictorConfig = field(default_factory=PredictorConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
+    pilot: PilotConfig = field(default_factory=PilotConfig)
+    display: DisplayConfig = field(default_factory=DisplayConfig)
+
+
+def load_gcs_config(path: str | Path, overrides: list[str] = ()) -> GcsFile:
+    return build(GcsFile, apply_overrides(load_toml(path), list(overrides)), path)

@@ -1,0 +1,252 @@
+"""The ground station's MAVLink endpoint, sans-I/O: datagrams in, events out; commands to frames.
+
+One receive path dispatches every message by type (pymavlink's ``recv_match(type=...)``
+would throw the others away). Malformed input is counted and dropped, never raised. The
+station follows exactly one target system: the first autopilot heartbeat it hears (or the
+configured sysid); traffic from other systems is counted and ignored.
+
+Telemetry mapping (docs/protocol.md): flight-path angle gamma = atan2(-vz, |v_horizontal|)
+from LOCAL_POSITION_NED (m/s; GLOBAL_POSITION_INT cm/s as fallback); normal load
+n_y = -zacc / g from HIGHRES_IMU (m/s^2; SCALED_IMU mG as fallback) — the body-axis specific
+force, as on real hardware; airspeed from VFR_HUD or |v|.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+
+from rps_gcs.mavlink.carrier import NYC_NAME, TYPE_MASK_PITCH_RATE_ONLY, n_yc_to_pitch_rate  # noqa: E402
+from rps_gcs.mavlink.timesync import SyncSample, TimesyncEstimator  # noqa: E402
+
+G_MPS2 = 9.80665
+
+# telemetry the station asks for with MAV_CMD_SET_MESSAGE_INTERVAL
+WANTED = (mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mavlink.MAVLINK_MSG_ID_HIGHRES_IMU,
+          mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_VFR_HUD)
+
+
+@dataclass(frozen=True)
+class VehicleHeartbeat:
+    t_s: float
+    sysid: int
+    autopilot: int
+    custom_mode: int
+    base_mode: int
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    t_vehicle_s: float
+    gamma_rad: float
+    speed_mps: float
+
+
+@dataclass(frozen=True)
+class Load:
+    t_vehicle_s: float
+    n_y_g: float
+
+
+@dataclass(frozen=True)
+class StatusText:
+    t_s: float
+    severity: int
+    text: str
+
+
+@dataclass(frozen=True)
+class CommandAck:
+    t_s: float
+    command: int
+    result: int
+
+
+@dataclass(frozen=True)
+class Synced:
+    sample: SyncSample
+
+
+@dataclass
+class Counters:
+    rx_bytes: int = 0
+    rx_frames: int = 0
+    rx_bad: int = 0
+    rx_other_system: int = 0
+    tx_frames: int = 0
+    by_type: dict[str, int] = field(default_factory=dict)
+
+
+class _Capture:
+    def __init__(self):
+        self.frames: list[bytes] = []
+
+    def write(self, buf: bytes) -> None:
+        self.frames.append(bytes(buf))
+
+
+class GcsEndpoint:
+    def __init__(self, sysid: int = 255, compid: int = 190, target_system: int | None = None):
+        self._cap = _Capture()
+        self.tx = mavlink.MAVLink(self._cap, srcSystem=sysid, srcComponent=compid)
+        self.rx = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self.rx.robust_parsing = True
+        self.sysid, self.compid = sysid, compid
+        self.target_system = target_system
+        self.target_component = 1
+        self.sync = TimesyncEstimator()
+        self.counters = Counters()
+        self.airspeed_mps: float | None = None
+        self.pitch_rad: float | None = None
+        self.roll_rad = 0.0
+        self.rx_raw: list[bytes] = []  # every received frame's bytes, for the tlog
+
+    # ---- receive ----------------------------------------------------------------------
+    def receive(self, now_s: float, data: bytes) -> list:
+        self.counters.rx_bytes += len(data)
+        try:
+            msgs = self.rx.parse_buffer(data) or []
+        except Exception:  # pymavlink raises on some malformed input despite robust_parsing
+            self.counters.rx_bad += 1
+            self.rx.buf = bytearray()
+            self.rx.buf_index = 0
+            return []
+        events = []
+        for m in msgs:
+            try:
+                ev = self._dispatch(now_s, m)
+            except Exception:  # a frame with a valid CRC but nonsense content
+                self.counters.rx_bad += 1
+                continue
+            if ev is not None:
+                events.append(ev)
+        return events
+
+    def _dispatch(self, now_s: float, m):
+        kind = m.get_type()
+        if kind == "BAD_DATA":
+            self.counters.rx_bad += 1
+            return None
+        self.counters.rx_frames += 1
+        self.counters.by_type[kind] = self.counters.by_type.get(kind, 0) + 1
+        self.rx_raw.append(bytes(m.get_msgbuf()))
+        src = m.get_srcSystem()
+        if kind == "HEARTBEAT":
+            if m.type == mavlink.MAV_TYPE_GCS or m.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
+                return None
+            if self.target_system is None:
+                self.target_system = src
+                self.target_component = m.get_srcComponent()
+        if src != self.target_system:
+            self.counters.rx_other_system += 1
+            return None
+        handler = getattr(self, "_on_" + kind.lower(), None)
+        return handler(now_s, m) if handler else None
+
+    def _on_heartbeat(self, now_s, m):
+        return VehicleHeartbeat(now_s, m.get_srcSystem(), m.autopilot, m.custom_mode, m.base_mode)
+
+    def _on_local_position_ned(self, now_s, m):
+        vh = math.hypot(m.vx, m.vy)
+        return Kinematics(m.time_boot_ms * 1e-3, math.atan2(-m.vz, vh), math.sqrt(vh * vh + m.vz * m.vz))
+
+    def _on_global_position_int(self, now_s, m):
+        if self.counters.by_type.get("LOCAL_POSITION_NED"):
+            return None  # the float message is preferred when both come
+        vx, vy, vz = m.vx * 0.01, m.vy * 0.01, m.vz * 0.01
+        vh = math.hypot(vx, vy)
+        return Kinematics(m.time_boot_ms * 1e-3, math.atan2(-vz, vh), math.sqrt(vh * vh + vz * vz))
+
+    def _on_highres_imu(self, now_s, m):
+        return Load(m.time_usec * 1e-6, -m.zacc / G_MPS2)
+
+    def _on_scaled_imu(self, now_s, m):
+        if self.counters.by_type.get("HIGHRES_IMU"):
+            return None
+        return Load(m.time_boot_ms * 1e-3, -m.zacc / 1000.0)
+
+    def _on_attitude(self, now_s, m):
+        self.pitch_rad, self.roll_rad = m.pitch, m.roll
+        return None
+
+    def _on_vfr_hud(self, now_s, m):
+        self.airspeed_mps = m.airspeed if m.airspeed > 1.0 else None
+        return None
+
+    def _on_timesync(self, now_s, m):
+        if m.tc1 == 0:  # the vehicle asks (ArduPilot does): answer with our time
+            self.tx.send(self.tx.timesync_encode(int(now_s * 1e9), m.ts1))
+            return None
+        s = self.sync.on_reply(now_s, m.ts1, m.tc1)
+        return Synced(s) if s is not None else None
+
+    def _on_statustext(self, now_s, m):
+        text = m.text if isinstance(m.text, str) else m.text.decode(errors="replace")
+        return StatusText(now_s, m.severity, text.rstrip("\x00"))
+
+    def _on_command_ack(self, now_s, m):
+        return CommandAck(now_s, m.command, m.result)
+
+    # ---- send -------------------------------------------------------------------------
+    def take_frames(self) -> list[bytes]:
+        frames, self._cap.frames = self._cap.frames, []
+        self.counters.tx_frames += len(frames)
+        return frames
+
+    def heartbeat(self) -> None:
+        self.tx.send(self.tx.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
+                                              mavlink.MAV_STATE_ACTIVE))
+
+    def timesync_request(self, now_s: float) -> None:
+        self.tx.send(self.tx.timesync_encode(0, int(now_s * 1e9)))  # common.xml's TIMESYNC has no target ids
+
+    def request_intervals(self, rate_hz: float, msg_ids=WANTED) -> None:
+        if self.target_system is None:
+            return
+        for msg_id in msg_ids:
+            self.tx.send(self.tx.command_long_encode(self.target_system, self.target_component,
+                                                     mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id,
+                                                     1e6 / rate_hz, 0, 0, 0, 0, 0))
+
+    def command_n_yc(self, now_s: float, n_yc_g: float, speed_mps: float, gamma_rad: float) -> float:
+        """SET_ATTITUDE_TARGET with the pitch rate that carries n_yc (and NAMED_VALUE_FLOAT
+        "NYC" for logs). Returns the pitch rate sent."""
+        if self.target_system is None:
+            return float("nan")
+        q = n_yc_to_pitch_rate(n_yc_g, speed_mps, gamma_rad, 0.0)
+        t_ms = int(now_s * 1000) & 0xFFFFFFFF
+        self.tx.send(self.tx.set_attitude_target_encode(t_ms, self.target_system, self.target_component,
+                                                        TYPE_MASK_PITCH_RATE_ONLY, [1.0, 0.0, 0.0, 0.0],
+                                                        0.0, q, 0.0, 0.0))
+        self.tx.send(self.tx.named_value_float_encode(t_ms, NYC_NAME.encode(), n_yc_g))
+        return q
+
+
+class Assembler:
+    """Pairs a Kinematics and a Load measured at the same vehicle instant into one sample.
+
+    Emits (t_vehicle_s, gamma, n_y, speed) when the two timestamps agree within ``tol_s``."""
+
+    def __init__(self, tol_s: float = 0.003):
+        self.tol_s = tol_s
+        self._kin: Kinematics | None = None
+        self._load: Load | None = None
+        self.paired = 0
+
+    def add(self, ev) -> tuple[float, float, float, float] | None:
+        if isinstance(ev, Kinematics):
+            self._kin = ev
+        elif isinstance(ev, Load):
+            self._load = ev
+        else:
+            return None
+        k, ld = self._kin, self._load
+        if k is None or ld is None or abs(k.t_vehicle_s - ld.t_vehicle_s) > self.tol_s:
+            return None
+        self._kin = self._load = None
+        self.paired += 1
+        return k.t_vehicle_s, k.gamma_rad, ld.n_y_g, k.speed_mps

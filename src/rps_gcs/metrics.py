@@ -1,0 +1,51 @@
+"""Run status and tracking metrics, shared by rps-sim (metrics.json) and rps-gcs (summary.json).
+
+Status, in order of precedence:
+- ``nan``: a state became non-finite.
+- ``diverged``: the run was stopped (the simulated vehicle left the envelope), or over the
+  last 5 s the angle error never came below 0.05 rad (it did not converge to the reference).
+- ``limit_cycle``: bounded, but over the last 5 s the command n_yc swings more than 0.5 g
+  peak to peak or the angle error more than 0.02 rad peak to peak.
+- ``settled``: otherwise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+LAST_WINDOW_S = 5.0
+IAE_WINDOW_S = 20.0
+N_YC_P2P_LIMIT_G = 0.5
+ERR_P2P_LIMIT_RAD = 0.02
+NOT_CONVERGED_RAD = 0.05
+
+
+def classify(t: np.ndarray, err: np.ndarray, n_yc: np.ndarray, stopped: str | None) -> str:
+    if stopped == "nan" or not (np.all(np.isfinite(err)) and np.all(np.isfinite(n_yc))):
+        return "nan"
+    if stopped is not None:
+        return "diverged"
+    last = t >= t[-1] - LAST_WINDOW_S
+    if np.min(np.abs(err[last])) > NOT_CONVERGED_RAD:
+        return "diverged"
+    if np.ptp(n_yc[last]) > N_YC_P2P_LIMIT_G or np.ptp(err[last]) > ERR_P2P_LIMIT_RAD:
+        return "limit_cycle"
+    return "settled"
+
+
+def tracking_metrics(t: np.ndarray, theta_ref: np.ndarray, theta: np.ndarray, n_yc: np.ndarray,
+                     stopped: str | None = None) -> dict:
+    """The tracking keys of metrics.json / summary.json on a common time base t [s]."""
+    err = theta_ref - theta
+    finite = lambda v: float(v) if np.isfinite(v) else None  # noqa: E731
+    iae = t <= IAE_WINDOW_S + 1e-9
+    last = t >= t[-1] - LAST_WINDOW_S
+    after10 = t >= 10.0
+    return {
+        "iae_theta_rad_s": finite(np.trapezoid(np.abs(err[iae]), t[iae])),
+        "final_abs_error_rad": finite(abs(err[-1])),
+        "max_abs_error_after_10s_rad": finite(np.max(np.abs(err[after10]))) if after10.any() else None,
+        "n_yc_peak_to_peak_last_5s_g": finite(np.ptp(n_yc[last])),
+        "n_yc_max_abs_g": finite(np.max(np.abs(n_yc))),
+        "status": classify(t, err, n_yc, stopped),
+    }

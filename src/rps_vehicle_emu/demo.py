@@ -1,0 +1,78 @@
+"""make demo: the emulator and the ground station on loopback, the paper's Case II link.
+
+Starts ``rps-emu`` (0.25 s uplink, 0.25 s downlink, the paper's uncertainties) and ``rps-gcs``
+flying the prefiltered 0.35 rad step for about 30 s, prints the station's summary and how to
+open the recording, and stops both processes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="rps-demo")
+    ap.add_argument("--out", default="out/demo")
+    ap.add_argument("--duration", type=float, default=30.0)
+    ap.add_argument("--configs", default=str(ROOT / "configs"))
+    a = ap.parse_args(argv)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    port = free_udp_port()
+    cfg = Path(a.configs)
+    gcs = subprocess.Popen([sys.executable, "-m", "rps_gcs.cli", "--config", str(cfg / "gcs.toml"),
+                            "--connect", f"udpin:127.0.0.1:{port}", "--out", str(out),
+                            "--duration", str(a.duration)])
+    time.sleep(0.5)
+    with (out / "emu.log").open("w") as emu_log:
+        emu = subprocess.Popen([sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--config", str(cfg / "emu.toml"),
+                                "--gcs", f"udpout:127.0.0.1:{port}", "--duration", str(a.duration + 5)],
+                               stdout=emu_log, stderr=subprocess.STDOUT)
+        try:
+            rc = gcs.wait(timeout=a.duration + 30)
+        finally:
+            for p in (gcs, emu):
+                if p.poll() is None:
+                    p.send_signal(signal.SIGINT)
+                    try:
+                        p.wait(timeout=5)
+                    except subprocess.TimeoutExpired:
+                        p.kill()
+    summary_path = out / "summary.json"
+    if rc != 0 or not summary_path.exists():
+        print(f"rps-demo: the ground station failed (exit {rc}); see {out}", file=sys.stderr)
+        return 1
+    s = json.loads(summary_path.read_text())
+    print("\n=== rps demo: paper Case II over MAVLink/UDP on 127.0.0.1 ===")
+    print(f"controller {s['controller']} / predictor {s['predictor']} ({s['predictor_horizon_mode']} horizon), "
+          f"{s['control_rate_hz']:g} Hz")
+    rtt = s.get("measured_rtt_s")
+    print(f"link: configured up {s['uplink_delay_s']} s / down {s['downlink_delay_s']} s; measured "
+          + (f"RTT {rtt:.3f} s, up {s['measured_uplink_s']:.3f} s, down {s['measured_downlink_s']:.3f} s"
+             if rtt else "nothing (no TIMESYNC reply)"))
+    if s.get("status"):
+        print(f"status {s['status']}: IAE {s['iae_theta_rad_s']:.3f} rad·s, final |θ_ref − θ| "
+              f"{s['final_abs_error_rad']:.4f} rad, n_yc p-p over the last 5 s {s['n_yc_peak_to_peak_last_5s_g']:.3f} g, "
+              f"λ̂ {s['lambda_hat_final']}")
+    print(f"files: {summary_path}, {out / 'gcs.tlog'}, {out / 'run.rrd'}, {out / 'emu.log'}")
+    print(f"open the quickened display: .venv/bin/rerun {out / 'run.rrd'}")
+    return 0 if s.get("status") else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
