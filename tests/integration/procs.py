@@ -1,0 +1,79 @@
+"""Starting and stopping the real processes (rps-emu, rps-gcs) on 127.0.0.1 for the tests."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIGS = ROOT / "configs"
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_gcs(out: Path, port: int, duration_s: float, *sets: str) -> subprocess.Popen:
+    args = [sys.executable, "-m", "rps_gcs.cli", "--config", str(CONFIGS / "gcs.toml"), "--connect",
+            f"udpin:127.0.0.1:{port}", "--out", str(out), "--duration", str(duration_s)]
+    for s in sets:
+        args += ["--set", s]
+    out.mkdir(parents=True, exist_ok=True)
+    return subprocess.Popen(args, stdout=(out / "gcs.out").open("w"), stderr=subprocess.STDOUT)
+
+
+def start_emu(log: Path, port: int, duration_s: float, uplink: str = "delay 250ms",
+              downlink: str = "delay 250ms", seed: int = 1) -> subprocess.Popen:
+    args = [sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--config", str(CONFIGS / "emu.toml"),
+            "--gcs", f"udpout:127.0.0.1:{port}", "--duration", str(duration_s), "--uplink", uplink,
+            "--downlink", downlink, "--seed", str(seed)]
+    return subprocess.Popen(args, stdout=log.open("w"), stderr=subprocess.STDOUT)
+
+
+def stop(*procs: subprocess.Popen, timeout_s: float = 10.0) -> None:
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(timeout=5)
+
+
+def fly(out: Path, duration_s: float, uplink: str = "delay 250ms", downlink: str = "delay 250ms",
+        sets: tuple[str, ...] = ()) -> subprocess.Popen:
+    """Start a station and an emulator; returns the station process (the emulator is stopped
+    by the caller via the returned object's ``emu`` attribute)."""
+    port = free_udp_port()
+    gcs = start_gcs(out, port, duration_s, *sets)
+    time.sleep(0.3)
+    gcs.emu = start_emu(out / "emu.log", port, duration_s + 5, uplink, downlink)
+    return gcs
+
+
+def finish(gcs: subprocess.Popen, timeout_s: float) -> dict:
+    try:
+        gcs.wait(timeout=timeout_s)
+    finally:
+        stop(gcs, gcs.emu)
+    return json.loads((Path(gcs.args[gcs.args.index("--out") + 1]) / "summary.json").read_text())
+
+
+def _case2_flights(tmp_path_factory):
+    """Two flights at once (clean Case II link; and 5 % loss + 20 ms jitter both ways)."""
+    base = tmp_path_factory.mktemp("flights")
+    clean = fly(base / "clean", 24.0)
+    lossy = fly(base / "lossy", 24.0, "delay 250ms 20ms loss 5%", "delay 250ms 20ms loss 5%")
+    return {"clean": (base / "clean", finish(clean, 60)), "lossy": (base / "lossy", finish(lossy, 60))}
