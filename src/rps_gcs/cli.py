@@ -6,6 +6,10 @@
 
 from __future__ import annotations
 
+from rps_gcs.realtime import single_threaded_blas
+
+single_threaded_blas()  # before numpy is imported (docs/performance.md)
+
 import argparse
 import asyncio
 import json
@@ -22,6 +26,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", required=True, help="output directory: run.rrd, gcs.tlog, summary.json")
     ap.add_argument("--viewer", choices=["spawn", "web", "none"], default=None)
     ap.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    ap.add_argument("--pilot", default=None, metavar="udpin:HOST:PORT",
+                    help="where a joystick GCS sends MANUAL_CONTROL (with pilot.source = manual_control)")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE")
     a = ap.parse_args(argv)
     from rps_gcs.config.gcs import load_gcs_config
@@ -30,12 +36,15 @@ def main(argv: list[str] | None = None) -> int:
     try:
         cfg = load_gcs_config(a.config, a.sets)
         endpoint = parse_connection(a.connect)
+        pilot = parse_connection(a.pilot) if a.pilot else None
+        if pilot is not None and pilot.kind != "udpin":
+            raise ValueError(f"--pilot {a.pilot!r}: only udpin:HOST:PORT is supported")
     except (ConfigError, ValueError) as exc:
         print(f"rps-gcs: {exc}", file=sys.stderr)
         return 2
     from rps_gcs.process import GcsProcess
 
-    proc = GcsProcess(cfg, endpoint, Path(a.out), viewer=a.viewer)
+    proc = GcsProcess(cfg, endpoint, Path(a.out), viewer=a.viewer, pilot_endpoint=pilot)
     summary = asyncio.run(proc.run(a.duration))
     keys = ("status", "iae_theta_rad_s", "final_abs_error_rad", "n_yc_peak_to_peak_last_5s_g", "lambda_hat_final",
             "measured_rtt_s", "measured_uplink_s", "measured_downlink_s")

@@ -24,10 +24,19 @@ from rps_gcs.display.rerun_display import DEG, Display
 from rps_gcs.mavlink.endpoint import (Assembler, CommandAck, GcsEndpoint, Kinematics, Load, StatusText, Synced,
                                       VehicleHeartbeat)
 from rps_gcs.metrics import tracking_metrics
+from rps_gcs.pilot.manual import ManualControlInput
 from rps_gcs.pilot.reference import raw_command
 from rps_gcs.station import LinkEstimate, Station, Telemetry
 
-RESTART_JUMP_S = 1.0  # the vehicle clock going back by more than this: the vehicle rebooted
+RESTART_JUMP_S = 1.0
+
+
+def _pcts(values) -> dict | None:
+    if not values:
+        return None
+    a = np.asarray(values)
+    return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)), "max": float(a.max()),
+            "n": int(a.size)}  # the vehicle clock going back by more than this: the vehicle rebooted
 
 
 class _Udp(asyncio.DatagramProtocol):
@@ -43,7 +52,7 @@ class _Udp(asyncio.DatagramProtocol):
 
 class GcsProcess:
     def __init__(self, cfg: GcsFile, endpoint: Endpoint, out_dir: Path, viewer: str | None = None,
-                 clock=time.monotonic):
+                 clock=time.monotonic, pilot_endpoint: Endpoint | None = None):
         self.cfg = cfg
         self.conn = endpoint
         self.out = Path(out_dir)
@@ -71,11 +80,15 @@ class GcsProcess:
         self.ticks: deque = deque(maxlen=int(3600 * st.control_rate_hz))
         self.samples: deque = deque(maxlen=int(3600 * st.telemetry_rate_hz))
         self.arrivals: deque = deque(maxlen=1000)
-        self.manual_rad: float | None = None
+        self.pilot_endpoint = pilot_endpoint
+        self.manual = ManualControlInput(cfg.pilot.stick_full_scale_rad)
         self.stop = asyncio.Event()
         self.errors = 0
         self.tick_lateness_s: list[float] = []
-        self.latency_s: deque = deque(maxlen=100_000)
+        self.latency_s: deque = deque(maxlen=100_000)  # tick start -> command handed to the socket
+        self.tick_jitter_s: deque = deque(maxlen=100_000)  # control tick start - its deadline
+        self.sample_to_command_s: deque = deque(maxlen=100_000)  # telemetry datagram in -> command out
+        self._used_arrival: float | None = None
         self.estimate = LinkEstimate(False, cfg.link.uplink_delay_s, cfg.link.downlink_delay_s, float("nan"))
 
     # ---- helpers ----------------------------------------------------------------------
@@ -194,7 +207,7 @@ class GcsProcess:
                        "ERROR")
         tau = now - self.engaged_at
         if self.cfg.pilot.source == "manual_control":
-            raw = self.manual_rad or 0.0
+            raw = self.manual.theta_c_rad or 0.0  # no stick yet: hold level
         else:
             raw = raw_command(self.cfg.reference.profile, min(tau, st.profile_duration_s))
         tick = self.station.tick(now, raw, self.estimate, hold=self.failsafe)
@@ -202,7 +215,12 @@ class GcsProcess:
         n_yc = 1.0 + tick.u_g
         self.ep.command_n_yc(now, n_yc, speed, tick.theta_pred_rad)
         self._send()
-        self.latency_s.append(self.clock() - t_in)
+        t_out = self.clock()
+        self.latency_s.append(t_out - t_in)
+        latest = self.station.latest
+        if latest is not None and latest.t_arrival_s != self._used_arrival:  # first use of this sample
+            self._used_arrival = latest.t_arrival_s
+            self.sample_to_command_s.append(t_out - self.t0 - latest.t_arrival_s)
         self.ticks.append((tau, now, tick.theta_ref_rad, n_yc, tick.lambda_hat, tick.s))
         self.display.log_scalars(now, {
             "fpa/ref": tick.theta_ref_rad * DEG, "fpa/predicted": tick.theta_pred_rad * DEG,
@@ -218,9 +236,11 @@ class GcsProcess:
         return max(0.0, 1.0 - n / self.cfg.station.telemetry_rate_hz)
 
     # ---- loops ------------------------------------------------------------------------
-    async def _every(self, period_s: float, fn) -> None:
+    async def _every(self, period_s: float, fn, lateness: deque | None = None) -> None:
         nxt = self.clock()
         while not self.stop.is_set():
+            if lateness is not None:
+                lateness.append(self.clock() - nxt)
             try:
                 fn()
             except Exception as exc:  # a bug must be visible, and must not stop the station
@@ -266,9 +286,15 @@ class GcsProcess:
         else:
             raise ValueError(f"rps-gcs does not speak {self.conn.kind} yet")
         self.transport = transport
+        pilot_transport = None
+        if self.pilot_endpoint is not None:
+            pe = self.pilot_endpoint
+            pilot_transport, _ = await loop.create_datagram_endpoint(
+                lambda: _Udp(lambda data, addr: self.manual.receive(self.now(), data)), local_addr=(pe.host, pe.port))
+            self.event(f"pilot stick: MANUAL_CONTROL on udpin:{pe.host}:{pe.port}")
         self.event(f"listening on {self.conn.kind}:{self.conn.host}:{self.conn.port}; writing {self.out}")
         st = self.cfg.station
-        tasks = [asyncio.create_task(self._every(1.0 / st.control_rate_hz, self.control_tick)),
+        tasks = [asyncio.create_task(self._every(1.0 / st.control_rate_hz, self.control_tick, self.tick_jitter_s)),
                  asyncio.create_task(self._every(1.0 / st.heartbeat_hz, self._housekeeping)),
                  asyncio.create_task(self._every(1.0 / st.timesync_hz, self._timesync)),
                  asyncio.create_task(self._every(1.0, self.display.flush))]
@@ -284,6 +310,8 @@ class GcsProcess:
             self.stop.set()
             await asyncio.gather(*tasks, return_exceptions=True)
             transport.close()
+            if pilot_transport is not None:
+                pilot_transport.close()
             summary = self.summary()
             (self.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
             self.tlog.close()
@@ -311,8 +339,10 @@ class GcsProcess:
             "counters": asdict(self.ep.counters),
             "control_tick_overruns": len(self.tick_lateness_s),
             "internal_errors": self.errors,
-            "tick_compute_s_p50": float(np.percentile(self.latency_s, 50)) if self.latency_s else None,
-            "tick_compute_s_p99": float(np.percentile(self.latency_s, 99)) if self.latency_s else None,
+            "manual_control_received": self.manual.received,
+            "timing": {name: _pcts(values) for name, values in (
+                ("tick_compute_s", self.latency_s), ("tick_jitter_s", self.tick_jitter_s),
+                ("sample_to_command_s", self.sample_to_command_s))},
         }
         out.update(self._tracking())
         return out

@@ -8,6 +8,10 @@ Exit codes: 0 after SIGINT/SIGTERM or --duration, 2 on a configuration or usage 
 
 from __future__ import annotations
 
+from rps_gcs.realtime import single_threaded_blas
+
+single_threaded_blas()  # before numpy is imported (docs/performance.md)
+
 import argparse
 import asyncio
 import sys

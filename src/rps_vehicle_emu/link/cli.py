@@ -9,6 +9,10 @@ Exit codes: 0 clean stop (SIGINT/SIGTERM/--duration), 1 runtime failure (e.g. po
 
 from __future__ import annotations
 
+from rps_gcs.realtime import single_threaded_blas
+
+single_threaded_blas()  # before numpy is imported (docs/performance.md)
+
 import argparse
 import sys
 
