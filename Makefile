@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.rps-installed
 OUT    ?= out/demo
 
-.PHONY: install test demo sim-demo bench clean
+.PHONY: install test demo sim-demo bench screenshot clean
 
 $(STAMP): pyproject.toml requirements-peers.txt
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -28,6 +28,12 @@ sim-demo: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python bench/sim_speed.py
 	$(BIN)/python bench/cas_fit.py
+
+# Renders the demo's recording in the Rerun viewer, headless (needs Debian's mesa-vulkan-drivers).
+screenshot: $(STAMP)
+	@test -f $(OUT)/run.rrd || $(MAKE) demo
+	@test -f /usr/share/vulkan/icd.d/lvp_icd.x86_64.json || (apt-get install -y -qq mesa-vulkan-drivers)
+	$(BIN)/python bench/screenshot.py $(OUT)/run.rrd docs/img/quickened_display.png
 
 clean:
 	rm -rf out .pytest_cache

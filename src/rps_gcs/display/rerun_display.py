@@ -67,7 +67,7 @@ def blueprint(window_s: float = 20.0) -> rrb.Blueprint:
             ),
             row_shares=[3, 2, 1.5, 1.5],
         ),
-        rrb.TimePanel(timeline=TIMELINE),
+        rrb.TimePanel(timeline=TIMELINE, state="collapsed"),
         collapse_panels=True,
     )
 
