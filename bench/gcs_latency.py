@@ -66,11 +66,11 @@ def main() -> None:
             print(json.dumps(row), flush=True)
         for tel in (50, 100, 200, 400):
             s = flight(Path(tmp) / f"t{tel}", 10.0, [f"station.telemetry_rate_hz={tel}"])
-            window = 10.0 - (s["engaged_at_s"] or 0.0)
             by = s["counters"]["by_type"]
             got = by.get("HIGHRES_IMU", 0)
+            # the first ~0.6 s run at the emulator's default 1 Hz until the interval request lands
             row = {"requested_hz": tel, "received_imu_per_s": round(got / 10.0, 1),
-                   "paired_samples_per_s": round(s["telemetry_samples"] / window, 1), "rx_bad": s["counters"]["rx_bad"],
+                   "samples_used": s["telemetry_samples"], "imu_frames": got, "rx_bad": s["counters"]["rx_bad"],
                    "gcs_cpu_pct": s["gcs_cpu_pct"]}
             ingest.append(row)
             print(json.dumps(row), flush=True)
@@ -81,11 +81,11 @@ def main() -> None:
               f"{r['tick_compute_s_max_ms']} | {r['sample_to_command_s_p50_ms']} / {r['sample_to_command_s_p99_ms']} / "
               f"{r['sample_to_command_s_max_ms']} | {r['tick_jitter_s_p50_ms']} / {r['tick_jitter_s_p99_ms']} / "
               f"{r['tick_jitter_s_max_ms']} | {r['gcs_cpu_pct']:.0f} / {r['emu_cpu_pct']:.0f} |")
-    print("\n| requested telemetry rate | HIGHRES_IMU received [/s] | paired samples used [/s] | gcs CPU [%] |\n"
-          "|---|---|---|---|")
+    print("\n| requested telemetry rate | HIGHRES_IMU received [/s, 10 s run] | samples used / IMU frames | rx_bad "
+          "| gcs CPU [%] |\n|---|---|---|---|---|")
     for r in ingest:
-        print(f"| {r['requested_hz']} Hz | {r['received_imu_per_s']} | {r['paired_samples_per_s']} | "
-              f"{r['gcs_cpu_pct']:.0f} |")
+        print(f"| {r['requested_hz']} Hz | {r['received_imu_per_s']} | {r['samples_used']} / {r['imu_frames']} | "
+              f"{r['rx_bad']} | {r['gcs_cpu_pct']:.0f} |")
 
 
 if __name__ == "__main__":
