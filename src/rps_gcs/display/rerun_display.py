@@ -18,6 +18,8 @@ pilot sees.
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -44,6 +46,20 @@ STYLES: dict[str, dict] = {
     "link/telemetry_age_s": dict(kind="line", color=(200, 200, 200), width=1.0, name="telemetry age [s]"),
     "link/loss": dict(kind="line", color=(255, 60, 60), width=1.0, name="loss fraction"),
 }
+
+
+def _rerun_binary() -> str:
+    """The viewer binary itself (the ``rerun`` console script is a wrapper that would survive
+    a terminate as an orphaned child)."""
+    try:
+        import rerun_cli
+
+        exe = Path(rerun_cli.__file__).parent / "rerun"
+        if exe.exists():
+            return str(exe)
+    except ImportError:
+        pass
+    return str(Path(sys.executable).parent / "rerun")
 
 
 def blueprint(window_s: float = 20.0) -> rrb.Blueprint:
@@ -85,14 +101,21 @@ class Display:
                                       batcher_config=rr.ChunkBatcherConfig(flush_tick=0.05))
         bp = blueprint()
         sinks: list = [rr.FileSink(str(self.rrd_path))]
-        if viewer == "spawn":
-            self.rec.spawn(memory_limit=memory_limit, connect=False)
-            sinks.append(rr.GrpcSink())
+        self._server = None
+        if viewer == "spawn":  # the native viewer, with a memory limit so a long flight cannot eat the host
+            self.rec.spawn(port=grpc_port, memory_limit=memory_limit, connect=False)
+            sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{grpc_port}/proxy"))
         elif viewer == "web":
-            url = self.rec.serve_grpc(grpc_port=grpc_port, server_memory_limit=memory_limit)
-            rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=url)
-        if viewer != "web":
-            self.rec.set_sinks(*sinks)
+            # The SDK's serve_grpc/serve_web_viewer bind 0.0.0.0; the CLI takes --bind, so the
+            # web viewer and its gRPC server are a child process on 127.0.0.1 only.
+            self._server = subprocess.Popen(
+                [_rerun_binary(), "--serve-web", "--bind", "127.0.0.1",
+                 "--port", str(grpc_port), "--web-viewer-port", str(web_port),
+                 "--server-memory-limit", memory_limit], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{grpc_port}/proxy"))
+            self.web_url = (f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}"
+                            "%2Fproxy")
+        self.rec.set_sinks(*sinks)
         self.rec.send_blueprint(bp)
         self._log_styles()
         self.closed = False
@@ -135,6 +158,12 @@ class Display:
             self.rec.flush(timeout_sec=10.0)
             self.rec.disconnect()
             self.closed = True
+            if self._server is not None:
+                self._server.terminate()
+                try:
+                    self._server.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    self._server.kill()
 
     def __enter__(self) -> "Display":
         return self

@@ -1,0 +1,59 @@
+"""The display module: a pure blueprint, a recording that reads back, a web viewer on loopback only."""
+
+import socket
+import time
+import urllib.request
+
+import numpy as np
+import pytest
+import rerun.blueprint as rrb
+
+from rps_gcs.display.rerun_display import Display, blueprint, read_series
+
+
+def free_tcp_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_blueprint_is_a_pure_value():
+    a, b = blueprint(20.0), blueprint(20.0)
+    assert isinstance(a, rrb.Blueprint)
+    assert type(a) is type(b)
+
+
+def test_live_and_bulk_logging_read_back(tmp_path):
+    path = tmp_path / "d.rrd"
+    with Display(path) as d:
+        for k in range(100):
+            d.log_scalars(k * 0.02, {"fpa/ref": float(k), "ctrl/s": float("nan")})
+        d.log_columns("ny/truth", np.arange(10) * 0.1, np.arange(10) * 2.0)
+        d.log_event(1.0, "failsafe: test", "ERROR")
+    t, v = read_series(path, "/fpa/ref")
+    np.testing.assert_allclose(v, np.arange(100.0))
+    np.testing.assert_allclose(t, np.arange(100) * 0.02, atol=1e-9)
+    assert read_series(path, "/ctrl/s")[1].size == 0  # NaN is not logged
+    assert read_series(path, "/ny/truth")[1][-1] == 18.0
+
+
+def test_web_viewer_serves_on_loopback_only(tmp_path):
+    web, grpc = free_tcp_port(), free_tcp_port()
+    d = Display(tmp_path / "w.rrd", viewer="web", web_port=web, grpc_port=grpc)
+    try:
+        status = None
+        for _ in range(50):  # bounded: up to ~10 s for the server to come up
+            try:
+                status = urllib.request.urlopen(f"http://127.0.0.1:{web}/", timeout=1).status
+                break
+            except OSError:
+                time.sleep(0.2)
+        assert status == 200
+        assert d.web_url.startswith(f"http://127.0.0.1:{web}/")
+        with open("/proc/net/tcp") as f:  # listening sockets: local address must be 127.0.0.1
+            rows = [line.split() for line in f.readlines()[1:]]
+        mine = [r for r in rows if r[3] == "0A" and int(r[1].split(":")[1], 16) in (web, grpc)]
+        assert mine and all(r[1].split(":")[0] == "0100007F" for r in mine)
+    finally:
+        d.close()
+    assert d._server.poll() is not None  # the server went with the display
