@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Literal
 
 from rps_gcs.config.loader import apply_overrides, build, load_toml
-from rps_gcs.config.schema import ControllerConfig, PredictorConfig, ReferenceConfig
+from rps_gcs.config.schema import ControllerConfig, LinkDelays, PredictorConfig, ReferenceConfig
 
 
 @dataclass(frozen=True)
@@ -43,20 +43,6 @@ class GcsStation:
 
 
 @dataclass(frozen=True)
-class KnownLink:
-    """The link delays the station is told (the paper's known transmission delay)."""
-
-    uplink_delay_s: float = 0.25
-    downlink_delay_s: float = 0.25
-
-    def validate(self) -> None:
-        for name in ("uplink_delay_s", "downlink_delay_s"):
-            v = getattr(self, name)
-            if not 0.0 <= v <= 5.0:
-                raise ValueError(f"{name}: must lie in [0, 5] s, got {v}")
-
-
-@dataclass(frozen=True)
 class PilotConfig:
     source: Literal["profile", "manual_control"] = "profile"
     # MANUAL_CONTROL.x = -1000 (stick back, nose up) maps to +stick_full_scale_rad
@@ -78,7 +64,7 @@ class DisplayConfig:
 @dataclass(frozen=True)
 class GcsFile:
     station: GcsStation = field(default_factory=GcsStation)
-    link: KnownLink = field(default_factory=KnownLink)
+    link: LinkDelays = field(default_factory=LinkDelays)  # the known delays (the paper's)
     predictor: PredictorConfig = field(default_factory=PredictorConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     reference: ReferenceConfig = field(default_factory=ReferenceConfig)

@@ -11,6 +11,20 @@ from rps_gcs.pilot.reference import PrefilterParams, ProfileParams
 
 
 @dataclass(frozen=True)
+class LinkDelays:
+    """Uplink and downlink delays [s], kept apart everywhere (docs/paper.md, point 6)."""
+
+    uplink_delay_s: float = 0.0
+    downlink_delay_s: float = 0.0
+
+    def validate(self) -> None:
+        for name in ("uplink_delay_s", "downlink_delay_s"):
+            v = getattr(self, name)
+            if not 0.0 <= v <= 5.0:
+                raise ValueError(f"{name}: must lie in [0, 5] s, got {v}")
+
+
+@dataclass(frozen=True)
 class PredictorConfig:
     kind: Literal["paper", "history", "none"] = "history"
     # "known": the configured link delays (the paper); "measured": telemetry age from the

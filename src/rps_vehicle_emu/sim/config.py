@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Literal
 
 from rps_gcs.config import ConfigError, apply_overrides, build, load_toml
-from rps_gcs.config.schema import ControllerConfig, PredictorConfig, ReferenceConfig, StationConfig
+from rps_gcs.config.schema import ControllerConfig, LinkDelays, PredictorConfig, ReferenceConfig, StationConfig
 from rps_vehicle_emu.config import AirframeFile, load_airframe, resolve_relative
 from rps_vehicle_emu.vehicle.params import Uncertainty
 
@@ -44,25 +44,13 @@ class VehicleSection:
 
 
 @dataclass(frozen=True)
-class LinkSection:
-    uplink_delay_s: float = 0.0
-    downlink_delay_s: float = 0.0
-
-    def validate(self) -> None:
-        for name in ("uplink_delay_s", "downlink_delay_s"):
-            v = getattr(self, name)
-            if not 0.0 <= v <= 5.0:
-                raise ValueError(f"{name}: must lie in [0, 5] s, got {v}")
-
-
-@dataclass(frozen=True)
 class SimConfigFile:
     name: str = ""
     description: str = ""
     sim: SimSection = field(default_factory=SimSection)
     vehicle: VehicleSection = field(default_factory=VehicleSection)
     uncertainty: Uncertainty = field(default_factory=Uncertainty)
-    link: LinkSection = field(default_factory=LinkSection)
+    link: LinkDelays = field(default_factory=LinkDelays)  # the true link in the simulation
     station: StationConfig = field(default_factory=StationConfig)
     predictor: PredictorConfig = field(default_factory=PredictorConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)

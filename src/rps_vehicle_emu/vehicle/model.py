@@ -121,6 +121,8 @@ def make_dynamics(p: VehicleParams, unc: ResolvedUncertainty, ref: SpeedReferenc
         rho = rho0 * exp(-(h - h0) / hs)
         qbar_s = 0.5 * rho * v * v * S
         mach = v / sqrt(gr * max(t0k - lapse * min(h, 11000.0), 150.0))
+        # coefficients() inlined: this is the hot path (tests/vehicle: trim computed with
+        # coefficients() stays an equilibrium of this f to 1e-4 over 20 s, so the two agree)
         cl = (a.cl_0 + a.cl_alpha * alpha + a.cl_de * de + a.cl_ma * mach + a.cl_alpha2 * alpha * alpha
               + a.cl_alpha_de * alpha * de + a.cl_ma_alpha * mach * alpha + a.cl_ma_de * mach * de)
         cd = (a.cd_0 + a.cd_alpha * alpha + a.cd_de * de + a.cd_ma * mach + a.cd_ma_alpha * mach * alpha
