@@ -113,6 +113,7 @@ def make_dynamics(p: VehicleParams, unc: ResolvedUncertainty, ref: SpeedReferenc
     kp, ki, tau_e, fmax = sh.kp_per_s, sh.ki_per_s2, sh.engine_lag_s, sh.thrust_max_n
     v_ref, f_trim, sin_g_trim = ref.v_ref_mps, ref.thrust_trim_n, math.sin(ref.gamma_trim_rad)
     sin, cos, exp, sqrt = math.sin, math.cos, math.exp, math.sqrt
+    mg = m * g
 
     def f(t: float, x: list[float], n_yc: float) -> list[float]:
         v, alpha, gamma, q, h, z, thrust, ev = x
@@ -120,7 +121,8 @@ def make_dynamics(p: VehicleParams, unc: ResolvedUncertainty, ref: SpeedReferenc
         de = lim if de > lim else -lim if de < -lim else de
         rho = rho0 * exp(-(h - h0) / hs)
         qbar_s = 0.5 * rho * v * v * S
-        mach = v / sqrt(gr * max(t0k - lapse * min(h, 11000.0), 150.0))
+        temp_k = t0k - lapse * (h if h < 11000.0 else 11000.0)
+        mach = v / sqrt(gr * (temp_k if temp_k > 150.0 else 150.0))
         # coefficients() inlined: this is the hot path (tests/vehicle: trim computed with
         # coefficients() stays an equilibrium of this f to 1e-4 over 20 s, so the two agree)
         cl = (a.cl_0 + a.cl_alpha * alpha + a.cl_de * de + a.cl_ma * mach + a.cl_alpha2 * alpha * alpha
@@ -133,10 +135,11 @@ def make_dynamics(p: VehicleParams, unc: ResolvedUncertainty, ref: SpeedReferenc
         drag = qbar_s * cd
         sg, cg = sin(gamma), cos(gamma)
         l_mv = lift / (m * v)
-        n_y = lift / (m * g)
+        n_y = lift / mg
         v_dot = (thrust - drag) / m - g * sg
-        alpha_dot = -l_mv + q + g * cg / v
-        gamma_dot = l_mv - g * cg / v
+        g_cg_v = g * cg / v
+        alpha_dot = -l_mv + q + g_cg_v
+        gamma_dot = l_mv - g_cg_v
         q_dot = qbar_s * cbar * cm / iyy
         if use_d:
             v_dot += dva * sin(dvw * t)
