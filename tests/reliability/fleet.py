@@ -1,0 +1,193 @@
+"""Process plumbing for the reliability tests and bench/reliability_*.py (127.0.0.1 only).
+
+Station and emulator launchers that take any connection string (tests/integration/procs.py
+fixes the station to udpin), the emulator's final stats line, the UDP port a process bound
+(psutil), a rate-limited bad-datagram sender, and ``SwitchingRelay``: a test-only UDP relay
+whose one-way delay follows a schedule and which can black out both directions.
+"""
+
+from __future__ import annotations
+
+import heapq
+import json
+import selectors
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import psutil
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIGS = ROOT / "configs"
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_station(out: Path, connect: str, duration_s: float, *sets: str) -> subprocess.Popen:
+    args = [sys.executable, "-m", "rps_gcs.cli", "--config", str(CONFIGS / "gcs.toml"), "--connect", connect,
+            "--out", str(out), "--duration", str(duration_s)]
+    for s in sets:
+        args += ["--set", s]
+    out.mkdir(parents=True, exist_ok=True)
+    return subprocess.Popen(args, stdout=(out / "gcs.out").open("w"), stderr=subprocess.STDOUT)
+
+
+def start_vehicle(log: Path, gcs: str, duration_s: float, uplink: str = "delay 250ms",
+                  downlink: str = "delay 250ms", seed: int = 1, *sets: str) -> subprocess.Popen:
+    args = [sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--config", str(CONFIGS / "emu.toml"), "--gcs", gcs,
+            "--duration", str(duration_s), "--uplink", uplink, "--downlink", downlink, "--seed", str(seed)]
+    for s in sets:
+        args += ["--set", s]
+    log.parent.mkdir(parents=True, exist_ok=True)
+    return subprocess.Popen(args, stdout=log.open("w"), stderr=subprocess.STDOUT)
+
+
+def stop(*procs: subprocess.Popen, timeout_s: float = 10.0) -> None:
+    for p in procs:
+        if p is not None and p.poll() is None:
+            p.send_signal(2)  # SIGINT: a clean exit writes the summary / final stats
+    for p in procs:
+        if p is None:
+            continue
+        try:
+            p.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(timeout=5)
+
+
+def udp_port_of(proc: subprocess.Popen, timeout_s: float = 10.0) -> int:
+    """The 127.0.0.1 UDP port a child bound (the emulator's udpout socket is ephemeral)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        for c in psutil.Process(proc.pid).net_connections(kind="udp"):
+            if c.laddr and c.laddr.ip == "127.0.0.1":
+                return c.laddr.port
+        time.sleep(0.05)
+    raise TimeoutError(f"pid {proc.pid} bound no UDP socket in {timeout_s} s")
+
+
+def emu_stats(log: Path, event: str = "exit") -> dict | None:
+    """The emulator's last JSON stats line of kind ``event`` (it prints one at exit)."""
+    last = None
+    for line in log.read_text().splitlines():
+        if line.startswith("{"):
+            try:
+                d = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if d.get("event") == event:
+                last = d
+    return last
+
+
+def summary(out: Path) -> dict:
+    return json.loads((out / "summary.json").read_text())
+
+
+class Sender(threading.Thread):
+    """Send ``datagrams`` to ``addr`` at about ``rate_hz``, from one socket, until done or
+    ``deadline_s`` (monotonic). ``sent`` counts what left."""
+
+    def __init__(self, addr: tuple[str, int], datagrams: list[bytes], rate_hz: float, deadline_s: float):
+        super().__init__(daemon=True)
+        self.addr, self.datagrams, self.rate_hz, self.deadline_s = addr, datagrams, rate_hz, deadline_s
+        self.sent = 0
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+
+    def run(self) -> None:
+        t0 = time.monotonic()
+        batch = max(1, int(self.rate_hz / 200))
+        for i in range(0, len(self.datagrams), batch):
+            now = time.monotonic()
+            if now > self.deadline_s:
+                break
+            lag = t0 + i / self.rate_hz - now
+            if lag > 0:
+                time.sleep(lag)
+            for d in self.datagrams[i:i + batch]:
+                try:
+                    self.sock.sendto(d, self.addr)
+                    self.sent += 1
+                except OSError:  # e.g. ENOBUFS or a refused port while a process restarts
+                    pass
+        self.sock.close()
+
+
+class SwitchingRelay(threading.Thread):
+    """A UDP relay between a vehicle (udpout to ``vehicle_port``) and a station (udpin on
+    ``station_port``) whose one-way delay is ``delay_at(t)`` seconds, ``t`` = time since
+    start, the same both ways. Each direction is a FIFO (a packet never overtakes one sent
+    before it, like a link buffer draining). ``blackout(t0, t1)`` drops everything in
+    [t0, t1). Test-only: rps-netem's model is fixed for a run."""
+
+    def __init__(self, station_port: int, delay_at, blackouts: tuple[tuple[float, float], ...] = ()):
+        super().__init__(daemon=True)
+        self.delay_at = delay_at
+        self.blackouts = blackouts
+        self.vehicle_side = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.vehicle_side.bind(("127.0.0.1", 0))
+        self.station_side = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.station_side.bind(("127.0.0.1", 0))
+        self.vehicle_port = self.vehicle_side.getsockname()[1]
+        self.station_addr = ("127.0.0.1", station_port)
+        self.vehicle_addr: tuple[str, int] | None = None
+        self._heap: list = []
+        self._seq = 0
+        self._last_due = {"up": 0.0, "down": 0.0}
+        self._halt = threading.Event()
+        self.t0 = time.monotonic()
+        self.counts = {"up": 0, "down": 0, "dropped": 0}
+
+    def _queue(self, direction: str, data: bytes) -> None:
+        t = time.monotonic() - self.t0
+        if any(a <= t < b for a, b in self.blackouts):
+            self.counts["dropped"] += 1
+            return
+        due = max(t + self.delay_at(t), self._last_due[direction])
+        self._last_due[direction] = due
+        self._seq += 1
+        heapq.heappush(self._heap, (due, self._seq, direction, data))
+        self.counts[direction] += 1
+
+    def run(self) -> None:
+        sel = selectors.SelectSelector()
+        sel.register(self.vehicle_side, selectors.EVENT_READ, "down")
+        sel.register(self.station_side, selectors.EVENT_READ, "up")
+        while not self._halt.is_set():
+            t = time.monotonic() - self.t0
+            timeout = 0.05 if not self._heap else max(0.0, min(0.05, self._heap[0][0] - t))
+            for key, _ in sel.select(timeout):
+                sock = key.fileobj
+                try:
+                    data, addr = sock.recvfrom(65536)
+                except OSError:
+                    continue
+                if key.data == "down":
+                    self.vehicle_addr = addr
+                self._queue(key.data, data)
+            t = time.monotonic() - self.t0
+            while self._heap and self._heap[0][0] <= t:
+                _, _, direction, data = heapq.heappop(self._heap)
+                try:
+                    if direction == "down":
+                        self.station_side.sendto(data, self.station_addr)
+                    elif self.vehicle_addr is not None:
+                        self.vehicle_side.sendto(data, self.vehicle_addr)
+                except OSError:
+                    pass
+        sel.close()
+        self.vehicle_side.close()
+        self.station_side.close()
+
+    def stop(self) -> None:
+        self._halt.set()
+        self.join(timeout=5)

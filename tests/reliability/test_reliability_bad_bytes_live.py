@@ -1,0 +1,169 @@
+"""≥ 100 000 bad datagrams into both running processes: no crash, counted, flight unchanged.
+
+A UDP endpoint in ``udpin`` mode replies to the last sender of *any* datagram (docs/protocol.md),
+so a stranger's bytes there hijack the reply address (see the xfail test below). Each process
+is therefore fuzzed where it sends to a fixed address: the emulator in ``udpout`` mode (its
+ephemeral port, found with psutil) and the station in ``udpout`` mode (the emulator in udpin).
+"""
+
+from __future__ import annotations
+
+import socket
+import time
+
+import pytest
+
+from badbytes import bad_datagrams
+from fleet import Sender, emu_stats, free_udp_port, start_station, start_vehicle, stop, summary, udp_port_of
+
+pytestmark = pytest.mark.slow
+
+FLIGHT_S = 16.0
+# the fuzz goes through the emulator's uplink model: room for it (tc's default limit is 1000)
+LINK = "delay 250ms limit 20000"
+N_EACH = 50_000  # into each process: 100 000 in all
+
+
+def _flight_std(out, duration):
+    port = free_udp_port()
+    gcs = start_station(out, f"udpin:127.0.0.1:{port}", duration)
+    time.sleep(0.3)
+    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{port}", duration + 5, LINK, LINK)
+    return gcs, emu
+
+
+def _flight_reversed(out, duration):
+    port = free_udp_port()
+    emu = start_vehicle(out / "emu.log", f"udpin:127.0.0.1:{port}", duration + 5, LINK, LINK)
+    time.sleep(0.3)
+    gcs = start_station(out, f"udpout:127.0.0.1:{port}", duration)
+    return gcs, emu
+
+
+@pytest.fixture(scope="module")
+def fuzzed_flights(tmp_path_factory):
+    base = tmp_path_factory.mktemp("badbytes")
+    to_emu = [d for _, d in bad_datagrams(N_EACH, seed=11, peer_sysid=255)]
+    to_gcs = [d for _, d in bad_datagrams(N_EACH, seed=12, peer_sysid=1)]
+    clean = _flight_std(base / "clean", FLIGHT_S)
+    fz_emu = _flight_std(base / "fuzz_emu", FLIGHT_S)
+    fz_gcs = _flight_reversed(base / "fuzz_gcs", FLIGHT_S)
+    procs = [*clean, *fz_emu, *fz_gcs]
+    try:
+        emu_port = udp_port_of(fz_emu[1])
+        gcs_port = udp_port_of(fz_gcs[0])
+        time.sleep(1.0)
+        deadline = time.monotonic() + FLIGHT_S - 2.5
+        senders = [Sender(("127.0.0.1", emu_port), to_emu, N_EACH / (FLIGHT_S - 3.5), deadline),
+                   Sender(("127.0.0.1", gcs_port), to_gcs, N_EACH / (FLIGHT_S - 3.5), deadline)]
+        for s in senders:
+            s.start()
+        for s in senders:
+            s.join(timeout=FLIGHT_S + 5)
+        for g in (clean[0], fz_emu[0], fz_gcs[0]):
+            g.wait(timeout=FLIGHT_S + 20)
+    finally:
+        stop(*procs)
+    rc = {name: (g.returncode, e.returncode) for name, (g, e) in
+          (("clean", clean), ("fuzz_emu", fz_emu), ("fuzz_gcs", fz_gcs))}
+    return {"base": base, "sent": [s.sent for s in senders], "rc": rc,
+            "clean": summary(base / "clean"), "fuzz_emu": summary(base / "fuzz_emu"),
+            "fuzz_gcs": summary(base / "fuzz_gcs"),
+            "emu_stats": {n: emu_stats(base / n / "emu.log") for n in ("clean", "fuzz_emu", "fuzz_gcs")}}
+
+
+def test_at_least_100k_bad_datagrams_went_in_and_nothing_crashed(fuzzed_flights):
+    f = fuzzed_flights
+    assert sum(f["sent"]) >= 100_000, f["sent"]
+    assert all(rc == (0, 0) for rc in f["rc"].values()), f["rc"]
+    for name in ("fuzz_emu", "fuzz_gcs"):
+        assert f[name]["internal_errors"] == 0
+        assert f["emu_stats"][name]["io"]["internal_errors"] == 0
+
+
+def test_bad_input_is_counted(fuzzed_flights):
+    f = fuzzed_flights
+    core = f["emu_stats"]["fuzz_emu"]["core"]
+    assert f["emu_stats"]["fuzz_emu"]["io"]["rx_datagrams"] >= N_EACH
+    assert core["rx_bad"] > 0.5 * N_EACH and core["rx_unknown"] > 0
+    assert core["commands_rejected"].get("wrong_source", 0) > 0  # strangers' valid commands refused
+    assert core["params_set"] == 0  # nobody but the station may set FS_TIMEOUT_S
+    g = f["fuzz_gcs"]["counters"]
+    assert g["rx_bad"] > 0.5 * N_EACH and g["rx_other_system"] > 0
+    assert f["clean"]["counters"]["rx_bad"] == 0
+
+
+@pytest.mark.parametrize("name", ["fuzz_emu", "fuzz_gcs"])
+def test_tracking_matches_a_clean_flight(fuzzed_flights, name):
+    clean, fz = fuzzed_flights["clean"], fuzzed_flights[name]
+    assert fz["status"] == clean["status"] == "settled", (fz["status"], clean["status"])
+    assert fz["iae_theta_rad_s"] == pytest.approx(clean["iae_theta_rad_s"], rel=0.05)
+    assert fz["final_abs_error_rad"] < 0.02
+    texts = [e["text"] for e in fz["events"]]
+    assert not any(t.startswith("failsafe") or "restarted" in t for t in texts), texts
+
+
+def test_vehicle_took_every_command_the_station_sent(fuzzed_flights):
+    """Bad datagrams cost nothing but themselves: the vehicle failsafe never engaged while the
+    station flew, and it accepted about as many commands as in the clean flight."""
+    st = fuzzed_flights["emu_stats"]
+    for name in ("fuzz_emu", "fuzz_gcs"):
+        texts = [e["text"] for e in fuzzed_flights[name]["events"]]
+        assert not any(t.startswith("vehicle: failsafe") for t in texts), texts
+        assert st[name]["core"]["commands_accepted"] >= 0.9 * st["clean"]["core"]["commands_accepted"]
+
+
+@pytest.mark.xfail(strict=False, reason="GcsEndpoint keeps a partial frame across datagrams: a short bad "
+                   "datagram that announces a long frame swallows the next valid telemetry datagrams "
+                   "(src/rps_gcs/mavlink/endpoint.py; docs/reliability.md, finding 1)")
+def test_station_telemetry_loss_is_only_the_bad_datagrams(fuzzed_flights):
+    clean, fz = fuzzed_flights["clean"], fuzzed_flights["fuzz_gcs"]
+    assert fz["telemetry_samples"] >= 0.97 * clean["telemetry_samples"]
+
+
+def _leaks_to_stranger(listener_is_station: bool, tmp_path) -> int:
+    """Fly 4 s; a stranger sends garbage at 1 kHz for 0.5 s to the udpin side; count the frames
+    the stranger receives back."""
+    port = free_udp_port()
+    if listener_is_station:
+        gcs = start_station(tmp_path, f"udpin:127.0.0.1:{port}", 8.0)
+        time.sleep(0.3)
+        emu = start_vehicle(tmp_path / "emu.log", f"udpout:127.0.0.1:{port}", 12.0)
+    else:
+        emu = start_vehicle(tmp_path / "emu.log", f"udpin:127.0.0.1:{port}", 12.0)
+        time.sleep(0.3)
+        gcs = start_station(tmp_path, f"udpout:127.0.0.1:{port}", 8.0)
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    s.settimeout(0.1)
+    got = 0
+    try:
+        time.sleep(3.0)
+        for _ in range(500):  # 1 kHz for 0.5 s
+            s.sendto(b"\x00garbage", ("127.0.0.1", port))
+            time.sleep(0.001)
+        deadline = time.monotonic() + 1.0
+        while time.monotonic() < deadline:
+            try:
+                s.recv(4096)
+                got += 1
+            except socket.timeout:
+                pass
+    finally:
+        s.close()
+        stop(gcs, emu)
+    return got
+
+
+@pytest.mark.xfail(strict=False, reason="udpin replies to the last sender of any datagram, even garbage: a "
+                   "stranger's bytes redirect the station's commands (src/rps_gcs/process.py on_datagram; "
+                   "docs/reliability.md, finding 2)")
+def test_garbage_to_the_station_udpin_port_does_not_redirect_commands(tmp_path):
+    assert _leaks_to_stranger(True, tmp_path) == 0
+
+
+@pytest.mark.xfail(strict=False, reason="udpin replies to the last sender of any datagram, even garbage: a "
+                   "stranger's bytes redirect the vehicle's telemetry (src/rps_vehicle_emu/emu/process.py "
+                   "_on_datagram; docs/reliability.md, finding 2)")
+def test_garbage_to_the_vehicle_udpin_port_does_not_redirect_telemetry(tmp_path):
+    assert _leaks_to_stranger(False, tmp_path) == 0

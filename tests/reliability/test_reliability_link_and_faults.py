@@ -1,0 +1,175 @@
+"""A hostile link with a 2 s outage, a delay that changes in flight, and process kills.
+
+Hostile: Gilbert–Elliott loss (p = 6 %, r = 14 %: ~30 % lost, mean burst 7 packets), ±200 ms
+jitter, 5 % duplicates, 10 % reordering both ways, and the emulator SIGSTOPped for 2 s in
+the middle of the manoeuvre. Changing delay: a test-only relay switches the one-way delay
+0.15 → 0.40 → 0.15 s (total 0.3 → 0.8 → 0.3 s) while the station flies a doublet, once with
+the known 0.3 s horizon and once with the measured one.
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from fleet import (SwitchingRelay, emu_stats, free_udp_port, start_station, start_vehicle, stop, summary)
+from rps_gcs.display.rerun_display import read_series
+from rps_gcs.tlog import TlogWriter  # noqa: F401  (the tlog format the station writes)
+
+pytestmark = pytest.mark.slow
+
+# ``rate 1mbit`` keeps netem's queue FIFO (as a radio modem's), so the ±200 ms jitter does not
+# also reorder almost every packet; without it the station never engages (finding 6)
+HOSTILE = "delay 250ms 200ms loss gemodel 6% 14% 100% 0% duplicate 5% reorder 10% rate 1mbit"
+OUTAGE_AT_S, OUTAGE_S = 6.0, 2.0  # after the emulator starts; the step begins ~1.5 s in
+
+
+def fly_hostile(out, duration_s: float = 18.0) -> dict:
+    port = free_udp_port()
+    gcs = start_station(out, f"udpin:127.0.0.1:{port}", duration_s)
+    time.sleep(0.3)
+    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{port}", duration_s + 5, HOSTILE, HOSTILE, 3)
+    t_start = time.monotonic()
+    try:
+        time.sleep(OUTAGE_AT_S)
+        emu.send_signal(signal.SIGSTOP)
+        t_stop = time.monotonic() - t_start
+        time.sleep(OUTAGE_S)
+        emu.send_signal(signal.SIGCONT)
+        gcs.wait(timeout=duration_s + 20)
+    finally:
+        emu.send_signal(signal.SIGCONT)
+        stop(gcs, emu)
+    return {"summary": summary(out), "emu": emu_stats(out / "emu.log"), "t_stop_s": t_stop}
+
+
+@pytest.fixture(scope="module")
+def hostile(tmp_path_factory):
+    out = tmp_path_factory.mktemp("hostile")
+    r = fly_hostile(out)
+    r["out"] = out
+    return r
+
+
+def test_hostile_link_loop_stays_bounded(hostile):
+    s = hostile["summary"]
+    assert s["internal_errors"] == 0
+    assert s["status"] in ("settled", "limit_cycle"), s["status"]
+    assert s["n_yc_max_abs_g"] <= 8.0 + 1e-9  # within the station's limiter (1 + n_yc_max_g)
+    assert s["final_abs_error_rad"] < 0.05
+    _, gamma = read_series(hostile["out"] / "run.rrd", "/fpa/delayed")
+    assert np.nanmax(np.abs(gamma)) < 35.0  # degrees; the reference is 20
+
+
+def test_both_failsafes_engage_and_clear_and_are_recorded(hostile):
+    s = hostile["summary"]
+    texts = [(e["t_s"], e["text"]) for e in s["events"]]
+    station_fs = [t for t, x in texts if x.startswith("failsafe:")]
+    station_back = [t for t, x in texts if x.startswith("telemetry regained")]
+    vehicle_fs = [t for t, x in texts if x.startswith("vehicle: failsafe:")]
+    assert station_fs, texts  # vehicle_fs: its one-shot STATUSTEXT may be lost (finding 8)
+    assert station_back and max(station_back) > min(station_fs)
+    # the vehicle's one-shot "failsafe cleared" STATUSTEXT can be lost on this link (finding 8):
+    # its exit is checked on the emulator's own counters
+    core = hostile["emu"]["core"]
+    assert core["failsafe_entries"] >= 1 and core["failsafe_exits"] >= 1
+    links = hostile["emu"]["links"]
+    lost = links["downlink"]["lost"] / links["downlink"]["sent"]
+    assert 0.15 < lost < 0.45  # the Gilbert–Elliott loss did bite
+    assert links["downlink"]["duplicated"] > 0 and links["downlink"]["reordered"] > 0
+
+
+def fly_switching(out, horizon: str, duration_s: float = 20.0, switch=(5.0, 11.0)):
+    """Station (udpin) <- relay -> emulator (udpout, no impairment of its own)."""
+    port = free_udp_port()
+    a, b = switch
+    relay = SwitchingRelay(port, lambda t: 0.40 if a <= t < b else 0.15)
+    sets = ["link.uplink_delay_s=0.15", "link.downlink_delay_s=0.15", f"predictor.horizon={horizon}",
+            "reference.profile.kind=doublet", "reference.profile.amplitude_rad=0.2",
+            "reference.profile.width_s=5.0"]
+    gcs = start_station(out, f"udpin:127.0.0.1:{port}", duration_s, *sets)
+    time.sleep(0.3)
+    relay.start()
+    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{relay.vehicle_port}", duration_s + 5,
+                        "delay 0ms", "delay 0ms", 1)
+    return gcs, emu, relay
+
+
+def finish_switching(run, timeout_s=40):
+    gcs, emu, relay = run
+    try:
+        gcs.wait(timeout=timeout_s)
+    finally:
+        stop(gcs, emu)
+        relay.stop()
+
+
+@pytest.fixture(scope="module")
+def switching(tmp_path_factory):
+    base = tmp_path_factory.mktemp("switching")
+    runs = {h: fly_switching(base / h, h) for h in ("known", "measured")}
+    for r in runs.values():
+        finish_switching(r)
+    return {h: (base / h, summary(base / h)) for h in runs}
+
+
+def test_measured_horizon_follows_the_delay_change(switching):
+    out, s = switching["measured"]
+    t, up = read_series(out / "run.rrd", "/link/uplink_s")
+    _, down = read_series(out / "run.rrd", "/link/downlink_s")
+    assert len(up) > 100
+    rel = t - t[0]
+    # the relay clock starts ~0.3 s after the station's: compare well inside each phase
+    early, mid, late = (rel > 2) & (rel < 4.5), (rel > 8) & (rel < 10.5), rel > 14
+    assert np.median(down[early]) == pytest.approx(0.16, abs=0.04)
+    assert np.median(down[mid]) == pytest.approx(0.41, abs=0.05)
+    assert np.median(down[late]) == pytest.approx(0.16, abs=0.04)
+    assert np.median(up[mid]) == pytest.approx(0.40, abs=0.08)
+    assert s["status"] in ("settled", "limit_cycle") and s["internal_errors"] == 0
+
+
+def test_known_horizon_flies_the_changing_delay_bounded(switching):
+    """The fixed 0.3 s horizon is 0.5 s short for 6 s: it must stay bounded; how much worse it
+    tracks than the measured horizon is a number for docs/reliability.md, not a pass mark."""
+    _, known = switching["known"]
+    _, measured = switching["measured"]
+    assert known["internal_errors"] == 0 and known["n_yc_max_abs_g"] < 8.0
+    print("IAE known", known["iae_theta_rad_s"], "measured", measured["iae_theta_rad_s"])
+
+
+def test_station_killed_and_restarted_rejoins(tmp_path):
+    """SIGKILL the station mid-manoeuvre: its recording and tlog stay readable up to the kill;
+    a new station on the same port takes the vehicle back (its failsafe clears)."""
+    from pymavlink import mavutil
+
+    port = free_udp_port()
+    first, second = tmp_path / "first", tmp_path / "second"
+    gcs = start_station(first, f"udpin:127.0.0.1:{port}", 30.0)
+    time.sleep(0.3)
+    emu = start_vehicle(tmp_path / "emu.log", f"udpout:127.0.0.1:{port}", 40.0)
+    gcs2 = None
+    try:
+        time.sleep(5.0)
+        gcs.send_signal(signal.SIGKILL)
+        gcs.wait(timeout=5)
+        time.sleep(1.5)  # > the vehicle's 1 s failsafe timeout
+        gcs2 = start_station(second, f"udpin:127.0.0.1:{port}", 12.0)
+        gcs2.wait(timeout=40)
+    finally:
+        stop(gcs, gcs2, emu)
+    assert not (first / "summary.json").exists()  # killed: no summary, but the rest is readable
+    _, ref = read_series(first / "run.rrd", "/fpa/ref")
+    assert len(ref) > 100
+    mlog = mavutil.mavlink_connection(str(first / "gcs.tlog"))
+    n = sum(1 for _ in iter(lambda: mlog.recv_match(type="SET_ATTITUDE_TARGET"), None))
+    assert n > 100
+    s = summary(second)
+    texts = [e["text"] for e in s["events"]]
+    assert any(t.startswith("engaged") for t in texts), texts
+    # the new station starts its step again from 0 with the vehicle already climbing
+    assert s["status"] in ("settled", "limit_cycle") and s["final_abs_error_rad"] < 0.05
+    core = emu_stats(tmp_path / "emu.log")["core"]
+    assert core["failsafe_entries"] >= 1 and core["failsafe_exits"] >= 1

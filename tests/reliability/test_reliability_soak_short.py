@@ -1,0 +1,62 @@
+"""A short soak: 60 s at 100 Hz telemetry; the RSS of both processes levels off.
+
+RSS is sampled every second with psutil. "Levels off": over the last third of the run the
+least-squares slope is below 20 KiB/s (1.2 MiB/min) for each process. The full 30-minute
+version with a figure is bench/soak.py.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import psutil
+import pytest
+
+from fleet import free_udp_port, start_station, start_vehicle, stop, summary
+
+pytestmark = pytest.mark.slow
+SOAK_S = 60.0
+SLOPE_LIMIT_BPS = 20 * 1024
+
+
+def soak(out, duration_s: float, telemetry_hz: float = 100.0):
+    port = free_udp_port()
+    gcs = start_station(out, f"udpin:127.0.0.1:{port}", duration_s, f"station.telemetry_rate_hz={telemetry_hz}",
+                        f"station.profile_duration_s={duration_s}")
+    time.sleep(0.3)
+    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{port}", duration_s + 5)
+    pg, pe = psutil.Process(gcs.pid), psutil.Process(emu.pid)
+    t0 = time.monotonic()
+    rows = []
+    try:
+        while gcs.poll() is None and time.monotonic() - t0 < duration_s + 15:
+            try:
+                rows.append((time.monotonic() - t0, pg.memory_info().rss, pe.memory_info().rss))
+            except psutil.NoSuchProcess:
+                break
+            time.sleep(1.0)
+        gcs.wait(timeout=30)
+    finally:
+        stop(gcs, emu)
+    return np.array(rows), summary(out)
+
+
+def last_third_slope(t, rss):
+    k = t >= t[-1] * 2 / 3
+    return float(np.polyfit(t[k], rss[k], 1)[0])
+
+
+@pytest.mark.xfail(strict=False, reason="in 60 s the station's RSS still grows ~150 KiB/s and the emulator's "
+                   "~35 KiB/s while bounded-but-long buffers fill (station: ticks/samples deques of one hour; "
+                   "emulator: 200 000 lateness samples); finding 7 in docs/reliability.md")
+def test_memory_levels_off_over_a_minute(tmp_path):
+    rows, s = soak(tmp_path, SOAK_S)
+    assert len(rows) >= 0.8 * SOAK_S
+    t = rows[:, 0]
+    slopes = {"gcs": last_third_slope(t, rows[:, 1]), "emu": last_third_slope(t, rows[:, 2])}
+    print({k: f"{v / 1024:.1f} KiB/s" for k, v in slopes.items()},
+          {"gcs_MiB": rows[-1, 1] / 2**20, "emu_MiB": rows[-1, 2] / 2**20})
+    assert s["internal_errors"] == 0 and s["status"] == "settled"
+    assert s["telemetry_samples"] > 0.8 * 100 * (SOAK_S - 3)
+    assert all(v < SLOPE_LIMIT_BPS for v in slopes.values()), slopes
