@@ -1,7 +1,11 @@
 """rps-gcs: the ground station.
 
     rps-gcs --config configs/gcs.toml --connect udpin:127.0.0.1:14550 --out DIR
+            [--adapter auto|rps|ardupilot|px4] [--engage] [--signing-key-file PATH]
             [--viewer spawn|web|none] [--duration S] [--set section.key=value ...]
+
+--connect: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT (connect), tcpin:HOST:PORT (listen),
+/dev/ttyX:BAUD (serial). Exit codes: 0, 2 on a configuration or usage error.
 """
 
 from __future__ import annotations
@@ -22,7 +26,14 @@ from rps_gcs.config import ConfigError
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="rps-gcs", description="rps ground station: prediction, SPASM, quickened display")
     ap.add_argument("--config", default="configs/gcs.toml")
-    ap.add_argument("--connect", default="udpin:127.0.0.1:14550", help="udpin:HOST:PORT or udpout:HOST:PORT")
+    ap.add_argument("--connect", default="udpin:127.0.0.1:14550",
+                    help="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT or /dev/ttyX:BAUD")
+    ap.add_argument("--adapter", choices=["auto", "rps", "ardupilot", "px4"], default=None,
+                    help="autopilot protocol (default: adapter.kind, 'auto' = from HEARTBEAT.autopilot)")
+    ap.add_argument("--engage", action="store_true",
+                    help="take control: request GUIDED (ArduPlane) / OFFBOARD (PX4), hand back on exit")
+    ap.add_argument("--signing-key-file", default=None, metavar="PATH",
+                    help="MAVLink 2 signing: 32 raw key bytes, or a passphrase line (key = sha256, as MAVProxy)")
     ap.add_argument("--out", required=True, help="output directory: run.rrd, gcs.tlog, summary.json")
     ap.add_argument("--viewer", choices=["spawn", "web", "none"], default=None)
     ap.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
@@ -33,18 +44,27 @@ def main(argv: list[str] | None = None) -> int:
     from rps_gcs.config.gcs import load_gcs_config
     from rps_gcs.connection import parse_connection
 
+    from rps_gcs.mavlink.signing import KeyError_, load_key
+
+    sets = list(a.sets)
+    if a.adapter:
+        sets.append(f"adapter.kind={a.adapter}")
+    if a.engage:
+        sets.append("adapter.engage=true")
     try:
-        cfg = load_gcs_config(a.config, a.sets)
+        cfg = load_gcs_config(a.config, sets)
+        key_file = a.signing_key_file or cfg.signing.key_file
+        key = load_key(key_file) if key_file else None
         endpoint = parse_connection(a.connect)
         pilot = parse_connection(a.pilot) if a.pilot else None
         if pilot is not None and pilot.kind != "udpin":
             raise ValueError(f"--pilot {a.pilot!r}: only udpin:HOST:PORT is supported")
-    except (ConfigError, ValueError) as exc:
+    except (ConfigError, KeyError_, ValueError) as exc:
         print(f"rps-gcs: {exc}", file=sys.stderr)
         return 2
     from rps_gcs.process import GcsProcess
 
-    proc = GcsProcess(cfg, endpoint, Path(a.out), viewer=a.viewer, pilot_endpoint=pilot)
+    proc = GcsProcess(cfg, endpoint, Path(a.out), viewer=a.viewer, pilot_endpoint=pilot, signing_key=key)
     summary = asyncio.run(proc.run(a.duration))
     keys = ("status", "iae_theta_rad_s", "final_abs_error_rad", "n_yc_peak_to_peak_last_5s_g", "lambda_hat_final",
             "measured_rtt_s", "measured_uplink_s", "measured_downlink_s")

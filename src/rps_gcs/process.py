@@ -1,7 +1,13 @@
 """rps-gcs: the ground-station process. A thin asyncio shell around the pure cores.
 
 The shell owns the clock, the socket, the files and the display; the decisions are made by
-``GcsEndpoint`` (MAVLink), ``Station`` (prediction and control) and ``Assembler`` (telemetry).
+``GcsEndpoint`` (MAVLink), ``Station`` (prediction and control), ``Assembler`` (telemetry) and
+the autopilot adapter (rps_gcs.adapters: what n_yc looks like on the wire, and the mode
+change). Transports: udpin, udpout, tcp (connect), tcpin (listen), a serial device.
+
+A real autopilot (adapter ``ardupilot`` or ``px4``) is never commanded 1 g by the station when
+telemetry stops: the station stops streaming so the autopilot's own timeout and failsafe act.
+Only the ``rps`` adapter keeps today's ground-side 1 g hold.
 """
 
 from __future__ import annotations
@@ -18,17 +24,22 @@ from pathlib import Path
 
 import numpy as np
 
+from rps_gcs.adapters import VehicleView, kind_for_autopilot, make_adapter
 from rps_gcs.config.gcs import GcsFile
 from rps_gcs.connection import Endpoint
 from rps_gcs.display.rerun_display import DEG, Display
 from rps_gcs.mavlink.endpoint import (Assembler, CommandAck, GcsEndpoint, Kinematics, Load, StatusText, Synced,
                                       VehicleHeartbeat)
+from rps_gcs.mavlink import signing
 from rps_gcs.metrics import tracking_metrics
 from rps_gcs.pilot.manual import ManualControlInput
 from rps_gcs.pilot.reference import raw_command
 from rps_gcs.station import LinkEstimate, Station, Telemetry
 
 RESTART_JUMP_S = 1.0
+MODE_REQUEST_PERIOD_S = 1.0
+MODE_REQUESTS_MAX = 5
+TCP_RETRY_S = 0.5
 
 
 def _pcts(values) -> dict | None:
@@ -52,14 +63,27 @@ class _Udp(asyncio.DatagramProtocol):
 
 class GcsProcess:
     def __init__(self, cfg: GcsFile, endpoint: Endpoint, out_dir: Path, viewer: str | None = None,
-                 clock=time.monotonic, pilot_endpoint: Endpoint | None = None):
+                 clock=time.monotonic, pilot_endpoint: Endpoint | None = None, signing_key: bytes | None = None):
         self.cfg = cfg
         self.conn = endpoint
         self.out = Path(out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
         self.clock = clock
         st = cfg.station
-        self.ep = GcsEndpoint(st.sysid, st.compid, st.target_system or None)
+        if signing_key is None and cfg.signing.key_file:
+            signing_key = signing.load_key(cfg.signing.key_file)
+        self.t0 = clock()
+        self.ep = GcsEndpoint(st.sysid, st.compid, st.target_system or None, signing_key=signing_key,
+                              unix_at_zero_s=time.time())
+        ad = cfg.adapter
+        self.adapter = make_adapter(ad.kind, ad) if ad.kind != "auto" else None
+        self.mode_requests = 0
+        self.next_mode_request_s = 0.0
+        self.mode_confirmed = False
+        self.mode_before: int | None = None
+        self.mode_lost = False
+        self.streaming = False
+        self.pitch_cmds: deque = deque(maxlen=int(3600 * st.control_rate_hz))
         self.station = Station(cfg.controller, cfg.predictor, cfg.reference, st.control_rate_hz,
                                cfg.link.uplink_delay_s, cfg.link.downlink_delay_s)
         self.asm = Assembler()
@@ -69,9 +93,10 @@ class GcsProcess:
         d = cfg.display
         self.display = Display(self.out / "run.rrd", application_id="rps-gcs", viewer=viewer or d.viewer,
                                memory_limit=d.memory_limit, web_port=d.web_port, grpc_port=d.grpc_port)
-        self.t0 = clock()
         self.peer: tuple[str, int] | None = None
         self.transport = None
+        self.writer = None  # tcp / tcpin: the current stream
+        self.serial = None
         self.engaged_at: float | None = None
         self.last_arrival: float | None = None
         self.last_vehicle_t: float | None = None
@@ -106,9 +131,21 @@ class GcsProcess:
         if not frames:
             return
         self.tlog.write(time.time(), frames)
+        kind = self.conn.kind
+        if kind in ("tcp", "tcpin"):
+            if self.writer is not None and not self.writer.is_closing():
+                self.writer.write(b"".join(frames))
+            return
+        if kind == "serial":
+            if self.serial is not None:
+                try:
+                    self.serial.write(b"".join(frames))
+                except OSError:
+                    self.errors += 1
+            return
         if self.transport is None:
             return
-        dest = self.peer if self.conn.kind == "udpin" else (self.conn.host, self.conn.port)
+        dest = self.peer if kind == "udpin" else (self.conn.host, self.conn.port)
         if dest is None:
             return  # udpin: nobody to talk to until the vehicle speaks
         for fr in frames:
@@ -147,11 +184,74 @@ class GcsProcess:
         elif isinstance(ev, StatusText):
             self.event(f"vehicle: {ev.text}", "WARN" if ev.severity <= 4 else "INFO")
         elif isinstance(ev, VehicleHeartbeat):
-            if self.ep.counters.by_type.get("HEARTBEAT", 0) == 1:
-                self.event(f"vehicle sysid {ev.sysid} (autopilot {ev.autopilot}) heard; requesting telemetry")
-                self.ep.request_intervals(self.cfg.station.telemetry_rate_hz)
+            self._on_heartbeat(now, ev)
         elif isinstance(ev, CommandAck):
             pass
+
+    def _on_heartbeat(self, now: float, ev: VehicleHeartbeat) -> None:
+        if self.adapter is None:
+            kind = kind_for_autopilot(ev.autopilot)
+            if kind is None:
+                kind = "rps"
+                self.event(f"autopilot type {ev.autopilot} unknown to rps: using the rps adapter "
+                           "(set adapter.kind to choose)", "WARN")
+            self.adapter = make_adapter(kind, self.cfg.adapter)
+        if self.ep.kinematics_source is None:
+            self.ep.kinematics_source, self.ep.load_source = self.adapter.kinematics_msg, self.adapter.load_msg
+        if self.asm.paired == 0 and self.asm.tol_s != self.adapter.pairing_tol_s:
+            self.asm = Assembler(self.adapter.pairing_tol_s)
+        if self.ep.counters.by_type.get("HEARTBEAT", 0) == 1:
+            self.event(f"vehicle sysid {ev.sysid} (autopilot {ev.autopilot}, mode {ev.custom_mode}) heard; "
+                       f"adapter {self.adapter.name}; requesting telemetry")
+            self.ep.request_intervals(self.cfg.station.telemetry_rate_hz, self.adapter.wanted, now)
+        if not self.cfg.adapter.engage:
+            return
+        in_mode = self.adapter.is_engaged_mode(ev.custom_mode)
+        if self.mode_requests == 0:
+            self.mode_before = ev.custom_mode  # what to hand back on exit
+        elif in_mode and not self.mode_confirmed:
+            self.mode_confirmed = True
+            self.event(f"autopilot in the commanded mode (custom_mode {ev.custom_mode})")
+        elif self.mode_confirmed and not in_mode and not self.mode_lost:
+            self.mode_lost = True  # the pilot (or a failsafe) took over: respect it, do not fight
+            self.event(f"autopilot left the commanded mode (custom_mode {ev.custom_mode}); not re-requesting",
+                       "WARN")
+
+    def _view(self, gamma_rad: float) -> VehicleView:
+        return VehicleView(self.ep.target_system, self.ep.target_component,
+                           getattr(self, "speed_mps", self.cfg.predictor.V_mps), gamma_rad, self.ep.pitch_rad,
+                           self.ep.roll_rad)
+
+    def _request_mode(self, now: float, view: VehicleView) -> None:
+        if (not self.cfg.adapter.engage or self.mode_confirmed or self.mode_lost
+                or self.mode_requests >= MODE_REQUESTS_MAX or now < self.next_mode_request_s
+                or now - self.engaged_at < self.adapter.mode_delay_s):
+            return
+        frames = self.adapter.engage_frames(view)
+        if not frames:
+            self.mode_confirmed = True
+            return
+        self.mode_requests += 1
+        self.next_mode_request_s = now + MODE_REQUEST_PERIOD_S
+        for m in frames:
+            self.ep.send(now, m)
+        self.event(f"engage: requesting the {self.adapter.name} control mode (try {self.mode_requests})")
+        if self.mode_requests == MODE_REQUESTS_MAX:
+            self.event("engage: last mode request; if the autopilot refuses, it keeps its own mode", "WARN")
+
+    def _disengage(self) -> None:
+        """On exit: hand the previous mode back (only if we changed it)."""
+        if self.adapter is None or self.mode_requests == 0 or self.ep.target_system is None:
+            return
+        frames = self.adapter.disengage_frames(self._view(0.0), self.mode_before)
+        for _ in range(2):  # the link may lose one
+            for m in frames:
+                self.ep.send(self.now(), m)
+        if frames:
+            self.event(f"disengage: handing back custom_mode {self.mode_before}")
+        else:
+            self.event("disengage: no mode to hand back; the autopilot's command timeout takes over")
+        self._send()
 
     def _update_estimate(self, now: float) -> None:
         best, latest = self.ep.sync.best(now), self.ep.sync.latest()
@@ -200,11 +300,18 @@ class GcsProcess:
             self.engaged_at = now
             self.event(f"engaged: {self.cfg.controller.kind} / {self.cfg.predictor.kind} "
                        f"({self.cfg.predictor.horizon} horizon) at {st.control_rate_hz:g} Hz")
+        ad = self.adapter
+        if ad is None or self.ep.target_system is None:
+            return
         silent = self.last_arrival is None or now - self.last_arrival > st.failsafe_timeout_s
         if silent and not self.failsafe:
             self.failsafe = True
-            self.event(f"failsafe: telemetry silent for > {st.failsafe_timeout_s} s, commanding 1 g level",
-                       "ERROR")
+            if ad.holds_on_silence:
+                self.event(f"failsafe: telemetry silent for > {st.failsafe_timeout_s} s, commanding 1 g level",
+                           "ERROR")
+            else:
+                self.event(f"failsafe: telemetry silent for > {st.failsafe_timeout_s} s, stopped streaming "
+                           f"commands: the autopilot's own timeout and failsafe take over", "ERROR")
         tau = now - self.engaged_at
         if self.cfg.pilot.source == "manual_control":
             raw = self.manual.theta_c_rad or 0.0  # no stick yet: hold level
@@ -213,7 +320,22 @@ class GcsProcess:
         tick = self.station.tick(now, raw, self.estimate, hold=self.failsafe)
         speed = getattr(self, "speed_mps", self.cfg.predictor.V_mps)
         n_yc = 1.0 + tick.u_g
-        self.ep.command_n_yc(now, n_yc, speed, tick.theta_pred_rad)
+        view = VehicleView(self.ep.target_system, self.ep.target_component, speed, tick.theta_pred_rad,
+                           self.ep.pitch_rad, self.ep.roll_rad)
+        if self.failsafe and not ad.holds_on_silence:
+            if self.streaming:
+                ad.reset()
+                self.streaming = False
+            msgs = []
+        else:
+            msgs = ad.command_frames(now, n_yc, view)
+            self.streaming = bool(msgs)
+        for m in msgs:
+            self.ep.send(now, m)
+        theta_cmd = getattr(ad, "theta_cmd_rad", None)
+        if msgs and theta_cmd is not None:
+            self.pitch_cmds.append(theta_cmd)
+        self._request_mode(now, view)
         self._send()
         t_out = self.clock()
         self.latency_s.append(t_out - t_in)
@@ -259,9 +381,10 @@ class GcsProcess:
                 pass
 
     def _housekeeping(self) -> None:
-        self.ep.heartbeat()
-        if self.ep.target_system is not None and self.last_arrival is None:
-            self.ep.request_intervals(self.cfg.station.telemetry_rate_hz)
+        now = self.now()
+        self.ep.heartbeat(now)
+        if self.ep.target_system is not None and self.last_arrival is None and self.adapter is not None:
+            self.ep.request_intervals(self.cfg.station.telemetry_rate_hz, self.adapter.wanted, now)
         self._send()
 
     def _timesync(self) -> None:
@@ -276,16 +399,7 @@ class GcsProcess:
                 loop.add_signal_handler(sig, self.stop.set)
             except (NotImplementedError, RuntimeError):
                 pass
-        if self.conn.kind == "udpin":
-            transport, _ = await loop.create_datagram_endpoint(lambda: _Udp(self.on_datagram),
-                                                               local_addr=(self.conn.host, self.conn.port))
-        elif self.conn.kind == "udpout":
-            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            sock.bind(("127.0.0.1" if self.conn.host.startswith("127.") else "0.0.0.0", 0))
-            transport, _ = await loop.create_datagram_endpoint(lambda: _Udp(self.on_datagram), sock=sock)
-        else:
-            raise ValueError(f"rps-gcs does not speak {self.conn.kind} yet")
-        self.transport = transport
+        closers = await self._open(loop)
         pilot_transport = None
         if self.pilot_endpoint is not None:
             pe = self.pilot_endpoint
@@ -309,7 +423,14 @@ class GcsProcess:
         finally:
             self.stop.set()
             await asyncio.gather(*tasks, return_exceptions=True)
-            transport.close()
+            try:
+                self._disengage()
+                if self.writer is not None and not self.writer.is_closing():
+                    await asyncio.wait_for(self.writer.drain(), 1.0)
+            except Exception as exc:  # the link is gone: nothing more to hand back
+                self.event(f"disengage failed: {exc!r}", "WARN")
+            for close in closers:
+                close()
             if pilot_transport is not None:
                 pilot_transport.close()
             summary = self.summary()
@@ -317,6 +438,84 @@ class GcsProcess:
             self.tlog.close()
             self.display.close()
         return summary
+
+    # ---- transports -------------------------------------------------------------------
+    async def _open(self, loop) -> list:
+        """Open the connection; returns the functions that close it."""
+        c = self.conn
+        if c.kind == "udpin":
+            self.transport, _ = await loop.create_datagram_endpoint(lambda: _Udp(self.on_datagram),
+                                                                    local_addr=(c.host, c.port))
+            return [self.transport.close]
+        if c.kind == "udpout":
+            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            sock.bind(("127.0.0.1" if c.host.startswith("127.") else "0.0.0.0", 0))
+            self.transport, _ = await loop.create_datagram_endpoint(lambda: _Udp(self.on_datagram), sock=sock)
+            return [self.transport.close]
+        if c.kind == "tcpin":
+            server = await asyncio.start_server(self._tcp_session, c.host, c.port)
+            return [self._close_writer, server.close]
+        if c.kind == "tcp":
+            task = asyncio.create_task(self._tcp_connect_loop())
+            return [self._close_writer, task.cancel]
+        if c.kind == "serial":
+            import serial  # pyserial, only when a serial device is used
+
+            self.serial = serial.Serial(c.host, c.port, timeout=0, write_timeout=0)
+            fd = self.serial.fileno()
+            loop.add_reader(fd, self._serial_readable)
+            return [lambda: loop.remove_reader(fd), self.serial.close]
+        raise ValueError(f"rps-gcs does not speak {c.kind}")
+
+    def _serial_readable(self) -> None:
+        try:
+            data = self.serial.read(4096)
+        except OSError as exc:
+            self.errors += 1
+            self.event(f"serial read failed: {exc!r}", "ERROR")
+            return
+        if data:
+            self.on_datagram(data, None)
+
+    def _close_writer(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+            self.writer = None
+
+    async def _tcp_session(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        """One TCP stream (an accepted client, or our own connection): the newest one wins."""
+        self._close_writer()
+        self.writer = writer
+        self.event(f"tcp: connected to {writer.get_extra_info('peername')}")
+        try:
+            while not self.stop.is_set():
+                data = await reader.read(65536)
+                if not data:
+                    break
+                self.on_datagram(data, None)
+        except (ConnectionError, OSError):
+            pass
+        finally:
+            if self.writer is writer:
+                self.writer = None
+                self.event("tcp: connection closed", "WARN")
+            writer.close()
+
+    async def _tcp_connect_loop(self) -> None:
+        c = self.conn
+        warned = False
+        while not self.stop.is_set():
+            try:
+                reader, writer = await asyncio.open_connection(c.host, c.port)
+            except OSError as exc:
+                if not warned:
+                    self.event(f"tcp:{c.host}:{c.port}: {exc.strerror or exc}; retrying every {TCP_RETRY_S} s",
+                               "WARN")
+                    warned = True
+                await asyncio.sleep(TCP_RETRY_S)
+                continue
+            await self._tcp_session(reader, writer)
+            await asyncio.sleep(TCP_RETRY_S)
 
     # ---- summary ----------------------------------------------------------------------
     def summary(self) -> dict:
@@ -337,6 +536,15 @@ class GcsProcess:
             "engaged_at_s": self.engaged_at, "ticks": len(self.ticks), "telemetry_samples": len(self.samples),
             "events": self.events,
             "counters": asdict(self.ep.counters),
+            "adapter": self.adapter.name if self.adapter else None,
+            "adapter_clamped": getattr(self.adapter, "clamped", None),
+            "commanded_pitch_rad": ({"min": float(min(self.pitch_cmds)), "max": float(max(self.pitch_cmds)),
+                                     "n": len(self.pitch_cmds)} if self.pitch_cmds else None),
+            "mode": {"engage": self.cfg.adapter.engage, "requests": self.mode_requests,
+                     "confirmed": self.mode_confirmed, "before": self.mode_before, "lost": self.mode_lost,
+                     "last_seen": self.ep.vehicle_custom_mode},
+            "signing": ({"enabled": True, **self.ep.signing_counters.as_dict()} if self.ep.signing_key
+                        else {"enabled": False}),
             "control_tick_overruns": len(self.tick_lateness_s),
             "internal_errors": self.errors,
             "manual_control_received": self.manual.received,

@@ -62,6 +62,36 @@ class DisplayConfig:
 
 
 @dataclass(frozen=True)
+class AdapterConfig:
+    """Which autopilot protocol to speak (rps_gcs.adapters) and whether to take control."""
+
+    kind: Literal["auto", "rps", "ardupilot", "px4"] = "auto"  # auto: from HEARTBEAT.autopilot
+    engage: bool = False  # send the mode change (GUIDED / OFFBOARD) and hand back on exit
+    pitch_max_deg: float = 20.0  # ardupilot: keep within ArduPlane's PTCH_LIM_MAX_DEG
+    pitch_min_deg: float = -25.0  # ardupilot: PTCH_LIM_MIN_DEG
+    max_lead_deg: float = 15.0  # ardupilot: the command stays this close to the measured pitch
+    px4_thrust: float = 0.6
+    px4_roll_gain_per_s: float = 1.0
+
+    def validate(self) -> None:
+        if not 0.0 < self.pitch_max_deg <= 90.0:
+            raise ValueError(f"pitch_max_deg: must lie in (0, 90], got {self.pitch_max_deg}")
+        if not -90.0 <= self.pitch_min_deg < 0.0:
+            raise ValueError(f"pitch_min_deg: must lie in [-90, 0), got {self.pitch_min_deg}")
+        if not 0.0 < self.max_lead_deg <= 90.0:
+            raise ValueError("max_lead_deg: must lie in (0, 90]")
+        if not 0.0 <= self.px4_thrust <= 1.0:
+            raise ValueError("px4_thrust: must lie in [0, 1]")
+        if not 0.0 <= self.px4_roll_gain_per_s <= 10.0:
+            raise ValueError("px4_roll_gain_per_s: must lie in [0, 10]")
+
+
+@dataclass(frozen=True)
+class SigningConfig:
+    key_file: str = ""  # "": no signing. A 32-byte raw key or a passphrase line (docs/real-autopilot.md)
+
+
+@dataclass(frozen=True)
 class GcsFile:
     station: GcsStation = field(default_factory=GcsStation)
     link: LinkDelays = field(default_factory=LinkDelays)  # the known delays (the paper's)
@@ -70,6 +100,8 @@ class GcsFile:
     reference: ReferenceConfig = field(default_factory=ReferenceConfig)
     pilot: PilotConfig = field(default_factory=PilotConfig)
     display: DisplayConfig = field(default_factory=DisplayConfig)
+    adapter: AdapterConfig = field(default_factory=AdapterConfig)
+    signing: SigningConfig = field(default_factory=SigningConfig)
 
 
 def load_gcs_config(path: str | Path, overrides: list[str] = ()) -> GcsFile:

@@ -8,7 +8,12 @@ configured sysid); traffic from other systems is counted and ignored.
 Telemetry mapping (docs/protocol.md): flight-path angle gamma = atan2(-vz, |v_horizontal|)
 from LOCAL_POSITION_NED (m/s; GLOBAL_POSITION_INT cm/s as fallback); normal load
 n_y = -zacc / g from HIGHRES_IMU (m/s^2; SCALED_IMU mG as fallback) — the body-axis specific
-force, as on real hardware; airspeed from VFR_HUD or |v|.
+force, as on real hardware (RAW_IMU, which ArduPilot fills in mG, as the last fallback);
+airspeed from VFR_HUD or |v|. What to send is the autopilot adapter's business
+(rps_gcs.adapters); this object only encodes, signs and counts.
+
+With a signing key every frame sent is signed and every frame received must carry a valid,
+fresh signature; rejected frames are counted by reason in ``signing_counters``.
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ from dataclasses import dataclass, field
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
-from rps_gcs.mavlink.carrier import NYC_NAME, TYPE_MASK_PITCH_RATE_ONLY, n_yc_to_pitch_rate  # noqa: E402
+from rps_gcs.mavlink import signing  # noqa: E402
 from rps_gcs.mavlink.timesync import SyncSample, TimesyncEstimator  # noqa: E402
 
 G_MPS2 = 9.80665
@@ -78,6 +83,7 @@ class Counters:
     rx_bad: int = 0
     rx_other_system: int = 0
     tx_frames: int = 0
+    rx_rejected_signing: int = 0  # frames refused by the signing check (details: signing_counters)
     by_type: dict[str, int] = field(default_factory=dict)
 
 
@@ -90,7 +96,8 @@ class _Capture:
 
 
 class GcsEndpoint:
-    def __init__(self, sysid: int = 255, compid: int = 190, target_system: int | None = None):
+    def __init__(self, sysid: int = 255, compid: int = 190, target_system: int | None = None,
+                 signing_key: bytes | None = None, unix_at_zero_s: float = 0.0):
         self._cap = _Capture()
         self.tx = mavlink.MAVLink(self._cap, srcSystem=sysid, srcComponent=compid)
         self.rx = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
@@ -104,6 +111,17 @@ class GcsEndpoint:
         self.pitch_rad: float | None = None
         self.roll_rad = 0.0
         self.rx_raw: list[bytes] = []  # every received frame's bytes, for the tlog
+        self.vehicle_autopilot: int | None = None
+        self.vehicle_custom_mode: int | None = None
+        self.signing_key = signing_key
+        self.unix_at_zero_s = unix_at_zero_s  # wall clock at now_s = 0, for signing timestamps
+        self.signing_counters = signing.SigningCounters()
+        # the message each sample is built from, when the adapter says (None: by preference order)
+        self.kinematics_source: str | None = None
+        self.load_source: str | None = None
+        if signing_key is not None:
+            signing.enable(self.tx, signing_key, unix_at_zero_s, sign_outgoing=True)
+            signing.enable(self.rx, signing_key, unix_at_zero_s, sign_outgoing=False)
 
     # ---- receive ----------------------------------------------------------------------
     def receive(self, now_s: float, data: bytes) -> list:
@@ -129,8 +147,14 @@ class GcsEndpoint:
     def _dispatch(self, now_s: float, m):
         kind = m.get_type()
         if kind == "BAD_DATA":
-            self.counters.rx_bad += 1
+            if self.signing_key is not None and signing.is_signature_rejection(m):
+                self.counters.rx_rejected_signing += 1
+                signing.count_rejection(self.signing_counters, bytes(m.data), self.signing_key)
+            else:
+                self.counters.rx_bad += 1
             return None
+        if self.signing_key is not None and m.get_signed():
+            self.signing_counters.accepted_signed += 1
         self.counters.rx_frames += 1
         self.counters.by_type[kind] = self.counters.by_type.get(kind, 0) + 1
         self.rx_raw.append(bytes(m.get_msgbuf()))
@@ -141,6 +165,8 @@ class GcsEndpoint:
             if self.target_system is None:
                 self.target_system = src
                 self.target_component = m.get_srcComponent()
+            if src == self.target_system:
+                self.vehicle_autopilot, self.vehicle_custom_mode = m.autopilot, m.custom_mode
         if src != self.target_system:
             self.counters.rx_other_system += 1
             return None
@@ -150,24 +176,39 @@ class GcsEndpoint:
     def _on_heartbeat(self, now_s, m):
         return VehicleHeartbeat(now_s, m.get_srcSystem(), m.autopilot, m.custom_mode, m.base_mode)
 
+    def _skip(self, kind: str, source: str | None, preferred: tuple[str, ...]) -> bool:
+        if source is not None:
+            return kind != source
+        return any(self.counters.by_type.get(p) for p in preferred)
+
     def _on_local_position_ned(self, now_s, m):
+        if self._skip("LOCAL_POSITION_NED", self.kinematics_source, ()):
+            return None
         vh = math.hypot(m.vx, m.vy)
         return Kinematics(m.time_boot_ms * 1e-3, math.atan2(-m.vz, vh), math.sqrt(vh * vh + m.vz * m.vz))
 
     def _on_global_position_int(self, now_s, m):
-        if self.counters.by_type.get("LOCAL_POSITION_NED"):
+        if self._skip("GLOBAL_POSITION_INT", self.kinematics_source, ("LOCAL_POSITION_NED",)):
             return None  # the float message is preferred when both come
         vx, vy, vz = m.vx * 0.01, m.vy * 0.01, m.vz * 0.01
         vh = math.hypot(vx, vy)
         return Kinematics(m.time_boot_ms * 1e-3, math.atan2(-vz, vh), math.sqrt(vh * vh + vz * vz))
 
     def _on_highres_imu(self, now_s, m):
+        if self._skip("HIGHRES_IMU", self.load_source, ()):
+            return None
         return Load(m.time_usec * 1e-6, -m.zacc / G_MPS2)
 
     def _on_scaled_imu(self, now_s, m):
-        if self.counters.by_type.get("HIGHRES_IMU"):
+        if self._skip("SCALED_IMU", self.load_source, ("HIGHRES_IMU",)):
             return None
         return Load(m.time_boot_ms * 1e-3, -m.zacc / 1000.0)
+
+    def _on_raw_imu(self, now_s, m):
+        # "raw" by the spec, but ArduPilot fills it in mG from IMU0 (GCS_Common.cpp send_raw_imu)
+        if self._skip("RAW_IMU", self.load_source, ("HIGHRES_IMU", "SCALED_IMU")):
+            return None
+        return Load(m.time_usec * 1e-6, -m.zacc / 1000.0)
 
     def _on_attitude(self, now_s, m):
         self.pitch_rad, self.roll_rad = m.pitch, m.roll
@@ -179,7 +220,7 @@ class GcsEndpoint:
 
     def _on_timesync(self, now_s, m):
         if m.tc1 == 0:  # the vehicle asks (ArduPilot does): answer with our time
-            self.tx.send(self.tx.timesync_encode(int(now_s * 1e9), m.ts1))
+            self.send(now_s, self.tx.timesync_encode(int(now_s * 1e9), m.ts1))
             return None
         s = self.sync.on_reply(now_s, m.ts1, m.tc1)
         return Synced(s) if s is not None else None
@@ -192,37 +233,42 @@ class GcsEndpoint:
         return CommandAck(now_s, m.command, m.result)
 
     # ---- send -------------------------------------------------------------------------
+    def send(self, now_s: float, msg) -> None:
+        """Encode (and sign) one message; collected until ``take_frames``."""
+        if self.signing_key is not None:
+            signing.refresh(self.tx, self.unix_at_zero_s + now_s)
+        self.tx.send(msg)
+
     def take_frames(self) -> list[bytes]:
         frames, self._cap.frames = self._cap.frames, []
         self.counters.tx_frames += len(frames)
         return frames
 
-    def heartbeat(self) -> None:
-        self.tx.send(self.tx.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
-                                              mavlink.MAV_STATE_ACTIVE))
+    def heartbeat(self, now_s: float = 0.0) -> None:
+        self.send(now_s, self.tx.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
+                                                  mavlink.MAV_STATE_ACTIVE))
 
     def timesync_request(self, now_s: float) -> None:
-        self.tx.send(self.tx.timesync_encode(0, int(now_s * 1e9)))  # common.xml's TIMESYNC has no target ids
+        self.send(now_s, self.tx.timesync_encode(0, int(now_s * 1e9)))  # common.xml's TIMESYNC has no target ids
 
-    def request_intervals(self, rate_hz: float, msg_ids=WANTED) -> None:
+    def request_intervals(self, rate_hz: float, msg_ids=WANTED, now_s: float = 0.0) -> None:
         if self.target_system is None:
             return
         for msg_id in msg_ids:
-            self.tx.send(self.tx.command_long_encode(self.target_system, self.target_component,
-                                                     mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id,
-                                                     1e6 / rate_hz, 0, 0, 0, 0, 0))
+            self.send(now_s, self.tx.command_long_encode(self.target_system, self.target_component,
+                                                         mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id,
+                                                         1e6 / rate_hz, 0, 0, 0, 0, 0))
 
     def command_n_yc(self, now_s: float, n_yc_g: float, speed_mps: float, gamma_rad: float) -> float:
-        """SET_ATTITUDE_TARGET with the pitch rate that carries n_yc (and NAMED_VALUE_FLOAT
-        "NYC" for logs). Returns the pitch rate sent."""
+        """The ``rps`` carrier (rps_gcs.adapters.rps): SET_ATTITUDE_TARGET pitch rate + NAMED_VALUE_FLOAT
+        "NYC". Returns the pitch rate sent (NaN with no target yet)."""
+        from rps_gcs.adapters.rps import rps_frames
+
         if self.target_system is None:
             return float("nan")
-        q = n_yc_to_pitch_rate(n_yc_g, speed_mps, gamma_rad, 0.0)
-        t_ms = int(now_s * 1000) & 0xFFFFFFFF
-        self.tx.send(self.tx.set_attitude_target_encode(t_ms, self.target_system, self.target_component,
-                                                        TYPE_MASK_PITCH_RATE_ONLY, [1.0, 0.0, 0.0, 0.0],
-                                                        0.0, q, 0.0, 0.0))
-        self.tx.send(self.tx.named_value_float_encode(t_ms, NYC_NAME.encode(), n_yc_g))
+        msgs, q = rps_frames(now_s, n_yc_g, speed_mps, gamma_rad, 0.0, self.target_system, self.target_component)
+        for msg in msgs:
+            self.send(now_s, msg)
         return q
 
 

@@ -2,6 +2,7 @@
 
     rps-emu --config configs/emu.toml --gcs udpout:127.0.0.1:14550 \
             [--uplink "delay 250ms 20ms loss 1%"] [--downlink "..."] [--seed N] [--duration S]
+            [--personality rps|ardupilot] [--signing-key-file PATH]
 
 Exit codes: 0 after SIGINT/SIGTERM or --duration, 2 on a configuration or usage error.
 """
@@ -30,6 +31,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--downlink", help="downlink impairment, tc-netem syntax")
     p.add_argument("--seed", type=int, help="overrides the config's seed")
     p.add_argument("--duration", type=float, help="stop after this many seconds")
+    p.add_argument("--personality", choices=["rps", "ardupilot"],
+                   help="the autopilot to look like (overrides the config's personality)")
+    p.add_argument("--signing-key-file", metavar="PATH",
+                   help="MAVLink 2 signing: 32 raw key bytes, or a passphrase line (key = sha256, as MAVProxy)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a config value (repeatable)")
     return p
@@ -58,8 +63,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.duration is not None and not args.duration > 0:
         print("rps-emu: --duration: must be > 0", file=sys.stderr)
         return 2
+    from rps_gcs.mavlink.signing import KeyError_, load_key
+
+    sets = list(args.set) + ([f"personality={args.personality}"] if args.personality else [])
     try:
-        cfg = load_emu_config(args.config, args.set, seed=args.seed, uplink=args.uplink, downlink=args.downlink)
+        cfg = load_emu_config(args.config, sets, seed=args.seed, uplink=args.uplink, downlink=args.downlink)
+        key_file = args.signing_key_file or cfg.file.signing.key_file
+        key = load_key(key_file) if key_file else None
         seed = cfg.file.seed
         downlink = _build_link(cfg.link.downlink, seed, "downlink", cfg.path)
         _build_link(cfg.link.uplink, seed, "uplink", cfg.path)  # reject a bad spec before starting
@@ -68,9 +78,12 @@ def main(argv: list[str] | None = None) -> int:
             # one model per input channel; every channel of a run draws the same stream
             return _build_link(cfg.link.uplink, seed, "uplink", cfg.path)
 
-        core = make_emulated_vehicle(cfg.file, cfg.airframe, boot_unix_s=time.time())
+        core = make_emulated_vehicle(cfg.file, cfg.airframe, boot_unix_s=time.time(), signing_key=key)
     except ConfigError as exc:
         print(f"rps-emu: config error: {exc.file}: {exc.key}: {exc.reason}", file=sys.stderr)
+        return 2
+    except KeyError_ as exc:
+        print(f"rps-emu: --signing-key-file: {exc}", file=sys.stderr)
         return 2
     shell = EmuProcess(core, endpoint, make_uplink, downlink, duration_s=args.duration,
                        stats_interval_s=cfg.file.stats.interval_s)

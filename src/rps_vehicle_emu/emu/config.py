@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Any, Literal, Mapping
 
 from rps_gcs.config import ConfigError, apply_overrides, build, load_toml
 from rps_vehicle_emu.config import AirframeFile, load_airframe, resolve_relative
@@ -63,6 +63,7 @@ class RatesSection:
     attitude_quaternion_hz: float = 0.0
     highres_imu_hz: float = 1.0
     scaled_imu_hz: float = 1.0
+    raw_imu_hz: float = 0.0
     global_position_int_hz: float = 1.0
     local_position_ned_hz: float = 1.0
     vfr_hud_hz: float = 1.0
@@ -101,6 +102,36 @@ class StatsSection:
             raise ValueError(f"interval_s: must lie in [0, 3600], got {self.interval_s}")
 
 
+@dataclass(frozen=True)
+class ArduPilotSection:
+    """The ArduPlane personality (docs/protocol.md, "ArduPlane personality")."""
+
+    initial_mode: int = 5  # HEARTBEAT.custom_mode at boot: FBWA (ArduPlane/mode.h)
+    ptch_lim_max_deg: float = 20.0  # PTCH_LIM_MAX_DEG default
+    ptch_lim_min_deg: float = -25.0  # PTCH_LIM_MIN_DEG default
+    guid_timeout_s: float = 3.0  # GUID_TIMEOUT default (3000 ms hard-coded in older ArduPlane)
+    k_theta_per_s: float = 2.5  # the emulator's pitch-attitude loop gain (not ArduPlane's)
+
+    def validate(self) -> None:
+        from rps_vehicle_emu.emu.ardupilot import PLANE_MODES
+
+        if self.initial_mode not in PLANE_MODES:
+            raise ValueError(f"initial_mode: not an ArduPlane mode number: {self.initial_mode}")
+        if not 0.0 < self.ptch_lim_max_deg <= 90.0:
+            raise ValueError("ptch_lim_max_deg: must lie in (0, 90]")
+        if not -90.0 <= self.ptch_lim_min_deg < 0.0:
+            raise ValueError("ptch_lim_min_deg: must lie in [-90, 0)")
+        if not 0.1 <= self.guid_timeout_s <= 60.0:
+            raise ValueError("guid_timeout_s: must lie in [0.1, 60]")
+        if not 0.1 <= self.k_theta_per_s <= 10.0:
+            raise ValueError("k_theta_per_s: must lie in [0.1, 10]")
+
+
+@dataclass(frozen=True)
+class SigningSection:
+    key_file: str = ""  # "": unsigned. 32 raw bytes or a passphrase line (sha256), as rps-gcs
+
+
 LinkSpec = str | Mapping[str, Any] | None
 
 
@@ -118,6 +149,7 @@ class EmuFile:
     name: str = ""
     description: str = ""
     seed: int = 1
+    personality: Literal["rps", "ardupilot"] = "rps"
     vehicle: VehicleSection = field(default_factory=VehicleSection)
     mavlink: MavlinkSection = field(default_factory=MavlinkSection)
     failsafe: FailsafeSection = field(default_factory=FailsafeSection)
@@ -125,6 +157,8 @@ class EmuFile:
     position: PositionSection = field(default_factory=PositionSection)
     stats: StatsSection = field(default_factory=StatsSection)
     uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    ardupilot: ArduPilotSection = field(default_factory=ArduPilotSection)
+    signing: SigningSection = field(default_factory=SigningSection)
 
     def validate(self) -> None:
         if self.seed < 0:

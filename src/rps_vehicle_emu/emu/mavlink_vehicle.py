@@ -19,6 +19,7 @@ from typing import Callable
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from rps_gcs.mavlink import signing
 from rps_gcs.mavlink.carrier import NYC_NAME, pitch_rate_to_n_yc
 from rps_vehicle_emu.config import CommandLimits
 from rps_vehicle_emu.emu.config import EmuFile
@@ -74,6 +75,7 @@ STREAMS: dict[int, tuple[str, str]] = {
     mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: ("attitude_quaternion_hz", "SR_ATT_QUAT_HZ"),
     mavlink.MAVLINK_MSG_ID_HIGHRES_IMU: ("highres_imu_hz", "SR_HRES_IMU_HZ"),
     mavlink.MAVLINK_MSG_ID_SCALED_IMU: ("scaled_imu_hz", "SR_SCALED_IMU_HZ"),
+    mavlink.MAVLINK_MSG_ID_RAW_IMU: ("raw_imu_hz", "SR_RAW_IMU_HZ"),
     mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: ("global_position_int_hz", "SR_GLOBAL_POS_HZ"),
     mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: ("local_position_ned_hz", "SR_LOCAL_POS_HZ"),
     mavlink.MAVLINK_MSG_ID_VFR_HUD: ("vfr_hud_hz", "SR_VFR_HUD_HZ"),
@@ -99,6 +101,7 @@ class Counters:
     params_set: int = 0
     params_refused: int = 0
     nyc_logged: int = 0  # NAMED_VALUE_FLOAT "NYC" seen (logging only, never flown)
+    signing: dict = field(default_factory=dict)  # with a key: accepted_signed, rejected_* by reason
 
     def reject(self, reason: str) -> None:
         self.commands_rejected[reason] = self.commands_rejected.get(reason, 0) + 1
@@ -106,6 +109,7 @@ class Counters:
     def as_dict(self) -> dict:
         d = dict(vars(self))
         d["commands_rejected"] = dict(self.commands_rejected)
+        d["signing"] = dict(self.signing)
         return d
 
 
@@ -157,7 +161,10 @@ class MavlinkVehicle:
     """The vehicle as a MAVLink autopilot. Public: ``receive``, ``receive_stream``, ``poll``,
     ``counters``, ``mode``, ``vehicle``, ``interval_s(msg_id)``, ``params``."""
 
-    def __init__(self, vehicle: Vehicle, cfg: EmuFile, limits: CommandLimits, boot_unix_s: float = 0.0):
+    GCS_SYSID_PARAM = "GCS_SYSID"
+
+    def __init__(self, vehicle: Vehicle, cfg: EmuFile, limits: CommandLimits, boot_unix_s: float = 0.0,
+                 signing_key: bytes | None = None):
         self.vehicle = vehicle
         self.cfg = cfg
         self.limits = limits
@@ -170,6 +177,11 @@ class MavlinkVehicle:
         self.load_permille = 0  # set by the shell (CPU load) for SYS_STATUS
         self._out = _Capture()
         self._tx = mavlink.MAVLink(self._out, self.sysid, self.compid)
+        self.signing_key = signing_key
+        self.signing_counters = signing.SigningCounters()
+        if signing_key is not None:
+            signing.enable(self._tx, signing_key, boot_unix_s, sign_outgoing=True)
+            self.counters.signing = self.signing_counters.as_dict()
         self._parsers: dict[str, mavlink.MAVLink] = {}
         self._aero = scaled_aero(vehicle.params.aero, vehicle.uncertainty)
         self._h0_m = vehicle.x[H]
@@ -208,13 +220,20 @@ class MavlinkVehicle:
         v = self.vehicle
         target = math.floor(now_s * self._rate_hz + EPS_S)
         dt = v.dt_s
-        timeout_s = self.params["FS_TIMEOUT_S"]
         while v.steps < target:
             v.advance(1)
             x = v.x
             self._north_m += x[V] * math.cos(x[GAMMA]) * dt
-            if self.mode is Mode.REMOTE and v.t_s + EPS_S >= self.last_command_s + timeout_s:
-                self._fire(FsEvent.TIMEOUT, v.t_s)
+            self._after_step()
+
+    def _after_step(self) -> None:
+        """Once per plant step (the personality's own laws live here)."""
+        if self.mode is Mode.REMOTE and self.vehicle.t_s + EPS_S >= self.last_command_s + self.params["FS_TIMEOUT_S"]:
+            self._fire(FsEvent.TIMEOUT, self.vehicle.t_s)
+
+    @property
+    def gcs_sysid(self) -> int:
+        return round(self.params[self.GCS_SYSID_PARAM])
 
     def sample(self) -> VehicleSample:
         """The vehicle's state now (cached per plant step: several messages share it)."""
@@ -272,6 +291,8 @@ class MavlinkVehicle:
         if p is None:
             p = mavlink.MAVLink(None, self.sysid, self.compid)
             p.robust_parsing = True
+            if self.signing_key is not None:
+                signing.enable(p, self.signing_key, self.boot_unix_s + self.t_s, sign_outgoing=False)
             self._parsers[channel] = p
         return p
 
@@ -286,8 +307,16 @@ class MavlinkVehicle:
             return 1
         for m in msgs:
             if isinstance(m, mavlink.MAVLink_bad_data):
-                bad += 1
+                if self.signing_key is not None and signing.is_signature_rejection(m):
+                    why = signing.count_rejection(self.signing_counters, bytes(m.data), self.signing_key)
+                    self.counters.reject(f"signing_{why}")
+                    self.counters.signing = self.signing_counters.as_dict()
+                else:
+                    bad += 1
                 continue
+            if self.signing_key is not None and m.get_signed():
+                self.signing_counters.accepted_signed += 1
+                self.counters.signing = self.signing_counters.as_dict()
             self.counters.rx_frames += 1
             handler = None if isinstance(m, mavlink.MAVLink_unknown) else self._handlers.get(m.get_type())
             if handler is None:
@@ -310,7 +339,7 @@ class MavlinkVehicle:
 
     def _on_set_attitude_target(self, now_s: float, m) -> None:
         c = self.counters
-        if m.get_srcSystem() != round(self.params["GCS_SYSID"]):
+        if m.get_srcSystem() != self.gcs_sysid:
             return c.reject("wrong_source")
         if m.target_system != self.sysid or m.target_component not in (0, self.compid):
             return c.reject("wrong_target")
@@ -333,7 +362,7 @@ class MavlinkVehicle:
         self._fire(FsEvent.COMMAND, now_s)
 
     def _on_named_value_float(self, now_s: float, m) -> None:
-        if m.get_srcSystem() == round(self.params["GCS_SYSID"]) and m.name == NYC_NAME:
+        if m.get_srcSystem() == self.gcs_sysid and m.name == NYC_NAME:
             self.counters.nyc_logged += 1
             self.last_nyc_logged = m.value
 
@@ -361,11 +390,17 @@ class MavlinkVehicle:
         elif cmd == mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             result = self._cmd_request_message(mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
         else:
-            result = mavlink.MAV_RESULT_UNSUPPORTED
+            result = self._personality_command(now_s, m)
         self._send(self._tx.command_ack_encode(cmd, result, 0, 0, m.get_srcSystem(), m.get_srcComponent()))
 
+    def _personality_command(self, now_s: float, m) -> int:
+        return mavlink.MAV_RESULT_UNSUPPORTED
+
+    def _streamable(self, msg_id: int) -> bool:
+        return msg_id in STREAMS
+
     def _cmd_set_interval(self, msg_id: int, interval_us: float) -> int:
-        if msg_id not in STREAMS:
+        if not self._streamable(msg_id):
             return mavlink.MAV_RESULT_UNSUPPORTED
         if interval_us == 0:
             interval_s = self._default_interval_s(msg_id)
@@ -429,7 +464,7 @@ class MavlinkVehicle:
     def _init_param_values(self) -> None:
         p = self.params
         p["FS_TIMEOUT_S"] = self.cfg.failsafe.timeout_s
-        p["GCS_SYSID"] = float(self.cfg.mavlink.gcs_sysid)
+        p[self.GCS_SYSID_PARAM] = float(self.cfg.mavlink.gcs_sysid)
         p["SYSID_THISMAV"] = float(self.sysid)
         p["PLANT_RATE_HZ"] = float(self._rate_hz)
         p["NYC_MIN_G"] = self.limits.n_yc_min_g
@@ -467,7 +502,7 @@ class MavlinkVehicle:
         p = self._params[i]
         value = float(m.param_value)
         why = p.check(value)
-        if why is None and m.get_srcSystem() != round(self.params["GCS_SYSID"]):
+        if why is None and m.get_srcSystem() != self.gcs_sysid:
             why = "only the GCS may set parameters"
         if why is None:
             self._apply_param(p.name, value)
@@ -490,6 +525,8 @@ class MavlinkVehicle:
         """Advance the plant to ``now_s``; return the frames due: replies first, then the
         telemetry streams whose interval has elapsed on the vehicle clock."""
         self._advance_to(now_s)
+        if self.signing_key is not None:
+            signing.refresh(self._tx, self.boot_unix_s + now_s)
         t = self.t_s
         for msg_id, iv in self._interval_s.items():
             if iv is None or self._next_due_s[msg_id] > t + EPS_S:
@@ -508,7 +545,8 @@ class MavlinkVehicle:
         self._send(self._tx.statustext_encode(severity, text.encode()[:50]))
 
     def _build(self, msg_id: int):
-        return self._builders[msg_id](self)
+        # by name, so a personality (subclass) can override a builder
+        return getattr(self, self._builders[msg_id].__name__)()
 
     # ---- message builders (all read the current vehicle sample)
 
@@ -575,6 +613,12 @@ class MavlinkVehicle:
         return self._tx.scaled_imu_encode(_ms(s.t_s), ax, ay, az, 0, _int(s.q_radps * 1000.0, *INT16), 0,
                                           0, 0, 0, _int(temp_c * 100.0, *INT16) or 1)
 
+    def _raw_imu(self):
+        # ArduPilot fills RAW_IMU from IMU0 in mG, like SCALED_IMU (GCS_Common.cpp send_raw_imu)
+        s = self.sample()
+        ax, ay, az = (_int(a / G_MPS2 * 1000.0, *INT16) for a in self.specific_force_body_mps2(s))
+        return self._tx.raw_imu_encode(_us(s.t_s), ax, ay, az, 0, _int(s.q_radps * 1000.0, *INT16), 0, 0, 0, 0)
+
     def _velocity_ned_mps(self, s: VehicleSample) -> tuple[float, float, float]:
         return s.V_mps * math.cos(s.gamma_rad), 0.0, -s.V_mps * math.sin(s.gamma_rad)
 
@@ -613,6 +657,7 @@ class MavlinkVehicle:
         mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: _attitude_quaternion,
         mavlink.MAVLINK_MSG_ID_HIGHRES_IMU: _highres_imu,
         mavlink.MAVLINK_MSG_ID_SCALED_IMU: _scaled_imu,
+        mavlink.MAVLINK_MSG_ID_RAW_IMU: _raw_imu,
         mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: _global_position_int,
         mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: _local_position_ned,
         mavlink.MAVLINK_MSG_ID_VFR_HUD: _vfr_hud,
@@ -641,9 +686,10 @@ def _reset(parser: mavlink.MAVLink) -> None:
     parser.have_prefix_error = False
 
 
-def make_emulated_vehicle(cfg_file: EmuFile, airframe, boot_unix_s: float = 0.0, rng=None) -> MavlinkVehicle:
+def make_emulated_vehicle(cfg_file: EmuFile, airframe, boot_unix_s: float = 0.0, rng=None,
+                          signing_key: bytes | None = None) -> MavlinkVehicle:
     """Trim the airframe at its initial condition (uncertainty resolved with ``rng`` or the
-    file's seed) and wrap it as a MAVLink autopilot."""
+    file's seed) and wrap it as a MAVLink autopilot of the configured personality."""
     import numpy as np
 
     from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
@@ -654,4 +700,8 @@ def make_emulated_vehicle(cfg_file: EmuFile, airframe, boot_unix_s: float = 0.0,
     ic = airframe.initial
     tr = trim(airframe.params, unc, ic.V_mps, ic.H_m, ic.gamma_rad)
     vehicle = Vehicle(airframe.params, unc, tr, cfg_file.vehicle.plant_rate_hz)
-    return MavlinkVehicle(vehicle, cfg_file, airframe.limits, boot_unix_s)
+    if cfg_file.personality == "ardupilot":
+        from rps_vehicle_emu.emu.ardupilot import ArduPlaneVehicle
+
+        return ArduPlaneVehicle(vehicle, cfg_file, airframe.limits, boot_unix_s, signing_key)
+    return MavlinkVehicle(vehicle, cfg_file, airframe.limits, boot_unix_s, signing_key)

@@ -1,0 +1,43 @@
+"""Autopilot adapters: n_yc -> the messages a given autopilot flies (see base.Adapter).
+
+``kind_for_autopilot`` picks one from HEARTBEAT.autopilot; ``make_adapter`` builds it from the
+[adapter] config section.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+
+from rps_gcs.adapters.ardupilot import ArduPilotAdapter, PitchLimits  # noqa: E402
+from rps_gcs.adapters.base import Adapter, VehicleView  # noqa: E402
+from rps_gcs.adapters.px4 import Px4Adapter, Px4Settings  # noqa: E402
+from rps_gcs.adapters.rps import RpsAdapter  # noqa: E402
+
+__all__ = ["Adapter", "VehicleView", "kind_for_autopilot", "make_adapter", "RpsAdapter", "ArduPilotAdapter",
+           "Px4Adapter"]
+
+BY_AUTOPILOT = {mavlink.MAV_AUTOPILOT_GENERIC: "rps", mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA: "ardupilot",
+                mavlink.MAV_AUTOPILOT_PX4: "px4"}
+
+
+def kind_for_autopilot(autopilot: int) -> str | None:
+    """The adapter for HEARTBEAT.autopilot, or None when rps does not know that autopilot."""
+    return BY_AUTOPILOT.get(autopilot)
+
+
+def make_adapter(kind: str, cfg=None) -> Adapter:
+    """``cfg``: an rps_gcs.config.gcs.AdapterConfig (defaults when None)."""
+    if kind == "rps":
+        return RpsAdapter()
+    if kind == "ardupilot":
+        if cfg is None:
+            return ArduPilotAdapter()
+        return ArduPilotAdapter(PitchLimits(math.radians(cfg.pitch_min_deg), math.radians(cfg.pitch_max_deg),
+                                            math.radians(cfg.max_lead_deg)))
+    if kind == "px4":
+        return Px4Adapter() if cfg is None else Px4Adapter(Px4Settings(cfg.px4_thrust, cfg.px4_roll_gain_per_s))
+    raise ValueError(f"adapter kind: must be rps, ardupilot or px4, got {kind!r}")

@@ -1,0 +1,48 @@
+"""What every autopilot adapter promises (pure: no sockets, no clock; ``now_s`` is passed in).
+
+The station computes one thing, a normal-load command n_yc. An adapter turns it into the
+messages a given autopilot flies, says which telemetry it needs, and how to hand control over
+and back (the mode change). The GcsProcess shell is the only caller.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+
+@dataclass(frozen=True)
+class VehicleView:
+    """What an adapter may know about the vehicle when it builds a command."""
+
+    target_system: int
+    target_component: int
+    speed_mps: float  # airspeed (or |v|)
+    gamma_rad: float  # flight-path angle the station predicts for the command's arrival
+    pitch_rad: float | None  # latest measured ATTITUDE.pitch (delayed by the downlink), None if none yet
+    roll_rad: float = 0.0
+
+
+class Adapter(Protocol):
+    name: str
+    holds_on_silence: bool  # True: keep commanding 1 g when telemetry stops; False: stop streaming
+    pairing_tol_s: float  # how far apart the kinematics and load timestamps of one sample may be
+    wanted: tuple[int, ...]  # telemetry message ids to request with SET_MESSAGE_INTERVAL
+    kinematics_msg: str  # the message gamma and V come from (LOCAL_POSITION_NED, GLOBAL_POSITION_INT)
+    load_msg: str  # the message n_y comes from (HIGHRES_IMU, SCALED_IMU, RAW_IMU)
+    mode_delay_s: float  # stream commands this long before asking for the mode (PX4 offboard rule)
+
+    def command_frames(self, now_s: float, n_yc_g: float, view: VehicleView) -> list:
+        """The messages that carry n_yc this control tick."""
+
+    def reset(self) -> None:
+        """Streaming stopped: forget any integrator state, restart from the measurement next time."""
+
+    def engage_frames(self, view: VehicleView) -> list:
+        """Ask the autopilot for the mode in which it follows the stream ([] if none needed)."""
+
+    def is_engaged_mode(self, custom_mode: int | None) -> bool:
+        """Does HEARTBEAT.custom_mode say the autopilot follows the stream?"""
+
+    def disengage_frames(self, view: VehicleView, previous_mode: int | None) -> list:
+        """Hand control back (to ``previous_mode``, the custom_mode before engaging), or []."""

@@ -1,0 +1,65 @@
+"""The ``rps`` adapter: the emulator's own protocol (docs/protocol.md).
+
+SET_ATTITUDE_TARGET with only the body pitch rate q = g (n_yc - cos(gamma) cos(phi)) / V as a
+demand (rps_gcs.mavlink.carrier), plus NAMED_VALUE_FLOAT "NYC" for logs. The emulator has no
+modes to change; it follows the first valid command. On telemetry loss the station keeps
+commanding level 1 g (the ground-side failsafe), as it always has.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+
+from rps_gcs.adapters.base import VehicleView  # noqa: E402
+from rps_gcs.mavlink.carrier import NYC_NAME, TYPE_MASK_PITCH_RATE_ONLY, n_yc_to_pitch_rate  # noqa: E402
+
+WANTED = (mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mavlink.MAVLINK_MSG_ID_HIGHRES_IMU,
+          mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_VFR_HUD)
+
+
+def _t_ms(now_s: float) -> int:
+    return int(now_s * 1000) & 0xFFFFFFFF
+
+
+def rps_frames(now_s: float, n_yc_g: float, speed_mps: float, gamma_rad: float, roll_rad: float,
+               target_system: int, target_component: int) -> tuple[list, float]:
+    q = n_yc_to_pitch_rate(n_yc_g, speed_mps, gamma_rad, roll_rad)
+    t_ms = _t_ms(now_s)
+    return [mavlink.MAVLink_set_attitude_target_message(t_ms, target_system, target_component,
+                                                        TYPE_MASK_PITCH_RATE_ONLY, [1.0, 0.0, 0.0, 0.0],
+                                                        0.0, q, 0.0, 0.0),
+            mavlink.MAVLink_named_value_float_message(t_ms, NYC_NAME.encode(), n_yc_g)], q
+
+
+class RpsAdapter:
+    name = "rps"
+    holds_on_silence = True
+    pairing_tol_s = 0.003
+    wanted = WANTED
+    kinematics_msg = "LOCAL_POSITION_NED"  # the endpoint builds gamma and V from this one
+    load_msg = "HIGHRES_IMU"  # and n_y from this one
+    mode_delay_s = 0.0
+
+    def __init__(self):
+        self.last_pitch_rate_radps = float("nan")
+
+    def command_frames(self, now_s: float, n_yc_g: float, view: VehicleView) -> list:
+        # the emulator's law is wings level: phi = 0 on both ends of the carrier
+        msgs, self.last_pitch_rate_radps = rps_frames(now_s, n_yc_g, view.speed_mps, view.gamma_rad, 0.0,
+                                                      view.target_system, view.target_component)
+        return msgs
+
+    def reset(self) -> None:
+        pass
+
+    def engage_frames(self, view: VehicleView) -> list:
+        return []
+
+    def is_engaged_mode(self, custom_mode: int | None) -> bool:
+        return True
+
+    def disengage_frames(self, view: VehicleView, previous_mode: int | None) -> list:
+        return []

@@ -1,0 +1,202 @@
+"""The emulator's ArduPlane personality: ``rps-emu --personality ardupilot``.
+
+The same airframe and CAS as the rps personality, wearing ArduPlane's MAVLink behaviour as
+read from the ArduPilot source (docs/protocol.md, "ArduPlane personality", cites each file):
+
+- HEARTBEAT: MAV_TYPE_FIXED_WING, MAV_AUTOPILOT_ARDUPILOTMEGA, custom_mode = the ArduPlane mode
+  number (ArduPlane/mode.h), base_mode as GCS_MAVLINK_Plane::base_mode() builds it;
+- mode changes by MAV_CMD_DO_SET_MODE (param1 CUSTOM_MODE_ENABLED, param2 the mode) or SET_MODE,
+  answered with COMMAND_ACK (command = 11 for SET_MODE, as ArduPilot does);
+- SET_ATTITUDE_TARGET only in GUIDED, with ArduPlane's ANGLE semantics: the inverted type_mask
+  decides which Euler angles of q are taken; body-rate values are ignored; pitch is clipped to
+  [PTCH_LIM_MIN_DEG, PTCH_LIM_MAX_DEG]; a forced pitch lapses GUID_TIMEOUT s after the last
+  message, then ArduPlane flies its own navigation pitch (TECS) - emulated as level 1 g;
+- telemetry in ArduPilot's set and units: ATTITUDE, GLOBAL_POSITION_INT, VFR_HUD, SCALED_IMU and
+  RAW_IMU in mG; no HIGHRES_IMU (not in default ArduPilot builds).
+
+The pitch angle is flown by a documented pitch-attitude loop of the emulator's own (ArduPlane's
+is a PID on pitch error plus TECS; ours only has to be a reasonable, bounded stand-in):
+
+    n_yc = cos(gamma) + (V / g) * k_theta * (theta_cmd - theta),   clamped to the airframe limits
+
+Stricter than ArduPlane on purpose: SET_ATTITUDE_TARGET and mode changes are accepted only from
+SYSID_MYGCS (MAV_GCS_SYSID in ArduPilot 4.7+). ArduPlane itself gates only MANUAL_CONTROL and
+RC_CHANNELS_OVERRIDE by sysid; use signing to protect a real one.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from rps_vehicle_emu.emu.mavlink_vehicle import EPS_S, INT16, MavlinkVehicle, Mode, Param, _int
+from rps_vehicle_emu.vehicle.model import ALPHA, GAMMA, V
+from rps_vehicle_emu.vehicle.params import G_MPS2
+
+# ArduPlane/mode.h, Mode::Number
+PLANE_MODES = {0: "MANUAL", 1: "CIRCLE", 2: "STABILIZE", 3: "TRAINING", 4: "ACRO", 5: "FBWA", 6: "FBWB",
+               7: "CRUISE", 8: "AUTOTUNE", 10: "AUTO", 11: "RTL", 12: "LOITER", 13: "TAKEOFF", 14: "AVOID_ADSB",
+               15: "GUIDED", 16: "INITIALISING", 17: "QSTABILIZE", 18: "QHOVER", 19: "QLOITER", 20: "QLAND",
+               21: "QRTL", 22: "QAUTOTUNE", 23: "QACRO", 24: "THERMAL", 25: "LOITER_ALT_QLAND"}
+GUIDED = 15
+FIXED_WING_MODES = {m for m in PLANE_MODES if not PLANE_MODES[m].startswith("Q") and m != 16}
+_MANUAL_FLAG_MODES = {0, 3, 4}  # base_mode(): MANUAL_INPUT_ENABLED
+_GUIDED_FLAG_MODES = {10, 11, 12, 14, 15, 1, 13}  # base_mode(): GUIDED_ENABLED | STABILIZE_ENABLED
+# ArduPilot's default telemetry does not include these (HIGHRES_IMU needs a build option)
+NOT_STREAMABLE = {mavlink.MAVLINK_MSG_ID_HIGHRES_IMU}
+
+
+def taken_axes(type_mask: int) -> tuple[bool, bool, bool]:
+    """(roll, pitch, yaw) ArduPlane takes from q (ArduPlane/GCS_Mavlink.cpp: the mask is
+    inverted, then ``attitude_mask = inverted & 0b10000111``; bit 7 set means all three)."""
+    att = (type_mask ^ 0xFF) & 0b10000111
+    return bool(att & 0b10000001), bool(att & 0b10000010), bool(att & 0b10000100)
+
+
+def euler_pitch(q: list[float]) -> float:
+    """AP_Math Quaternion::get_euler_pitch: asin(2 (q1 q3 - q2 q4)) with q = (w, x, y, z)."""
+    w, x, y, z = q
+    return math.asin(max(-1.0, min(1.0, 2.0 * (w * y - x * z))))
+
+
+class ArduPlaneVehicle(MavlinkVehicle):
+    GCS_SYSID_PARAM = "SYSID_MYGCS"
+
+    def __init__(self, *args, **kwargs):
+        self.plane_mode = 5
+        self.forced_pitch_rad: float | None = None
+        self.forced_pitch_s: float | None = None
+        super().__init__(*args, **kwargs)
+        a = self.cfg.ardupilot
+        self.plane_mode = a.initial_mode
+        self.k_theta = a.k_theta_per_s
+        self._handlers["SET_MODE"] = self._on_set_mode
+        for msg_id in NOT_STREAMABLE:
+            self._set_interval(msg_id, None)
+        self.vehicle.command(1.0)
+
+    # ---------------------------------------------------------------- parameters
+
+    def _param_table(self) -> list[Param]:
+        table = [p for p in super()._param_table() if p.name not in ("FS_TIMEOUT_S", "GCS_SYSID")]
+        return [Param("SYSID_MYGCS", 1, 255, integer=True), Param("GUID_TIMEOUT", 0.1, 60.0),
+                Param("PTCH_LIM_MAX_DEG", 0.0, 90.0), Param("PTCH_LIM_MIN_DEG", -90.0, 0.0)] + table
+
+    def _init_param_values(self) -> None:
+        a = self.cfg.ardupilot
+        self.params["FS_TIMEOUT_S"] = a.guid_timeout_s  # unused; keeps the base class's reads valid
+        super()._init_param_values()
+        self.params.update(GUID_TIMEOUT=a.guid_timeout_s, PTCH_LIM_MAX_DEG=a.ptch_lim_max_deg,
+                           PTCH_LIM_MIN_DEG=a.ptch_lim_min_deg)
+
+    def _streamable(self, msg_id: int) -> bool:
+        return super()._streamable(msg_id) and msg_id not in NOT_STREAMABLE
+
+    # ---------------------------------------------------------------- modes
+
+    def _set_plane_mode(self, mode: int) -> int:
+        if mode not in FIXED_WING_MODES:
+            return mavlink.MAV_RESULT_FAILED  # ArduPlane: unknown / not available -> failed
+        if mode != self.plane_mode:
+            self.plane_mode = mode
+            self.forced_pitch_rad = self.forced_pitch_s = None
+            self.mode = Mode.HOLD
+            self.vehicle.command(1.0)
+            self._statustext(mavlink.MAV_SEVERITY_INFO, f"Mode {PLANE_MODES[mode]}")
+            self._send(self._heartbeat())
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def _personality_command(self, now_s: float, m) -> int:
+        if m.command != mavlink.MAV_CMD_DO_SET_MODE:
+            return mavlink.MAV_RESULT_UNSUPPORTED
+        if m.get_srcSystem() != self.gcs_sysid:
+            self.counters.reject("wrong_source")
+            return mavlink.MAV_RESULT_DENIED
+        if not int(m.param1) & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            return mavlink.MAV_RESULT_UNSUPPORTED
+        return self._set_plane_mode(int(m.param2))
+
+    def _on_set_mode(self, now_s: float, m) -> None:
+        if m.target_system != self.sysid:
+            self.counters.rx_not_for_us += 1
+            return
+        if m.get_srcSystem() != self.gcs_sysid:
+            self.counters.reject("wrong_source")
+            result = mavlink.MAV_RESULT_DENIED
+        elif not m.base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            result = mavlink.MAV_RESULT_UNSUPPORTED
+        else:
+            result = self._set_plane_mode(int(m.custom_mode))
+        self._send(self._tx.command_ack_encode(mavlink.MAVLINK_MSG_ID_SET_MODE, result, 0, 0,
+                                               m.get_srcSystem(), m.get_srcComponent()))
+
+    # ---------------------------------------------------------------- the attitude target
+
+    def _on_set_attitude_target(self, now_s: float, m) -> None:
+        c = self.counters
+        if m.get_srcSystem() != self.gcs_sysid:
+            return c.reject("wrong_source")
+        if m.target_system != self.sysid or m.target_component not in (0, self.compid):
+            return c.reject("wrong_target")
+        if self.plane_mode != GUIDED:
+            return c.reject("not_guided")  # ArduPlane: "don't screw up failsafes"
+        _, take_pitch, _ = taken_axes(m.type_mask)
+        if not take_pitch:
+            return c.reject("pitch_not_taken")
+        if not all(math.isfinite(v) for v in m.q) or abs(sum(v * v for v in m.q) - 1.0) > 0.1:
+            return c.reject("bad_quaternion")
+        theta = euler_pitch(list(m.q))
+        lo, hi = math.radians(self.params["PTCH_LIM_MIN_DEG"]), math.radians(self.params["PTCH_LIM_MAX_DEG"])
+        if not lo <= theta <= hi:
+            c.commands_clamped += 1
+            theta = min(max(theta, lo), hi)
+        if self.forced_pitch_s is None:
+            self._statustext(mavlink.MAV_SEVERITY_INFO, "GUIDED: external pitch control")
+            if self.mode is Mode.FAILSAFE:
+                c.failsafe_exits += 1
+        self.forced_pitch_rad, self.forced_pitch_s = theta, now_s
+        self.mode = Mode.REMOTE
+        self.last_command_s = now_s
+        c.commands_accepted += 1
+
+    def _after_step(self) -> None:
+        if self.forced_pitch_s is None:
+            return
+        v = self.vehicle
+        if v.t_s + EPS_S >= self.forced_pitch_s + self.params["GUID_TIMEOUT"]:
+            # mode_guided.cpp: past the timeout ArduPlane flies calc_nav_pitch() (TECS); here: level 1 g
+            self.forced_pitch_rad = self.forced_pitch_s = None
+            self.mode = Mode.FAILSAFE
+            self.counters.failsafe_entries += 1
+            v.command(1.0)
+            self._statustext(mavlink.MAV_SEVERITY_WARNING,
+                             f"GUIDED: attitude target timeout {self.params['GUID_TIMEOUT']:g} s, level 1 g")
+            return
+        x = v.x
+        theta = x[ALPHA] + x[GAMMA]
+        n_yc = math.cos(x[GAMMA]) + x[V] / G_MPS2 * self.k_theta * (self.forced_pitch_rad - theta)
+        v.command(min(max(n_yc, self.limits.n_yc_min_g), self.limits.n_yc_max_g))
+
+    # ---------------------------------------------------------------- telemetry
+
+    def _heartbeat(self):
+        mode = self.plane_mode
+        base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+        if mode in _MANUAL_FLAG_MODES:
+            base |= mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        elif mode in _GUIDED_FLAG_MODES:
+            base |= mavlink.MAV_MODE_FLAG_GUIDED_ENABLED | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
+        else:
+            base |= mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
+        return self._tx.heartbeat_encode(mavlink.MAV_TYPE_FIXED_WING, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base,
+                                         mode, mavlink.MAV_STATE_ACTIVE, 3)
+
+    def _vfr_hud(self):
+        s = self.sample()
+        throttle = _int(100.0 * s.thrust_n / max(self.vehicle.params.speed_hold.thrust_max_n, 1e-9), 0, 100)
+        return self._tx.vfr_hud_encode(s.V_mps, s.V_mps * math.cos(s.gamma_rad), 0, throttle, s.H_m,
+                                       s.V_mps * math.sin(s.gamma_rad))
+
+
+__all__ = ["ArduPlaneVehicle", "PLANE_MODES", "GUIDED", "taken_axes", "euler_pitch", "INT16"]
