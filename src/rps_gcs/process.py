@@ -92,7 +92,7 @@ class GcsProcess:
         self.tlog = TlogWriter(self.out / "gcs.tlog")
         d = cfg.display
         self.display = Display(self.out / "run.rrd", application_id="rps-gcs", viewer=viewer or d.viewer,
-                               memory_limit=d.memory_limit, web_port=d.web_port, grpc_port=d.grpc_port)
+                               memory_limit=d.memory_limit, web_port=d.web_port, grpc_port=d.grpc_port, write_footer=False)
         self.peer: tuple[str, int] | None = None
         self.transport = None
         self.writer = None  # tcp / tcpin: the current stream
@@ -102,17 +102,23 @@ class GcsProcess:
         self.last_vehicle_t: float | None = None
         self.failsafe = False
         self.events: list[dict] = []
-        self.ticks: deque = deque(maxlen=int(3600 * st.control_rate_hz))
-        self.samples: deque = deque(maxlen=int(3600 * st.telemetry_rate_hz))
+        # the metrics window (the profile and a margin), not the session: a long flight stays flat
+        window_s = st.profile_duration_s + 60.0
+        self.ticks: deque = deque(maxlen=int(window_s * st.control_rate_hz))
+        self.samples: deque = deque(maxlen=int(window_s * st.telemetry_rate_hz))
+        self.tick_count = 0
+        self.sample_count = 0
+        self.stale_samples = 0
+        self.vehicle_mode: int | None = None
         self.arrivals: deque = deque(maxlen=1000)
         self.pilot_endpoint = pilot_endpoint
         self.manual = ManualControlInput(cfg.pilot.stick_full_scale_rad)
         self.stop = asyncio.Event()
         self.errors = 0
         self.tick_lateness_s: list[float] = []
-        self.latency_s: deque = deque(maxlen=100_000)  # tick start -> command handed to the socket
-        self.tick_jitter_s: deque = deque(maxlen=100_000)  # control tick start - its deadline
-        self.sample_to_command_s: deque = deque(maxlen=100_000)  # telemetry datagram in -> command out
+        self.latency_s: deque = deque(maxlen=20_000)  # tick start -> command handed to the socket
+        self.tick_jitter_s: deque = deque(maxlen=20_000)  # control tick start - its deadline
+        self.sample_to_command_s: deque = deque(maxlen=20_000)  # telemetry datagram in -> command out
         self._used_arrival: float | None = None
         self.estimate = LinkEstimate(False, cfg.link.uplink_delay_s, cfg.link.downlink_delay_s, float("nan"))
 
@@ -152,11 +158,11 @@ class GcsProcess:
             self.transport.sendto(fr, dest)
 
     # ---- receive ----------------------------------------------------------------------
-    def on_datagram(self, data: bytes, addr) -> None:
+    def on_datagram(self, data: bytes, addr, stream: bool = False) -> None:
         now = self.now()
-        if self.conn.kind == "udpin":
-            self.peer = addr
-        events = self.ep.receive(now, data)
+        events = self.ep.receive(now, data, stream=stream)
+        if self.conn.kind == "udpin" and self.ep.from_target:
+            self.peer = addr  # only the vehicle we follow may become the peer, not any sender
         if self.ep.rx_raw:
             self.tlog.write(time.time(), self.ep.rx_raw)
             self.ep.rx_raw = []
@@ -189,6 +195,11 @@ class GcsProcess:
             pass
 
     def _on_heartbeat(self, now: float, ev: VehicleHeartbeat) -> None:
+        # the mode repeats at 1 Hz: a lost one-shot STATUSTEXT cannot hide a failsafe
+        if ev.custom_mode != self.vehicle_mode:
+            if self.vehicle_mode is not None:
+                self.event(f"vehicle mode {self.vehicle_mode} -> {ev.custom_mode} (heartbeat custom_mode)", "WARN")
+            self.vehicle_mode = ev.custom_mode
         if self.adapter is None:
             kind = kind_for_autopilot(ev.autopilot)
             if kind is None:
@@ -269,15 +280,19 @@ class GcsProcess:
             t_meas = t_vehicle + best.offset_s
         else:
             t_meas = now - self.cfg.link.downlink_delay_s
-        if not self.station.ingest(Telemetry(t_meas, now, gamma, n_y)):
-            return  # duplicate or older than what we have: recognised by its timestamp
-        self.speed_mps = speed
+        # the link is alive whatever order samples come in; the predictor takes only the newest
         if self.last_arrival is not None and self.failsafe:
             self.failsafe = False
             self.event("telemetry regained: normal control resumes")
         self.last_arrival = now
         self.arrivals.append(now)
-        self.samples.append((t_meas, gamma, n_y))
+        if not self.station.ingest(Telemetry(t_meas, now, gamma, n_y)):
+            self.stale_samples += 1
+            return  # duplicate or older than what we have: recognised by its timestamp
+        self.speed_mps = speed
+        self.sample_count += 1
+        if self.engaged_at is None or now - self.engaged_at <= self.cfg.station.profile_duration_s + 10.0:
+            self.samples.append((t_meas, gamma, n_y))  # the metrics window only: memory stays flat
         if best is not None:
             age = now - t_meas
             self.estimate = LinkEstimate(True, max(self.estimate.rtt_s - age, 0.0)
@@ -343,7 +358,9 @@ class GcsProcess:
         if latest is not None and latest.t_arrival_s != self._used_arrival:  # first use of this sample
             self._used_arrival = latest.t_arrival_s
             self.sample_to_command_s.append(t_out - self.t0 - latest.t_arrival_s)
-        self.ticks.append((tau, now, tick.theta_ref_rad, n_yc, tick.lambda_hat, tick.s))
+        self.tick_count += 1
+        if tau <= st.profile_duration_s + 10.0:
+            self.ticks.append((tau, now, tick.theta_ref_rad, n_yc, tick.lambda_hat, tick.s))
         self.display.log_scalars(now, {
             "fpa/ref": tick.theta_ref_rad * DEG, "fpa/predicted": tick.theta_pred_rad * DEG,
             "ny/predicted": tick.n_y_pred_g, "ctrl/s": tick.s, "ctrl/lambda_hat": tick.lambda_hat,
@@ -475,7 +492,7 @@ class GcsProcess:
             self.event(f"serial read failed: {exc!r}", "ERROR")
             return
         if data:
-            self.on_datagram(data, None)
+            self.on_datagram(data, None, stream=True)
 
     def _close_writer(self) -> None:
         if self.writer is not None:
@@ -492,7 +509,7 @@ class GcsProcess:
                 data = await reader.read(65536)
                 if not data:
                     break
-                self.on_datagram(data, None)
+                self.on_datagram(data, None, stream=True)
         except (ConnectionError, OSError):
             pass
         finally:
@@ -533,7 +550,8 @@ class GcsProcess:
             "clock_offset_s": best.offset_s if best else None,
             "lambda_hat_final": (self.station.spasm.lambda_hat if self.station.spasm else None),
             "Phi": p.Phi.tolist(), "Theta": p.Theta.tolist(),
-            "engaged_at_s": self.engaged_at, "ticks": len(self.ticks), "telemetry_samples": len(self.samples),
+            "engaged_at_s": self.engaged_at, "ticks": self.tick_count, "telemetry_samples": self.sample_count,
+            "stale_samples": self.stale_samples,
             "events": self.events,
             "counters": asdict(self.ep.counters),
             "adapter": self.adapter.name if self.adapter else None,

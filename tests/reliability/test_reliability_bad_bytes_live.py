@@ -1,7 +1,7 @@
 """≥ 100 000 bad datagrams into both running processes: no crash, counted, flight unchanged.
 
 A UDP endpoint in ``udpin`` mode replies to the last sender of *any* datagram (docs/protocol.md),
-so a stranger's bytes there hijack the reply address (see the xfail test below). Each process
+(a stranger's bytes there must not hijack the reply address: tested below). Each process
 is therefore fuzzed where it sends to a fixed address: the emulator in ``udpout`` mode (its
 ephemeral port, found with psutil) and the station in ``udpout`` mode (the emulator in udpin).
 """
@@ -113,9 +113,6 @@ def test_vehicle_took_every_command_the_station_sent(fuzzed_flights):
         assert st[name]["core"]["commands_accepted"] >= 0.9 * st["clean"]["core"]["commands_accepted"]
 
 
-@pytest.mark.xfail(strict=False, reason="GcsEndpoint keeps a partial frame across datagrams: a short bad "
-                   "datagram that announces a long frame swallows the next valid telemetry datagrams "
-                   "(src/rps_gcs/mavlink/endpoint.py; docs/reliability.md, finding 1)")
 def test_station_telemetry_loss_is_only_the_bad_datagrams(fuzzed_flights):
     clean, fz = fuzzed_flights["clean"], fuzzed_flights["fuzz_gcs"]
     assert fz["telemetry_samples"] >= 0.97 * clean["telemetry_samples"]
@@ -155,15 +152,9 @@ def _leaks_to_stranger(listener_is_station: bool, tmp_path) -> int:
     return got
 
 
-@pytest.mark.xfail(strict=False, reason="udpin replies to the last sender of any datagram, even garbage: a "
-                   "stranger's bytes redirect the station's commands (src/rps_gcs/process.py on_datagram; "
-                   "docs/reliability.md, finding 2)")
 def test_garbage_to_the_station_udpin_port_does_not_redirect_commands(tmp_path):
     assert _leaks_to_stranger(True, tmp_path) == 0
 
 
-@pytest.mark.xfail(strict=False, reason="udpin replies to the last sender of any datagram, even garbage: a "
-                   "stranger's bytes redirect the vehicle's telemetry (src/rps_vehicle_emu/emu/process.py "
-                   "_on_datagram; docs/reliability.md, finding 2)")
 def test_garbage_to_the_vehicle_udpin_port_does_not_redirect_telemetry(tmp_path):
     assert _leaks_to_stranger(False, tmp_path) == 0

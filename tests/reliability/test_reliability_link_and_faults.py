@@ -24,7 +24,18 @@ pytestmark = pytest.mark.slow
 # ``rate 1mbit`` keeps netem's queue FIFO (as a radio modem's), so the ±200 ms jitter does not
 # also reorder almost every packet; without it the station never engages (finding 6)
 HOSTILE = "delay 250ms 200ms loss gemodel 6% 14% 100% 0% duplicate 5% reorder 10% rate 1mbit"
-OUTAGE_AT_S, OUTAGE_S = 6.0, 2.0  # after the emulator starts; the step begins ~1.5 s in
+OUTAGE_AFTER_ENGAGED_S, OUTAGE_S = 3.0, 2.0  # in the manoeuvre: the step begins 1 s after engaging
+
+
+def wait_engaged(out, limit_s: float = 12.0) -> bool:
+    """Bounded wait for the station's "engaged" event in its log."""
+    deadline = time.monotonic() + limit_s
+    while time.monotonic() < deadline:
+        log = out / "gcs.out"
+        if log.exists() and "engaged:" in log.read_text(errors="replace"):
+            return True
+        time.sleep(0.1)
+    return False
 
 
 def fly_hostile(out, duration_s: float = 18.0) -> dict:
@@ -34,7 +45,8 @@ def fly_hostile(out, duration_s: float = 18.0) -> dict:
     emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{port}", duration_s + 5, HOSTILE, HOSTILE, 3)
     t_start = time.monotonic()
     try:
-        time.sleep(OUTAGE_AT_S)
+        assert wait_engaged(out), "the station never engaged on the hostile link"
+        time.sleep(OUTAGE_AFTER_ENGAGED_S)
         emu.send_signal(signal.SIGSTOP)
         t_stop = time.monotonic() - t_start
         time.sleep(OUTAGE_S)

@@ -68,8 +68,6 @@ def test_station_never_decodes_a_damaged_frame(frame, seed):
 
 @FAST
 @given(st.sampled_from(VEHICLE_FRAMES), st.binary(min_size=1, max_size=300))
-@pytest.mark.xfail(strict=False, reason="GcsEndpoint does not reset its parser per datagram: a bad datagram's "
-                   "partial frame eats the next valid datagram (finding 1)")
 def test_station_decodes_a_valid_datagram_after_any_bad_one(frame, junk):
     ep = GcsEndpoint(target_system=1)
     ref = GcsEndpoint(target_system=1)
@@ -79,8 +77,6 @@ def test_station_decodes_a_valid_datagram_after_any_bad_one(frame, junk):
     assert ep.receive(0.0, frame) == ref.receive(0.0, frame)
 
 
-@pytest.mark.xfail(strict=False, reason="a TIMESYNC reply to someone else's request is taken as ours: the clock "
-                   "offset and RTT follow a stranger's ts1 (src/rps_gcs/mavlink/timesync.py; finding 4)")
 def test_station_ignores_timesync_replies_it_did_not_ask_for():
     import os
 

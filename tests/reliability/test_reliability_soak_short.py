@@ -47,9 +47,6 @@ def last_third_slope(t, rss):
     return float(np.polyfit(t[k], rss[k], 1)[0])
 
 
-@pytest.mark.xfail(strict=False, reason="in 60 s the station's RSS still grows ~150 KiB/s and the emulator's "
-                   "~35 KiB/s while bounded-but-long buffers fill (station: ticks/samples deques of one hour; "
-                   "emulator: 200 000 lateness samples); finding 7 in docs/reliability.md")
 def test_memory_levels_off_over_a_minute(tmp_path):
     rows, s = soak(tmp_path, SOAK_S)
     assert len(rows) >= 0.8 * SOAK_S

@@ -92,7 +92,11 @@ class Display:
     """One recording per run, always teed to ``rrd_path``; optionally a live viewer."""
 
     def __init__(self, rrd_path: str | Path, application_id: str = "rps", recording_id: str | None = None,
-                 viewer: str = "none", memory_limit: str = "1GB", web_port: int = 9090, grpc_port: int = 9876):
+                 viewer: str = "none", memory_limit: str = "1GB", web_port: int = 9090, grpc_port: int = 9876,
+                 write_footer: bool = True):
+        """``write_footer=False`` for long live sessions: the footer's chunk manifest is held in
+        memory until close and grows with every chunk (≈ 50 KiB/s at our logging rate,
+        measured); without it readers scan the file, which a SIGKILL leaves that way anyway."""
         if viewer not in ("none", "spawn", "web"):
             raise ValueError(f"viewer must be none, spawn or web, got {viewer!r}")
         self.rrd_path = Path(rrd_path)
@@ -100,7 +104,7 @@ class Display:
         self.rec = rr.RecordingStream(application_id, recording_id=recording_id,
                                       batcher_config=rr.ChunkBatcherConfig(flush_tick=0.05))
         bp = blueprint()
-        sinks: list = [rr.FileSink(str(self.rrd_path))]
+        sinks: list = [rr.FileSink(str(self.rrd_path), write_footer=write_footer)]
         self._server = None
         if viewer == "spawn":  # the native viewer, with a memory limit so a long flight cannot eat the host
             self.rec.spawn(port=grpc_port, memory_limit=memory_limit, connect=False)

@@ -111,6 +111,7 @@ class GcsEndpoint:
         self.pitch_rad: float | None = None
         self.roll_rad = 0.0
         self.rx_raw: list[bytes] = []  # every received frame's bytes, for the tlog
+        self.from_target = False  # the last receive() held a valid frame from the target system
         self.vehicle_autopilot: int | None = None
         self.vehicle_custom_mode: int | None = None
         self.signing_key = signing_key
@@ -124,8 +125,16 @@ class GcsEndpoint:
             signing.enable(self.rx, signing_key, unix_at_zero_s, sign_outgoing=False)
 
     # ---- receive ----------------------------------------------------------------------
-    def receive(self, now_s: float, data: bytes) -> list:
+    def receive(self, now_s: float, data: bytes, stream: bool = False) -> list:
+        """Parse one UDP datagram (``stream=False``: it stands alone, so a partial frame left
+        by an earlier datagram is discarded, counted as bad, and cannot swallow this one) or
+        the next chunk of a byte stream (TCP, serial: frames may span chunks)."""
         self.counters.rx_bytes += len(data)
+        self.from_target = False
+        if not stream and len(self.rx.buf) - self.rx.buf_index > 0:
+            self.counters.rx_bad += 1
+            self.rx.buf = bytearray()
+            self.rx.buf_index = 0
         try:
             msgs = self.rx.parse_buffer(data) or []
         except Exception:  # pymavlink raises on some malformed input despite robust_parsing
@@ -156,7 +165,10 @@ class GcsEndpoint:
         if self.signing_key is not None and m.get_signed():
             self.signing_counters.accepted_signed += 1
         self.counters.rx_frames += 1
-        self.counters.by_type[kind] = self.counters.by_type.get(kind, 0) + 1
+        # ids this dialect does not know come out as UNKNOWN_<id>: one key for all of them, so
+        # garbage cannot grow the table without bound
+        key = "UNKNOWN" if kind.startswith("UNKNOWN") else kind
+        self.counters.by_type[key] = self.counters.by_type.get(key, 0) + 1
         self.rx_raw.append(bytes(m.get_msgbuf()))
         src = m.get_srcSystem()
         if kind == "HEARTBEAT":
@@ -170,6 +182,7 @@ class GcsEndpoint:
         if src != self.target_system:
             self.counters.rx_other_system += 1
             return None
+        self.from_target = True
         handler = getattr(self, "_on_" + kind.lower(), None)
         return handler(now_s, m) if handler else None
 
@@ -249,7 +262,9 @@ class GcsEndpoint:
                                                   mavlink.MAV_STATE_ACTIVE))
 
     def timesync_request(self, now_s: float) -> None:
-        self.send(now_s, self.tx.timesync_encode(0, int(now_s * 1e9)))  # common.xml's TIMESYNC has no target ids
+        ts1 = int(now_s * 1e9)
+        self.sync.on_request(ts1)
+        self.send(now_s, self.tx.timesync_encode(0, ts1))  # common.xml's TIMESYNC has no target ids
 
     def request_intervals(self, rate_hz: float, msg_ids=WANTED, now_s: float = 0.0) -> None:
         if self.target_system is None:
@@ -275,24 +290,32 @@ class GcsEndpoint:
 class Assembler:
     """Pairs a Kinematics and a Load measured at the same vehicle instant into one sample.
 
-    Emits (t_vehicle_s, gamma, n_y, speed) when the two timestamps agree within ``tol_s``."""
+    Emits (t_vehicle_s, gamma, n_y, speed) when two halves with timestamps within ``tol_s``
+    have both arrived, in whatever order the link delivered them (jitter reorders). Halves
+    that never find a partner are dropped once ``keep`` newer ones are pending."""
 
-    def __init__(self, tol_s: float = 0.003):
+    def __init__(self, tol_s: float = 0.003, keep: int = 64):
         self.tol_s = tol_s
-        self._kin: Kinematics | None = None
-        self._load: Load | None = None
+        self.keep = keep
+        self._kin: dict[float, Kinematics] = {}
+        self._load: dict[float, Load] = {}
         self.paired = 0
 
     def add(self, ev) -> tuple[float, float, float, float] | None:
         if isinstance(ev, Kinematics):
-            self._kin = ev
+            mine, other = self._kin, self._load
         elif isinstance(ev, Load):
-            self._load = ev
+            mine, other = self._load, self._kin
         else:
             return None
-        k, ld = self._kin, self._load
-        if k is None or ld is None or abs(k.t_vehicle_s - ld.t_vehicle_s) > self.tol_s:
+        t = ev.t_vehicle_s
+        match = next((t2 for t2 in other if abs(t2 - t) <= self.tol_s), None)
+        if match is None:
+            mine[t] = ev
+            if len(mine) > self.keep:
+                del mine[min(mine)]
             return None
-        self._kin = self._load = None
+        partner = other.pop(match)
+        k, ld = (ev, partner) if isinstance(ev, Kinematics) else (partner, ev)
         self.paired += 1
         return k.t_vehicle_s, k.gamma_rad, ld.n_y_g, k.speed_mps

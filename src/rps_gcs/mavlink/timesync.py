@@ -21,14 +21,24 @@ class SyncSample:
 
 
 class TimesyncEstimator:
-    def __init__(self, window: int = 8, max_age_s: float = 30.0):
+    def __init__(self, window: int = 8, max_age_s: float = 30.0, outstanding: int = 64):
         self._samples: deque[SyncSample] = deque(maxlen=window)
+        self._sent: deque[int] = deque(maxlen=outstanding)  # ts1 of our requests not yet answered
         self.max_age_s = max_age_s
         self.replies = 0
         self.rejected = 0
 
+    def on_request(self, ts1_ns: int) -> None:
+        """Record a request we sent, so that only its reply is taken (anyone on the link can
+        send a TIMESYNC with tc1 != 0; a stranger's would corrupt the offset and RTT)."""
+        self._sent.append(ts1_ns)
+
     def on_reply(self, now_s: float, ts1_ns: int, tc1_ns: int) -> SyncSample | None:
         """Feed a TIMESYNC reply received at ``now_s``; None if it is not one of ours."""
+        if ts1_ns not in self._sent:
+            self.rejected += 1
+            return None
+        self._sent.remove(ts1_ns)  # a duplicated reply counts once
         sent_s = ts1_ns * 1e-9
         rtt = now_s - sent_s
         if not 0.0 <= rtt < 30.0 or tc1_ns <= 0:

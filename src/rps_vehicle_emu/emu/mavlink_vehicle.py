@@ -266,6 +266,7 @@ class MavlinkVehicle:
         """One datagram: every frame in it is handled; leftover bytes count as bad (frames
         never span datagrams), and the parser starts clean for the next datagram."""
         self._advance_to(now_s)
+        self.from_gcs = False
         parser = self._parser(channel)
         bad = self._feed(now_s, parser, datagram)
         if parser.buf_len() > 0:
@@ -318,6 +319,8 @@ class MavlinkVehicle:
                 self.signing_counters.accepted_signed += 1
                 self.counters.signing = self.signing_counters.as_dict()
             self.counters.rx_frames += 1
+            if m.get_srcSystem() == self.gcs_sysid:
+                self.from_gcs = True  # a valid frame from our station: its address may be the peer
             handler = None if isinstance(m, mavlink.MAVLink_unknown) else self._handlers.get(m.get_type())
             if handler is None:
                 self.counters.rx_unknown += 1

@@ -18,7 +18,7 @@ import signal
 import sys
 import time
 import traceback
-from collections import deque
+from collections import OrderedDict, deque
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -26,7 +26,7 @@ from rps_vehicle_emu.emu.mavlink_vehicle import MavlinkVehicle
 
 UPLINK_QUEUE_LIMIT = 20_000  # packets held in an uplink model; beyond this a flood is dropped
 TCP_WRITE_BUFFER_LIMIT = 1 << 20  # a TCP client that stops reading is disconnected
-LATENESS_WINDOW = 200_000  # ticks kept for the lateness percentiles
+LATENESS_WINDOW = 20_000  # ticks kept for the lateness percentiles (the last 40 s at 500 Hz)
 
 
 @dataclass(frozen=True)
@@ -106,6 +106,7 @@ class EmuProcess:
         self._uplinks: dict[str, Any] = {}
         self._udp: asyncio.DatagramTransport | None = None
         self._udp_peer: tuple | None = None
+        self._addr_of: OrderedDict[bytes, tuple] = OrderedDict()
         self._tcp_writers: dict[str, asyncio.StreamWriter] = {}
         self._stop: asyncio.Event | None = None
         self._t_boot = 0.0
@@ -132,8 +133,13 @@ class EmuProcess:
 
     def _on_datagram(self, data: bytes, addr) -> None:
         self.io["rx_datagrams"] += 1
+        data = bytes(data)
         if self.endpoint.kind == "udpin":
-            self._udp_peer = addr  # reply to the last sender
+            # who sent these bytes; the reply address changes only when, after the uplink
+            # delay, the core finds a valid frame from our station in them (not any sender)
+            self._addr_of[data] = addr
+            if len(self._addr_of) > 1024:
+                self._addr_of.popitem(last=False)
         self._queue_uplink("udp", data)
 
     async def _serve_tcp_client(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
@@ -203,6 +209,8 @@ class EmuProcess:
                 try:
                     if channel == "udp":
                         core.receive(now_s, packet)
+                        if core.from_gcs and packet in self._addr_of:
+                            self._udp_peer = self._addr_of[packet]
                     else:
                         core.receive_stream(now_s, packet, channel)
                 except Exception:
