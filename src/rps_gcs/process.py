@@ -303,8 +303,11 @@ class GcsProcess:
     # ---- control ----------------------------------------------------------------------
     def control_tick(self) -> None:
         t_in = self.clock()
-        now = self.now()
         st = self.cfg.station
+        # station time on the tick grid: the command history then has equal segments (one
+        # matrix product in the predictor) instead of one per scheduler-jittered interval
+        period = 1.0 / st.control_rate_hz
+        now = round(self.now() / period) * period
         if self.engaged_at is None:
             # engage once telemetry flows at the requested rate (half of it within 0.5 s)
             if self.station.latest is None or sum(1 for a in self.arrivals if now - a <= 0.5) < \

@@ -50,21 +50,23 @@ def transition(A: np.ndarray, tau_s: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 class StepCache:
-    """(Phi, Theta @ B) for durations, as plain floats, keyed by the duration in microseconds.
+    """(Phi, Theta @ B) for durations, as plain floats, for durations rounded to ``quantum_s``.
 
-    The history predictor applies many equal steps (the control period); computing each
-    exponential once keeps a prediction at tens of microseconds."""
+    The history predictor applies many equal steps (the control period) and one partial step
+    per prediction whose length is arbitrary; rounding it to 10 µs (an error of at most 5 µs
+    of model time) lets every exponential be computed once and bounds the cache."""
 
-    def __init__(self, model: LinearModel, max_entries: int = 4096):
+    def __init__(self, model: LinearModel, max_entries: int = 8192, quantum_s: float = 1e-5):
         self.model = model
         self._cache: dict[int, tuple[float, float, float, float, float, float]] = {}
         self._max = max_entries
+        self.quantum_s = quantum_s
 
     def get(self, dt_s: float) -> tuple[float, float, float, float, float, float]:
-        key = round(dt_s * 1e6)
+        key = round(dt_s / self.quantum_s)
         entry = self._cache.get(key)
         if entry is None:
-            phi, theta = transition(self.model.A, key * 1e-6)
+            phi, theta = transition(self.model.A, key * self.quantum_s)
             gam = theta @ self.model.B
             entry = (phi[0, 0], phi[0, 1], phi[1, 0], phi[1, 1], float(gam[0]), float(gam[1]))
             if len(self._cache) >= self._max:
