@@ -34,8 +34,10 @@ class CommandLimits:
     n_yc_max_g: float = 8.0
 
     def validate(self) -> None:
-        if not self.n_yc_min_g < 1.0 < self.n_yc_max_g:
-            raise ValueError("n_yc_max_g: limits must satisfy n_yc_min_g < 1 < n_yc_max_g")
+        if not -20.0 <= self.n_yc_min_g < 1.0:
+            raise ValueError(f"n_yc_min_g: must lie in [-20, 1) g, got {self.n_yc_min_g}")
+        if not 1.0 < self.n_yc_max_g <= 20.0:
+            raise ValueError(f"n_yc_max_g: must lie in (1, 20] g, got {self.n_yc_max_g}")
 
 
 @dataclass(frozen=True)

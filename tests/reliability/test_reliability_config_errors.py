@@ -97,3 +97,8 @@ def test_out_of_range_values_are_rejected_where_validate_has_bounds(tmp_path):
         (Path(out) / "config_probe.json").write_text(json.dumps(probe, indent=1))
     print(json.dumps({k: len(v) for k, v in probe.items()}), json.dumps(probe["unbounded"]))
     assert len(probe["bounded"]) > 40
+    assert probe["other_key"] == [], probe["other_key"]  # a refusal names the key that was set
+    assert probe["not_config_error"] == [], probe["not_config_error"]
+    # deliberately unbounded: aerodynamic coefficients and CAS gains (any finite value is a
+    # model; an unflyable set fails at trim with TrimError, tests/vehicle)
+    assert all(u.startswith(("airframe:aero.", "airframe:cas.")) for u in probe["unbounded"]), probe["unbounded"]

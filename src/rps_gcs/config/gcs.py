@@ -60,6 +60,15 @@ class DisplayConfig:
     web_port: int = 9090
     grpc_port: int = 9876
 
+    def validate(self) -> None:
+        for name in ("web_port", "grpc_port"):
+            if not 1 <= getattr(self, name) <= 65535:
+                raise ValueError(f"{name}: must lie in [1, 65535], got {getattr(self, name)}")
+        import re
+
+        if not re.fullmatch(r"\d+(\.\d+)?\s*(B|KB|MB|GB|KiB|MiB|GiB|%)", self.memory_limit):
+            raise ValueError(f"memory_limit: expected a size like '1GB', '512MiB' or '75%', got {self.memory_limit!r}")
+
 
 @dataclass(frozen=True)
 class AdapterConfig:

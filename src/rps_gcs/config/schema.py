@@ -44,6 +44,8 @@ class PredictorConfig:
                 raise ValueError(f"{name}: must lie in [0, 5] s, got {v}")
         if self.T_bar_s <= 0:
             raise ValueError("T_bar_s: must be > 0")
+        if abs(self.theta0_rad) > 1.2:
+            raise ValueError(f"theta0_rad: |theta0| must be <= 1.2 rad, got {self.theta0_rad}")
         if self.V_mps <= 0:
             raise ValueError("V_mps: must be > 0")
 
@@ -59,8 +61,12 @@ class ControllerConfig:
     lqr: LqrParams = field(default_factory=LqrParams)
 
     def validate(self) -> None:
-        if not self.n_yc_min_g < 0.0 < self.n_yc_max_g:
-            raise ValueError("n_yc_max_g: limits must satisfy n_yc_min_g < 0 < n_yc_max_g")
+        if not -20.0 <= self.n_yc_min_g < 0.0:
+            raise ValueError(f"n_yc_min_g: must lie in [-20, 0) g (incremental), got {self.n_yc_min_g}")
+        if not 0.0 < self.n_yc_max_g <= 20.0:
+            raise ValueError(f"n_yc_max_g: must lie in (0, 20] g (incremental), got {self.n_yc_max_g}")
+        if not 0.0 <= self.direct_gain_g_per_rad <= 1000.0:
+            raise ValueError(f"direct_gain_g_per_rad: must lie in [0, 1000], got {self.direct_gain_g_per_rad}")
 
 
 @dataclass(frozen=True)

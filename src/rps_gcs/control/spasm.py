@@ -31,8 +31,10 @@ class SpasmParams:
         for name in ("eta", "k_s"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must be >= 0")
-        if not 0 < self.lambda_min < self.lambda_max:
-            raise ValueError("lambda_max: must satisfy 0 < lambda_min < lambda_max")
+        if not 0 < self.lambda_min < 10.0:
+            raise ValueError(f"lambda_min: must lie in (0, 10) s, got {self.lambda_min}")
+        if not self.lambda_min < self.lambda_max <= 10.0:
+            raise ValueError(f"lambda_max: must lie in (lambda_min, 10] s, got {self.lambda_max}")
         if self.lambda_initial < 0 or self.lambda_initial > self.lambda_max:
             raise ValueError("lambda_initial: must lie in [0, lambda_max]")
 

@@ -35,8 +35,10 @@ class ProfileParams:
             raise ValueError("start_s: must be >= 0")
         if self.width_s <= 0:
             raise ValueError("width_s: must be > 0")
-        if not 0 < self.sweep_f0_hz < self.sweep_f1_hz:
-            raise ValueError("sweep_f1_hz: must satisfy 0 < sweep_f0_hz < sweep_f1_hz")
+        if not 0 < self.sweep_f0_hz <= 50.0:
+            raise ValueError(f"sweep_f0_hz: must lie in (0, 50] Hz, got {self.sweep_f0_hz}")
+        if not self.sweep_f0_hz < self.sweep_f1_hz <= 50.0:
+            raise ValueError(f"sweep_f1_hz: must lie in (sweep_f0_hz, 50] Hz, got {self.sweep_f1_hz}")
         if self.sweep_duration_s <= 0:
             raise ValueError("sweep_duration_s: must be > 0")
 

@@ -91,6 +91,8 @@ class PositionSection:
             raise ValueError(f"lat_deg: must lie in [-85, 85], got {self.lat_deg}")
         if not -180.0 <= self.lon_deg <= 180.0:
             raise ValueError(f"lon_deg: must lie in [-180, 180], got {self.lon_deg}")
+        if not -500.0 <= self.home_alt_m <= 10000.0:
+            raise ValueError(f"home_alt_m: must lie in [-500, 10000] m, got {self.home_alt_m}")
 
 
 @dataclass(frozen=True)

@@ -36,6 +36,12 @@ class Atmosphere:
             raise ValueError("rho0_kgpm3: must be > 0")
         if self.scale_height_m <= 0:
             raise ValueError("scale_height_m: must be > 0")
+        if not -1000.0 <= self.h0_m <= 30000.0:
+            raise ValueError(f"h0_m: must lie in [-1000, 30000] m, got {self.h0_m}")
+        if not 150.0 <= self.sea_level_temp_k <= 350.0:
+            raise ValueError(f"sea_level_temp_k: must lie in [150, 350] K, got {self.sea_level_temp_k}")
+        if not 0.0 <= self.lapse_rate_kpm <= 0.02:
+            raise ValueError(f"lapse_rate_kpm: must lie in [0, 0.02] K/m, got {self.lapse_rate_kpm}")
 
 
 @dataclass(frozen=True)
@@ -89,6 +95,9 @@ class SpeedHold:
     def validate(self) -> None:
         if self.engine_lag_s <= 0:
             raise ValueError("engine_lag_s: must be > 0")
+        for name in ("kp_per_s", "ki_per_s2"):
+            if not 0.0 <= getattr(self, name) <= 100.0:
+                raise ValueError(f"{name}: must lie in [0, 100]")
         if self.thrust_max_n <= 0:
             raise ValueError("thrust_max_n: must be > 0")
 
@@ -108,6 +117,12 @@ class Disturbance:
 
     amplitude: float = 0.0
     omega_radps: float = 0.0
+
+    def validate(self) -> None:
+        if not 0.0 <= self.amplitude <= 100.0:
+            raise ValueError(f"amplitude: must lie in [0, 100], got {self.amplitude}")
+        if not 0.0 <= self.omega_radps <= 1000.0:
+            raise ValueError(f"omega_radps: must lie in [0, 1000] rad/s, got {self.omega_radps}")
 
 
 @dataclass(frozen=True)
