@@ -101,8 +101,11 @@ class Display:
             raise ValueError(f"viewer must be none, spawn or web, got {viewer!r}")
         self.rrd_path = Path(rrd_path)
         self.rrd_path.parent.mkdir(parents=True, exist_ok=True)
+        # chunk batching: 50 ms keeps a live viewer current; a file alone takes 250 ms chunks
+        # (each chunk carries ~1 KB of schema: at 50 ms the file grew ~1 GB/h, measured)
+        flush_s = 0.05 if viewer != "none" else 0.25
         self.rec = rr.RecordingStream(application_id, recording_id=recording_id,
-                                      batcher_config=rr.ChunkBatcherConfig(flush_tick=0.05))
+                                      batcher_config=rr.ChunkBatcherConfig(flush_tick=flush_s))
         bp = blueprint()
         sinks: list = [rr.FileSink(str(self.rrd_path), write_footer=write_footer)]
         self._server = None
