@@ -40,7 +40,9 @@ def start_emu(log: Path, port: int, duration_s: float, uplink: str = "delay 250m
     return subprocess.Popen(args, stdout=log.open("w"), stderr=subprocess.STDOUT)
 
 
-def stop(*procs: subprocess.Popen, timeout_s: float = 10.0) -> None:
+def stop(*procs: subprocess.Popen | None, timeout_s: float = 10.0) -> None:
+    """SIGINT (a clean exit writes the summary / final stats), then kill what hangs."""
+    procs = tuple(p for p in procs if p is not None)
     for p in procs:
         if p.poll() is None:
             p.send_signal(signal.SIGINT)

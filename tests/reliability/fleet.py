@@ -22,12 +22,8 @@ import psutil
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ROOT / "configs"
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+sys.path.insert(0, str(ROOT / "tests" / "integration"))
+from procs import free_udp_port, stop  # noqa: E402,F401  (one copy of the process helpers)
 
 
 def start_station(out: Path, connect: str, duration_s: float, *sets: str) -> subprocess.Popen:
@@ -47,20 +43,6 @@ def start_vehicle(log: Path, gcs: str, duration_s: float, uplink: str = "delay 2
         args += ["--set", s]
     log.parent.mkdir(parents=True, exist_ok=True)
     return subprocess.Popen(args, stdout=log.open("w"), stderr=subprocess.STDOUT)
-
-
-def stop(*procs: subprocess.Popen, timeout_s: float = 10.0) -> None:
-    for p in procs:
-        if p is not None and p.poll() is None:
-            p.send_signal(2)  # SIGINT: a clean exit writes the summary / final stats
-    for p in procs:
-        if p is None:
-            continue
-        try:
-            p.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(timeout=5)
 
 
 def udp_port_of(proc: subprocess.Popen, timeout_s: float = 10.0) -> int:
