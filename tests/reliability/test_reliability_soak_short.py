@@ -22,8 +22,11 @@ SLOPE_LIMIT_BPS = 20 * 1024
 
 def soak(out, duration_s: float, telemetry_hz: float = 100.0):
     port = free_udp_port()
+    # a doublet (back to level flight after 11 s): a held 0.35 rad climb for 30 min would leave
+    # the atmosphere (126 km); the metrics window is the default 30 s profile
     gcs = start_station(out, f"udpin:127.0.0.1:{port}", duration_s, f"station.telemetry_rate_hz={telemetry_hz}",
-                        f"station.profile_duration_s={duration_s}")
+                        "reference.profile.kind=doublet", "reference.profile.amplitude_rad=0.2",
+                        "reference.profile.width_s=5.0")
     time.sleep(0.3)
     emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{port}", duration_s + 5)
     pg, pe = psutil.Process(gcs.pid), psutil.Process(emu.pid)
