@@ -37,6 +37,7 @@ from rps_gcs.pilot.reference import raw_command
 from rps_gcs.station import LinkEstimate, Station, Telemetry
 
 RESTART_JUMP_S = 1.0
+UDP_RCVBUF_BYTES = 4 << 20  # the kernel caps it at net.core.rmem_max
 MODE_REQUEST_PERIOD_S = 1.0
 MODE_REQUESTS_MAX = 5
 TCP_RETRY_S = 0.5
@@ -110,6 +111,7 @@ class GcsProcess:
         self.sample_count = 0
         self.stale_samples = 0
         self.vehicle_mode: int | None = None
+        self.telemetry_requested = False
         self.arrivals: deque = deque(maxlen=1000)
         self.pilot_endpoint = pilot_endpoint
         self.manual = ManualControlInput(cfg.pilot.stick_full_scale_rad)
@@ -211,7 +213,8 @@ class GcsProcess:
             self.ep.kinematics_source, self.ep.load_source = self.adapter.kinematics_msg, self.adapter.load_msg
         if self.asm.paired == 0 and self.asm.tol_s != self.adapter.pairing_tol_s:
             self.asm = Assembler(self.adapter.pairing_tol_s)
-        if self.ep.counters.by_type.get("HEARTBEAT", 0) == 1:
+        if not self.telemetry_requested:  # the first heartbeat of *our* vehicle (others do not count)
+            self.telemetry_requested = True
             self.event(f"vehicle sysid {ev.sysid} (autopilot {ev.autopilot}, mode {ev.custom_mode}) heard; "
                        f"adapter {self.adapter.name}; requesting telemetry")
             self.ep.request_intervals(self.cfg.station.telemetry_rate_hz, self.adapter.wanted, now)
@@ -403,7 +406,10 @@ class GcsProcess:
     def _housekeeping(self) -> None:
         now = self.now()
         self.ep.heartbeat(now)
-        if self.ep.target_system is not None and self.last_arrival is None and self.adapter is not None:
+        # ask again while telemetry comes slower than half the rate asked for (a lost request,
+        # a rebooted vehicle, or only its 1 Hz defaults so far)
+        slow = sum(1 for a in self.arrivals if now - a <= 1.0) < 0.5 * self.cfg.station.telemetry_rate_hz
+        if self.ep.target_system is not None and self.adapter is not None and slow:
             self.ep.request_intervals(self.cfg.station.telemetry_rate_hz, self.adapter.wanted, now)
         self._send()
 
@@ -463,13 +469,15 @@ class GcsProcess:
     async def _open(self, loop) -> list:
         """Open the connection; returns the functions that close it."""
         c = self.conn
-        if c.kind == "udpin":
-            self.transport, _ = await loop.create_datagram_endpoint(lambda: _Udp(self.on_datagram),
-                                                                    local_addr=(c.host, c.port))
-            return [self.transport.close]
-        if c.kind == "udpout":
+        if c.kind in ("udpin", "udpout"):
             sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            sock.bind(("127.0.0.1" if c.host.startswith("127.") else "0.0.0.0", 0))
+            # a deep receive buffer: a burst (or a flood of garbage to parse) must not cost
+            # telemetry to socket-buffer overflow while the loop is busy
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RCVBUF_BYTES)
+            if c.kind == "udpin":
+                sock.bind((c.host, c.port))
+            else:
+                sock.bind(("127.0.0.1" if c.host.startswith("127.") else "0.0.0.0", 0))
             self.transport, _ = await loop.create_datagram_endpoint(lambda: _Udp(self.on_datagram), sock=sock)
             return [self.transport.close]
         if c.kind == "tcpin":
