@@ -179,7 +179,7 @@ class GcsProcess:
                            "vehicle restarted", "WARN")
                 self.station.latest = None
                 self.ep.sync = type(self.ep.sync)()
-                self.asm = Assembler()
+                self.asm = Assembler(self.asm.tol_s)
                 self.last_vehicle_t = None
                 self.estimate = LinkEstimate(False, self.cfg.link.uplink_delay_s, self.cfg.link.downlink_delay_s,
                                              float("nan"))
@@ -211,8 +211,11 @@ class GcsProcess:
             self.adapter = make_adapter(kind, self.cfg.adapter)
         if self.ep.kinematics_source is None:
             self.ep.kinematics_source, self.ep.load_source = self.adapter.kinematics_msg, self.adapter.load_msg
-        if self.asm.paired == 0 and self.asm.tol_s != self.adapter.pairing_tol_s:
-            self.asm = Assembler(self.adapter.pairing_tol_s)
+        # pair the halves of one sample within the adapter's tolerance, or half a telemetry
+        # period when that is wider (an autopilot whose streams are out of phase still pairs)
+        tol = max(self.adapter.pairing_tol_s, 0.5 / self.cfg.station.telemetry_rate_hz)
+        if self.asm.paired == 0 and self.asm.tol_s != tol:
+            self.asm = Assembler(tol)
         if not self.telemetry_requested:  # the first heartbeat of *our* vehicle (others do not count)
             self.telemetry_requested = True
             self.event(f"vehicle sysid {ev.sysid} (autopilot {ev.autopilot}, mode {ev.custom_mode}) heard; "

@@ -444,7 +444,11 @@ class MavlinkVehicle:
 
     def _set_interval(self, msg_id: int, interval_s: float | None) -> None:
         self._interval_s[msg_id] = interval_s
-        self._next_due_s[msg_id] = self.t_s
+        # due times on a grid of the interval: streams of one rate stay in phase whenever
+        # (and in whatever order, through a jittery uplink) their requests arrived, so a
+        # station can pair LOCAL_POSITION_NED and HIGHRES_IMU of the same instant
+        t = self.t_s
+        self._next_due_s[msg_id] = t if interval_s is None else math.ceil(t / interval_s - 1e-9) * interval_s
         self.params[STREAMS[msg_id][1]] = 0.0 if interval_s is None else 1.0 / interval_s
 
     # ---------------------------------------------------------------- parameters
