@@ -14,7 +14,7 @@ class Endpoint:
 
 
 def parse_connection(text: str) -> Endpoint:
-    """``udpin:HOST:PORT`` (bind, reply to the last sender), ``udpout:HOST:PORT`` (send there),
+    """``udpin:HOST:PORT`` (bind; reply to the followed vehicle's address), ``udpout:HOST:PORT`` (send there),
     ``tcp:HOST:PORT`` (connect), ``tcpin:HOST:PORT`` (listen), ``/dev/ttyX:BAUD`` or
     ``serial:/dev/ttyX:BAUD`` (a serial device, 57600 baud when BAUD is left out)."""
     body = text.strip()

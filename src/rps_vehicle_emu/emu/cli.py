@@ -25,7 +25,7 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rps-emu", description="The rps vehicle as a MAVLink autopilot.")
     p.add_argument("--config", default="configs/emu.toml", help="emulator config file (default %(default)s)")
     p.add_argument("--gcs", default="udpout:127.0.0.1:14550",
-                   help="udpout:HOST:PORT (send there), udpin:HOST:PORT (bind, reply to last sender) or "
+                   help="udpout:HOST:PORT (send there), udpin:HOST:PORT (bind, reply to the station's address) or "
                         "tcpin:HOST:PORT (listen) (default %(default)s)")
     p.add_argument("--uplink", help="uplink impairment, tc-netem syntax, e.g. 'delay 250ms 20ms loss 1%%'")
     p.add_argument("--downlink", help="downlink impairment, tc-netem syntax")
