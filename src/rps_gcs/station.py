@@ -6,6 +6,7 @@ measured in simulation is what flies.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from rps_gcs.config.schema import ControllerConfig, PredictorConfig, ReferenceConfig
@@ -54,6 +55,7 @@ class StationTick:
     lambda_hat: float
     u_unlimited_g: float
     u_g: float  # incremental, limited; the vehicle gets 1 + u_g
+    non_finite: bool = False  # an input or the prediction was NaN/inf this tick: level 1 g commanded
 
 
 class Station:
@@ -65,17 +67,24 @@ class Station:
         self.model = LinearModel.paper(predictor.V_mps, predictor.T_bar_s, predictor.theta0_rad)
         self.uplink_s = assumed_uplink_s
         self.downlink_s = assumed_downlink_s
-        self.predictor = Predictor(predictor.kind, self.model, assumed_uplink_s + assumed_downlink_s,
-                                   assumed_uplink_s)
+        self.vehicle_delay_s = predictor.vehicle_delay_s  # the command acts this long after it arrives
+        vd = self.vehicle_delay_s
+        self.predictor = Predictor(predictor.kind, self.model, assumed_uplink_s + assumed_downlink_s + vd,
+                                   assumed_uplink_s + vd)
         self.history = CommandHistory(0.0, keep_s=max(5.0, 4 * (assumed_uplink_s + assumed_downlink_s)))
         self.prefilter = Prefilter(reference.prefilter, self.dt_s)
         self.spasm = Spasm(controller.spasm, self.model) if controller.kind == "spasm" else None
         self.lqr = Lqr(controller.lqr, self.model) if controller.kind == "lqr" else None
         self.latest: Telemetry | None = None
         self.measured_horizon = predictor.horizon == "measured"
+        self.last_raw_rad = 0.0  # the last finite pilot command (a NaN stick keeps it)
+        self.non_finite_ticks = 0  # ticks where a NaN/inf was kept out of the loop
 
     def ingest(self, tm: Telemetry) -> bool:
-        """Keep the newest sample by vehicle timestamp; older or duplicate ones are ignored."""
+        """Keep the newest sample by vehicle timestamp; older, duplicate or non-finite ones
+        are ignored (one NaN kept as 'latest' would poison every later prediction)."""
+        if not all(math.isfinite(v) for v in (tm.t_meas_s, tm.t_arrival_s, tm.theta_rad, tm.n_y_g)):
+            return False
         if self.latest is not None and tm.t_meas_s <= self.latest.t_meas_s:
             return False
         self.latest = tm
@@ -86,12 +95,21 @@ class Station:
         """One control step at station time ``now_s``. ``raw_rad``: the pilot's command, or
         the configured profile when None. ``measured``: the link as measured (used when the
         predictor horizon is "measured"). ``hold``: the ground-side failsafe — command level
-        1 g flight (u = 0) while still running the predictor and the reference."""
+        1 g flight (u = 0) while still running the predictor and the reference.
+
+        No NaN or inf enters the prefilter, the command history or lambda_hat: a non-finite
+        pilot command keeps the last finite one, a non-finite measured link falls back to
+        the configured delays, and a non-finite prediction or control output commands u = 0
+        for this tick (``non_finite`` set, ``non_finite_ticks`` counted)."""
         raw = raw_command(self.ref_cfg.profile, now_s) if raw_rad is None else raw_rad
+        bad = not math.isfinite(raw)
+        raw = self.last_raw_rad if bad else raw
+        self.last_raw_rad = raw
         pf = self.prefilter
         theta_ref, theta_ref_dot = pf.x_c, pf.x_c_dot
-        use_measured = self.measured_horizon and measured is not None and measured.valid
-        uplink = measured.uplink_s if use_measured else self.uplink_s
+        use_measured = (self.measured_horizon and measured is not None and measured.valid
+                        and math.isfinite(measured.uplink_s))
+        uplink = (measured.uplink_s if use_measured else self.uplink_s) + self.vehicle_delay_s
         if self.ref_cfg.preview == "hold":
             theta_c, theta_c_dot = pf.preview(raw, uplink)
         else:
@@ -105,10 +123,14 @@ class Station:
                 age = max(now_s - tm.t_meas_s, 0.0)
             else:  # known-delay mode (the paper's): configured downlink + time since arrival
                 age = self.downlink_s + (now_s - tm.t_arrival_s)
+        if not math.isfinite(age):
+            age = self.downlink_s
         pred = self.predictor.predict(theta_m, ny_m, age, now_s, self.history, uplink)
         s, lam = float("nan"), float("nan")
         kind = self.ctrl_cfg.kind
-        if hold:  # ground-side failsafe: level 1 g; the controller's state is left alone
+        pred_ok = math.isfinite(pred.theta_rad) and math.isfinite(pred.n_y_g)
+        bad = bad or not pred_ok
+        if hold or not pred_ok:  # failsafe or a broken prediction: level 1 g, controller state kept
             u = 0.0
             lam = self.spasm.lambda_hat if self.spasm is not None else lam
         elif kind == "spasm":
@@ -119,8 +141,12 @@ class Station:
         else:  # direct: a pilot model (gain on the displayed error) flies n_yc, no station loop
             u = (self.model.V_mps / 9.80665 * theta_c_dot
                  + self.ctrl_cfg.direct_gain_g_per_rad * (theta_c - pred.theta_rad))
+        if not math.isfinite(u):  # min(max(nan, lo), hi) is nan: it must not reach the history
+            bad, u = True, 0.0
         u_lim = min(max(u, self.ctrl_cfg.n_yc_min_g), self.ctrl_cfg.n_yc_max_g)
         self.history.record(now_s, u_lim)
         pf.step(raw)
-        return StationTick(now_s, theta_ref, theta_c, theta_c_dot, raw, theta_m, ny_m, age, pred.theta_rad,
-                           pred.n_y_g, pred.horizon_s, s, lam, u, u_lim)
+        self.non_finite_ticks += bad
+        theta_p, ny_p = (pred.theta_rad, pred.n_y_g) if pred_ok else (theta_m, ny_m)
+        return StationTick(now_s, theta_ref, theta_c, theta_c_dot, raw, theta_m, ny_m, age, theta_p,
+                           ny_p, pred.horizon_s, s, lam, u, u_lim, bad)

@@ -15,6 +15,7 @@ offboard, so pick the cruise thrust). n_y from HIGHRES_IMU (m/s^2).
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 
@@ -63,8 +64,14 @@ class Px4Adapter:
         pass
 
     def command_frames(self, now_s: float, n_yc_g: float, view: VehicleView) -> list:
-        q = n_yc_to_pitch_rate(n_yc_g, view.speed_mps, view.gamma_rad, view.roll_rad)
-        p = -self.settings.roll_gain_per_s * view.roll_rad
+        """The setpoint for this tick; none (PX4's offboard-loss timer runs) when an input is
+        not finite: PX4 would take a NaN rate as a demand."""
+        roll = view.roll_rad if view.roll_rad is not None and math.isfinite(view.roll_rad) else 0.0
+        if not (math.isfinite(n_yc_g) and math.isfinite(view.gamma_rad) and math.isfinite(view.speed_mps)
+                and view.speed_mps > 0):
+            return []
+        q = n_yc_to_pitch_rate(n_yc_g, view.speed_mps, view.gamma_rad, roll)
+        p = -self.settings.roll_gain_per_s * roll
         t_ms = int(now_s * 1000) & 0xFFFFFFFF
         return [mavlink.MAVLink_set_attitude_target_message(t_ms, view.target_system, view.target_component,
                                                             TYPE_MASK_RATES_THRUST, [1.0, 0.0, 0.0, 0.0],

@@ -8,6 +8,7 @@ commanding level 1 g (the ground-side failsafe), as it always has.
 
 from __future__ import annotations
 
+import math
 import os
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -47,6 +48,9 @@ class RpsAdapter:
         self.last_pitch_rate_radps = float("nan")
 
     def command_frames(self, now_s: float, n_yc_g: float, view: VehicleView) -> list:
+        if not (math.isfinite(n_yc_g) and math.isfinite(view.gamma_rad) and math.isfinite(view.speed_mps)
+                and view.speed_mps > 0):
+            return []  # nothing rather than a NaN rate (the emulator would reject it anyway)
         # the emulator's law is wings level: phi = 0 on both ends of the carrier
         msgs, self.last_pitch_rate_radps = rps_frames(now_s, n_yc_g, view.speed_mps, view.gamma_rad, 0.0,
                                                       view.target_system, view.target_component)

@@ -75,6 +75,8 @@ class Spasm:
         u = lam * p.c * xi + n_y_hat - p.eta * math.tanh(s / p.epsilon) - p.k_s * s
         rate = project(lam, -p.gamma_adapt * s * p.c * xi, p.lambda_min, p.lambda_max)
         lam_next = lam + rate * dt_s
+        if not math.isfinite(lam_next):  # a NaN/inf input must not become the estimate for good
+            lam_next = lam
         if self._inside:  # discrete projection: an Euler step may not carry it out again
             lam_next = min(max(lam_next, p.lambda_min), p.lambda_max)
         elif p.lambda_min <= lam_next <= p.lambda_max:

@@ -26,6 +26,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
 from rps_gcs.mavlink import signing  # noqa: E402
+from rps_gcs.mavlink.finite import finite as _finite, has_non_finite_field  # noqa: E402
 from rps_gcs.mavlink.timesync import SyncSample, TimesyncEstimator  # noqa: E402
 
 G_MPS2 = 9.80665
@@ -33,6 +34,11 @@ G_MPS2 = 9.80665
 # telemetry the station asks for with MAV_CMD_SET_MESSAGE_INTERVAL
 WANTED = (mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mavlink.MAVLINK_MSG_ID_HIGHRES_IMU,
           mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_VFR_HUD)
+# a sample whose vehicle stamp maps (by the TIMESYNC offset) later than now + this margin is
+# refused: a real sample is never measured after it arrived. The offset's own error (half the
+# link asymmetry) is covered because a real sample's estimated age is about RTT/2 whatever the
+# asymmetry; the margin is for jitter of the offset's sample, clock drift and ms stamps.
+FUTURE_MARGIN_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -72,6 +78,13 @@ class CommandAck:
 
 
 @dataclass(frozen=True)
+class ParamValue:
+    t_s: float
+    name: str
+    value: float
+
+
+@dataclass(frozen=True)
 class Synced:
     sample: SyncSample
 
@@ -84,6 +97,9 @@ class Counters:
     rx_other_system: int = 0
     tx_frames: int = 0
     rx_rejected_signing: int = 0  # frames refused by the signing check (details: signing_counters)
+    rx_non_finite: int = 0  # telemetry frames (or fields) dropped: NaN, inf, or a value that overflows
+    rx_future_stamped: int = 0  # samples stamped later than now + FUTURE_MARGIN_S (TIMESYNC valid)
+    tx_non_finite: int = 0  # our own messages not sent: a non-finite field (a bug upstream, never the wire)
     by_type: dict[str, int] = field(default_factory=dict)
 
 
@@ -197,37 +213,68 @@ class GcsEndpoint:
     def _on_local_position_ned(self, now_s, m):
         if self._skip("LOCAL_POSITION_NED", self.kinematics_source, ()):
             return None
-        vh = math.hypot(m.vx, m.vy)
-        return Kinematics(m.time_boot_ms * 1e-3, math.atan2(-m.vz, vh), math.sqrt(vh * vh + m.vz * m.vz))
+        return self._kinematics(now_s, m.time_boot_ms * 1e-3, m.vx, m.vy, m.vz)
 
     def _on_global_position_int(self, now_s, m):
         if self._skip("GLOBAL_POSITION_INT", self.kinematics_source, ("LOCAL_POSITION_NED",)):
             return None  # the float message is preferred when both come
-        vx, vy, vz = m.vx * 0.01, m.vy * 0.01, m.vz * 0.01
+        return self._kinematics(now_s, m.time_boot_ms * 1e-3, m.vx * 0.01, m.vy * 0.01, m.vz * 0.01)
+
+    def _kinematics(self, now_s: float, t_vehicle_s: float, vx: float, vy: float, vz: float) -> Kinematics | None:
         vh = math.hypot(vx, vy)
-        return Kinematics(m.time_boot_ms * 1e-3, math.atan2(-vz, vh), math.sqrt(vh * vh + vz * vz))
+        speed = math.hypot(vh, vz)
+        if not _finite(vx, vy, vz, speed):  # one NaN would poison the predictor for good
+            self.counters.rx_non_finite += 1
+            return None
+        if self._from_the_future(now_s, t_vehicle_s):
+            return None
+        return Kinematics(t_vehicle_s, math.atan2(-vz, vh), speed)
+
+    def _load(self, now_s: float, t_vehicle_s: float, zacc: float, per_g: float) -> Load | None:
+        n_y = -zacc / per_g
+        if not _finite(n_y):
+            self.counters.rx_non_finite += 1
+            return None
+        if self._from_the_future(now_s, t_vehicle_s):
+            return None
+        return Load(t_vehicle_s, n_y)
+
+    def _from_the_future(self, now_s: float, t_vehicle_s: float) -> bool:
+        """A sample stamped after it arrived (by the TIMESYNC offset, once there is one): a
+        spoofer's, which would otherwise be 'newest' and make the real ones look stale."""
+        best = self.sync.best(now_s)
+        if best is None or t_vehicle_s + best.offset_s <= now_s + FUTURE_MARGIN_S:
+            return False
+        self.counters.rx_future_stamped += 1
+        return True
 
     def _on_highres_imu(self, now_s, m):
         if self._skip("HIGHRES_IMU", self.load_source, ()):
             return None
-        return Load(m.time_usec * 1e-6, -m.zacc / G_MPS2)
+        return self._load(now_s, m.time_usec * 1e-6, m.zacc, G_MPS2)
 
     def _on_scaled_imu(self, now_s, m):
         if self._skip("SCALED_IMU", self.load_source, ("HIGHRES_IMU",)):
             return None
-        return Load(m.time_boot_ms * 1e-3, -m.zacc / 1000.0)
+        return self._load(now_s, m.time_boot_ms * 1e-3, m.zacc, 1000.0)
 
     def _on_raw_imu(self, now_s, m):
         # "raw" by the spec, but ArduPilot fills it in mG from IMU0 (GCS_Common.cpp send_raw_imu)
         if self._skip("RAW_IMU", self.load_source, ("HIGHRES_IMU", "SCALED_IMU")):
             return None
-        return Load(m.time_usec * 1e-6, -m.zacc / 1000.0)
+        return self._load(now_s, m.time_usec * 1e-6, m.zacc, 1000.0)
 
     def _on_attitude(self, now_s, m):
+        if not _finite(m.pitch, m.roll):  # keep the last good attitude
+            self.counters.rx_non_finite += 1
+            return None
         self.pitch_rad, self.roll_rad = m.pitch, m.roll
         return None
 
     def _on_vfr_hud(self, now_s, m):
+        if not _finite(m.airspeed):
+            self.counters.rx_non_finite += 1
+            return None
         self.airspeed_mps = m.airspeed if m.airspeed > 1.0 else None
         return None
 
@@ -245,9 +292,21 @@ class GcsEndpoint:
     def _on_command_ack(self, now_s, m):
         return CommandAck(now_s, m.command, m.result)
 
+    def _on_param_value(self, now_s, m):
+        name = m.param_id if isinstance(m.param_id, str) else m.param_id.decode(errors="replace")
+        if not _finite(m.param_value):
+            self.counters.rx_non_finite += 1
+            return None
+        return ParamValue(now_s, name.rstrip("\x00"), float(m.param_value))
+
     # ---- send -------------------------------------------------------------------------
     def send(self, now_s: float, msg) -> None:
-        """Encode (and sign) one message; collected until ``take_frames``."""
+        """Encode (and sign) one message; collected until ``take_frames``. A message with a
+        non-finite float is counted (``tx_non_finite``) and not sent: the last guard before
+        the wire, whatever an adapter computed."""
+        if has_non_finite_field(msg):
+            self.counters.tx_non_finite += 1
+            return
         if self.signing_key is not None:
             signing.refresh(self.tx, self.unix_at_zero_s + now_s)
         self.tx.send(msg)
@@ -265,6 +324,14 @@ class GcsEndpoint:
         ts1 = int(now_s * 1e9)
         self.sync.on_request(ts1)
         self.send(now_s, self.tx.timesync_encode(0, ts1))  # common.xml's TIMESYNC has no target ids
+
+    def request_params(self, names, now_s: float = 0.0) -> None:
+        """PARAM_REQUEST_READ by name (index -1) for each of ``names``."""
+        if self.target_system is None:
+            return
+        for name in names:
+            self.send(now_s, self.tx.param_request_read_encode(self.target_system, self.target_component,
+                                                               name.encode(), -1))
 
     def request_intervals(self, rate_hz: float, msg_ids=WANTED, now_s: float = 0.0) -> None:
         if self.target_system is None:
