@@ -23,6 +23,26 @@ def free_udp_port() -> int:
         return s.getsockname()[1]
 
 
+def wait_udp_bound(proc: subprocess.Popen, port: int, timeout_s: float = 20.0) -> None:
+    """Wait until ``proc`` has bound UDP ``port`` (a loaded machine can take seconds to start
+    a process: a fixed sleep lost the first datagrams). Bounded in time and polls."""
+    import psutil
+
+    deadline = time.monotonic() + timeout_s
+    for _ in range(int(timeout_s / 0.05) + 1):
+        if proc.poll() is not None:
+            raise RuntimeError(f"{proc.args[:3]} exited with {proc.returncode} before binding port {port}")
+        try:
+            if any(c.laddr and c.laddr.port == port for c in psutil.Process(proc.pid).net_connections(kind="udp")):
+                return
+        except psutil.Error:
+            pass
+        if time.monotonic() > deadline:
+            break
+        time.sleep(0.05)
+    raise TimeoutError(f"port {port} not bound within {timeout_s} s")
+
+
 def start_gcs(out: Path, port: int, duration_s: float, *sets: str) -> subprocess.Popen:
     args = [sys.executable, "-m", "rps_gcs.cli", "--config", str(CONFIGS / "gcs.toml"), "--connect",
             f"udpin:127.0.0.1:{port}", "--out", str(out), "--duration", str(duration_s)]

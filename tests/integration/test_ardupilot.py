@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from procs import CONFIGS, free_udp_port, stop
+from procs import CONFIGS, free_udp_port, stop, wait_udp_bound
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
@@ -192,7 +192,7 @@ def test_forged_unsigned_and_replayed_commands_are_rejected_and_counted(tmp_path
              "--signing-key-file", str(key_file), link="delay 10ms")
     g = gcs(tmp_path / "gcs", f"udpin:127.0.0.1:{p2}", 3.0, "--signing-key-file", str(wrong))
     try:
-        time.sleep(1.0)
+        wait_udp_bound(e, port)  # a condition, not a fixed sleep: the frames below must not be lost
         from rps_gcs.adapters import VehicleView
         from rps_gcs.adapters.ardupilot import ArduPilotAdapter
         from rps_gcs.mavlink.endpoint import GcsEndpoint
