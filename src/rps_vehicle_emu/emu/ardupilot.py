@@ -80,15 +80,21 @@ class ArduPlaneVehicle(MavlinkVehicle):
 
     def _param_table(self) -> list[Param]:
         table = [p for p in super()._param_table() if p.name not in ("FS_TIMEOUT_S", "GCS_SYSID")]
-        return [Param("SYSID_MYGCS", 1, 255, integer=True), Param("GUID_TIMEOUT", 0.1, 60.0),
-                Param("PTCH_LIM_MAX_DEG", 0.0, 90.0), Param("PTCH_LIM_MIN_DEG", -90.0, 0.0)] + table
+        return [Param("SYSID_MYGCS", 1, 255, integer=True, signed_only=True, announce=True),
+                Param("GUID_TIMEOUT", 0.1, 60.0, announce=True),
+                Param("PTCH_LIM_MAX_DEG", 0.0, 90.0, announce=True),
+                Param("PTCH_LIM_MIN_DEG", -90.0, 0.0, announce=True),
+                # read by rps-gcs before it engages (roll limit; stall protection below AIRSPEED_MIN)
+                Param("ROLL_LIMIT_DEG", 0.0, 90.0, read_only=True),
+                Param("AIRSPEED_MIN", 0.0, 400.0, read_only=True)] + table
 
     def _init_param_values(self) -> None:
         a = self.cfg.ardupilot
         self.params["FS_TIMEOUT_S"] = a.guid_timeout_s  # unused; keeps the base class's reads valid
         super()._init_param_values()
         self.params.update(GUID_TIMEOUT=a.guid_timeout_s, PTCH_LIM_MAX_DEG=a.ptch_lim_max_deg,
-                           PTCH_LIM_MIN_DEG=a.ptch_lim_min_deg)
+                           PTCH_LIM_MIN_DEG=a.ptch_lim_min_deg, ROLL_LIMIT_DEG=45.0,
+                           AIRSPEED_MIN=150.0)  # the emulated vehicle trims at 246 m/s
 
     def _streamable(self, msg_id: int) -> bool:
         return super()._streamable(msg_id) and msg_id not in NOT_STREAMABLE

@@ -21,6 +21,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from rps_gcs.mavlink import signing
 from rps_gcs.mavlink.carrier import NYC_NAME, pitch_rate_to_n_yc
+from rps_gcs.mavlink.finite import has_non_finite_field
 from rps_vehicle_emu.config import CommandLimits
 from rps_vehicle_emu.emu.config import EmuFile
 from rps_vehicle_emu.vehicle.atmosphere import R_AIR_JPKGK, density_kgpm3
@@ -30,6 +31,31 @@ from rps_vehicle_emu.vehicle.vehicle import Vehicle, VehicleSample
 
 EARTH_RADIUS_M = 6_371_000.0
 EPS_S = 1e-9
+# telemetry interval requests (MAV_CMD_SET_MESSAGE_INTERVAL, SR_*_HZ): one stream at most
+# every plant step and at least every MAX_INTERVAL_S (use -1 / 0 Hz to turn one off); all
+# streams together at most STREAM_BUDGET_HZ frames/s, so one request cannot flood the downlink
+MAX_INTERVAL_S = 10.0
+STREAM_BUDGET_HZ = 1000.0
+# replies an unasked-for input can trigger: refusal STATUSTEXTs and full parameter lists
+REFUSAL_TEXTS_PER_S, REFUSAL_TEXTS_BURST = 1.0, 5
+PARAM_LISTS_PER_S, PARAM_LISTS_BURST = 0.5, 2
+
+
+class _Budget:
+    """A token bucket on the vehicle clock: ``allow(now_s)`` at most ``rate`` per second on
+    average, ``burst`` at once."""
+
+    def __init__(self, rate_per_s: float, burst: int):
+        self.rate, self.burst = rate_per_s, float(burst)
+        self.tokens, self.t_s = float(burst), 0.0
+
+    def allow(self, now_s: float) -> bool:
+        self.tokens = min(self.burst, self.tokens + max(now_s - self.t_s, 0.0) * self.rate)
+        self.t_s = max(self.t_s, now_s)
+        if self.tokens < 1.0:
+            return False
+        self.tokens -= 1.0
+        return True
 
 
 class Mode(enum.IntEnum):
@@ -93,6 +119,7 @@ class Counters:
     rx_unknown: int = 0  # decoded but not handled here (unknown id or a message we do not use)
     rx_not_for_us: int = 0  # addressed to another system or component
     tx_frames: int = 0
+    tx_non_finite: int = 0  # messages not sent: a NaN/inf field (a diverged plant), never on the wire
     commands_accepted: int = 0
     commands_clamped: int = 0  # accepted, n_yc clamped to the structural limits
     commands_rejected: dict[str, int] = field(default_factory=dict)  # by reason
@@ -100,6 +127,7 @@ class Counters:
     failsafe_exits: int = 0
     params_set: int = 0
     params_refused: int = 0
+    replies_suppressed: int = 0  # refusal STATUSTEXTs and parameter lists over their budget
     nyc_logged: int = 0  # NAMED_VALUE_FLOAT "NYC" seen (logging only, never flown)
     signing: dict = field(default_factory=dict)  # with a key: accepted_signed, rejected_* by reason
 
@@ -120,6 +148,11 @@ class Param:
     maximum: float
     integer: bool = False
     read_only: bool = False
+    # who commands the vehicle (GCS_SYSID): on an unsigned link one spoofed PARAM_SET would
+    # hand the vehicle to anyone, so only a signed frame may change it
+    signed_only: bool = False
+    # changes the vehicle's safety behaviour: a change is announced (STATUSTEXT) to the GCS
+    announce: bool = False
 
     def __post_init__(self):
         if len(self.name) > 16:
@@ -183,6 +216,7 @@ class MavlinkVehicle:
             signing.enable(self._tx, signing_key, boot_unix_s, sign_outgoing=True)
             self.counters.signing = self.signing_counters.as_dict()
         self._parsers: dict[str, mavlink.MAVLink] = {}
+        self._signing_streams: dict[tuple[int, int, int], int] = {}  # (link_id, sysid, compid) -> last
         self._aero = scaled_aero(vehicle.params.aero, vehicle.uncertainty)
         self._h0_m = vehicle.x[H]
         self._north_m = 0.0
@@ -192,6 +226,8 @@ class MavlinkVehicle:
         self._params = self._param_table()
         self.params: dict[str, float] = {p.name: 0.0 for p in self._params}
         self._init_param_values()
+        self._refusal_texts = _Budget(REFUSAL_TEXTS_PER_S, REFUSAL_TEXTS_BURST)
+        self._param_lists = _Budget(PARAM_LISTS_PER_S, PARAM_LISTS_BURST)
         self._interval_s: dict[int, float | None] = {}
         self._next_due_s: dict[int, float] = {}
         for msg_id in STREAMS:
@@ -294,6 +330,9 @@ class MavlinkVehicle:
             p.robust_parsing = True
             if self.signing_key is not None:
                 signing.enable(p, self.signing_key, self.boot_unix_s + self.t_s, sign_outgoing=False)
+                # one replay table for the process: a frame accepted on one channel (UDP, a
+                # TCP client) is a replay on every other, including a fresh TCP connection
+                p.signing.stream_timestamps = self._signing_streams
             self._parsers[channel] = p
         return p
 
@@ -365,7 +404,7 @@ class MavlinkVehicle:
         self._fire(FsEvent.COMMAND, now_s)
 
     def _on_named_value_float(self, now_s: float, m) -> None:
-        if m.get_srcSystem() == self.gcs_sysid and m.name == NYC_NAME:
+        if m.get_srcSystem() == self.gcs_sysid and m.name == NYC_NAME and math.isfinite(m.value):
             self.counters.nyc_logged += 1
             self.last_nyc_logged = m.value
 
@@ -384,12 +423,14 @@ class MavlinkVehicle:
         if not self._for_us(m):
             return
         cmd = m.command
+        # param1 is a float on the wire: NaN or 1e30 must not raise (int()) or match a stream
+        msg_id = int(m.param1) if math.isfinite(m.param1) and 0 <= m.param1 < 2**24 else -1
         if cmd == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
-            result = self._cmd_set_interval(int(m.param1), m.param2)
+            result = self._cmd_set_interval(msg_id, m.param2)
         elif cmd == mavlink.MAV_CMD_GET_MESSAGE_INTERVAL:
-            result = self._cmd_get_interval(int(m.param1))
+            result = self._cmd_get_interval(msg_id)
         elif cmd == mavlink.MAV_CMD_REQUEST_MESSAGE:
-            result = self._cmd_request_message(int(m.param1))
+            result = self._cmd_request_message(msg_id)
         elif cmd == mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             result = self._cmd_request_message(mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
         else:
@@ -405,18 +446,29 @@ class MavlinkVehicle:
     def _cmd_set_interval(self, msg_id: int, interval_us: float) -> int:
         if not self._streamable(msg_id):
             return mavlink.MAV_RESULT_UNSUPPORTED
+        if not math.isfinite(interval_us):
+            return mavlink.MAV_RESULT_DENIED
         if interval_us == 0:
             interval_s = self._default_interval_s(msg_id)
         elif interval_us < 0:
             interval_s = None
         else:
             interval_s = interval_us * 1e-6
-            if interval_s < self.vehicle.dt_s - EPS_S:
-                return mavlink.MAV_RESULT_DENIED  # faster than the plant clock
-        if msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT and interval_s is None:
-            return mavlink.MAV_RESULT_DENIED  # peers need the heartbeat
+        if self._interval_refusal(msg_id, interval_s) is not None:
+            return mavlink.MAV_RESULT_DENIED
         self._set_interval(msg_id, interval_s)
         return mavlink.MAV_RESULT_ACCEPTED
+
+    def _interval_refusal(self, msg_id: int, interval_s: float | None) -> str | None:
+        """Why a stream may not run at ``interval_s`` (None: off), or None."""
+        if interval_s is None:
+            return "peers need the heartbeat" if msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT else None
+        if not self.vehicle.dt_s - EPS_S <= interval_s <= MAX_INTERVAL_S:
+            return f"interval must lie in [{self.vehicle.dt_s:g}, {MAX_INTERVAL_S:g}] s"
+        total = sum(1.0 / iv for k, iv in self._interval_s.items() if iv is not None and k != msg_id)
+        if total + 1.0 / interval_s > STREAM_BUDGET_HZ + 1e-6:
+            return f"all streams together at most {STREAM_BUDGET_HZ:g} Hz"
+        return None
 
     def _cmd_get_interval(self, msg_id: int) -> int:
         if msg_id not in STREAMS:
@@ -456,8 +508,8 @@ class MavlinkVehicle:
     def _param_table(self) -> list[Param]:
         top = float(self._rate_hz)
         table = [
-            Param("FS_TIMEOUT_S", 0.05, 60.0),
-            Param("GCS_SYSID", 1, 255, integer=True),
+            Param("FS_TIMEOUT_S", 0.05, 60.0, announce=True),
+            Param("GCS_SYSID", 1, 255, integer=True, signed_only=True, announce=True),
             Param("SYSID_THISMAV", 1, 255, integer=True, read_only=True),
             Param("PLANT_RATE_HZ", 0, 1e6, read_only=True),
             Param("NYC_MIN_G", -100, 100, read_only=True),
@@ -489,9 +541,13 @@ class MavlinkVehicle:
         return None
 
     def _on_param_request_list(self, now_s: float, m) -> None:
-        if self._for_us(m):
-            for i in range(len(self._params)):
-                self._send(self._param_value(i))
+        if not self._for_us(m):
+            return
+        if not self._param_lists.allow(now_s):  # each request is answered with every parameter
+            self.counters.replies_suppressed += 1
+            return
+        for i in range(len(self._params)):
+            self._send(self._param_value(i))
 
     def _on_param_request_read(self, now_s: float, m) -> None:
         if not self._for_us(m):
@@ -511,13 +567,29 @@ class MavlinkVehicle:
         why = p.check(value)
         if why is None and m.get_srcSystem() != self.gcs_sysid:
             why = "only the GCS may set parameters"
+        if why is None and p.signed_only and not m.get_signed():
+            why = "needs a signed link"  # a valid signature implies the key: see _parser
+        if why is None:
+            why = self._stream_param_refusal(p.name, value)
         if why is None:
             self._apply_param(p.name, value)
             self.counters.params_set += 1
+            if p.announce:
+                self._statustext(mavlink.MAV_SEVERITY_NOTICE,
+                                 f"{p.name} set to {value:g} by sysid {m.get_srcSystem()}")
         else:
             self.counters.params_refused += 1
-            self._statustext(mavlink.MAV_SEVERITY_WARNING, f"{p.name}: {why}")
+            if self._refusal_texts.allow(now_s):  # a flood of refusals is not echoed as a flood
+                self._statustext(mavlink.MAV_SEVERITY_WARNING, f"{p.name}: {why}")
+            else:
+                self.counters.replies_suppressed += 1
         self._send(self._param_value(i))  # the current value, changed or not
+
+    def _stream_param_refusal(self, name: str, value: float) -> str | None:
+        for msg_id, (_, pname) in STREAMS.items():
+            if pname == name:
+                return self._interval_refusal(msg_id, None if value == 0 else 1.0 / value)
+        return None
 
     def _apply_param(self, name: str, value: float) -> None:
         for msg_id, (_, pname) in STREAMS.items():
@@ -546,6 +618,9 @@ class MavlinkVehicle:
         return frames
 
     def _send(self, msg) -> None:
+        if has_non_finite_field(msg):
+            self.counters.tx_non_finite += 1
+            return
         self._tx.send(msg)
 
     def _statustext(self, severity: int, text: str) -> None:
