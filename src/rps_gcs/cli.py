@@ -18,9 +18,27 @@ import argparse
 import asyncio
 import json
 import sys
+import tempfile
 from pathlib import Path
 
 from rps_gcs.config import ConfigError
+
+
+def check_out_dir(text: str) -> Path:
+    """The --out directory, created if missing and proven writable; ValueError says why not
+    (an empty --out used to write into the cwd; an unwritable one ended in a traceback)."""
+    if not text.strip():
+        raise ValueError("--out: empty; give the directory for run.rrd, gcs.tlog and summary.json")
+    out = Path(text)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {text}: exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):  # root passes access() checks; a real write does not lie
+            pass
+    except OSError as exc:
+        raise ValueError(f"--out {text}: not writable: {exc.strerror or exc}") from None
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -59,12 +77,17 @@ def main(argv: list[str] | None = None) -> int:
         pilot = parse_connection(a.pilot) if a.pilot else None
         if pilot is not None and pilot.kind != "udpin":
             raise ValueError(f"--pilot {a.pilot!r}: only udpin:HOST:PORT is supported")
+        out = check_out_dir(a.out)
     except (ConfigError, KeyError_, ValueError) as exc:
         print(f"rps-gcs: {exc}", file=sys.stderr)
         return 2
     from rps_gcs.process import GcsProcess
 
-    proc = GcsProcess(cfg, endpoint, Path(a.out), viewer=a.viewer, pilot_endpoint=pilot, signing_key=key)
+    try:
+        proc = GcsProcess(cfg, endpoint, out, viewer=a.viewer, pilot_endpoint=pilot, signing_key=key)
+    except OSError as exc:  # the outputs cannot be opened (a race with the check above, a full disk)
+        print(f"rps-gcs: --out {a.out}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     summary = asyncio.run(proc.run(a.duration))
     keys = ("status", "iae_theta_rad_s", "final_abs_error_rad", "n_yc_peak_to_peak_last_5s_g", "lambda_hat_final",
             "measured_rtt_s", "measured_uplink_s", "measured_downlink_s")

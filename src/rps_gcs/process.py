@@ -15,6 +15,7 @@ from __future__ import annotations
 import asyncio
 import json
 import math
+import os
 import signal
 import socket
 import time
@@ -28,6 +29,7 @@ from rps_gcs.adapters import VehicleView, kind_for_autopilot, make_adapter
 from rps_gcs.config.gcs import GcsFile
 from rps_gcs.connection import Endpoint
 from rps_gcs.display.rerun_display import DEG, Display
+from rps_gcs.events import EventLog
 from rps_gcs.mavlink.endpoint import (Assembler, CommandAck, GcsEndpoint, Kinematics, Load, StatusText, Synced,
                                       VehicleHeartbeat)
 from rps_gcs.mavlink import signing
@@ -41,6 +43,24 @@ UDP_RCVBUF_BYTES = 4 << 20  # the kernel caps it at net.core.rmem_max
 MODE_REQUEST_PERIOD_S = 1.0
 MODE_REQUESTS_MAX = 5
 TCP_RETRY_S = 0.5
+
+
+def write_json_atomic(path: Path, obj) -> None:
+    """Write ``obj`` as JSON to a temporary file beside ``path``, then rename it over ``path``:
+    a reader (or a full disk) never sees a half-written file. Raises OSError."""
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with tmp.open("w") as f:
+            f.write(json.dumps(obj, indent=2) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise
 
 
 def _pcts(values) -> dict | None:
@@ -103,6 +123,9 @@ class GcsProcess:
         self.last_vehicle_t: float | None = None
         self.failsafe = False
         self.events: list[dict] = []
+        self.event_log = EventLog(self.events)  # coalesced and capped (issue 11)
+        self.output_errors: dict[str, int] = {}  # file write failures by output
+        self._reported: dict[str, int] = {}  # refused-input counts already announced
         # the metrics window (the profile and a margin), not the session: a long flight stays flat
         window_s = st.profile_duration_s + 60.0
         self.ticks: deque = deque(maxlen=int(window_s * st.control_rate_hz))
@@ -128,9 +151,12 @@ class GcsProcess:
     def now(self) -> float:
         return self.clock() - self.t0
 
-    def event(self, text: str, level: str = "INFO") -> None:
+    def event(self, text: str, level: str = "INFO", key: str | None = None) -> None:
+        """Log, display and print one event; the same ``key`` (default: the text) again within
+        a few seconds is only counted on the first entry (rps_gcs.events)."""
         t = self.now()
-        self.events.append({"t_s": round(t, 4), "level": level, "text": text})
+        if self.event_log.add(t, text, level, key) is None:
+            return
         self.display.log_event(t, text, level)
         print(f"[rps-gcs {t:8.3f}] {level}: {text}", flush=True)
 
@@ -138,7 +164,10 @@ class GcsProcess:
         frames = self.ep.take_frames()
         if not frames:
             return
-        self.tlog.write(time.time(), frames)
+        self._transmit(frames)
+        self._log_frames(frames)  # after the frames are out: a file error must not stop commanding
+
+    def _transmit(self, frames: list[bytes]) -> None:
         kind = self.conn.kind
         if kind in ("tcp", "tcpin"):
             if self.writer is not None and not self.writer.is_closing():
@@ -159,6 +188,36 @@ class GcsProcess:
         for fr in frames:
             self.transport.sendto(fr, dest)
 
+    def _log_frames(self, frames: list[bytes]) -> None:
+        try:
+            self.tlog.write(time.time(), frames)
+        except OSError as exc:
+            self._output_failed("gcs.tlog", exc)
+
+    def _output_failed(self, what: str, exc: OSError) -> None:
+        """A file could not be written (a full disk, a removed directory): counted, said once,
+        and the station keeps flying without that output."""
+        n = self.output_errors[what] = self.output_errors.get(what, 0) + 1
+        if n == 1:
+            self.event(f"{what}: write failed ({exc.strerror or exc}); commanding continues without it", "ERROR")
+
+    def _flush_display(self) -> None:
+        try:
+            self.display.flush()
+        except OSError as exc:
+            self._output_failed("run.rrd", exc)
+
+    def _report_refused_input(self) -> None:
+        """One (coalesced) event for telemetry the endpoint refused: non-finite or stamped in
+        the future. The counts are in the summary's counters."""
+        c = self.ep.counters
+        for name, what in (("rx_non_finite", "non-finite telemetry values dropped"),
+                           ("rx_future_stamped", "telemetry stamped in the future (by TIMESYNC) refused")):
+            n = getattr(c, name)
+            if n and n != self._reported.get(name):
+                self._reported[name] = n
+                self.event(f"{what}: {n} so far", "WARN", key=name)
+
     # ---- receive ----------------------------------------------------------------------
     def on_datagram(self, data: bytes, addr, stream: bool = False) -> None:
         now = self.now()
@@ -166,10 +225,11 @@ class GcsProcess:
         if self.conn.kind == "udpin" and self.ep.from_target:
             self.peer = addr  # only the vehicle we follow may become the peer, not any sender
         if self.ep.rx_raw:
-            self.tlog.write(time.time(), self.ep.rx_raw)
-            self.ep.rx_raw = []
+            raw, self.ep.rx_raw = self.ep.rx_raw, []
+            self._log_frames(raw)
         for ev in events:
             self.handle(now, ev)
+        self._report_refused_input()
         self._send()  # timesync answers
 
     def handle(self, now: float, ev) -> None:
@@ -440,7 +500,7 @@ class GcsProcess:
         tasks = [asyncio.create_task(self._every(1.0 / st.control_rate_hz, self.control_tick, self.tick_jitter_s)),
                  asyncio.create_task(self._every(1.0 / st.heartbeat_hz, self._housekeeping)),
                  asyncio.create_task(self._every(1.0 / st.timesync_hz, self._timesync)),
-                 asyncio.create_task(self._every(1.0, self.display.flush))]
+                 asyncio.create_task(self._every(1.0, self._flush_display))]
         try:
             if duration_s:
                 try:
@@ -462,10 +522,16 @@ class GcsProcess:
                 close()
             if pilot_transport is not None:
                 pilot_transport.close()
-            summary = self.summary()
-            (self.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
             self.tlog.close()
-            self.display.close()
+            summary = self.summary()
+            try:
+                write_json_atomic(self.out / "summary.json", summary)
+            except OSError as exc:  # the flight is over; say so and still hand the summary back
+                print(f"rps-gcs: {self.out / 'summary.json'}: not written: {exc.strerror or exc}", flush=True)
+            try:
+                self.display.close()
+            except OSError as exc:
+                self._output_failed("run.rrd", exc)
         return summary
 
     # ---- transports -------------------------------------------------------------------
@@ -566,7 +632,10 @@ class GcsProcess:
             "Phi": p.Phi.tolist(), "Theta": p.Theta.tolist(),
             "engaged_at_s": self.engaged_at, "ticks": self.tick_count, "telemetry_samples": self.sample_count,
             "stale_samples": self.stale_samples,
+            "non_finite_ticks": self.station.non_finite_ticks,
             "events": self.events,
+            "events_coalesced": self.event_log.coalesced, "events_dropped": self.event_log.dropped,
+            "output_errors": dict(self.output_errors), "tlog_frames_dropped": self.tlog.dropped,
             "counters": asdict(self.ep.counters),
             "adapter": self.adapter.name if self.adapter else None,
             "adapter_clamped": getattr(self.adapter, "clamped", None),

@@ -1,7 +1,11 @@
 """A standard MAVLink telemetry log: each record is an 8-byte big-endian UNIX time in µs
 followed by the raw frame (what pymavlink's mavlogdump.py and MAVExplorer read).
 
-Flushed after every record batch so a crash leaves everything written so far readable."""
+One file per run: an existing gcs.tlog is replaced (it used to be appended to, so a reused
+--out mixed two runs in one log). Written unbuffered, one batch per write, so a crash leaves
+everything written so far readable. A write that fails (a full disk) raises OSError to the
+caller once; after it the log is closed and later batches are counted in ``dropped``, never
+retried: a half-written record would misalign every record after it."""
 
 from __future__ import annotations
 
@@ -15,18 +19,33 @@ class TlogWriter:
     def __init__(self, path: str | Path):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._f = self.path.open("ab")
+        self._f = self.path.open("wb", buffering=0)
         self.records = 0
+        self.dropped = 0  # frames not written after a write failed
+        self.failed: OSError | None = None
 
     def write(self, unix_s: float, frames: list[bytes]) -> None:
-        if not frames or self._f.closed:
+        if not frames:
+            return
+        if self._f.closed:
+            self.dropped += len(frames)
             return
         stamp = _TS.pack(int(unix_s * 1e6))
-        self._f.write(b"".join(stamp + fr for fr in frames))
-        self._f.flush()
+        try:
+            self._f.write(b"".join(stamp + fr for fr in frames))
+        except OSError as exc:
+            self.failed = exc
+            self.dropped += len(frames)
+            self._close_quietly()
+            raise
         self.records += len(frames)
+
+    def _close_quietly(self) -> None:
+        try:
+            self._f.close()
+        except OSError:
+            pass
 
     def close(self) -> None:
         if not self._f.closed:
-            self._f.flush()
-            self._f.close()
+            self._close_quietly()

@@ -36,18 +36,24 @@ class PredictorConfig:
     T_bar_s: float = 0.28
     V_mps: float = 246.0
     theta0_rad: float = 0.0
+    # the vehicle's own dead time beyond the uplink (an identified airframe profile): the
+    # prediction and the reference preview reach this much further ahead
+    vehicle_delay_s: float = 0.0
 
     def validate(self) -> None:
         for name in ("uplink_delay_s", "downlink_delay_s"):
             v = getattr(self, name)
             if v is not None and not 0.0 <= v <= 5.0:
                 raise ValueError(f"{name}: must lie in [0, 5] s, got {v}")
-        if self.T_bar_s <= 0:
-            raise ValueError("T_bar_s: must be > 0")
+        # T_bar_s = 1e-300 passed "> 0" and gave a non-finite Phi (every command NaN)
+        if not 0.01 <= self.T_bar_s <= 10.0:
+            raise ValueError(f"T_bar_s: must lie in [0.01, 10] s, got {self.T_bar_s}")
         if abs(self.theta0_rad) > 1.2:
             raise ValueError(f"theta0_rad: |theta0| must be <= 1.2 rad, got {self.theta0_rad}")
-        if self.V_mps <= 0:
-            raise ValueError("V_mps: must be > 0")
+        if not 1.0 <= self.V_mps <= 3000.0:
+            raise ValueError(f"V_mps: must lie in [1, 3000] m/s, got {self.V_mps}")
+        if not 0.0 <= self.vehicle_delay_s <= 2.0:
+            raise ValueError(f"vehicle_delay_s: must lie in [0, 2] s, got {self.vehicle_delay_s}")
 
 
 @dataclass(frozen=True)

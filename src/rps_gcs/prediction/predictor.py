@@ -37,6 +37,8 @@ class Predictor:
         self.horizon_s = horizon_s
         self.uplink_s = uplink_s
         self.Phi, self.Theta = transition(model.A, horizon_s)
+        if not (np.isfinite(self.Phi).all() and np.isfinite(self.Theta).all()):
+            raise ValueError(f"the model gives a non-finite Phi/Theta over {horizon_s} s (T_bar_s, V_mps?)")
         self._gamma = self.Theta @ model.B
         self._steps = StepCache(model)
         self._runs = RunCache(model)
