@@ -43,6 +43,10 @@ UDP_RCVBUF_BYTES = 4 << 20  # the kernel caps it at net.core.rmem_max
 MODE_REQUEST_PERIOD_S = 1.0
 MODE_REQUESTS_MAX = 5
 TCP_RETRY_S = 0.5
+# udpin: another address is adopted only after the current peer has been silent this long (on
+# an unsigned link a spoofed HEARTBEAT of our vehicle's sysid is a valid frame; signing closes it)
+PEER_HOLD_S = 1.0
+TCP_WRITE_BUFFER_LIMIT = 1 << 20  # a stream peer that stops reading: frames are dropped, not queued
 
 
 def write_json_atomic(path: Path, obj) -> None:
@@ -126,6 +130,8 @@ class GcsProcess:
         self.event_log = EventLog(self.events)  # coalesced and capped (issue 11)
         self.output_errors: dict[str, int] = {}  # file write failures by output
         self._reported: dict[str, int] = {}  # refused-input counts already announced
+        self._peer_heard_s = -math.inf  # udpin: the last valid frame of our vehicle from self.peer
+        self.peer_changes_refused = 0
         # the metrics window (the profile and a margin), not the session: a long flight stays flat
         window_s = st.profile_duration_s + 60.0
         self.ticks: deque = deque(maxlen=int(window_s * st.control_rate_hz))
@@ -171,6 +177,9 @@ class GcsProcess:
         kind = self.conn.kind
         if kind in ("tcp", "tcpin"):
             if self.writer is not None and not self.writer.is_closing():
+                if self.writer.transport.get_write_buffer_size() > TCP_WRITE_BUFFER_LIMIT:
+                    self.ep.counters.tx_dropped += len(frames)
+                    return
                 self.writer.write(b"".join(frames))
             return
         if kind == "serial":
@@ -187,6 +196,19 @@ class GcsProcess:
             return  # udpin: nobody to talk to until the vehicle speaks
         for fr in frames:
             self.transport.sendto(fr, dest)
+
+    def _follow_peer(self, now: float, addr) -> None:
+        if addr == self.peer:
+            self._peer_heard_s = now
+        elif self.peer is None or now - self._peer_heard_s > PEER_HOLD_S:
+            if self.peer is not None:
+                self.event(f"udpin: vehicle now at {addr[0]}:{addr[1]} (was {self.peer[0]}:{self.peer[1]})", "WARN")
+            self.peer, self._peer_heard_s = addr, now
+        else:
+            self.peer_changes_refused += 1
+            self.event(f"udpin: frames of our vehicle's sysid from {addr[0]}:{addr[1]} while it talks from "
+                       f"{self.peer[0]}:{self.peer[1]}: ignored as the reply address (spoofed?)", "WARN",
+                       key="peer_changes_refused")
 
     def _log_frames(self, frames: list[bytes]) -> None:
         try:
@@ -223,7 +245,7 @@ class GcsProcess:
         now = self.now()
         events = self.ep.receive(now, data, stream=stream)
         if self.conn.kind == "udpin" and self.ep.from_target:
-            self.peer = addr  # only the vehicle we follow may become the peer, not any sender
+            self._follow_peer(now, addr)  # only the vehicle we follow may become the peer, not any sender
         if self.ep.rx_raw:
             raw, self.ep.rx_raw = self.ep.rx_raw, []
             self._log_frames(raw)
@@ -636,6 +658,7 @@ class GcsProcess:
             "events": self.events,
             "events_coalesced": self.event_log.coalesced, "events_dropped": self.event_log.dropped,
             "output_errors": dict(self.output_errors), "tlog_frames_dropped": self.tlog.dropped,
+            "peer_changes_refused": self.peer_changes_refused,
             "counters": asdict(self.ep.counters),
             "adapter": self.adapter.name if self.adapter else None,
             "adapter_clamped": getattr(self.adapter, "clamped", None),

@@ -46,6 +46,39 @@ def _read_json_line(proc: subprocess.Popen, timeout_s: float) -> dict:
     return json.loads(line)
 
 
+def _heartbeat(sysid: int = 255) -> bytes:
+    from pymavlink.dialects.v20 import common as mavlink
+
+    mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=190)
+    return mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 4).pack(mav)
+
+
+def test_junk_or_a_spoofed_frame_does_not_take_the_reply_address(relay_factory):
+    """Issue 11, item 5: junk from another port, or a valid frame from it while the client
+    talks, does not redirect the downlink."""
+    r = relay_factory()
+    attacker = _udp()
+    attacker.settimeout(0.3)
+    r.sink.settimeout(5)
+    r.client.settimeout(5)
+    try:
+        r.client.sendto(_heartbeat(), r.listen)
+        r.sink.recv(100)
+        for k in range(20):  # the real client keeps talking; the attacker sends junk and a copy
+            r.client.sendto(_heartbeat(), r.listen)
+            attacker.sendto(b"\x00", r.listen)
+            attacker.sendto(_heartbeat(), r.listen)
+            for _ in range(3):
+                r.sink.recv(100)
+        r.sink.sendto(b"downlink", r.forward_local)
+        assert r.client.recv(100) == b"downlink"
+        with pytest.raises(socket.timeout):
+            attacker.recv(100)
+        assert r.stop()["client_changes_refused"] >= 40
+    finally:
+        attacker.close()
+
+
 class Relay:
     """A running rps-netem with a client socket (listen side) and a sink (forward side)."""
 
@@ -151,9 +184,10 @@ def test_jittered_delay_matches_the_configured_distribution(relay_factory):
 
 def test_downlink_loss_and_delay_back_to_the_client(relay_factory):
     r = relay_factory(uplink="", downlink="delay 30ms loss 20%")
-    r.client.sendto(b"hello", r.listen)  # the relay learns the client's address from this
+    hello = _heartbeat()
+    r.client.sendto(hello, r.listen)  # the relay learns the client's address from this (valid MAVLink)
     r.sink.settimeout(5)
-    assert r.sink.recv(100) == b"hello"
+    assert r.sink.recv(100) == hello
     n = 1000
     delays, seen = send_and_measure(r.sink, r.forward_local, r.client, n=n, rate_hz=400, expect_s=0.2)
     stats_ = r.stop()

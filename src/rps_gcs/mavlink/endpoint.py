@@ -100,6 +100,7 @@ class Counters:
     rx_non_finite: int = 0  # telemetry frames (or fields) dropped: NaN, inf, or a value that overflows
     rx_future_stamped: int = 0  # samples stamped later than now + FUTURE_MARGIN_S (TIMESYNC valid)
     tx_non_finite: int = 0  # our own messages not sent: a non-finite field (a bug upstream, never the wire)
+    tx_dropped: int = 0  # frames not handed to a stream peer that stopped reading (its buffer is full)
     by_type: dict[str, int] = field(default_factory=dict)
 
 

@@ -25,6 +25,11 @@ from typing import Any, Callable
 from rps_vehicle_emu.emu.mavlink_vehicle import MavlinkVehicle
 
 UPLINK_QUEUE_LIMIT = 20_000  # packets held in an uplink model; beyond this a flood is dropped
+UPLINK_QUEUE_BYTES = 16 << 20  # and bytes: 20 000 junk datagrams of 65 kB were 1.3 GB
+# udpin: a new reply address is taken only when the current peer has sent no valid frame of our
+# station for this long (on an unsigned link a spoofed frame from another port is a valid frame;
+# the real station's traffic keeps the address, and a restarted station is adopted after this)
+PEER_HOLD_S = 1.0
 TCP_WRITE_BUFFER_LIMIT = 1 << 20  # a TCP client that stops reading is disconnected
 LATENESS_WINDOW = 20_000  # ticks kept for the lateness percentiles (the last 40 s at 500 Hz)
 
@@ -104,9 +109,13 @@ class EmuProcess:
         self.overruns = 0  # plant steps integrated late (catch-up) because a wake-up missed its tick
         self.lateness_s: deque[float] = deque(maxlen=LATENESS_WINDOW)
         self._uplinks: dict[str, Any] = {}
+        self._uplink_bytes: dict[str, int] = {}  # bytes held in each uplink model
         self._udp: asyncio.DatagramTransport | None = None
         self._udp_peer: tuple | None = None
-        self._addr_of: OrderedDict[bytes, tuple] = OrderedDict()
+        self._udp_peer_heard_s = -math.inf
+        # id(datagram) -> (datagram, sender): by identity, not content, so a copy of the station's
+        # frame replayed from another port is not taken for the station's
+        self._addr_of: OrderedDict[int, tuple[bytes, tuple]] = OrderedDict()
         self._tcp_writers: dict[str, asyncio.StreamWriter] = {}
         self._stop: asyncio.Event | None = None
         self._t_boot = 0.0
@@ -126,9 +135,12 @@ class EmuProcess:
 
     def _queue_uplink(self, channel: str, data: bytes) -> None:
         up = self._uplink(channel)
-        if len(up) >= UPLINK_QUEUE_LIMIT:
+        held = self._uplink_bytes.get(channel, 0)
+        if len(up) >= UPLINK_QUEUE_LIMIT or held + len(data) > UPLINK_QUEUE_BYTES:
             self.io["rx_dropped_queue"] += 1
             return
+        # a duplicating link may deliver more than this; the count floors at 0 (_step)
+        self._uplink_bytes[channel] = held + len(data)
         up.send(self._now(), bytes(data))
 
     def _on_datagram(self, data: bytes, addr) -> None:
@@ -137,8 +149,8 @@ class EmuProcess:
         if self.endpoint.kind == "udpin":
             # who sent these bytes; the reply address changes only when, after the uplink
             # delay, the core finds a valid frame from our station in them (not any sender)
-            self._addr_of[data] = addr
-            if len(self._addr_of) > 1024:
+            self._addr_of[id(data)] = (data, addr)
+            if len(self._addr_of) > 256:  # entries of lost packets (delivered ones are popped)
                 self._addr_of.popitem(last=False)
         self._queue_uplink("udp", data)
 
@@ -160,9 +172,18 @@ class EmuProcess:
     def _drop_tcp(self, channel: str) -> None:
         writer = self._tcp_writers.pop(channel, None)
         self._uplinks.pop(channel, None)
+        self._uplink_bytes.pop(channel, None)
         self.core.close_channel(channel)
         if writer is not None:
             writer.close()
+
+    def _follow_peer(self, now_s: float, addr: tuple) -> None:
+        if addr == self._udp_peer:
+            self._udp_peer_heard_s = now_s
+        elif self._udp_peer is None or now_s - self._udp_peer_heard_s > PEER_HOLD_S:
+            self._udp_peer, self._udp_peer_heard_s = addr, now_s
+        else:
+            self.io["peer_changes_refused"] = self.io.get("peer_changes_refused", 0) + 1
 
     def _transmit(self, frame: bytes) -> None:
         kind = self.endpoint.kind
@@ -205,12 +226,18 @@ class EmuProcess:
         """One plant tick: deliver due uplink packets, poll the core, pass frames to the downlink."""
         core = self.core
         for channel, up in list(self._uplinks.items()):
-            for _, packet in up.poll(now_s):
+            due = up.poll(now_s)
+            if due:
+                self._uplink_bytes[channel] = max(0, self._uplink_bytes.get(channel, 0)
+                                                  - sum(len(p) for _, p in due))
+            for _, packet in due:
                 try:
                     if channel == "udp":
+                        sent_by = self._addr_of.pop(id(packet), None)
+                        addr = sent_by[1] if sent_by is not None and sent_by[0] is packet else None
                         core.receive(now_s, packet)
-                        if core.from_gcs and packet in self._addr_of:
-                            self._udp_peer = self._addr_of[packet]
+                        if core.from_gcs and addr is not None:
+                            self._follow_peer(now_s, addr)
                     else:
                         core.receive_stream(now_s, packet, channel)
                 except Exception:

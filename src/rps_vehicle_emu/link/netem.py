@@ -68,6 +68,7 @@ __all__ = ["NetemLink", "Decision", "stream_generator", "COUNTERS"]
 EPS_S = 1e-9  # same round-off allowance as FixedDelay
 _BLOCK = 256  # draws per numpy call: one scalar numpy call costs about a microsecond
 _SQRT1_2 = 1.0 / math.sqrt(2.0)
+MAX_QUEUED_BYTES = 16 << 20  # per direction
 COUNTERS = ("sent", "delivered", "lost", "duplicated", "reordered", "corrupted", "corrupt_skipped", "dropped_limit")
 
 
@@ -246,8 +247,13 @@ class NetemLink:
     :class:`Decision` per packet copy in ``self.trace``.
     """
 
-    def __init__(self, spec: NetemSpec | str | dict, seed: int = 0, direction: str = "uplink", trace: bool = False):
+    def __init__(self, spec: NetemSpec | str | dict, seed: int = 0, direction: str = "uplink", trace: bool = False,
+                 max_queued_bytes: int | None = None):
         self.spec = parse_spec(spec)
+        # tc's limit counts packets: 20 000 junk datagrams of 65 kB are 1.3 GB. A byte budget
+        # on top (not in tc-netem; a packet over it counts as dropped_limit) bounds memory.
+        self.max_queued_bytes = MAX_QUEUED_BYTES if max_queued_bytes is None else max_queued_bytes
+        self.queued_bytes = 0
         self.seed = seed
         self.direction = str(direction)
         s = self.spec
@@ -301,6 +307,7 @@ class NetemLink:
         while h and h[0][0] <= now_s + EPS_S:
             t, _, pkt = heapq.heappop(h)
             out.append((t, pkt))
+            self.queued_bytes -= _size_bytes(pkt)
         self.delivered += len(out)
         return out
 
@@ -326,7 +333,8 @@ class NetemLink:
         corrupted = False
         if draws.corrupt is not None and draws.corrupt():
             packet, corrupted = self._flip_bit(packet, draws)
-        if len(self._heap) >= self.spec.limit:
+        size = _size_bytes(packet)
+        if len(self._heap) >= self.spec.limit or self.queued_bytes + size > self.max_queued_bytes:
             self.dropped_limit += 1
             self._record(index, copy, now_s, False, True, False, corrupted, None)
             return
@@ -342,10 +350,11 @@ class NetemLink:
                 self._gap_counter += 1
             at = now_s + max(0.0, draws.delay())  # a negative sampled delay sends it at once
             if self._rate_bits_per_s is not None:
-                size = _size_bytes(packet) + s.overhead_bytes
-                at = max(self._last_tts, at) + max(0, size) * 8.0 / self._rate_bits_per_s
+                wire = size + s.overhead_bytes
+                at = max(self._last_tts, at) + max(0, wire) * 8.0 / self._rate_bits_per_s
                 self._last_tts = at
         heapq.heappush(self._heap, (at, self._seq, packet))
+        self.queued_bytes += size
         self._seq += 1
         self._record(index, copy, now_s, False, False, reordered, corrupted, at)
 

@@ -1,8 +1,11 @@
 """The asyncio shell around two :class:`NetemLink` directions: a transparent UDP relay.
 
-Datagrams arriving on the listen socket come from the *client* (whose address is taken
-from the last datagram, or preset); they go through the uplink model to the forward
-address. Datagrams arriving on the relay's own forward-side socket go through the downlink
+Datagrams arriving on the listen socket come from the *client*; they go through the uplink
+model to the forward address. The client's address (preset, or learned) changes only on a
+datagram holding a valid MAVLink frame of the followed system (the first sysid heard on the
+listen side), and only after the current address has been silent for ``CLIENT_HOLD_S``: one
+junk byte, or a spoofed frame from another port while the client talks, used to redirect the
+downlink. Every datagram is still relayed untouched. Datagrams arriving on the relay's own forward-side socket go through the downlink
 model back to the client. (``listen_faces="vehicle"`` swaps which model each way uses, for
 setups where the autopilot is the side that sends first.)
 
@@ -31,6 +34,8 @@ from dataclasses import dataclass
 from typing import Any, Callable, TextIO
 
 import numpy as np
+
+CLIENT_HOLD_S = 1.0
 
 __all__ = ["UdpAddress", "parse_udp_address", "SchedulingErrors", "Relay", "run_relay", "new_event_loop"]
 
@@ -173,6 +178,10 @@ class Relay:
         self._to_forward.dest = forward.sockaddr
         self._to_client.dest = client.sockaddr if client else None
         self.no_client = 0
+        self.client_changes_refused = 0  # datagrams from another address that did not move the client
+        self.client_sysid: int | None = None
+        self._client_heard_s = -math.inf
+        self._parser = None
         self.listen_sock: socket.socket | None = None
         self.forward_sock: socket.socket | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -221,7 +230,7 @@ class Relay:
                 continue
             now = self.clock()
             if from_listen:
-                self._to_client.dest = addr[:2]
+                self._learn_client(now, addr[:2], data)
                 d = self._to_forward
             else:
                 if self._to_client.dest is None:
@@ -232,6 +241,39 @@ class Relay:
             d.model.send(now, data)
         if d is not None:
             self._reschedule(d)
+
+    def _learn_client(self, now: float, addr: tuple, data: bytes) -> None:
+        dest = self._to_client.dest
+        if addr == dest:
+            self._client_heard_s = now
+            return
+        if (dest is None or now - self._client_heard_s > CLIENT_HOLD_S) and self._from_followed(data):
+            self._to_client.dest, self._client_heard_s = addr, now
+        else:
+            self.client_changes_refused += 1
+
+    def _from_followed(self, data: bytes) -> bool:
+        """Whether ``data`` holds a valid MAVLink frame of the followed system (the first
+        system heard becomes the followed one)."""
+        if self._parser is None:
+            from pymavlink.dialects.v20 import common as mavlink
+
+            self._parser = mavlink.MAVLink(None)
+            self._parser.robust_parsing = True
+        p = self._parser
+        try:
+            msgs = p.parse_buffer(bytes(data)) or []
+        except Exception:  # a peer's bytes never stop the relay
+            msgs = []
+        p.buf, p.buf_index = bytearray(), 0  # a datagram stands alone
+        for m in msgs:
+            if m.get_type() == "BAD_DATA":
+                continue
+            if self.client_sysid is None:
+                self.client_sysid = m.get_srcSystem()
+            if m.get_srcSystem() == self.client_sysid:
+                return True
+        return False
 
     def _reschedule(self, d: _Direction) -> None:
         t = d.model.next_delivery_s()
@@ -260,7 +302,8 @@ class Relay:
         self._reschedule(d)
 
     def stats(self) -> dict[str, Any]:
-        return {"uplink": self.uplink.stats(), "downlink": self.downlink.stats(), "no_client": self.no_client}
+        return {"uplink": self.uplink.stats(), "downlink": self.downlink.stats(), "no_client": self.no_client,
+                "client_changes_refused": self.client_changes_refused}
 
 
 def _udp_socket(addr: UdpAddress) -> socket.socket:
