@@ -177,3 +177,32 @@ def test_a_signed_frame_replayed_on_another_channel_is_refused():
     core.close_channel("tcp:1")
     core.receive_stream(0.3, genuine, channel="tcp:2")
     assert core.counters.commands_accepted == 1 and core.signing_counters.rejected_replay == 2
+
+
+def test_a_restarted_emulator_refuses_what_it_accepted_before(tmp_path):
+    """Issue 11, item 2: the replay table survives a restart (saved by the process, restored
+    at start); without it a replay within signing's 60 s new-stream window was accepted."""
+    from rps_gcs.connection import parse_connection
+    from rps_vehicle_emu.emu.process import EmuProcess
+    from rps_vehicle_emu.link.delay import FixedDelay
+
+    state = tmp_path / "key.streams.json"
+    ep = GcsEndpoint(target_system=1, signing_key=KEY, unix_at_zero_s=UNIX0)
+    ep.send(0.1, ep.tx.set_attitude_target_encode(0, 1, 1, TYPE_MASK_PITCH_RATE_ONLY, [1, 0, 0, 0], 0, 0.01, 0, 0))
+    (genuine,) = ep.take_frames()
+    first = make_core(key=KEY)
+    shell = EmuProcess(first, parse_connection("udpin:127.0.0.1:0"), lambda ch: FixedDelay(0.0), FixedDelay(0.0),
+                       clock=lambda: 0.0, signing_state=state, log=lambda line: None)
+    first.receive(0.1, genuine)
+    assert first.counters.commands_accepted == 1
+    shell.save_signing_state()
+    restarted = make_core(key=KEY)  # same boot clock: the frame is well inside the 60 s window
+    shell2 = EmuProcess(restarted, parse_connection("udpin:127.0.0.1:0"), lambda ch: FixedDelay(0.0),
+                        FixedDelay(0.0), clock=lambda: 0.0, signing_state=state, log=lambda line: None)
+    shell2.load_signing_state()
+    restarted.receive(0.2, genuine)
+    assert restarted.counters.commands_accepted == 0 and restarted.signing_counters.rejected_replay == 1
+    ep.send(0.3, ep.tx.set_attitude_target_encode(0, 1, 1, TYPE_MASK_PITCH_RATE_ONLY, [1, 0, 0, 0], 0, 0.01, 0, 0))
+    for fr in ep.take_frames():  # the station's next frame is newer: accepted
+        restarted.receive(0.3, fr)
+    assert restarted.counters.commands_accepted == 1

@@ -19,6 +19,7 @@ slow stream would otherwise fall behind the clock and a peer that restarts would
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import struct
 import types
@@ -142,3 +143,25 @@ def signed_timestamp(frame: bytes) -> int | None:
         return None
     lo, hi = struct.unpack("<IH", bytes(frame[-12:-6]))
     return lo + (hi << 32)
+
+
+def save_streams(path: str | Path, streams: dict[tuple[int, int, int], int]) -> None:
+    """Write the replay table ((link_id, sysid, compid) -> last timestamp) atomically, so a
+    restarted process refuses what it accepted before (MAVLink's signing spec: keep the
+    timestamp across restarts). Raises OSError."""
+    p = Path(path)
+    tmp = p.with_name(p.name + ".tmp")
+    tmp.write_text(json.dumps({"streams": [[*k, v] for k, v in sorted(streams.items())]}) + "\n")
+    os.replace(tmp, p)
+
+
+def load_streams(path: str | Path) -> dict[tuple[int, int, int], int]:
+    """The replay table saved by ``save_streams``; empty when there is none yet. ValueError
+    when the file is not one."""
+    try:
+        data = json.loads(Path(path).read_text())
+        return {(int(a), int(b), int(c)): int(ts) for a, b, c, ts in data["streams"]}
+    except FileNotFoundError:
+        return {}
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"{path}: not a signing state file: {exc}") from None

@@ -35,6 +35,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="the autopilot to look like (overrides the config's personality)")
     p.add_argument("--signing-key-file", metavar="PATH",
                    help="MAVLink 2 signing: 32 raw key bytes, or a passphrase line (key = sha256, as MAVProxy)")
+    p.add_argument("--signing-state", metavar="PATH",
+                   help="where the signing replay table is kept across restarts "
+                        "(default with a key: KEYFILE.streams.json; 'none': not kept)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a config value (repeatable)")
     return p
@@ -85,8 +88,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyError_ as exc:
         print(f"rps-emu: --signing-key-file: {exc}", file=sys.stderr)
         return 2
+    state = args.signing_state or (f"{key_file}.streams.json" if key else None)
     shell = EmuProcess(core, endpoint, make_uplink, downlink, duration_s=args.duration,
-                       stats_interval_s=cfg.file.stats.interval_s)
+                       stats_interval_s=cfg.file.stats.interval_s,
+                       signing_state=None if state in (None, "none") else state)
     try:
         return asyncio.run(shell.run())
     except OSError as exc:  # e.g. the port is taken

@@ -320,6 +320,16 @@ class MavlinkVehicle:
             self.counters.rx_bad += bad
             self.counters.rx_bad_datagrams += 1
 
+    @property
+    def signing_streams(self) -> dict[tuple[int, int, int], int]:
+        """The replay table every channel shares: (link_id, sysid, compid) -> last timestamp."""
+        return self._signing_streams
+
+    def restore_signing_streams(self, streams: dict[tuple[int, int, int], int]) -> None:
+        """Take a saved replay table (after a restart): frames older than it are replays."""
+        for k, ts in streams.items():
+            self._signing_streams[k] = max(ts, self._signing_streams.get(k, 0))
+
     def close_channel(self, channel: str) -> None:
         self._parsers.pop(channel, None)
 

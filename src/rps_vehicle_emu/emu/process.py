@@ -20,8 +20,10 @@ import time
 import traceback
 from collections import OrderedDict, deque
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Callable
 
+from rps_gcs.mavlink import signing
 from rps_vehicle_emu.emu.mavlink_vehicle import MavlinkVehicle
 
 UPLINK_QUEUE_LIMIT = 20_000  # packets held in an uplink model; beyond this a flood is dropped
@@ -30,6 +32,7 @@ UPLINK_QUEUE_BYTES = 16 << 20  # and bytes: 20 000 junk datagrams of 65 kB were 
 # station for this long (on an unsigned link a spoofed frame from another port is a valid frame;
 # the real station's traffic keeps the address, and a restarted station is adopted after this)
 PEER_HOLD_S = 1.0
+SIGNING_SAVE_S = 1.0  # how often the signing replay table is saved (a crash loses at most this)
 TCP_WRITE_BUFFER_LIMIT = 1 << 20  # a TCP client that stops reading is disconnected
 LATENESS_WINDOW = 20_000  # ticks kept for the lateness percentiles (the last 40 s at 500 Hz)
 
@@ -94,8 +97,11 @@ class EmuProcess:
 
     def __init__(self, core: MavlinkVehicle, endpoint: Endpoint, make_uplink: Callable[[str], Any],
                  downlink: Any, duration_s: float | None = None, stats_interval_s: float = 5.0,
-                 log: Callable[[str], None] | None = None, clock: Callable[[], float] = time.monotonic):
+                 log: Callable[[str], None] | None = None, clock: Callable[[], float] = time.monotonic,
+                 signing_state: str | Path | None = None):
         self.core = core
+        self.signing_state = Path(signing_state) if signing_state is not None else None
+        self._signing_save_failed = False
         self.endpoint = endpoint
         self.make_uplink = make_uplink
         self.downlink = downlink
@@ -267,6 +273,7 @@ class EmuProcess:
             except (NotImplementedError, RuntimeError):
                 pass
         handle = await self._open()
+        self.load_signing_state()
         self._t_boot = self.clock()
         self._cpu0 = time.process_time()
         self.log(json.dumps({"event": "ready", "endpoint": str(self.endpoint), "bound_port": self.bound_port,
@@ -277,6 +284,7 @@ class EmuProcess:
             handle.close()
             for channel in list(self._tcp_writers):
                 self._drop_tcp(channel)
+            self.save_signing_state()
             self.log(json.dumps(self.stats("exit")))
         return 0
 
@@ -284,6 +292,7 @@ class EmuProcess:
         dt = self.core.vehicle.dt_s
         k = 0
         next_stats_s = self.stats_interval_s if self.stats_interval_s > 0 else math.inf
+        next_save_s = SIGNING_SAVE_S
         stats_wall0, stats_cpu0 = 0.0, self._cpu0
         while not self._stop.is_set():
             k += 1
@@ -304,8 +313,34 @@ class EmuProcess:
                 stats_wall0, stats_cpu0 = now_s, cpu
                 self.log(json.dumps(self.stats("stats")))
                 next_stats_s += self.stats_interval_s
+            if now_s >= next_save_s:
+                self.save_signing_state()
+                next_save_s = now_s + SIGNING_SAVE_S
             if self.duration_s is not None and now_s >= self.duration_s:
                 break
+
+    def load_signing_state(self) -> None:
+        """Restore the replay table a previous run saved: a signed frame it accepted (or an
+        older one) is a replay now too, not a new stream within signing's 60 s window."""
+        if self.signing_state is None or self.core.signing_key is None:
+            return
+        try:
+            streams = signing.load_streams(self.signing_state)
+        except ValueError as exc:
+            self.log(json.dumps({"event": "signing_state", "error": str(exc)}))
+            return
+        self.core.restore_signing_streams(streams)
+        self.log(json.dumps({"event": "signing_state", "loaded": str(self.signing_state), "streams": len(streams)}))
+
+    def save_signing_state(self) -> None:
+        if self.signing_state is None or self.core.signing_key is None or not self.core.signing_streams:
+            return
+        try:
+            signing.save_streams(self.signing_state, self.core.signing_streams)
+        except OSError as exc:
+            if not self._signing_save_failed:  # said once; the vehicle keeps flying
+                self._signing_save_failed = True
+                self.log(json.dumps({"event": "signing_state", "error": f"{self.signing_state}: {exc}"}))
 
     def stats(self, event: str) -> dict:
         now_s = self._now()
