@@ -30,8 +30,8 @@ from rps_gcs.config.gcs import GcsFile
 from rps_gcs.connection import Endpoint
 from rps_gcs.display.rerun_display import DEG, Display
 from rps_gcs.events import EventLog
-from rps_gcs.mavlink.endpoint import (Assembler, CommandAck, GcsEndpoint, Kinematics, Load, StatusText, Synced,
-                                      VehicleHeartbeat)
+from rps_gcs.mavlink.endpoint import (Assembler, CommandAck, GcsEndpoint, Kinematics, Load, ParamValue, StatusText,
+                                      Synced, VehicleHeartbeat)
 from rps_gcs.mavlink import signing
 from rps_gcs.metrics import tracking_metrics
 from rps_gcs.pilot.manual import ManualControlInput
@@ -42,6 +42,7 @@ RESTART_JUMP_S = 1.0
 UDP_RCVBUF_BYTES = 4 << 20  # the kernel caps it at net.core.rmem_max
 MODE_REQUEST_PERIOD_S = 1.0
 MODE_REQUESTS_MAX = 5
+PARAM_REQUESTS_MAX = 10  # one a second: the autopilot's limits must be read before engaging
 TCP_RETRY_S = 0.5
 # udpin: another address is adopted only after the current peer has been silent this long (on
 # an unsigned link a spoofed HEARTBEAT of our vehicle's sysid is a valid frame; signing closes it)
@@ -108,6 +109,12 @@ class GcsProcess:
         self.mode_before: int | None = None
         self.mode_lost = False
         self.streaming = False
+        self.param_requests = 0
+        self.params_failed = False
+        self.autopilot_params: dict[str, float] = {}
+        self.protecting = False  # the adapter's stall protection is flying
+        self.aborted = False  # an internal error while engaged: control handed back, no more commands
+        self.command_override = None  # (tau_s, StationTick) -> n_yc: rps-ident flies its excitation
         self.pitch_cmds: deque = deque(maxlen=int(3600 * st.control_rate_hz))
         self.station = Station(cfg.controller, cfg.predictor, cfg.reference, st.control_rate_hz,
                                cfg.link.uplink_delay_s, cfg.link.downlink_delay_s)
@@ -275,8 +282,41 @@ class GcsProcess:
             self.event(f"vehicle: {ev.text}", "WARN" if ev.severity <= 4 else "INFO")
         elif isinstance(ev, VehicleHeartbeat):
             self._on_heartbeat(now, ev)
+        elif isinstance(ev, ParamValue):
+            self._on_param(ev)
         elif isinstance(ev, CommandAck):
             pass
+
+    def _on_param(self, ev: ParamValue) -> None:
+        ad = self.adapter
+        if ad is None or not hasattr(ad, "apply_param") or not ad.apply_param(ev.name, ev.value):
+            return
+        first = ev.name not in self.autopilot_params
+        self.autopilot_params[ev.name] = ev.value
+        if first and not ad.missing_params() and getattr(ad, "limits", None) is not None \
+                and not getattr(self, "_limits_announced", False):
+            self._limits_announced = True
+            lim, guard = ad.limits, getattr(ad, "stall_guard_mps", None)
+            self.event(f"autopilot limits read: pitch [{math.degrees(lim.min_rad):.1f}, "
+                       f"{math.degrees(lim.max_rad):.1f}] deg"
+                       + (f", stall protection below {guard:.1f} m/s" if guard else ""))
+
+    def _request_params(self, now: float) -> None:
+        """Ask for the adapter's parameters until they are all in (bounded)."""
+        ad = self.adapter
+        if ad is None or not getattr(ad, "params_wanted", ()) or self.ep.target_system is None:
+            return
+        if not ad.missing_params() and self.param_requests > 0:
+            return
+        if self.param_requests >= PARAM_REQUESTS_MAX:
+            if ad.missing_params() and not self.params_failed:
+                self.params_failed = True
+                self.event(f"autopilot never reported {', '.join(ad.missing_params())}: not engaging "
+                           "(the limits are read, not assumed)", "ERROR")
+            return
+        self.param_requests += 1
+        names = [n for n in ad.params_wanted if n not in self.autopilot_params]
+        self.ep.request_params(names, now)
 
     def _on_heartbeat(self, now: float, ev: VehicleHeartbeat) -> None:
         # the mode repeats at 1 Hz: a lost one-shot STATUSTEXT cannot hide a failsafe
@@ -319,10 +359,10 @@ class GcsProcess:
     def _view(self, gamma_rad: float) -> VehicleView:
         return VehicleView(self.ep.target_system, self.ep.target_component,
                            getattr(self, "speed_mps", self.cfg.predictor.V_mps), gamma_rad, self.ep.pitch_rad,
-                           self.ep.roll_rad)
+                           self.ep.roll_rad, self.ep.airspeed_mps)
 
     def _request_mode(self, now: float, view: VehicleView) -> None:
-        if (not self.cfg.adapter.engage or self.mode_confirmed or self.mode_lost
+        if (not self.cfg.adapter.engage or self.mode_confirmed or self.mode_lost or self.aborted
                 or self.mode_requests >= MODE_REQUESTS_MAX or now < self.next_mode_request_s
                 or now - self.engaged_at < self.adapter.mode_delay_s):
             return
@@ -339,9 +379,13 @@ class GcsProcess:
             self.event("engage: last mode request; if the autopilot refuses, it keeps its own mode", "WARN")
 
     def _disengage(self) -> None:
-        """On exit: hand the previous mode back (only if we changed it)."""
+        """On exit (and on an internal error): hand the previous mode back (only if we changed
+        it), once."""
         if self.adapter is None or self.mode_requests == 0 or self.ep.target_system is None:
             return
+        if getattr(self, "_handed_back", False):
+            return
+        self._handed_back = True
         frames = self.adapter.disengage_frames(self._view(0.0), self.mode_before)
         for _ in range(2):  # the link may lose one
             for m in frames:
@@ -389,6 +433,39 @@ class GcsProcess:
         self.display.log_scalars(now, {"fpa/delayed": gamma * DEG, "ny/delayed": n_y - 1.0})
 
     # ---- control ----------------------------------------------------------------------
+    def adapter_missing_params(self) -> tuple[str, ...]:
+        ad = self.adapter
+        return ad.missing_params() if ad is not None and hasattr(ad, "missing_params") else ()
+
+    def _stall_event(self, ad) -> None:
+        now_protecting = bool(getattr(ad, "protecting", False))
+        if now_protecting != self.protecting:
+            self.protecting = now_protecting
+            if now_protecting:
+                self.event(f"STALL PROTECTION: airspeed {self.ep.airspeed_mps:.1f} m/s below "
+                           f"{ad.stall_guard_mps:.1f} m/s: wings level, nose down, full thrust", "ERROR")
+            else:
+                self.event(f"stall protection ended: airspeed {self.ep.airspeed_mps:.1f} m/s; the station flies again",
+                           "WARN")
+
+    def control_tick_guarded(self) -> None:
+        """The control tick; an internal error while engaged hands control back and stops
+        commanding for the rest of the run (a bug must never keep flying a real vehicle)."""
+        if self.aborted:
+            return
+        try:
+            self.control_tick()
+        except Exception as exc:
+            if self.engaged_at is not None and self.adapter is not None and not self.adapter.holds_on_silence:
+                self.aborted = True
+                self.event(f"internal error while engaged ({exc!r}): handing control back, no more commands",
+                           "ERROR")
+                try:
+                    self._disengage()
+                except Exception as exc2:  # noqa: BLE001 - reported, the run goes on
+                    self.event(f"hand-back failed: {exc2!r}", "ERROR")
+            raise
+
     def control_tick(self) -> None:
         t_in = self.clock()
         st = self.cfg.station
@@ -403,6 +480,8 @@ class GcsProcess:
                 return
             if self.cfg.predictor.horizon == "measured" and not self.estimate.valid:
                 return
+            if self.adapter is None or (self.cfg.adapter.engage and self.adapter_missing_params()):
+                return  # a real autopilot's own limits first (bounded: see _request_params)
             self.engaged_at = now
             self.event(f"engaged: {self.cfg.controller.kind} / {self.cfg.predictor.kind} "
                        f"({self.cfg.predictor.horizon} horizon) at {st.control_rate_hz:g} Hz")
@@ -426,8 +505,10 @@ class GcsProcess:
         tick = self.station.tick(now, raw, self.estimate, hold=self.failsafe)
         speed = getattr(self, "speed_mps", self.cfg.predictor.V_mps)
         n_yc = 1.0 + tick.u_g
+        if self.command_override is not None and not self.failsafe:  # rps-ident's open-loop excitation
+            n_yc = self.command_override(tau, tick)
         view = VehicleView(self.ep.target_system, self.ep.target_component, speed, tick.theta_pred_rad,
-                           self.ep.pitch_rad, self.ep.roll_rad)
+                           self.ep.pitch_rad, self.ep.roll_rad, self.ep.airspeed_mps)
         if self.failsafe and not ad.holds_on_silence:
             if self.streaming:
                 ad.reset()
@@ -436,6 +517,7 @@ class GcsProcess:
         else:
             msgs = ad.command_frames(now, n_yc, view)
             self.streaming = bool(msgs)
+        self._stall_event(ad)
         for m in msgs:
             self.ep.send(now, m)
         theta_cmd = getattr(ad, "theta_cmd_rad", None)
@@ -496,6 +578,8 @@ class GcsProcess:
         slow = sum(1 for a in self.arrivals if now - a <= 1.0) < 0.5 * self.cfg.station.telemetry_rate_hz
         if self.ep.target_system is not None and self.adapter is not None and slow:
             self.ep.request_intervals(self.cfg.station.telemetry_rate_hz, self.adapter.wanted, now)
+        if self.cfg.adapter.engage:
+            self._request_params(now)
         self._send()
 
     def _timesync(self) -> None:
@@ -503,7 +587,18 @@ class GcsProcess:
             self.ep.timesync_request(self.now())
             self._send()
 
-    async def run(self, duration_s: float | None = None) -> dict:
+    async def _stop_when_done(self, after_engaged_s: float, engage_timeout_s: float) -> None:
+        """Stop ``after_engaged_s`` after engagement, or when engagement never came."""
+        while not self.stop.is_set():
+            now = self.now()
+            if (self.engaged_at is None and now > engage_timeout_s) or \
+                    (self.engaged_at is not None and now - self.engaged_at >= after_engaged_s):
+                self.stop.set()
+                return
+            await asyncio.sleep(0.1)
+
+    async def run(self, duration_s: float | None = None, stop_after_engaged_s: float | None = None,
+                  engage_timeout_s: float = 120.0) -> dict:
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGINT, signal.SIGTERM):
             try:
@@ -519,10 +614,13 @@ class GcsProcess:
             self.event(f"pilot stick: MANUAL_CONTROL on udpin:{pe.host}:{pe.port}")
         self.event(f"listening on {self.conn.kind}:{self.conn.host}:{self.conn.port}; writing {self.out}")
         st = self.cfg.station
-        tasks = [asyncio.create_task(self._every(1.0 / st.control_rate_hz, self.control_tick, self.tick_jitter_s)),
+        tasks = [asyncio.create_task(self._every(1.0 / st.control_rate_hz, self.control_tick_guarded,
+                                                 self.tick_jitter_s)),
                  asyncio.create_task(self._every(1.0 / st.heartbeat_hz, self._housekeeping)),
                  asyncio.create_task(self._every(1.0 / st.timesync_hz, self._timesync)),
                  asyncio.create_task(self._every(1.0, self._flush_display))]
+        if stop_after_engaged_s is not None:
+            tasks.append(asyncio.create_task(self._stop_when_done(stop_after_engaged_s, engage_timeout_s)))
         try:
             if duration_s:
                 try:
@@ -662,6 +760,16 @@ class GcsProcess:
             "counters": asdict(self.ep.counters),
             "adapter": self.adapter.name if self.adapter else None,
             "adapter_clamped": getattr(self.adapter, "clamped", None),
+            "adapter_rejected_non_finite": getattr(self.adapter, "rejected_nonfinite", None),
+            "stall_protections": getattr(self.adapter, "protections", None),
+            "autopilot_params": dict(self.autopilot_params),
+            "speed_hold": (asdict(self.adapter.speed_hold.p)
+                           if getattr(self.adapter, "speed_hold", None) is not None else None),
+            "reference": asdict(cfg.reference), "profile_duration_s": cfg.station.profile_duration_s,
+            "station_model": {"V_mps": cfg.predictor.V_mps, "T_bar_s": cfg.predictor.T_bar_s,
+                              "vehicle_delay_s": cfg.predictor.vehicle_delay_s,
+                              "spasm": asdict(cfg.controller.spasm)},
+            "aborted": self.aborted,
             "commanded_pitch_rad": ({"min": float(min(self.pitch_cmds)), "max": float(max(self.pitch_cmds)),
                                      "n": len(self.pitch_cmds)} if self.pitch_cmds else None),
             "mode": {"engage": self.cfg.adapter.engage, "requests": self.mode_requests,

@@ -36,8 +36,11 @@ def make_adapter(kind: str, cfg=None) -> Adapter:
     if kind == "ardupilot":
         if cfg is None:
             return ArduPilotAdapter()
-        return ArduPilotAdapter(PitchLimits(math.radians(cfg.pitch_min_deg), math.radians(cfg.pitch_max_deg),
-                                            math.radians(cfg.max_lead_deg)))
+        limits = PitchLimits(math.radians(cfg.pitch_min_deg), math.radians(cfg.pitch_max_deg),
+                             math.radians(cfg.max_lead_deg))
+        hold = cfg.speed_hold if cfg.throttle == "station" else None
+        return ArduPilotAdapter(limits, hold, cfg.stall_margin_mps, require_params=cfg.require_autopilot_limits,
+                                trim_from_autopilot=cfg.speed_hold_trim == "autopilot")
     if kind == "px4":
         return Px4Adapter() if cfg is None else Px4Adapter(Px4Settings(cfg.px4_thrust, cfg.px4_roll_gain_per_s))
     raise ValueError(f"adapter kind: must be rps, ardupilot or px4, got {kind!r}")

@@ -1,29 +1,40 @@
-"""The ``ardupilot`` adapter: ArduPlane in GUIDED mode, SET_ATTITUDE_TARGET as pitch ANGLE.
+"""The ``ardupilot`` adapter: ArduPlane in GUIDED mode, SET_ATTITUDE_TARGET as pitch ANGLE + thrust.
 
-What ArduPlane does with SET_ATTITUDE_TARGET (ArduPlane/GCS_Mavlink.cpp, handleMessage, case
-MAVLINK_MSG_ID_SET_ATTITUDE_TARGET; ArduPlane/mode_guided.cpp, ModeGuided::update):
+What ArduPlane does with SET_ATTITUDE_TARGET (ArduPlane/GCS_Mavlink.cpp,
+handle_set_attitude_target; ArduPlane/mode_guided.cpp, ModeGuided::update), read in the
+V4.6.0-dev source this project flies in SITL:
 
 - only in GUIDED (custom_mode 15, ArduPlane/mode.h); anything else is dropped silently;
 - the type_mask is inverted, then ``attitude_mask = inverted & 0b10000111``: roll is taken from
   the quaternion when inverted bit 0 (roll-rate "used") or bit 7 (attitude used) is set, pitch
   for bit 1 or 7, yaw for bit 2 or 7. The body-rate VALUES are never read: the rate bits only
   pick which Euler angles of ``q`` become nav_roll_cd / nav_pitch_cd / the yaw demand;
-- throttle is forced from ``thrust`` unless THROTTLE_IGNORE (bit 6) is set (and THR_CRUISE > 1);
-- each forced axis lapses 3 s after its last message (GUID_TIMEOUT in newer code) and ArduPlane
-  goes back to its own navigation (calc_nav_pitch: TECS altitude hold, L1 loiter);
-- pitch is clipped to [PTCH_LIM_MIN_DEG, PTCH_LIM_MAX_DEG] (defaults -25, 20 deg).
+- throttle is taken from ``thrust`` (0..1 -> 0..100 %) when THROTTLE_IGNORE (bit 6) is clear and
+  TRIM_THROTTLE > 1; otherwise TECS keeps it;
+- each forced axis lapses 3 s after its last message and ArduPlane goes back to its own
+  navigation (calc_nav_pitch: TECS altitude hold, L1 loiter; calc_throttle);
+- pitch is clipped to [PTCH_LIM_MIN_DEG, PTCH_LIM_MAX_DEG] (-20/+25 in SITL's plane.parm).
 
-So the mask sent is 0xC4 = ATTITUDE_IGNORE | THROTTLE_IGNORE | YAW_RATE_IGNORE: roll and pitch
-from ``q`` (wings level, roll 0), yaw not taken (no rudder demand), throttle left to TECS.
+Throttle: with ``speed_hold`` (the default, ``adapter.throttle = "station"``) the mask is 0x84 =
+ATTITUDE_IGNORE | YAW_RATE_IGNORE: roll and pitch from ``q``, thrust from the station's airspeed
+hold (rps_gcs.control.speed_hold). Left to TECS (0xC4, ``throttle = "autopilot"``), TECS holds the
+guided waypoint's altitude and cuts power when the station climbs (docs/real-autopilot.md).
 
 n_yc becomes a pitch angle: q = g (n_yc - cos(gamma) cos(phi)) / V is integrated,
-theta_cmd <- theta_cmd + q dt, starting from the measured pitch, clamped to the configured pitch
-limits and to within ``max_lead_rad`` of the latest measured pitch (anti-windup: the vehicle
-cannot be further from the command than that without the station seeing it).
+theta_cmd <- theta_cmd + q dt, starting from the measured pitch, clamped to the pitch limits
+(the station's, intersected with the autopilot's own PTCH_LIM_*_DEG once read) and to within
+``max_lead_rad`` of the latest measured pitch (anti-windup).
+
+Safety: the limits are read from the autopilot (``params_wanted``; the process refuses to engage
+without them); below ``stall_guard_mps`` (AIRSPEED_MIN + a margin) the adapter stops following
+the station — wings level, nose down, full thrust — until the airspeed is back above the guard
+plus a hysteresis (``protecting`` says so; the process makes it a loud event). A non-finite
+value (pitch, roll, flight-path angle, airspeed, n_yc) never reaches the wire.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from dataclasses import dataclass
@@ -32,6 +43,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
 from rps_gcs.adapters.base import VehicleView  # noqa: E402
+from rps_gcs.control.speed_hold import SpeedHold, SpeedHoldParams  # noqa: E402
 from rps_gcs.mavlink.carrier import NYC_NAME, n_yc_to_pitch_rate  # noqa: E402
 
 GUIDED = 15  # ArduPlane/mode.h, Mode::Number::GUIDED
@@ -40,9 +52,25 @@ LOITER = 12
 TYPE_MASK_ROLL_PITCH_ANGLE = (mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
                               | mavlink.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE
                               | mavlink.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE)  # 0xC4
+TYPE_MASK_ROLL_PITCH_THRUST = (mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
+                               | mavlink.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE)  # 0x84
 # ArduPilot's telemetry: no HIGHRES_IMU unless built with it; SCALED_IMU / RAW_IMU in mG
 WANTED = (mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
           mavlink.MAVLINK_MSG_ID_VFR_HUD, mavlink.MAVLINK_MSG_ID_SCALED_IMU)
+# The parameters read before engaging: (name in V4.5+, older name, scale to SI-ish units).
+# ArduPlane renamed LIM_PITCH_MAX [cdeg] -> PTCH_LIM_MAX_DEG [deg] etc. in 4.5.
+PARAMS = {
+    "pitch_max_deg": (("PTCH_LIM_MAX_DEG", 1.0), ("LIM_PITCH_MAX", 0.01)),
+    "pitch_min_deg": (("PTCH_LIM_MIN_DEG", 1.0), ("LIM_PITCH_MIN", 0.01)),
+    "roll_limit_deg": (("ROLL_LIMIT_DEG", 1.0), ("LIM_ROLL_CD", 0.01)),
+    "airspeed_min_mps": (("AIRSPEED_MIN", 1.0), ("ARSPD_FBW_MIN", 1.0)),
+    "airspeed_cruise_mps": (("AIRSPEED_CRUISE", 1.0), ("TRIM_ARSPD_CM", 0.01)),
+    "trim_throttle_pct": (("TRIM_THROTTLE", 1.0),),
+    "throttle_max_pct": (("THR_MAX", 1.0),),
+}
+REQUIRED = ("pitch_max_deg", "pitch_min_deg", "roll_limit_deg", "airspeed_min_mps")
+STALL_HYSTERESIS_MPS = 3.0
+RECOVERY_PITCH_RAD = math.radians(-5.0)
 
 
 def pitch_quaternion(theta_rad: float) -> list[float]:
@@ -54,6 +82,10 @@ def ardupilot_taken_axes(type_mask: int) -> tuple[bool, bool, bool]:
     """(roll, pitch, yaw) ArduPlane takes from q for ``type_mask`` (its rule, restated)."""
     att = (type_mask ^ 0xFF) & 0b10000111
     return bool(att & 0b10000001), bool(att & 0b10000010), bool(att & 0b10000100)
+
+
+def _finite(*values) -> bool:
+    return all(v is not None and math.isfinite(v) for v in values)
 
 
 @dataclass(frozen=True)
@@ -78,45 +110,130 @@ class ArduPilotAdapter:
     load_msg = "SCALED_IMU"  # and n_y from this one
     mode_delay_s = 0.0
 
-    def __init__(self, limits: PitchLimits = PitchLimits()):
+    def __init__(self, limits: PitchLimits = PitchLimits(), speed_hold: SpeedHoldParams | None = None,
+                 stall_margin_mps: float = 2.0, require_params: bool = False, trim_from_autopilot: bool = False):
+        self.station_limits = limits
+        self.trim_from_autopilot = trim_from_autopilot  # V_trim, trim thrust from AIRSPEED_CRUISE, TRIM_THROTTLE
         self.limits = limits
+        self.speed_hold_params = speed_hold
+        self.speed_hold = SpeedHold(speed_hold) if speed_hold is not None else None
+        self.stall_margin_mps = stall_margin_mps
+        self.require_params = require_params
+        self.params: dict[str, float] = {}  # by the keys of PARAMS, in their units
         self.theta_cmd_rad: float | None = None
+        self.thrust: float | None = None
         self._t_last_s: float | None = None
         self.clamped = 0  # commands cut by the pitch limits or the lead bound
+        self.rejected_nonfinite = 0  # ticks with a non-finite input: nothing sent
+        self.protecting = False  # stall protection active
+        self.protections = 0
 
+    # ---- parameters ---------------------------------------------------------------------
+    @property
+    def params_wanted(self) -> tuple[str, ...]:
+        """Every autopilot parameter name worth asking for (both spellings)."""
+        return tuple(name for alts in PARAMS.values() for name, _ in alts)
+
+    def missing_params(self) -> tuple[str, ...]:
+        if not self.require_params:
+            return ()
+        return tuple(PARAMS[k][0][0] for k in REQUIRED if k not in self.params)
+
+    def apply_param(self, name: str, value: float) -> bool:
+        """Take one PARAM_VALUE; True when it is one the adapter uses."""
+        for key, alts in PARAMS.items():
+            for alt, scale in alts:
+                if alt == name and math.isfinite(value):
+                    self.params[key] = value * scale
+                    self._update_limits()
+                    return True
+        return False
+
+    def _update_limits(self) -> None:
+        st, pr = self.station_limits, self.params
+        lo, hi = st.min_rad, st.max_rad
+        if "pitch_min_deg" in pr and pr["pitch_min_deg"] < 0:
+            lo = max(lo, math.radians(pr["pitch_min_deg"]))
+        if "pitch_max_deg" in pr and pr["pitch_max_deg"] > 0:
+            hi = min(hi, math.radians(pr["pitch_max_deg"]))
+        self.limits = PitchLimits(lo, hi, st.max_lead_rad)
+        sh = self.speed_hold_params
+        if sh is None:
+            return
+        changes = {}
+        if "throttle_max_pct" in pr and 0 < pr["throttle_max_pct"] / 100.0 < sh.thrust_max:
+            changes["thrust_max"] = pr["throttle_max_pct"] / 100.0
+        if self.trim_from_autopilot and pr.get("airspeed_cruise_mps", 0) > 0:
+            changes["V_trim_mps"] = pr["airspeed_cruise_mps"]
+        if self.trim_from_autopilot and 0 < pr.get("trim_throttle_pct", 0) <= 100:
+            changes["trim_thrust"] = pr["trim_throttle_pct"] / 100.0
+        if changes:
+            self.speed_hold = _replace_params(self.speed_hold, dataclasses.replace(sh, **changes))
+
+    @property
+    def stall_guard_mps(self) -> float | None:
+        v_min = self.params.get("airspeed_min_mps")
+        return None if v_min is None or v_min <= 0 else v_min + self.stall_margin_mps
+
+    # ---- commands -----------------------------------------------------------------------
     def reset(self) -> None:
         self.theta_cmd_rad = None
         self._t_last_s = None
+        if self.speed_hold is not None:
+            self.speed_hold.reset()
+
+    def _stall_check(self, airspeed_mps: float | None) -> None:
+        guard = self.stall_guard_mps
+        if guard is None or airspeed_mps is None or not math.isfinite(airspeed_mps):
+            return
+        if not self.protecting and airspeed_mps < guard:
+            self.protecting = True
+            self.protections += 1
+        elif self.protecting and airspeed_mps > guard + STALL_HYSTERESIS_MPS:
+            self.protecting = False
 
     def pitch_command(self, now_s: float, n_yc_g: float, view: VehicleView) -> float | None:
-        """The integrated, bounded pitch angle for this tick; None until a pitch was measured."""
-        if view.pitch_rad is None or not math.isfinite(view.pitch_rad):
+        """The integrated, bounded pitch angle for this tick; None until a pitch was measured
+        (or when an input is not finite: nothing is better than a NaN on the wire)."""
+        if not _finite(view.pitch_rad, view.roll_rad, view.gamma_rad, view.speed_mps) or view.speed_mps <= 0:
+            self.rejected_nonfinite += view.pitch_rad is not None
             return None
         lim = self.limits
-        if self.theta_cmd_rad is None:
+        if self.protecting:
+            theta = max(RECOVERY_PITCH_RAD, lim.min_rad)
+        elif self.theta_cmd_rad is None:
             theta = view.pitch_rad
         else:
             dt = min(max(now_s - self._t_last_s, 0.0), 0.2)  # a long gap is not integrated
-            theta = self.theta_cmd_rad + n_yc_to_pitch_rate(n_yc_g, view.speed_mps, view.gamma_rad,
-                                                            view.roll_rad) * dt
+            q = n_yc_to_pitch_rate(n_yc_g, view.speed_mps, view.gamma_rad, view.roll_rad) if _finite(n_yc_g) else 0.0
+            self.rejected_nonfinite += not _finite(n_yc_g)
+            theta = self.theta_cmd_rad + q * dt
         lo = max(lim.min_rad, view.pitch_rad - lim.max_lead_rad)
         hi = min(lim.max_rad, view.pitch_rad + lim.max_lead_rad)
-        if not lo <= theta <= hi:
+        if not lo <= theta <= hi and not self.protecting:
             self.clamped += 1
-            theta = min(max(theta, lo), hi)
+        theta = min(max(theta, lo), hi)
         self.theta_cmd_rad, self._t_last_s = theta, now_s
         return theta
 
     def command_frames(self, now_s: float, n_yc_g: float, view: VehicleView) -> list:
+        self._stall_check(view.airspeed_mps)
         theta = self.pitch_command(now_s, n_yc_g, view)
         if theta is None:
             return []
         t_ms = int(now_s * 1000) & 0xFFFFFFFF
+        mask, thrust = TYPE_MASK_ROLL_PITCH_ANGLE, 0.0
+        if self.speed_hold is not None:
+            mask = TYPE_MASK_ROLL_PITCH_THRUST
+            thrust = (self.speed_hold.p.thrust_max if self.protecting
+                      else self.speed_hold.update(now_s, view.airspeed_mps, view.gamma_rad))
+            self.thrust = thrust
         return [mavlink.MAVLink_set_attitude_target_message(t_ms, view.target_system, view.target_component,
-                                                            TYPE_MASK_ROLL_PITCH_ANGLE, pitch_quaternion(theta),
-                                                            0.0, 0.0, 0.0, 0.0),
-                mavlink.MAVLink_named_value_float_message(t_ms, NYC_NAME.encode(), n_yc_g)]
+                                                            mask, pitch_quaternion(theta), 0.0, 0.0, 0.0, thrust),
+                mavlink.MAVLink_named_value_float_message(t_ms, NYC_NAME.encode(),
+                                                          n_yc_g if _finite(n_yc_g) else 1.0)]
 
+    # ---- modes --------------------------------------------------------------------------
     def engage_frames(self, view: VehicleView) -> list:
         return [_set_mode(view, GUIDED)]
 
@@ -127,6 +244,14 @@ class ArduPilotAdapter:
         if previous_mode is None or previous_mode == GUIDED:
             return []  # nothing to go back to: the 3 s timeout hands pitch back to ArduPlane
         return [_set_mode(view, previous_mode)]
+
+
+def _replace_params(hold: SpeedHold, params: SpeedHoldParams) -> SpeedHold:
+    """The same hold (its integrator kept) with new parameters (read from the autopilot)."""
+    params.validate()
+    new = SpeedHold(params)
+    new.integral, new._t_last_s = hold.integral, hold._t_last_s
+    return new
 
 
 def _set_mode(view: VehicleView, custom_mode: int):

@@ -21,6 +21,7 @@ class VehicleView:
     gamma_rad: float  # flight-path angle the station predicts for the command's arrival
     pitch_rad: float | None  # latest measured ATTITUDE.pitch (delayed by the downlink), None if none yet
     roll_rad: float = 0.0
+    airspeed_mps: float | None = None  # latest measured airspeed (VFR_HUD), None if none yet
 
 
 class Adapter(Protocol):
@@ -46,3 +47,8 @@ class Adapter(Protocol):
 
     def disengage_frames(self, view: VehicleView, previous_mode: int | None) -> list:
         """Hand control back (to ``previous_mode``, the custom_mode before engaging), or []."""
+
+    # Optional (the ardupilot adapter has them; the process checks with getattr):
+    # params_wanted: tuple[str, ...]  autopilot parameters to read before engaging
+    # apply_param(name, value) -> bool; missing_params() -> tuple[str, ...]  (engage waits for none)
+    # protecting: bool  the adapter's own envelope protection (stall) is flying, not the station

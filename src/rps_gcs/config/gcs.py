@@ -6,8 +6,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from rps_gcs.config.loader import apply_overrides, build, load_toml
+from rps_gcs.config.loader import ConfigError, apply_overrides, build, load_toml
 from rps_gcs.config.schema import ControllerConfig, LinkDelays, PredictorConfig, ReferenceConfig
+from rps_gcs.control.speed_hold import SpeedHoldParams
 
 
 @dataclass(frozen=True)
@@ -81,6 +82,16 @@ class AdapterConfig:
     max_lead_deg: float = 15.0  # ardupilot: the command stays this close to the measured pitch
     px4_thrust: float = 0.6
     px4_roll_gain_per_s: float = 1.0
+    # ardupilot: "station" flies the airspeed through SET_ATTITUDE_TARGET.thrust (speed_hold);
+    # "autopilot" leaves throttle to TECS, which holds altitude and bleeds airspeed in a climb
+    throttle: Literal["station", "autopilot"] = "station"
+    # where V_trim and the trim thrust come from: the autopilot's AIRSPEED_CRUISE and
+    # TRIM_THROTTLE, or [adapter.speed_hold] (an airframe profile sets it to "config")
+    speed_hold_trim: Literal["autopilot", "config"] = "autopilot"
+    speed_hold: SpeedHoldParams = field(default_factory=SpeedHoldParams)
+    # ardupilot: read PTCH_LIM_*_DEG, ROLL_LIMIT_DEG, AIRSPEED_MIN before engaging; refuse without them
+    require_autopilot_limits: bool = True
+    stall_margin_mps: float = 2.0  # stall protection below AIRSPEED_MIN + this
 
     def validate(self) -> None:
         if not 0.0 < self.pitch_max_deg <= 90.0:
@@ -93,11 +104,20 @@ class AdapterConfig:
             raise ValueError("px4_thrust: must lie in [0, 1]")
         if not 0.0 <= self.px4_roll_gain_per_s <= 10.0:
             raise ValueError("px4_roll_gain_per_s: must lie in [0, 10]")
+        if not 0.0 <= self.stall_margin_mps <= 50.0:
+            raise ValueError(f"stall_margin_mps: must lie in [0, 50], got {self.stall_margin_mps}")
 
 
 @dataclass(frozen=True)
 class SigningConfig:
     key_file: str = ""  # "": no signing. A 32-byte raw key or a passphrase line (docs/real-autopilot.md)
+
+
+@dataclass(frozen=True)
+class AirframeConfig:
+    # an rps-ident profile (relative to this config file); its model and the gains derived from
+    # it (rps_gcs.airframe.rules) replace [predictor] V/T and [controller.spasm]; --set still wins
+    profile: str = ""
 
 
 @dataclass(frozen=True)
@@ -111,7 +131,30 @@ class GcsFile:
     display: DisplayConfig = field(default_factory=DisplayConfig)
     adapter: AdapterConfig = field(default_factory=AdapterConfig)
     signing: SigningConfig = field(default_factory=SigningConfig)
+    airframe: AirframeConfig = field(default_factory=AirframeConfig)
+
+
+def _merge(base: dict, top: dict) -> dict:
+    out = dict(base)
+    for k, v in top.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
 
 
 def load_gcs_config(path: str | Path, overrides: list[str] = ()) -> GcsFile:
-    return build(GcsFile, apply_overrides(load_toml(path), list(overrides)), path)
+    """The file, then the airframe profile's derived settings, then ``--set`` overrides."""
+    raw = load_toml(path)
+    first = apply_overrides(raw, list(overrides))
+    profile_ref = first.get("airframe", {}).get("profile", "") if isinstance(first.get("airframe"), dict) else ""
+    if profile_ref:
+        from rps_gcs.airframe import derive_settings, load_profile
+
+        if not isinstance(profile_ref, str):
+            raise ConfigError(path, "airframe.profile", f"expected a string, got {profile_ref!r}")
+        ppath = Path(profile_ref)
+        if not ppath.is_absolute():
+            ppath = Path(path).parent / ppath
+        if not ppath.is_file():
+            raise ConfigError(path, "airframe.profile", f"no such profile file: {ppath}")
+        raw = _merge(raw, derive_settings(load_profile(ppath)))
+    return build(GcsFile, apply_overrides(raw, list(overrides)), path)

@@ -1,0 +1,118 @@
+"""What rps-ident needs from a ground-station tlog (both directions, as rps-gcs writes it).
+
+A tlog stamps each frame with the *wall* time it was written, which for a received frame is
+its arrival: the link's delay is in it. So nothing here uses those stamps for the vehicle's
+timing. Commands carry the station's own clock (NAMED_VALUE_FLOAT "NYC" time_boot_ms); load
+samples carry the vehicle's (SCALED_IMU time_boot_ms or HIGHRES_IMU time_usec); the TIMESYNC
+exchanges in the same log give the offset between the two (lowest round trip wins), and the
+wall stamps serve only to place the station's own clock on the wall clock (to time the replies).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+os.environ.setdefault("MAVLINK20", "1")
+
+G_MPS2 = 9.80665
+
+
+@dataclass
+class TlogSeries:
+    t_cmd_s: list = field(default_factory=list)  # station clock
+    n_yc_g: list = field(default_factory=list)
+    t_thrust_s: list = field(default_factory=list)
+    thrust: list = field(default_factory=list)
+    t_load_vehicle_s: list = field(default_factory=list)  # vehicle clock
+    n_y_g: list = field(default_factory=list)
+    load_arrival_wall_s: list = field(default_factory=list)
+    airspeed_mps: list = field(default_factory=list)
+    airspeed_arrival_wall_s: list = field(default_factory=list)
+    requests: list = field(default_factory=list)  # (wall, ts1_s) of the station's TIMESYNC requests
+    replies: list = field(default_factory=list)  # (wall, ts1_s, tc1_s) of the vehicle's replies
+    vehicle_sysid: int | None = None
+
+
+@dataclass(frozen=True)
+class Timing:
+    wall_at_station_zero_s: float
+    offset_s: float  # station clock - vehicle clock
+    rtt_s: float  # lowest round trip
+    rtt_median_s: float
+    downlink_s: float  # median, from the load samples' own timestamps
+    uplink_s: float  # median round trip - downlink
+
+
+def read_tlog(path: str | Path, station_sysid: int = 255) -> TlogSeries:
+    from pymavlink import mavutil  # at the edge: a file reader
+
+    s = TlogSeries()
+    mlog = mavutil.mavlink_connection(str(path), robust_parsing=True)
+    load_kind = None
+    while True:
+        m = mlog.recv_match()
+        if m is None:
+            break
+        kind, src, wall = m.get_type(), m.get_srcSystem(), getattr(m, "_timestamp", None)
+        if kind == "BAD_DATA" or wall is None:
+            continue
+        if src == station_sysid:
+            if kind == "NAMED_VALUE_FLOAT" and _name(m.name) == "NYC":
+                s.t_cmd_s.append(m.time_boot_ms * 1e-3)
+                s.n_yc_g.append(m.value)
+            elif kind == "SET_ATTITUDE_TARGET" and not m.type_mask & 0x40:
+                s.t_thrust_s.append(m.time_boot_ms * 1e-3)
+                s.thrust.append(m.thrust)
+            elif kind == "TIMESYNC" and m.tc1 == 0:
+                s.requests.append((wall, m.ts1 * 1e-9))
+            continue
+        if kind == "HEARTBEAT" and s.vehicle_sysid is None and m.type != 6 and m.autopilot != 8:
+            s.vehicle_sysid = src
+        if src != s.vehicle_sysid:
+            continue
+        if kind == "TIMESYNC" and m.tc1 != 0:
+            s.replies.append((wall, m.ts1 * 1e-9, m.tc1 * 1e-9))
+        elif kind in ("SCALED_IMU", "HIGHRES_IMU") and load_kind in (None, kind):
+            load_kind = kind
+            if kind == "SCALED_IMU":
+                t_v, n_y = m.time_boot_ms * 1e-3, -m.zacc / 1000.0
+            else:
+                t_v, n_y = m.time_usec * 1e-6, -m.zacc / G_MPS2
+            s.t_load_vehicle_s.append(t_v)
+            s.n_y_g.append(n_y)
+            s.load_arrival_wall_s.append(wall)
+        elif kind == "VFR_HUD":
+            s.airspeed_mps.append(m.airspeed)
+            s.airspeed_arrival_wall_s.append(wall)
+    return s
+
+
+def _name(raw) -> str:
+    return (raw if isinstance(raw, str) else raw.decode(errors="replace")).rstrip("\x00")
+
+
+def timing(s: TlogSeries) -> Timing:
+    """The clocks and the link, from the log's own TIMESYNC exchanges."""
+    if not s.requests or not s.replies:
+        raise ValueError("the tlog holds no TIMESYNC exchange: cannot place the vehicle's clock")
+    w0 = float(np.median([wall - ts1 for wall, ts1 in s.requests]))
+    sent = {round(ts1, 9) for _, ts1 in s.requests}
+    samples = []
+    for wall, ts1, tc1 in s.replies:
+        if round(ts1, 9) not in sent:
+            continue  # not one of ours
+        arrival = wall - w0
+        rtt = arrival - ts1
+        if 0.0 <= rtt < 30.0:
+            samples.append((rtt, 0.5 * (ts1 + arrival) - tc1))
+    if not samples:
+        raise ValueError("no TIMESYNC reply in the tlog matches a request of the station")
+    rtt, offset = min(samples)
+    t_meas = np.asarray(s.t_load_vehicle_s) + offset
+    down = float(np.median(np.asarray(s.load_arrival_wall_s) - w0 - t_meas)) if s.t_load_vehicle_s else 0.0
+    rtt_med = float(np.median([r for r, _ in samples]))
+    return Timing(w0, offset, rtt, rtt_med, max(down, 0.0), max(rtt_med - max(down, 0.0), 0.0))

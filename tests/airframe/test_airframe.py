@@ -1,0 +1,95 @@
+"""Airframe profiles, the gain rule, the airspeed hold and the load-response fit (pure)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rps_gcs.airframe import PAPER, AirframeProfile, derive_settings, load_profile, write_profile
+from rps_gcs.config import ConfigError
+from rps_gcs.config.gcs import load_gcs_config
+from rps_gcs.control.speed_hold import SpeedHold, SpeedHoldParams
+from rps_gcs.ident.cli import PATTERN, excitation_g
+from rps_gcs.ident.fit import fit_load_response, lag_response, zoh
+
+
+def test_the_rule_at_the_papers_design_point_gives_the_papers_gains():
+    spasm = derive_settings(AirframeProfile("paper", V_trim_mps=246.0, T_bar_s=0.28))["controller"]["spasm"]
+    assert spasm["c"] == pytest.approx(15.0) and spasm["eta"] == pytest.approx(5.0)
+    assert spasm["epsilon"] == pytest.approx(1.0) and spasm["k_s"] == 0.5
+    assert spasm["lambda_min"] == pytest.approx(0.1) and spasm["lambda_max"] == pytest.approx(0.4)
+    assert spasm["gamma_adapt"] == pytest.approx(0.2)
+    assert PAPER.lags_per_flight_path_time_constant == pytest.approx(5.97, abs=0.01)
+
+
+def test_the_rule_keeps_the_flight_path_time_constant_in_lags_and_the_reaching_gain():
+    prof = AirframeProfile("small", V_trim_mps=22.0, T_bar_s=0.1, vehicle_delay_s=0.25)
+    d = derive_settings(prof)
+    sp = d["controller"]["spasm"]
+    t_gamma = prof.V_trim_mps / (9.80665 * sp["c"])
+    assert t_gamma / (prof.T_bar_s + prof.vehicle_delay_s) == pytest.approx(PAPER.lags_per_flight_path_time_constant)
+    assert sp["eta"] / sp["epsilon"] == pytest.approx(PAPER.eta / PAPER.epsilon)
+    assert sp["lambda_min"] < sp["lambda_initial"] == prof.T_bar_s < sp["lambda_max"]
+    assert d["predictor"] == {"V_mps": 22.0, "T_bar_s": 0.1, "vehicle_delay_s": 0.25}
+
+
+def test_profile_round_trip_and_layering_under_overrides(tmp_path):
+    prof = AirframeProfile("x", V_trim_mps=30.0, T_bar_s=0.2, vehicle_delay_s=0.1, trim_thrust=0.4)
+    write_profile(tmp_path / "x.toml", prof, "made by a test")
+    assert load_profile(tmp_path / "x.toml") == prof
+    (tmp_path / "gcs.toml").write_text('[airframe]\nprofile = "x.toml"\n[predictor]\nV_mps = 246.0\n')
+    cfg = load_gcs_config(tmp_path / "gcs.toml")
+    assert cfg.predictor.V_mps == 30.0 and cfg.predictor.vehicle_delay_s == 0.1  # the profile beats the file
+    assert cfg.adapter.speed_hold.trim_thrust == 0.4 and cfg.adapter.speed_hold_trim == "config"
+    cfg = load_gcs_config(tmp_path / "gcs.toml", ["controller.spasm.c=2.5"])
+    assert cfg.controller.spasm.c == 2.5  # --set beats the profile
+
+
+def test_bad_profiles_name_the_file_and_the_key(tmp_path):
+    (tmp_path / "gcs.toml").write_text('[airframe]\nprofile = "nope.toml"\n')
+    with pytest.raises(ConfigError, match="airframe.profile: no such profile file"):
+        load_gcs_config(tmp_path / "gcs.toml")
+    (tmp_path / "bad.toml").write_text('[airframe]\nname = "b"\nV_trim_mps = 22.0\nT_bar_s = -1.0\n')
+    with pytest.raises(ConfigError, match=r"bad.toml: airframe.T_bar_s: must lie in"):
+        load_profile(tmp_path / "bad.toml")
+
+
+def test_speed_hold_feeds_the_climb_forward_and_does_not_wind_up():
+    h = SpeedHold(SpeedHoldParams(V_trim_mps=22.0, trim_thrust=0.5, k_climb=1.5))
+    assert h.update(0.0, 22.0, 0.0) == pytest.approx(0.5)
+    assert h.update(0.02, 22.0, 0.08) == pytest.approx(0.5 + 1.5 * math.sin(0.08))
+    for k in range(2, 2000):  # 40 s far too slow at full thrust: saturated, the integrator holds
+        out = h.update(0.02 * k, 10.0, 0.3)
+    assert out == 1.0 and h.integral < 0.05
+    assert h.update(40.02, 30.0, 0.0) < 0.5  # and it comes off the limit at once when fast
+    assert h.update(40.04, float("nan"), 0.0) == pytest.approx(min(max(0.5 + h.integral, 0.0), 1.0))
+
+
+def test_excitation_returns_the_pitch_it_takes():
+    dt = 0.001
+    q_integral = sum(excitation_g(k * dt, 0.15, 2.0) for k in range(int(40 / dt))) * dt
+    assert q_integral == pytest.approx(0.0, abs=1e-3)  # each doublet's pitch change sums to zero
+    assert max(abs(excitation_g(k * 0.01, 0.15, 2.0)) for k in range(4000)) == 0.15
+    assert excitation_g(1.9, 0.15, 2.0) == 0.0 and len(PATTERN) == 12
+
+
+def test_fit_recovers_a_known_lag_and_dead_time_through_sampling_and_noise():
+    rng = np.random.default_rng(3)
+    tc = np.arange(0.0, 40.0, 0.02)
+    u = np.array([excitation_g(t, 0.15, 4.0) for t in tc])
+    tf = np.arange(0.0, 40.0, 0.001)  # the "vehicle", simulated finely
+    yf = 0.95 * lag_response(zoh(tc, u, tf - 0.37), 0.001, 0.3) + 0.01
+    tm = np.arange(0.0, 40.0, 0.025) + 0.007  # 40 Hz telemetry, its own clock phase
+    y = np.interp(tm, tf, yf) + rng.normal(0.0, 0.01, tm.size)
+    f = fit_load_response(tc, u, tm, y)
+    assert f.T_s == pytest.approx(0.3, rel=0.1) and f.dead_time_s == pytest.approx(0.37, abs=0.015)
+    assert f.gain == pytest.approx(0.95, rel=0.03) and f.r2 > 0.9
+    assert 0.0 < f.T_std_s < 0.1
+
+
+def test_fit_refuses_a_flat_command():
+    t = np.arange(0.0, 20.0, 0.02)
+    with pytest.raises(ValueError, match="does not vary"):
+        fit_load_response(t, np.zeros_like(t), t, np.zeros_like(t))

@@ -1,0 +1,99 @@
+"""rps-gcs flying ArduPlane SITL through rps-netem (250 ms and 500 ms each way, measured horizon).
+
+Real processes in a private network namespace (tests/sitl/harness.py): SITL, rps-netem, rps-gcs
+or rps-ident, and an independent observer on SITL's own TCP port whose undelayed log is the
+ground truth every assertion reads. Skipped with the reason when ARDUPLANE_BIN / ARDUPLANE_DEFAULTS
+are not set (CI on a fresh machine builds no SITL: ../shared/sitl/README.md says how).
+Each flight takes ~2 min of wall time (take-off to 100 m, then the manoeuvre); all are bounded.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+
+BIN, DEFAULTS = os.environ.get("ARDUPLANE_BIN", ""), os.environ.get("ARDUPLANE_DEFAULTS", "")
+pytestmark = [
+    pytest.mark.sitl,
+    pytest.mark.skipif(not (os.path.isfile(BIN) and os.path.isfile(DEFAULTS)),
+                       reason="ArduPlane SITL not built: set ARDUPLANE_BIN and ARDUPLANE_DEFAULTS "
+                              "(../shared/sitl/README.md, `make test-sitl`)"),
+    pytest.mark.skipif(hasattr(os, "geteuid") and os.geteuid() != 0,
+                       reason="SITL binds 0.0.0.0: the flights need root for a private network namespace"),
+    pytest.mark.timeout(600),
+]
+
+
+def flight(out: Path, scenario: str, one_way_ms: int = 250, *args: str) -> dict:
+    cmd = [sys.executable, str(HERE / "harness.py"), "--scenario", scenario, "--one-way-ms", str(one_way_ms),
+           "--out", str(out), *args]
+    subprocess.run(cmd, timeout=540, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    r = json.loads((out / "result.json").read_text())
+    assert "error" not in r, r.get("error")
+    return r
+
+
+def assert_tracked(r: dict, mean_error_rad: float) -> None:
+    m = r["metrics"]
+    assert m["engaged"] and m["samples_last_10s"] > 50, m
+    assert m["mean_abs_error_last_10s_rad"] < mean_error_rad, m
+    assert m["altitude_min_m"] > 30.0, m
+    assert m["guided_kept"], m
+    assert r["station"]["mode"]["before"] == 12 and m["mode_after_exit"] == 12, m  # LOITER handed back
+    assert r["station"]["internal_errors"] == 0 and r["station"]["stall_protections"] == 0
+
+
+@pytest.mark.parametrize("scenario", ["step", "doublet"])
+def test_station_flies_arduplane_through_250ms_each_way(tmp_path, scenario):
+    r = flight(tmp_path, scenario, 250)
+    assert_tracked(r, 0.02)
+    m = r["metrics"]
+    assert m["nz_peak_to_peak_last_10s_g"] < 0.5, m
+    trim = m["airspeed_trim_mps"]
+    assert trim - 2.0 <= m["airspeed_min_mps"] and m["airspeed_max_mps"] <= trim + 2.0, m
+    # the limits were read from the autopilot, not assumed
+    assert {"PTCH_LIM_MAX_DEG", "PTCH_LIM_MIN_DEG", "ROLL_LIMIT_DEG", "AIRSPEED_MIN"} <= set(
+        r["station"]["autopilot_params"])
+    assert 0.45 < r["station"]["measured_rtt_s"] < 0.6
+
+
+def test_station_settles_a_step_through_500ms_each_way(tmp_path):
+    r = flight(tmp_path, "step", 500)
+    assert_tracked(r, 0.03)
+    assert 0.95 < r["station"]["measured_rtt_s"] < 1.1
+
+
+def test_ident_on_sitl_reproduces_the_shipped_profile(tmp_path):
+    from rps_gcs.airframe import load_profile
+
+    shipped = load_profile(ROOT / "configs" / "airframes" / "arduplane_sitl.toml")
+    r = flight(tmp_path, "ident", 250)
+    new = load_profile(tmp_path / "profile.toml")
+    assert new.fit_r2 > 0.6, new
+    # T_bar alone splits badly from the dead time at 40 Hz telemetry; the lag the station must
+    # get around (T_bar + dead time) is what the gains are made of (rules.py): both within 15 %
+    assert abs(new.T_bar_s + new.vehicle_delay_s - shipped.T_bar_s - shipped.vehicle_delay_s) \
+        < 0.15 * (shipped.T_bar_s + shipped.vehicle_delay_s), (new, shipped)
+    assert abs(new.T_bar_s - shipped.T_bar_s) < 0.15 * shipped.T_bar_s + 0.02, (new, shipped)
+    assert abs(new.V_trim_mps - shipped.V_trim_mps) < 0.15 * shipped.V_trim_mps, (new, shipped)
+    assert r["final_mode"] == 12 and r["final_alt_m"] > 30.0
+
+
+def test_arduplane_takes_pitch_back_when_the_station_is_killed(tmp_path):
+    from harness import kill_metrics, load_rows
+
+    r = flight(tmp_path, "kill", 250)
+    km = kill_metrics(load_rows(tmp_path / "observer.jsonl"), r)  # a SIGKILL leaves no station summary
+    assert r["killed_mode"] == 15, r
+    # GUIDED's forced pitch lapses 3 s after the last SET_ATTITUDE_TARGET (the last ones were
+    # still in the 250 ms uplink when the station died)
+    assert km["pitch_taken_back_after_s"] is not None and km["pitch_taken_back_after_s"] < 3.5, km
+    assert km["altitude_min_after_kill_m"] > 30.0, km
