@@ -107,7 +107,8 @@ class Sender(threading.Thread):
 class SwitchingRelay(threading.Thread):
     """A UDP relay between a vehicle (udpout to ``vehicle_port``) and a station (udpin on
     ``station_port``) whose one-way delay is ``delay_at(t)`` seconds, ``t`` = time since
-    start, the same both ways. Each direction is a FIFO (a packet never overtakes one sent
+    the vehicle's first datagram (so the phases do not depend on how long the processes took
+    to start on a loaded machine), the same both ways. Each direction is a FIFO (a packet never overtakes one sent
     before it, like a link buffer draining). ``blackout(t0, t1)`` drops everything in
     [t0, t1). Test-only: rps-netem's model is fixed for a run."""
 
@@ -126,10 +127,12 @@ class SwitchingRelay(threading.Thread):
         self._seq = 0
         self._last_due = {"up": 0.0, "down": 0.0}
         self._halt = threading.Event()
-        self.t0 = time.monotonic()
+        self.t0: float | None = None  # set by the vehicle's first datagram
         self.counts = {"up": 0, "down": 0, "dropped": 0}
 
     def _queue(self, direction: str, data: bytes) -> None:
+        if self.t0 is None:
+            self.t0 = time.monotonic()
         t = time.monotonic() - self.t0
         if any(a <= t < b for a, b in self.blackouts):
             self.counts["dropped"] += 1
@@ -145,7 +148,7 @@ class SwitchingRelay(threading.Thread):
         sel.register(self.vehicle_side, selectors.EVENT_READ, "down")
         sel.register(self.station_side, selectors.EVENT_READ, "up")
         while not self._halt.is_set():
-            t = time.monotonic() - self.t0
+            t = time.monotonic() - (self.t0 or time.monotonic())
             timeout = 0.05 if not self._heap else max(0.0, min(0.05, self._heap[0][0] - t))
             for key, _ in sel.select(timeout):
                 sock = key.fileobj
@@ -155,8 +158,10 @@ class SwitchingRelay(threading.Thread):
                     continue
                 if key.data == "down":
                     self.vehicle_addr = addr
+                elif self.t0 is None:
+                    continue  # nothing to relay to before the vehicle spoke
                 self._queue(key.data, data)
-            t = time.monotonic() - self.t0
+            t = time.monotonic() - (self.t0 or time.monotonic())
             while self._heap and self._heap[0][0] <= t:
                 _, _, direction, data = heapq.heappop(self._heap)
                 try:
