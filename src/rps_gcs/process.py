@@ -50,15 +50,43 @@ PEER_HOLD_S = 1.0
 TCP_WRITE_BUFFER_LIMIT = 1 << 20  # a stream peer that stops reading: frames are dropped, not queued
 
 
-def write_json_atomic(path: Path, obj) -> None:
-    """Write ``obj`` as JSON to a temporary file beside ``path``, then rename it over ``path``:
-    a reader (or a full disk) never sees a half-written file. Raises OSError."""
-    tmp = path.with_name(path.name + ".tmp")
+SUMMARY_RESERVE_BYTES = 512 << 10
+
+
+def reserve_space(path: Path, size_bytes: int = SUMMARY_RESERVE_BYTES) -> bool:
+    """Allocate ``size_bytes`` for ``path`` now, so that writing it at the end of a flight
+    does not need free space (the disk may be full by then). False when that is not possible."""
     try:
-        with tmp.open("w") as f:
-            f.write(json.dumps(obj, indent=2) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT, 0o644)
+        try:
+            os.posix_fallocate(fd, 0, size_bytes)
+        finally:
+            os.close(fd)
+        return True
+    except (OSError, AttributeError):  # no room now, or no fallocate on this platform
+        try:
+            path.unlink()
+        except OSError:
+            pass
+        return False
+
+
+def write_json_atomic(path: Path, obj) -> None:
+    """Write ``obj`` as JSON to a temporary file beside ``path`` (into the space
+    ``reserve_space`` set aside for it, if it did), then rename it over ``path``: a reader
+    never sees a half-written file, and a full disk costs no summary that fits. Raises OSError."""
+    tmp = path.with_name(path.name + ".tmp")
+    data = (json.dumps(obj, indent=2) + "\n").encode()
+    try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT, 0o644)  # no O_TRUNC: keep the reserved blocks
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+            os.ftruncate(fd, len(data))
+            os.fsync(fd)
+        finally:
+            os.close(fd)
         os.replace(tmp, path)
     except OSError:
         try:
@@ -223,17 +251,18 @@ class GcsProcess:
         except OSError as exc:
             self._output_failed("gcs.tlog", exc)
 
-    def _output_failed(self, what: str, exc: OSError) -> None:
+    def _output_failed(self, what: str, exc: Exception) -> None:
         """A file could not be written (a full disk, a removed directory): counted, said once,
         and the station keeps flying without that output."""
         n = self.output_errors[what] = self.output_errors.get(what, 0) + 1
         if n == 1:
-            self.event(f"{what}: write failed ({exc.strerror or exc}); commanding continues without it", "ERROR")
+            why = getattr(exc, "strerror", None) or exc
+            self.event(f"{what}: write failed ({why}); commanding continues without it", "ERROR")
 
     def _flush_display(self) -> None:
         try:
             self.display.flush()
-        except OSError as exc:
+        except (OSError, RuntimeError) as exc:  # rerun: "File-writer thread shut down prematurely"
             self._output_failed("run.rrd", exc)
 
     def _report_refused_input(self) -> None:
@@ -606,6 +635,7 @@ class GcsProcess:
             except (NotImplementedError, RuntimeError):
                 pass
         closers = await self._open(loop)
+        reserve_space(self.out / "summary.json.tmp")
         pilot_transport = None
         if self.pilot_endpoint is not None:
             pe = self.pilot_endpoint
@@ -650,7 +680,7 @@ class GcsProcess:
                 print(f"rps-gcs: {self.out / 'summary.json'}: not written: {exc.strerror or exc}", flush=True)
             try:
                 self.display.close()
-            except OSError as exc:
+            except (OSError, RuntimeError) as exc:
                 self._output_failed("run.rrd", exc)
         return summary
 

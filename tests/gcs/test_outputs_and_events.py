@@ -150,6 +150,15 @@ def test_summary_is_written_atomically(tmp_path):
     assert json.loads(path.read_text()) == {"a": 1}
 
 
+def test_the_summary_goes_into_space_reserved_at_the_start(tmp_path):
+    from rps_gcs.process import reserve_space, write_json_atomic
+
+    tmp = tmp_path / "summary.json.tmp"
+    assert reserve_space(tmp, 64 << 10) and tmp.stat().st_blocks * 512 >= 64 << 10
+    write_json_atomic(tmp_path / "summary.json", {"b": [1, 2]})
+    assert json.loads((tmp_path / "summary.json").read_text()) == {"b": [1, 2]} and not tmp.exists()
+
+
 def test_event_log_coalesces_repeats_and_keeps_the_beginning_and_the_end():
     entries = []
     log = EventLog(entries, cap=50, head=10, repeat_s=5.0)
