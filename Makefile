@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.rps-installed
 OUT    ?= out/demo
 
-.PHONY: install test demo sim-demo bench screenshot clean
+.PHONY: install test test-sitl demo sim-demo bench bench-sitl screenshot clean
 
 $(STAMP): pyproject.toml requirements-peers.txt
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -16,8 +16,14 @@ $(STAMP): pyproject.toml requirements-peers.txt
 
 install: $(STAMP)
 
+# The SITL flights (tests/sitl) run too when ARDUPLANE_BIN / ARDUPLANE_DEFAULTS are set; they
+# skip with the reason otherwise (../shared/sitl/README.md builds ArduPlane SITL).
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# Only the ArduPlane SITL flights (needs ARDUPLANE_BIN, ARDUPLANE_DEFAULTS and root for unshare -n)
+test-sitl: $(STAMP)
+	$(BIN)/python -m pytest -q -m sitl tests/sitl
 
 demo: $(STAMP)
 	$(BIN)/python -m rps_vehicle_emu.demo --out $(OUT)
@@ -28,6 +34,10 @@ sim-demo: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python bench/sim_speed.py
 	$(BIN)/python bench/cas_fit.py
+
+# The SITL flights behind docs/real-autopilot.md (figures + numbers); needs SITL as test-sitl does
+bench-sitl: $(STAMP)
+	$(BIN)/python bench/sitl_flights.py --out out/bench-sitl
 
 # Renders the demo's recording in the Rerun viewer, headless (needs Debian's mesa-vulkan-drivers).
 screenshot: $(STAMP)

@@ -134,7 +134,8 @@ class Station:
             u = 0.0
             lam = self.spasm.lambda_hat if self.spasm is not None else lam
         elif kind == "spasm":
-            out = self.spasm.update(pred.theta_rad, pred.n_y_g, theta_c, theta_c_dot, self.dt_s)
+            out = self.spasm.update(pred.theta_rad, pred.n_y_g, theta_c, theta_c_dot, self.dt_s,
+                                    pf.accel(raw, theta_c, theta_c_dot))
             u, s, lam = out.u_g, out.s, out.lambda_hat
         elif kind == "lqr":
             u = self.lqr.update(pred.theta_rad, pred.n_y_g, theta_c, theta_c_dot, self.dt_s).u_g

@@ -93,3 +93,31 @@ def test_fit_refuses_a_flat_command():
     t = np.arange(0.0, 20.0, 0.02)
     with pytest.raises(ValueError, match="does not vary"):
         fit_load_response(t, np.zeros_like(t), t, np.zeros_like(t))
+
+
+@pytest.mark.parametrize("surface", ["paper", "reference_load"])
+def test_reference_load_surface_removes_the_lag_behind_a_moving_reference(surface):
+    """A climbing ramp flown through point-mass kinematics (theta_dot = g (n - cos theta) / V, the
+    load lagging its command by T, no delay): the paper's surface settles with the error
+    (V theta_c_dot / g + cos theta - 1) / c; the reference-load surface with none."""
+    from rps_gcs.control.spasm import Spasm, SpasmParams
+    from rps_gcs.prediction.linear_model import LinearModel
+
+    V, T, rate, g = 22.0, 0.3, 0.005, 9.80665
+    p = SpasmParams(c=1.0, eta=0.3, epsilon=0.07, k_s=0.5, lambda_min=0.1, lambda_max=0.5, lambda_initial=T,
+                    gamma_adapt=1e-9, surface=surface)
+    ctl = Spasm(p, LinearModel.paper(V, T))
+    dt, sub = 0.01, 10
+    theta, n = 0.0, 1.0  # total load
+    for k in range(1500):  # 15 s: theta_c = 0.075 rad
+        t = k * dt
+        u = ctl.update(theta, n - 1.0, rate * t, rate, dt).u_g
+        for _ in range(sub):
+            theta += dt / sub * g * (n - math.cos(theta)) / V
+            n += dt / sub * (1.0 + u - n) / T
+    err = theta - rate * 15.0
+    lag = (V * rate / g + math.cos(theta) - 1.0) / p.c
+    if surface == "paper":
+        assert err == pytest.approx(-lag, rel=0.1)
+    else:
+        assert abs(err) < 0.05 * abs(lag)

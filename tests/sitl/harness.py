@@ -200,7 +200,7 @@ def fly(a) -> dict:
                              "-I0", "--wipe", "--serial1", f"udpclient:127.0.0.1:{VEHICLE_PORT}"],
                             cwd=scratch, stdout=(out / "sitl.out").open("w"), stderr=subprocess.STDOUT)
     obs = relay = station = None
-    result: dict = {"scenario": a.scenario, "one_way_ms": a.one_way_ms}
+    result: dict = {"scenario": a.scenario, "one_way_ms": a.one_way_ms, "station_kind": a.station}
     try:
         obs = Observer(out / "observer.jsonl")
         take_off(obs)
@@ -327,6 +327,10 @@ def flight_metrics(rows: list[dict], result: dict) -> dict:
          "altitude_min_m": float(np.min([r["alt"] for r, e in zip(gpi, engaged) if e])),
          "guided_kept": kept, "mode_after_exit": after[-1] if after else None,
          "samples_last_10s": int(err.size)}
+    start = t_ref[0] + st["reference"]["profile"]["start_s"]
+    win = (tb >= start) & (tb <= start + 30.0)
+    m["iae_30s_after_manoeuvre_start_rad_s"] = float(np.trapezoid(
+        np.abs(gamma[win] - np.interp(tb[win], t_ref, gamma_ref)), tb[win]))
     if "kill_s" in result:
         m.update(kill_metrics(rows, result))
     result["series"] = series
@@ -360,8 +364,12 @@ def station_command(a, out: Path) -> list[str]:
         return [sys.executable, "-m", "rps_gcs.ident", "fly", "--config", a.config, "--connect",
                 f"udpin:127.0.0.1:{STATION_PORT}", "--out", str(out / "ident"), "--profile-out",
                 str(out / "profile.toml"), "--engage", *sets]
-    profile = {"step": ["reference.profile.kind=step"], "doublet": ["reference.profile.kind=doublet"],
-               "kill": ["reference.profile.kind=step"]}[a.scenario]
+    kind = "doublet" if a.scenario == "doublet" else "step"
+    if a.station == "pi":  # the baseline of docs/real-autopilot.md (bench/pi_station.py)
+        return [sys.executable, str(ROOT / "bench" / "pi_station.py"), "--connect", f"udpin:127.0.0.1:{STATION_PORT}",
+                "--out", str(out / "gcs"), "--duration", str(a.duration), "--kind", kind, "--kp", str(a.pi_gain),
+                "--ki", str(a.pi_gain)]
+    profile = [f"reference.profile.kind={kind}"]
     for s in profile:
         sets += ["--set", s]
     return [sys.executable, "-m", "rps_gcs.cli", "--config", a.config, "--connect", f"udpin:127.0.0.1:{STATION_PORT}",
@@ -377,6 +385,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=50.0, help="station run [s]")
     ap.add_argument("--kill-after-s", type=float, default=12.0)
     ap.add_argument("--set", dest="sets", action="append", default=[])
+    ap.add_argument("--station", choices=("rps", "pi"), default="rps", help="rps-gcs, or the plain PI baseline")
+    ap.add_argument("--pi-gain", type=float, default=0.3, help="the baseline's Kp = Ki")
     a = ap.parse_args(argv)
     for var in ("ARDUPLANE_BIN", "ARDUPLANE_DEFAULTS"):
         if not os.path.exists(os.environ.get(var, "")):

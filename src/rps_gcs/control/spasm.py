@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 from rps_gcs.prediction.linear_model import LinearModel
 
@@ -23,6 +24,12 @@ class SpasmParams:
     lambda_min: float = 0.1
     lambda_max: float = 0.4
     lambda_initial: float = 0.0  # the paper's zero start, below lambda_min (docs/paper.md)
+    # "paper": s = c (theta_hat - theta_c) + n_y_hat, eq. (29). "reference_load": the load the
+    # reference itself needs, n_c = V theta_c_dot / g + cos(theta_c) - 1, is taken out of the
+    # surface, s = c e + n_y_hat - n_c, and its rate joins the lambda_hat regressor: on s = 0 the
+    # error then decays as exp(-g c t / V) with no lag behind a moving reference and no
+    # (1 - cos theta_c)/c offset (docs/real-autopilot.md; not in the paper)
+    surface: Literal["paper", "reference_load"] = "paper"
 
     def validate(self) -> None:
         for name in ("gamma_adapt", "c", "epsilon"):
@@ -61,19 +68,25 @@ class Spasm:
         self.p = params
         self.A11 = float(model.A[0, 0])
         self.A12 = float(model.A[0, 1])
+        self.V_over_g_s = model.V_mps / 9.80665
         self.lambda_hat = params.lambda_initial
         self._inside = params.lambda_min <= self.lambda_hat <= params.lambda_max
 
     def update(self, theta_hat: float, n_y_hat: float, theta_c: float, theta_c_dot: float,
-               dt_s: float) -> SpasmOutput:
+               dt_s: float, theta_c_ddot: float = 0.0) -> SpasmOutput:
         """The command for this tick, from the predicted state; then lambda_hat moves by one
         Euler step of the projected adaptive law."""
         p = self.p
         s = p.c * (theta_hat - theta_c) + n_y_hat
         xi = -self.A11 * theta_hat - self.A12 * n_y_hat + theta_c_dot
+        regressor = p.c * xi
+        if p.surface == "reference_load":
+            n_c = self.V_over_g_s * theta_c_dot + math.cos(theta_c) - 1.0
+            s -= n_c
+            regressor += self.V_over_g_s * theta_c_ddot - math.sin(theta_c) * theta_c_dot
         lam = self.lambda_hat
-        u = lam * p.c * xi + n_y_hat - p.eta * math.tanh(s / p.epsilon) - p.k_s * s
-        rate = project(lam, -p.gamma_adapt * s * p.c * xi, p.lambda_min, p.lambda_max)
+        u = lam * regressor + n_y_hat - p.eta * math.tanh(s / p.epsilon) - p.k_s * s
+        rate = project(lam, -p.gamma_adapt * s * regressor, p.lambda_min, p.lambda_max)
         lam_next = lam + rate * dt_s
         if not math.isfinite(lam_next):  # a NaN/inf input must not become the estimate for good
             lam_next = lam

@@ -93,6 +93,10 @@ class Prefilter:
     def step(self, raw: float) -> None:
         self.state = self._phi @ self.state + self._gam * raw
 
+    def accel(self, raw: float, x_c: float, x_c_dot: float) -> float:
+        """x_c_ddot at the state (x_c, x_c_dot) with the raw command ``raw``."""
+        return float(self.A[1, 0] * x_c + self.A[1, 1] * x_c_dot + self.B[1] * raw)
+
     def preview(self, raw: float, tau_s: float) -> tuple[float, float]:
         """(x_c, x_c_dot) tau_s ahead if the raw command stays at ``raw``."""
         key = round(tau_s * 1e6)

@@ -1,0 +1,120 @@
+"""The bar to beat: a plain PI on the flight-path angle flying ArduPlane's GUIDED pitch angle.
+
+    python bench/pi_station.py --connect udpin:127.0.0.1:14550 --out DIR --duration 50 [--kp 0.3 --ki 0.3]
+
+pitch = trim + gamma_ref + Kp e + Ki integral(e), e = gamma_ref - gamma (the delayed GLOBAL_POSITION_INT
+as it arrives, no prediction), fixed thrust, 20 Hz, the same prefiltered reference as rps-gcs
+(../shared/sitl/README.md, "The bar to beat"). Not a product: a baseline for docs/real-autopilot.md,
+flown by tests/sitl/harness.py --station pi. It writes a summary.json with the keys the harness reads.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+from rps_gcs.pilot.reference import Prefilter, PrefilterParams, ProfileParams, raw_command  # noqa: E402
+
+GUIDED = 15
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--connect", default="udpin:127.0.0.1:14550")
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--duration", type=float, default=50.0)
+    ap.add_argument("--kp", type=float, default=0.3)
+    ap.add_argument("--ki", type=float, default=0.3)
+    ap.add_argument("--thrust", type=float, default=0.6)
+    ap.add_argument("--rate-hz", type=float, default=20.0)
+    ap.add_argument("--kind", default="step")
+    ap.add_argument("--amplitude-rad", type=float, default=0.08)
+    ap.add_argument("--start-s", type=float, default=8.0)
+    ap.add_argument("--width-s", type=float, default=5.0)
+    ap.add_argument("--profile-duration-s", type=float, default=40.0)
+    a = ap.parse_args(argv)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    now = lambda: time.monotonic() - t0  # noqa: E731
+    m = mavutil.mavlink_connection(a.connect.replace("udpin:", "udpin:"), source_system=255, source_component=190)
+    hb = m.wait_heartbeat(timeout=30)
+    if hb is None:
+        print("pi_station: no heartbeat", file=sys.stderr)
+        return 1
+    mode_before = hb.custom_mode
+    for msg_id in (33, 30):  # GLOBAL_POSITION_INT, ATTITUDE
+        m.mav.command_long_send(1, 1, 511, 0, msg_id, 1e6 / a.rate_hz, 0, 0, 0, 0, 0)
+    events, syncs = [], []
+    gamma = pitch = None
+    last_sync = last_hb = 0.0
+    deadline = now() + 20.0
+    engaged_at = None
+    profile = ProfileParams(kind=a.kind, amplitude_rad=a.amplitude_rad, start_s=a.start_s, width_s=a.width_s)
+    pre = PrefilterParams()
+    dt = 1.0 / a.rate_hz
+    pf = Prefilter(pre, dt)
+    integ = trim = 0.0
+    next_tick = now()
+    while now() < (engaged_at + a.duration if engaged_at is not None else deadline):
+        t = now()
+        if t - last_hb > 1.0:
+            m.mav.heartbeat_send(6, 8, 0, 0, 4)
+            last_hb = t
+        if t - last_sync > 0.5:
+            m.mav.timesync_send(0, int(t * 1e9))
+            last_sync = t
+        msg = m.recv_match(blocking=True, timeout=max(next_tick - now(), 0.001))
+        if msg is not None:
+            k = msg.get_type()
+            if k == "GLOBAL_POSITION_INT":
+                gamma = math.atan2(-msg.vz * 0.01, math.hypot(msg.vx * 0.01, msg.vy * 0.01))
+            elif k == "ATTITUDE":
+                pitch = msg.pitch
+            elif k == "TIMESYNC" and msg.tc1 != 0:
+                arr = now()
+                rtt = arr - msg.ts1 * 1e-9
+                if 0 <= rtt < 10:
+                    syncs.append((rtt, 0.5 * (msg.ts1 * 1e-9 + arr) - msg.tc1 * 1e-9))
+        if now() < next_tick:
+            continue
+        next_tick += dt
+        if engaged_at is None:
+            if gamma is None or pitch is None or len(syncs) < 2:
+                continue
+            engaged_at = now()
+            trim = pitch - gamma  # the angle of attack in level flight
+            m.mav.command_long_send(1, 1, 176, 0, 1, GUIDED, 0, 0, 0, 0, 0)
+            events.append({"t_s": engaged_at, "text": "engaged"})
+        tau = now() - engaged_at
+        ref = pf.x_c
+        pf.step(raw_command(profile, min(tau, a.profile_duration_s)))
+        e = ref - gamma
+        integ += e * dt
+        theta = min(max(trim + ref + a.kp * e + a.ki * integ, math.radians(-15)), math.radians(20))
+        q = [math.cos(theta / 2), 0.0, math.sin(theta / 2), 0.0]
+        m.mav.set_attitude_target_send(int(now() * 1000) & 0xFFFFFFFF, 1, 1, 0x84, q, 0, 0, 0, a.thrust)
+    events.append({"t_s": now(), "text": f"disengage: handing back custom_mode {mode_before}"})
+    for _ in range(2):
+        m.mav.command_long_send(1, 1, 176, 0, 1, mode_before, 0, 0, 0, 0, 0)
+    rtt, offset = min(syncs) if syncs else (None, None)
+    summary = {"engaged_at_s": engaged_at, "clock_offset_s": offset, "measured_rtt_s": rtt,
+               "control_rate_hz": a.rate_hz, "profile_duration_s": a.profile_duration_s,
+               "reference": {"profile": profile.__dict__, "prefilter": pre.__dict__},
+               "events": events, "mode": {"before": mode_before}, "internal_errors": 0, "stall_protections": 0,
+               "speed_hold": None, "autopilot_params": {}, "controller": f"pi kp={a.kp} ki={a.ki}"}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
