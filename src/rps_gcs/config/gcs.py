@@ -39,8 +39,8 @@ class GcsStation:
                 raise ValueError(f"{name}: must lie in [0.1, 50]")
         if not 0.05 <= self.failsafe_timeout_s <= 30.0:
             raise ValueError("failsafe_timeout_s: must lie in [0.05, 30]")
-        if self.profile_duration_s <= 0:
-            raise ValueError("profile_duration_s: must be > 0")
+        if not 0.0 < self.profile_duration_s <= 86400.0:
+            raise ValueError(f"profile_duration_s: must lie in (0, 86400] s, got {self.profile_duration_s}")
 
 
 @dataclass(frozen=True)

@@ -41,8 +41,10 @@ class SpeedHoldParams:
             raise ValueError(f"k_p_per_mps: must lie in [0, 1], got {self.k_p_per_mps}")
         if not 0.0 <= self.k_i_per_mps_s <= 1.0:
             raise ValueError(f"k_i_per_mps_s: must lie in [0, 1], got {self.k_i_per_mps_s}")
-        if not 0.0 <= self.thrust_min < self.thrust_max <= 1.0:
-            raise ValueError("thrust_min: need 0 <= thrust_min < thrust_max <= 1")
+        if not 0.0 < self.thrust_max <= 1.0:
+            raise ValueError(f"thrust_max: must lie in (0, 1], got {self.thrust_max}")
+        if not 0.0 <= self.thrust_min < self.thrust_max:
+            raise ValueError(f"thrust_min: must lie in [0, thrust_max), got {self.thrust_min}")
 
 
 class SpeedHold:
