@@ -42,5 +42,14 @@ def make_adapter(kind: str, cfg=None) -> Adapter:
         return ArduPilotAdapter(limits, hold, cfg.stall_margin_mps, require_params=cfg.require_autopilot_limits,
                                 trim_from_autopilot=cfg.speed_hold_trim == "autopilot")
     if kind == "px4":
-        return Px4Adapter() if cfg is None else Px4Adapter(Px4Settings(cfg.px4_thrust, cfg.px4_roll_gain_per_s))
+        if cfg is None:
+            return Px4Adapter()
+        limits = PitchLimits(math.radians(cfg.pitch_min_deg), math.radians(cfg.pitch_max_deg),
+                             math.radians(cfg.max_lead_deg))
+        return Px4Adapter(Px4Settings(
+            cfg.px4_thrust, cfg.px4_roll_gain_per_s,
+            speed_hold=cfg.speed_hold if cfg.px4_throttle == "station" else None,
+            trim_from_autopilot=cfg.speed_hold_trim == "autopilot", limits=limits,
+            envelope_gain_per_s=cfg.px4_envelope_gain_per_s, stall_margin_mps=cfg.stall_margin_mps,
+            stall_hysteresis_mps=cfg.px4_stall_hysteresis_mps, require_params=cfg.require_autopilot_limits))
     raise ValueError(f"adapter kind: must be rps, ardupilot or px4, got {kind!r}")

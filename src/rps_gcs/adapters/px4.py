@@ -1,20 +1,43 @@
-"""The ``px4`` adapter: PX4 fixed-wing OFFBOARD, body rates + thrust.
+"""The ``px4`` adapter: PX4 fixed-wing OFFBOARD, body rates + the station's thrust.
 
-PX4 (src/modules/mavlink/mavlink_receiver.cpp, handle_message_set_attitude_target; docs
-flight_modes/offboard.md): setpoints must stream at > 2 Hz for more than 1 s before OFFBOARD
-is accepted and while in it (loss: COM_OF_LOSS_T, then COM_OBL_RC_ACT); the body-rate path is
-taken when the roll-rate and pitch-rate ignore bits are clear; for fixed-wing ``thrust`` goes
-to thrust_body[0]. OFFBOARD is PX4 main mode 6 (px4_custom_mode.h); HEARTBEAT.custom_mode
-carries main_mode in bits 16-23 and sub_mode in bits 24-31.
+What PX4 does with SET_ATTITUDE_TARGET, read in the source this project flies in SITL
+(dakejahl/PX4-Autopilot 2b79738a84dc, tracking upstream main, 2026-05; ../shared/sitl/PX4.md):
 
-The mask sent is ATTITUDE_IGNORE only (0x80): roll rate, pitch rate, yaw rate and thrust are
-demands. Pitch rate carries n_yc (rps_gcs.mavlink.carrier); roll rate = -k_phi * phi keeps the
-wings level; yaw rate 0; thrust constant (no speed loop here: PX4's TECS is bypassed in rate
-offboard, so pick the cruise thrust). n_y from HIGHRES_IMU (m/s^2).
+- src/modules/mavlink/mavlink_receiver.cpp, handle_message_set_attitude_target: accepted only when
+  MAV_FWDEXTSP is set (default 1) and the target system/component match (or are 0). The
+  **body-rate path** is taken when both BODY_ROLL_RATE_IGNORE and BODY_PITCH_RATE_IGNORE are
+  clear; yaw rate is NaN (not controlled) when YAW_RATE_IGNORE is set. Every such message
+  publishes offboard_control_mode{body_rate} (the offboard heartbeat), but the
+  vehicle_rates_setpoint is published only while nav_state is OFFBOARD. With THROTTLE_IGNORE
+  clear, ``fill_thrust`` puts ``thrust`` into thrust_body[0] for MAV_TYPE_FIXED_WING.
+- src/modules/commander/ModeUtil/control_mode.cpp: OFFBOARD with body_rate (and no attitude)
+  enables only flag_control_rates + allocation: fw_att_control and TECS are off, nothing holds
+  the airspeed but this thrust.
+- src/modules/fw_rate_control/FixedwingRateControl.cpp: the rate setpoint goes through the
+  airspeed-scaled rate PID (FW_RR_*, FW_PR_*, FW_YR_*); ``thrust_body[0]`` is passed straight
+  to the motor ("throttle passed through if it is finite", 0 when NaN).
+- OFFBOARD is main mode 6 (px4_custom_mode.h); HEARTBEAT.custom_mode carries main_mode in bits
+  16-23 and sub_mode in bits 24-31. > 1 s of setpoints before OFFBOARD is accepted, and their
+  loss for COM_OF_LOSS_T (1 s) triggers COM_OBL_RC_ACT.
+
+So the mask sent is ATTITUDE_IGNORE only (0x80): roll, pitch, yaw rate and thrust are demands.
+Pitch rate carries n_yc (rps_gcs.mavlink.carrier, q = g (n_yc - cos(gamma) cos(phi)) / V);
+roll rate = -k_phi * phi keeps the wings level; yaw rate 0. Thrust: the station's airspeed hold
+(rps_gcs.control.speed_hold, ``speed_hold``), its trim from FW_AIRSPD_TRIM / FW_THR_TRIM when
+``trim_from_autopilot``, or a constant (``speed_hold=None``, the old behaviour).
+
+Safety, as the ardupilot adapter: FW_P_LIM_MIN/MAX, FW_R_LIM, FW_AIRSPD_MIN are read before
+engaging (``params_wanted``; the process refuses to engage without them when
+``require_params``). The pitch envelope is kept on a rate command by bounding q to
+k_env (theta_lim - theta) at each limit. Below ``stall_guard_mps`` (FW_AIRSPD_MIN + margin) the
+adapter stops following the station: wings level, the nose driven to -5 deg, full thrust, until
+the airspeed is ``stall_hysteresis_mps`` above the guard. n_y from HIGHRES_IMU (m/s^2); no
+non-finite value reaches the wire.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from dataclasses import dataclass
@@ -22,7 +45,9 @@ from dataclasses import dataclass
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
+from rps_gcs.adapters.ardupilot import PitchLimits  # noqa: E402
 from rps_gcs.adapters.base import VehicleView  # noqa: E402
+from rps_gcs.control.speed_hold import SpeedHold, SpeedHoldParams  # noqa: E402
 from rps_gcs.mavlink.carrier import NYC_NAME, n_yc_to_pitch_rate  # noqa: E402
 
 MAIN_MODE_AUTO, MAIN_MODE_OFFBOARD = 4, 6
@@ -30,22 +55,45 @@ SUB_MODE_AUTO_LOITER = 3
 TYPE_MASK_RATES_THRUST = mavlink.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE  # 0x80
 WANTED = (mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mavlink.MAVLINK_MSG_ID_HIGHRES_IMU,
           mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_VFR_HUD)
+# PX4 parameters read before engaging (all REAL32 in PX4: PARAM_VALUE carries them as floats)
+PARAMS = {"pitch_max_deg": "FW_P_LIM_MAX", "pitch_min_deg": "FW_P_LIM_MIN", "roll_limit_deg": "FW_R_LIM",
+          "airspeed_min_mps": "FW_AIRSPD_MIN", "airspeed_trim_mps": "FW_AIRSPD_TRIM",
+          "trim_thrust": "FW_THR_TRIM", "thrust_max": "FW_THR_MAX"}
+REQUIRED = ("pitch_max_deg", "pitch_min_deg", "roll_limit_deg", "airspeed_min_mps")
+RECOVERY_PITCH_RAD = math.radians(-5.0)
 
 
 def main_mode(custom_mode: int | None) -> int | None:
     return None if custom_mode is None else (custom_mode >> 16) & 0xFF
 
 
+def _finite(*values) -> bool:
+    return all(v is not None and math.isfinite(v) for v in values)
+
+
 @dataclass(frozen=True)
 class Px4Settings:
-    thrust: float = 0.6  # 0..1
+    thrust: float = 0.6  # 0..1, the constant thrust when there is no speed hold
     roll_gain_per_s: float = 1.0  # roll-rate demand per rad of bank
+    speed_hold: SpeedHoldParams | None = None  # None: constant ``thrust``
+    trim_from_autopilot: bool = False  # V_trim, trim thrust from FW_AIRSPD_TRIM, FW_THR_TRIM
+    limits: PitchLimits = PitchLimits()  # the station's own bounds, intersected with FW_P_LIM_*
+    envelope_gain_per_s: float = 2.0  # the largest pitch rate per rad of margin left to a pitch limit
+    stall_margin_mps: float = 2.0
+    stall_hysteresis_mps: float = 1.5
+    require_params: bool = False
 
     def __post_init__(self):
         if not 0.0 <= self.thrust <= 1.0:
             raise ValueError("thrust: must lie in [0, 1]")
         if not 0.0 <= self.roll_gain_per_s <= 10.0:
             raise ValueError("roll_gain_per_s: must lie in [0, 10]")
+        if not 0.1 <= self.envelope_gain_per_s <= 20.0:
+            raise ValueError("envelope_gain_per_s: must lie in [0.1, 20]")
+        if not 0.0 <= self.stall_margin_mps <= 50.0 or not 0.0 <= self.stall_hysteresis_mps <= 20.0:
+            raise ValueError("stall margin / hysteresis: must lie in [0, 50] / [0, 20] m/s")
+        if self.speed_hold is not None:
+            self.speed_hold.validate()
 
 
 class Px4Adapter:
@@ -59,25 +107,117 @@ class Px4Adapter:
 
     def __init__(self, settings: Px4Settings = Px4Settings()):
         self.settings = settings
+        self.limits = settings.limits
+        self.speed_hold_params = settings.speed_hold
+        self.speed_hold = SpeedHold(settings.speed_hold) if settings.speed_hold is not None else None
+        self.params: dict[str, float] = {}
+        self.thrust: float | None = None
+        self.clamped = 0  # pitch-rate commands cut by the pitch envelope
+        self.rejected_nonfinite = 0
+        self.protecting = False
+        self.protections = 0
 
+    # ---- parameters ---------------------------------------------------------------------
+    @property
+    def params_wanted(self) -> tuple[str, ...]:
+        return tuple(PARAMS.values())
+
+    def missing_params(self) -> tuple[str, ...]:
+        if not self.settings.require_params:
+            return ()
+        return tuple(PARAMS[k] for k in REQUIRED if k not in self.params)
+
+    def apply_param(self, name: str, value: float) -> bool:
+        for key, px4_name in PARAMS.items():
+            if px4_name == name and math.isfinite(value):
+                self.params[key] = value
+                self._update_from_params()
+                return True
+        return False
+
+    def _update_from_params(self) -> None:
+        st, pr = self.settings.limits, self.params
+        lo, hi = st.min_rad, st.max_rad
+        if pr.get("pitch_min_deg", 0.0) < 0:
+            lo = max(lo, math.radians(pr["pitch_min_deg"]))
+        if pr.get("pitch_max_deg", 0.0) > 0:
+            hi = min(hi, math.radians(pr["pitch_max_deg"]))
+        self.limits = PitchLimits(lo, hi, st.max_lead_rad)
+        sh = self.speed_hold_params
+        if sh is None:
+            return
+        changes = {}
+        if 0 < pr.get("thrust_max", 0.0) < sh.thrust_max:
+            changes["thrust_max"] = pr["thrust_max"]
+        if self.settings.trim_from_autopilot and pr.get("airspeed_trim_mps", 0.0) > 0:
+            changes["V_trim_mps"] = pr["airspeed_trim_mps"]
+        if self.settings.trim_from_autopilot and 0 < pr.get("trim_thrust", 0.0) <= 1.0:
+            changes["trim_thrust"] = pr["trim_thrust"]
+        if changes:
+            params = dataclasses.replace(sh, **changes)
+            params.validate()
+            hold = SpeedHold(params)
+            hold.integral, hold._t_last_s = self.speed_hold.integral, self.speed_hold._t_last_s
+            self.speed_hold = hold
+
+    @property
+    def stall_guard_mps(self) -> float | None:
+        v_min = self.params.get("airspeed_min_mps")
+        return None if v_min is None or v_min <= 0 else v_min + self.settings.stall_margin_mps
+
+    # ---- commands -----------------------------------------------------------------------
     def reset(self) -> None:
-        pass
+        if self.speed_hold is not None:
+            self.speed_hold.reset()
+
+    def _stall_check(self, airspeed_mps: float | None) -> None:
+        guard = self.stall_guard_mps
+        if guard is None or not _finite(airspeed_mps):
+            return
+        if not self.protecting and airspeed_mps < guard:
+            self.protecting = True
+            self.protections += 1
+        elif self.protecting and airspeed_mps > guard + self.settings.stall_hysteresis_mps:
+            self.protecting = False
+
+    def pitch_rate(self, n_yc_g: float, view: VehicleView, roll: float) -> float:
+        """n_yc as a body pitch rate, kept inside the pitch envelope (or the stall recovery)."""
+        k = self.settings.envelope_gain_per_s
+        theta = view.pitch_rad if _finite(view.pitch_rad) else None
+        if self.protecting:
+            return 0.0 if theta is None else k * (max(RECOVERY_PITCH_RAD, self.limits.min_rad) - theta)
+        q = n_yc_to_pitch_rate(n_yc_g, view.speed_mps, view.gamma_rad, roll)
+        if theta is not None:
+            lo, hi = k * (self.limits.min_rad - theta), k * (self.limits.max_rad - theta)
+            if not lo <= q <= hi:
+                self.clamped += 1
+                q = min(max(q, lo), hi)
+        return q
 
     def command_frames(self, now_s: float, n_yc_g: float, view: VehicleView) -> list:
         """The setpoint for this tick; none (PX4's offboard-loss timer runs) when an input is
         not finite: PX4 would take a NaN rate as a demand."""
-        roll = view.roll_rad if view.roll_rad is not None and math.isfinite(view.roll_rad) else 0.0
-        if not (math.isfinite(n_yc_g) and math.isfinite(view.gamma_rad) and math.isfinite(view.speed_mps)
-                and view.speed_mps > 0):
+        roll = view.roll_rad if _finite(view.roll_rad) else 0.0
+        if not (_finite(n_yc_g, view.gamma_rad, view.speed_mps) and view.speed_mps > 0):
+            self.rejected_nonfinite += 1
             return []
-        q = n_yc_to_pitch_rate(n_yc_g, view.speed_mps, view.gamma_rad, roll)
+        self._stall_check(view.airspeed_mps)
+        q = self.pitch_rate(n_yc_g, view, roll)
         p = -self.settings.roll_gain_per_s * roll
+        if self.speed_hold is None:
+            thrust = self.settings.thrust
+        elif self.protecting:
+            thrust = self.speed_hold.p.thrust_max
+        else:
+            thrust = self.speed_hold.update(now_s, view.airspeed_mps, view.gamma_rad)
+        self.thrust = thrust
         t_ms = int(now_s * 1000) & 0xFFFFFFFF
         return [mavlink.MAVLink_set_attitude_target_message(t_ms, view.target_system, view.target_component,
                                                             TYPE_MASK_RATES_THRUST, [1.0, 0.0, 0.0, 0.0],
-                                                            p, q, 0.0, self.settings.thrust),
+                                                            p, q, 0.0, thrust),
                 mavlink.MAVLink_named_value_float_message(t_ms, NYC_NAME.encode(), n_yc_g)]
 
+    # ---- modes --------------------------------------------------------------------------
     def engage_frames(self, view: VehicleView) -> list:
         return [_set_mode(view, MAIN_MODE_OFFBOARD, 0)]
 

@@ -92,6 +92,13 @@ class AdapterConfig:
     # ardupilot: read PTCH_LIM_*_DEG, ROLL_LIMIT_DEG, AIRSPEED_MIN before engaging; refuse without them
     require_autopilot_limits: bool = True
     stall_margin_mps: float = 2.0  # stall protection below AIRSPEED_MIN + this
+    # px4 (OFFBOARD body rates): "station" flies the airspeed through SET_ATTITUDE_TARGET.thrust
+    # ([adapter.speed_hold], trims per speed_hold_trim from FW_AIRSPD_TRIM / FW_THR_TRIM; the
+    # pitch_*_deg bounds, stall_margin_mps and require_autopilot_limits apply with FW_P_LIM_*,
+    # FW_AIRSPD_MIN); "constant" sends px4_thrust (nothing else holds the speed in rate offboard)
+    px4_throttle: Literal["station", "constant"] = "station"
+    px4_envelope_gain_per_s: float = 2.0  # px4: |q| <= this * the pitch margin left to FW_P_LIM_*
+    px4_stall_hysteresis_mps: float = 1.5  # px4: stall protection ends this far above its guard
 
     def validate(self) -> None:
         if not 0.0 < self.pitch_max_deg <= 90.0:
@@ -104,6 +111,10 @@ class AdapterConfig:
             raise ValueError("px4_thrust: must lie in [0, 1]")
         if not 0.0 <= self.px4_roll_gain_per_s <= 10.0:
             raise ValueError("px4_roll_gain_per_s: must lie in [0, 10]")
+        if not 0.1 <= self.px4_envelope_gain_per_s <= 20.0:
+            raise ValueError(f"px4_envelope_gain_per_s: must lie in [0.1, 20], got {self.px4_envelope_gain_per_s}")
+        if not 0.0 <= self.px4_stall_hysteresis_mps <= 20.0:
+            raise ValueError(f"px4_stall_hysteresis_mps: must lie in [0, 20], got {self.px4_stall_hysteresis_mps}")
         if not 0.0 <= self.stall_margin_mps <= 50.0:
             raise ValueError(f"stall_margin_mps: must lie in [0, 50], got {self.stall_margin_mps}")
 
