@@ -19,16 +19,24 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 HARNESS = ROOT / "tests" / "sitl" / "harness.py"
-FLIGHTS = [("rps", "step", 250), ("pi", "step", 250), ("rps", "doublet", 250), ("pi", "doublet", 250),
-           ("rps", "step", 500), ("pi", "step", 500)]
+# (label, station, extra --set for rps-gcs): the shipped config (reference-load surface), the
+# paper's surface, and the plain PI; each flies every manoeuvre
+VARIANTS = {"rps": ("rps", []), "rps-paper": ("rps", ["controller.spasm.surface=paper"]), "pi": ("pi", [])}
+MANOEUVRES = [("step", 250), ("doublet", 250), ("step", 500), ("step", 1000)]
+FLIGHTS = [(label, sc, ms) for sc, ms in MANOEUVRES for label in VARIANTS]
+LABELS = {"rps": "rps-gcs SPASM, reference-load surface (shipped)", "rps-paper": "rps-gcs SPASM, the paper's surface",
+          "pi": "plain PI (Kp = Ki = 0.3), no prediction"}
 KEYS = ("mean_abs_error_last_10s_rad", "iae_30s_after_manoeuvre_start_rad_s", "nz_peak_to_peak_last_10s_g",
         "airspeed_min_mps", "airspeed_max_mps", "altitude_min_m", "guided_kept", "mode_after_exit")
 
 
-def run(out: Path, station: str, scenario: str, ms: int) -> dict:
-    d = out / f"{station}_{scenario}_{ms}"
+def run(out: Path, label: str, scenario: str, ms: int) -> dict:
+    station, sets = VARIANTS[label]
+    d = out / f"{label}_{scenario}_{ms}"
     cmd = [sys.executable, str(HARNESS), "--station", station, "--scenario", scenario, "--one-way-ms", str(ms),
            "--out", str(d)]
+    for s in sets:
+        cmd += ["--set", s]
     subprocess.run(cmd, timeout=600, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return json.loads((d / "result.json").read_text())
 
@@ -40,13 +48,13 @@ def figure(results: dict, scenario: str, ms: int, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
-    for station, style in (("rps", "-"), ("pi", "--")):
+    for station, style in (("rps", "-"), ("rps-paper", "-."), ("pi", "--")):
         r = results.get((station, scenario, ms))
         if r is None or "series" not in r:
             continue
         s = r["series"]
         t0 = s["engaged_vehicle_s"]
-        label = "rps-gcs SPASM (identified profile)" if station == "rps" else "plain PI (Kp = Ki = 0.3), no prediction"
+        label = LABELS[station]
         ax[0].plot([t - t0 for t in s["tb"]], s["gamma"], style, label=label)
         if station == "rps":
             ax[0].plot([t - t0 for t in s["tb"]], s["gamma_ref"], "k:", label="reference (prefiltered)")
