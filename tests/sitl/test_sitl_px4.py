@@ -1,0 +1,57 @@
+"""rps-gcs flying PX4's SIH airplane in OFFBOARD through rps-netem (250 ms each way, measured horizon).
+
+Real processes in a private network namespace (tests/sitl/px4_harness.py): PX4 SITL with SIH,
+rps-netem, rps-gcs, and an independent observer on PX4's own API link whose undelayed log is the
+ground truth every assertion reads. Skipped with the reason when PX4_BIN / PX4_ETC are not set
+(../shared/sitl/PX4.md builds PX4 SITL SIH). Each flight takes ~2 min of wall time; all are bounded.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+
+from px4_harness import AUTO_LOITER, missing_binaries  # noqa: E402
+
+WHY_NOT = missing_binaries()
+pytestmark = [
+    pytest.mark.sitl,
+    pytest.mark.skipif(WHY_NOT is not None, reason=f"PX4 SITL SIH not built: {WHY_NOT}"),
+    pytest.mark.skipif(hasattr(os, "geteuid") and os.geteuid() != 0,
+                       reason="the flights need root for a private network namespace (unshare -n)"),
+    pytest.mark.timeout(600),
+]
+
+
+def flight(out: Path, scenario: str, one_way_ms: int = 250, *args: str) -> dict:
+    cmd = [sys.executable, str(HERE / "px4_harness.py"), "--scenario", scenario, "--one-way-ms", str(one_way_ms),
+           "--out", str(out), *args]
+    subprocess.run(cmd, timeout=540, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    r = json.loads((out / "result.json").read_text())
+    assert "error" not in r, (r.get("error"), r.get("px4_texts"))
+    return r
+
+
+@pytest.mark.parametrize("amplitude_rad", [0.06])
+def test_station_flies_px4_sih_in_offboard_through_250ms_each_way(tmp_path, amplitude_rad):
+    r = flight(tmp_path, "step", 250, "--set", f"reference.profile.amplitude_rad={amplitude_rad}")
+    m, st = r["metrics"], r["station"]
+    assert m["engaged"] and m["samples_last_10s"] > 50, m
+    assert m["mean_abs_error_last_10s_rad"] < 0.02, m
+    trim = m["airspeed_trim_mps"]
+    assert trim - 2.0 <= m["airspeed_min_mps"] and m["airspeed_max_mps"] <= trim + 2.0, m
+    assert m["altitude_min_m"] > 15.0, m
+    assert m["offboard_kept"], m
+    assert st["mode"]["before"] == AUTO_LOITER and m["mode_after_exit"] == AUTO_LOITER, m  # handed back
+    assert st["internal_errors"] == 0 and st["stall_protections"] == 0, st
+    # the limits were read from the autopilot, not assumed
+    assert {"FW_P_LIM_MAX", "FW_P_LIM_MIN", "FW_R_LIM", "FW_AIRSPD_MIN"} <= set(st["autopilot_params"])
+    assert 0.45 < st["measured_rtt_s"] < 0.6
