@@ -143,6 +143,8 @@ class GcsProcess:
         self.protecting = False  # the adapter's stall protection is flying
         self.aborted = False  # an internal error while engaged: control handed back, no more commands
         self.command_override = None  # (tau_s, StationTick) -> n_yc: rps-ident flies its excitation
+        self._limits_announced = False
+        self._handed_back = False
         self.pitch_cmds: deque = deque(maxlen=int(3600 * st.control_rate_hz))
         self.station = Station(cfg.controller, cfg.predictor, cfg.reference, st.control_rate_hz,
                                cfg.link.uplink_delay_s, cfg.link.downlink_delay_s)
@@ -323,7 +325,7 @@ class GcsProcess:
         first = ev.name not in self.autopilot_params
         self.autopilot_params[ev.name] = ev.value
         if first and not ad.missing_params() and getattr(ad, "limits", None) is not None \
-                and not getattr(self, "_limits_announced", False):
+                and not self._limits_announced:
             self._limits_announced = True
             lim, guard = ad.limits, getattr(ad, "stall_guard_mps", None)
             self.event(f"autopilot limits read: pitch [{math.degrees(lim.min_rad):.1f}, "
@@ -412,7 +414,7 @@ class GcsProcess:
         it), once."""
         if self.adapter is None or self.mode_requests == 0 or self.ep.target_system is None:
             return
-        if getattr(self, "_handed_back", False):
+        if self._handed_back:
             return
         self._handed_back = True
         frames = self.adapter.disengage_frames(self._view(0.0), self.mode_before)

@@ -31,6 +31,7 @@ ROOT = Path(__file__).resolve().parents[2]
 GUIDED, LOITER, TAKEOFF = 15, 12, 13
 STATION_PORT, VEHICLE_PORT = 14550, 14551
 TAKEOFF_ALT_M = 100.0
+STALL_TEST_AIRSPEED_MIN = 21.0  # the stall scenario: the guard, 23 m/s, lies above the 22 m/s cruise
 EXTRA_DEFAULTS = """\
 # rps SITL tests: fast serial links (a UDP port at 57600 baud throttles telemetry)
 SERIAL0_BAUD 921
@@ -209,6 +210,9 @@ def fly(a) -> dict:
         relay = start([sys.executable, "-m", "rps_vehicle_emu.link.cli", "--listen", f"udp:127.0.0.1:{VEHICLE_PORT}",
                        "--listen-faces", "vehicle", "--forward", f"udp:127.0.0.1:{STATION_PORT}",
                        "--uplink", spec, "--downlink", spec, "--stats-interval", "0"], out, "netem")
+        if a.scenario == "stall":  # AIRSPEED_MIN just under cruise: the guard (+2 m/s) sits above it
+            obs.m.mav.param_set_send(1, 1, b"AIRSPEED_MIN", STALL_TEST_AIRSPEED_MIN, 9)
+            time.sleep(1.0)
         station = start(station_command(a, out), out, "station")
         t_start = obs.now()
         result["station_started_s"] = t_start
@@ -378,7 +382,7 @@ def station_command(a, out: Path) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenario", choices=("step", "doublet", "kill", "ident"), required=True)
+    ap.add_argument("--scenario", choices=("step", "doublet", "kill", "ident", "stall"), required=True)
     ap.add_argument("--one-way-ms", type=int, default=250)
     ap.add_argument("--out", required=True)
     ap.add_argument("--config", default=str(ROOT / "configs" / "gcs_arduplane.toml"))

@@ -97,3 +97,18 @@ def test_arduplane_takes_pitch_back_when_the_station_is_killed(tmp_path):
     # still in the 250 ms uplink when the station died)
     assert km["pitch_taken_back_after_s"] is not None and km["pitch_taken_back_after_s"] < 3.5, km
     assert km["altitude_min_after_kill_m"] > 30.0, km
+
+
+def test_stall_protection_takes_over_on_sitl(tmp_path):
+    """AIRSPEED_MIN set to 21 m/s on the autopilot before the station engages: its guard (23 m/s)
+    lies above the 22 m/s cruise, so the station must nose down at full thrust at once, say so,
+    and give the flight back once the airspeed is 3 m/s over the guard."""
+    r = flight(tmp_path, "stall", 250, "--duration", "30")
+    st, m = r["station"], r["metrics"]
+    assert st["autopilot_params"]["AIRSPEED_MIN"] == pytest.approx(21.0)  # read, not assumed
+    texts = [e["text"] for e in st["events"]]
+    assert any(t.startswith("STALL PROTECTION") for t in texts), texts
+    assert any(t.startswith("stall protection ended") for t in texts), texts
+    assert st["stall_protections"] >= 1
+    assert m["airspeed_max_mps"] > 26.0 and m["altitude_min_m"] > 30.0, m
+    assert m["mode_after_exit"] == 12, m
