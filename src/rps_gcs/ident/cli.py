@@ -64,7 +64,7 @@ def build_profile(series, name: str, source: str):
         raise ValueError("no excitation in the tlog (the command never left level flight by 0.02 g)")
     lo, hi = t_cmd[active[0]] - 3.0, t_cmd[active[-1]] + 5.0
     keep = (t_cmd >= lo) & (t_cmd <= hi)
-    t_load = np.asarray(series.t_load_vehicle_s) + tm.offset_s
+    t_load = tm.to_station_s(np.asarray(series.t_load_vehicle_s))
     keep_l = (t_load >= lo) & (t_load <= hi + 1.5)
     fit = fit_load_response(t_cmd[keep], u[keep], t_load[keep_l], np.asarray(series.n_y_g)[keep_l] - 1.0)
     vehicle_delay = max(fit.dead_time_s - tm.uplink_s, 0.0)

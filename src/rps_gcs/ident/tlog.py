@@ -40,11 +40,16 @@ class TlogSeries:
 @dataclass(frozen=True)
 class Timing:
     wall_at_station_zero_s: float
-    offset_s: float  # station clock - vehicle clock
+    offset_s: float  # station clock - vehicle clock, at vehicle time 0 (plus drift * t_vehicle)
     rtt_s: float  # lowest round trip
     rtt_median_s: float
     downlink_s: float  # median, from the load samples' own timestamps
     uplink_s: float  # median round trip - downlink
+    drift: float = 0.0  # d(offset)/d(vehicle time): PX4 SIH's clock ran 0.8 % slow on a loaded 2-core host
+
+    def to_station_s(self, t_vehicle_s):
+        """Vehicle timestamps (s, scalar or array) on the station's clock."""
+        return t_vehicle_s + self.offset_s + self.drift * t_vehicle_s
 
 
 def read_tlog(path: str | Path, station_sysid: int = 255) -> TlogSeries:
@@ -108,11 +113,30 @@ def timing(s: TlogSeries) -> Timing:
         arrival = wall - w0
         rtt = arrival - ts1
         if 0.0 <= rtt < 30.0:
-            samples.append((rtt, 0.5 * (ts1 + arrival) - tc1))
+            samples.append((rtt, 0.5 * (ts1 + arrival) - tc1, tc1))
     if not samples:
         raise ValueError("no TIMESYNC reply in the tlog matches a request of the station")
-    rtt, offset = min(samples)
-    t_meas = np.asarray(s.t_load_vehicle_s) + offset
+    rtt, offset, _ = min(samples)
+    offset, drift = _offset_line(samples, offset)
+    tm = Timing(w0, offset, rtt, float(np.median([r for r, _, _ in samples])), 0.0, 0.0, drift)
+    t_meas = tm.to_station_s(np.asarray(s.t_load_vehicle_s))
     down = float(np.median(np.asarray(s.load_arrival_wall_s) - w0 - t_meas)) if s.t_load_vehicle_s else 0.0
-    rtt_med = float(np.median([r for r, _ in samples]))
-    return Timing(w0, offset, rtt, rtt_med, max(down, 0.0), max(rtt_med - max(down, 0.0), 0.0))
+    down = max(down, 0.0)
+    return Timing(w0, offset, rtt, tm.rtt_median_s, down, max(tm.rtt_median_s - down, 0.0), drift)
+
+
+def _offset_line(samples, offset_min_rtt: float, window_s: float = 5.0) -> tuple[float, float]:
+    """(offset at vehicle time 0, drift): a line through the lowest-round-trip exchange of each
+    ``window_s`` of vehicle time. One offset for a whole run assumes the two clocks tick at the
+    same rate; PX4 SIH's did not (0.8 % slow, 0.3 s over an excitation: the fit then smears the
+    dead time). Too short a log for a slope: the single lowest-round-trip offset, no drift."""
+    best: dict[int, tuple[float, float, float]] = {}
+    for rtt, off, tc1 in samples:
+        k = int(tc1 // window_s)
+        if k not in best or rtt < best[k][0]:
+            best[k] = (rtt, off, tc1)
+    pts = np.array([(tc1, off) for _, off, tc1 in best.values()])
+    if len(pts) < 4 or np.ptp(pts[:, 0]) < 15.0:
+        return offset_min_rtt, 0.0
+    slope, intercept = np.polyfit(pts[:, 0], pts[:, 1], 1)
+    return float(intercept), float(slope)
