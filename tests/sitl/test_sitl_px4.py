@@ -55,3 +55,18 @@ def test_station_flies_px4_sih_in_offboard_through_250ms_each_way(tmp_path, ampl
     # the limits were read from the autopilot, not assumed
     assert {"FW_P_LIM_MAX", "FW_P_LIM_MIN", "FW_R_LIM", "FW_AIRSPD_MIN"} <= set(st["autopilot_params"])
     assert 0.45 < st["measured_rtt_s"] < 0.6
+
+
+def test_ident_in_offboard_reproduces_the_shipped_profile(tmp_path):
+    from rps_gcs.airframe import load_profile
+
+    shipped = load_profile(ROOT / "configs" / "airframes" / "px4_sih.toml")
+    r = flight(tmp_path, "ident", 250, "--amplitude-g", "0.15")
+    new = load_profile(tmp_path / "profile.toml")
+    # three flights gave T_bar 0.50-0.60 s at R^2 0.48-0.49: the FOPDT leaves SIH's slow load
+    # oscillation unexplained (docs/real-autopilot.md), so the bounds are wider than ArduPlane's
+    assert new.fit_r2 > 0.3, new
+    assert abs(new.T_bar_s + new.vehicle_delay_s - shipped.T_bar_s - shipped.vehicle_delay_s) \
+        < 0.2 * (shipped.T_bar_s + shipped.vehicle_delay_s), (new, shipped)
+    assert abs(new.V_trim_mps - shipped.V_trim_mps) < 0.15 * shipped.V_trim_mps, (new, shipped)
+    assert r["station"]["mode"]["confirmed"] and r["final_mode"] == AUTO_LOITER and r["final_alt_m"] > 15.0
