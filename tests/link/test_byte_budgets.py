@@ -40,3 +40,31 @@ def test_emulator_uplink_queue_is_bounded_in_bytes():
     up = shell._uplinks["udp"]
     assert sum(len(p) for _, p in up._queue) <= BUDGET
     assert shell.io["rx_dropped_queue"] > 1000
+
+
+def test_a_burst_of_due_junk_does_not_stall_the_plant_tick():
+    """Live run of issue 11 (bench/hostile_live.py): 16 MiB of 65 kB junk due at once behind
+    `delay 1s` was parsed in one plant tick, ~20 ms a datagram: the loop stalled 6.2 s. One
+    tick hands the core packets for about 1 ms of wall time (at least one), the rest wait for
+    the next ticks and still count against the queue's byte budget."""
+    cfg = load_emu_config(CONFIG, ["uncertainty.enabled=false"])
+    core = make_emulated_vehicle(cfg.file, cfg.airframe)
+    wall = [0.0]
+    parsed = []
+
+    def slow_receive(now_s, datagram, channel="udp"):  # a parse that costs 20 ms of wall time
+        parsed.append(now_s)
+        wall[0] += 0.020
+
+    core.receive = slow_receive
+    shell = EmuProcess(core, parse_connection("udpin:127.0.0.1:0"), lambda ch: FixedDelay(1.0), FixedDelay(0.0),
+                       clock=lambda: wall[0])
+    for _ in range(50):
+        shell._on_datagram(JUNK, ("127.0.0.1", 1))
+    shell._step(1.5)
+    assert len(parsed) == 1  # the old code parsed all 50 (1 s of wall time) in this tick
+    assert shell._uplink_bytes["udp"] == 49 * len(JUNK)  # the waiting ones still hold the budget
+    for k in range(60):
+        shell._step(1.5 + 0.002 * (k + 1))
+    assert len(parsed) == 50 and shell._uplink_bytes["udp"] == 0
+    assert shell.io["rx_deferred_ticks"] > 0

@@ -34,6 +34,10 @@ UPLINK_QUEUE_BYTES = 16 << 20  # and bytes: 20 000 junk datagrams of 65 kB were 
 PEER_HOLD_S = 1.0
 SIGNING_SAVE_S = 1.0  # how often the signing replay table is saved (a crash loses at most this)
 TCP_WRITE_BUFFER_LIMIT = 1 << 20  # a TCP client that stops reading is disconnected
+# wall time one plant tick may spend handing due uplink packets to the core; the rest wait for
+# the next tick (still counted against the queue's byte budget). Parsing one 65 kB junk datagram
+# takes ~20 ms in pymavlink: 16 MiB of them due at once stalled the plant loop 6.2 s (issue 11)
+DELIVERY_BUDGET_S = 0.001
 LATENESS_WINDOW = 20_000  # ticks kept for the lateness percentiles (the last 40 s at 500 Hz)
 
 
@@ -109,13 +113,14 @@ class EmuProcess:
         self.stats_interval_s = stats_interval_s
         self.log = log or (lambda line: print(line, file=sys.stderr, flush=True))
         self.clock = clock
-        self.io = {"rx_datagrams": 0, "rx_dropped_queue": 0, "tx_datagrams": 0, "tx_no_peer": 0,
-                   "tx_errors": 0, "internal_errors": 0, "tcp_clients": 0}
+        self.io = {"rx_datagrams": 0, "rx_dropped_queue": 0, "rx_deferred_ticks": 0, "tx_datagrams": 0,
+                   "tx_no_peer": 0, "tx_errors": 0, "internal_errors": 0, "tcp_clients": 0}
         self.ticks = 0
         self.overruns = 0  # plant steps integrated late (catch-up) because a wake-up missed its tick
         self.lateness_s: deque[float] = deque(maxlen=LATENESS_WINDOW)
         self._uplinks: dict[str, Any] = {}
-        self._uplink_bytes: dict[str, int] = {}  # bytes held in each uplink model
+        self._uplink_bytes: dict[str, int] = {}  # bytes held in each uplink model (and pending)
+        self._pending: dict[str, deque] = {}  # due packets not yet handed to the core (budget)
         self._udp: asyncio.DatagramTransport | None = None
         self._udp_peer: tuple | None = None
         self._udp_peer_heard_s = -math.inf
@@ -142,7 +147,8 @@ class EmuProcess:
     def _queue_uplink(self, channel: str, data: bytes) -> None:
         up = self._uplink(channel)
         held = self._uplink_bytes.get(channel, 0)
-        if len(up) >= UPLINK_QUEUE_LIMIT or held + len(data) > UPLINK_QUEUE_BYTES:
+        waiting = len(up) + len(self._pending.get(channel, ()))
+        if waiting >= UPLINK_QUEUE_LIMIT or held + len(data) > UPLINK_QUEUE_BYTES:
             self.io["rx_dropped_queue"] += 1
             return
         # a duplicating link may deliver more than this; the count floors at 0 (_step)
@@ -179,6 +185,7 @@ class EmuProcess:
         writer = self._tcp_writers.pop(channel, None)
         self._uplinks.pop(channel, None)
         self._uplink_bytes.pop(channel, None)
+        self._pending.pop(channel, None)
         self.core.close_channel(channel)
         if writer is not None:
             writer.close()
@@ -231,12 +238,20 @@ class EmuProcess:
     def _step(self, now_s: float) -> None:
         """One plant tick: deliver due uplink packets, poll the core, pass frames to the downlink."""
         core = self.core
+        budget_end = self.clock() + DELIVERY_BUDGET_S
         for channel, up in list(self._uplinks.items()):
-            due = up.poll(now_s)
-            if due:
-                self._uplink_bytes[channel] = max(0, self._uplink_bytes.get(channel, 0)
-                                                  - sum(len(p) for _, p in due))
-            for _, packet in due:
+            pending = self._pending.setdefault(channel, deque())
+            pending.extend(up.poll(now_s))
+            delivered = 0
+            while pending:
+                if delivered and self.clock() > budget_end:  # one per channel and tick: it drains
+                    self.io["rx_deferred_ticks"] += 1
+                    break
+                _, packet = pending.popleft()
+                delivered += 1
+                # the budget counts a packet until the core has it (a duplicating link may
+                # deliver more than was queued: the count floors at 0)
+                self._uplink_bytes[channel] = max(0, self._uplink_bytes.get(channel, 0) - len(packet))
                 try:
                     if channel == "udp":
                         sent_by = self._addr_of.pop(id(packet), None)
