@@ -449,7 +449,10 @@ class GcsProcess:
             self.event("telemetry regained: normal control resumes")
         self.last_arrival = now
         self.arrivals.append(now)
-        if not self.station.ingest(Telemetry(t_meas, now, gamma, n_y)):
+        # the longitudinal model's load is the body load's vertical-plane part, V gamma_dot = g (n cos(phi) - cos(gamma)):
+        # in a banked turn (an autopilot's loiter before engaging) n_z ~ 1/cos(phi) is not a climb
+        roll = self.ep.roll_rad if self.ep.roll_rad is not None and math.isfinite(self.ep.roll_rad) else 0.0
+        if not self.station.ingest(Telemetry(t_meas, now, gamma, n_y * math.cos(roll))):
             self.stale_samples += 1
             return  # duplicate or older than what we have: recognised by its timestamp
         self.speed_mps = speed

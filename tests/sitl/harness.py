@@ -51,16 +51,19 @@ def in_private_netns() -> bool:
 
 
 class Observer:
-    """The ground truth: SITL's SERIAL0 (TCP 5760, no delay), read in a thread."""
+    """The ground truth: SITL's SERIAL0 (TCP 5760, no delay), read in a thread. ``url`` and
+    ``heartbeat_before_heard`` let another autopilot's observer reuse it (px4_harness.py: a UDP
+    port it can only answer once the autopilot has spoken)."""
 
-    def __init__(self, log_path: Path):
+    def __init__(self, log_path: Path, url: str = "tcp:127.0.0.1:5760", heartbeat_before_heard: bool = True):
         from pymavlink import mavutil
 
         self.m = None
+        self.heartbeat_before_heard = heartbeat_before_heard
         deadline = time.monotonic() + 30.0
         while self.m is None:  # SITL opens 5760 a moment after it starts
             try:
-                self.m = mavutil.mavlink_connection("tcp:127.0.0.1:5760", source_system=250, source_component=191)
+                self.m = mavutil.mavlink_connection(url, source_system=250, source_component=191)
             except OSError:
                 if time.monotonic() > deadline:
                     raise
@@ -81,7 +84,7 @@ class Observer:
         last_hb = 0.0
         while not self.stop.is_set():
             now = time.monotonic()
-            if now - last_hb > 1.0:
+            if now - last_hb > 1.0 and (self.heartbeat_before_heard or self.mode is not None):
                 self.m.mav.heartbeat_send(6, 8, 0, 0, 4)  # GCS, INVALID autopilot: keeps GCS failsafe quiet
                 last_hb = now
             msg = self.m.recv_match(blocking=True, timeout=0.2)
@@ -396,17 +399,22 @@ def main(argv: list[str] | None = None) -> int:
         if not os.path.exists(os.environ.get(var, "")):
             print(f"harness: {var} is not set to an existing file", file=sys.stderr)
             return 2
+    return run_in_private_netns("harness", __file__, argv, lambda: fly(a))
+
+
+def run_in_private_netns(name: str, script: str, argv: list[str] | None, flight) -> int:
+    """Re-run ``script`` under ``unshare -n`` (loopback only) unless already there; then fly."""
     if not in_private_netns():
         if os.environ.get("RPS_SITL_INNER"):
-            print("harness: unshare -n did not give a private network namespace", file=sys.stderr)
+            print(f"{name}: unshare -n did not give a private network namespace", file=sys.stderr)
             return 2
         if os.geteuid() != 0:
-            print("harness: needs root for a private network namespace (SITL binds 0.0.0.0)", file=sys.stderr)
+            print(f"{name}: needs root for a private network namespace (SITL binds 0.0.0.0)", file=sys.stderr)
             return 2
-        inner = " ".join(_quote(x) for x in [sys.executable, __file__, *(argv if argv is not None else sys.argv[1:])])
+        inner = " ".join(_quote(x) for x in [sys.executable, script, *(argv if argv is not None else sys.argv[1:])])
         return subprocess.call(["unshare", "-n", "sh", "-c", f"ip link set lo up && exec {inner}"],
                                env={**os.environ, "RPS_SITL_INNER": "1"})
-    r = fly(a)
+    r = flight()
     print(json.dumps({k: v for k, v in r.items() if k not in ("station", "series")}))
     return 0 if "error" not in r else 1
 

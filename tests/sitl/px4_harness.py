@@ -26,14 +26,13 @@ import shutil
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
 os.environ.setdefault("MAVLINK20", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from harness import _quote, flight_metrics, in_private_netns, load_rows, start, stop  # noqa: E402
+from harness import Observer, flight_metrics, load_rows, run_in_private_netns, start, stop  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 VEHICLE_PORT, STATION_PORT, OBSERVER_PORT = 14550, 14560, 14540
@@ -51,41 +50,12 @@ def main_mode(custom_mode: int | None) -> int | None:
     return None if custom_mode is None else (custom_mode >> 16) & 0xFF
 
 
-class Px4Observer:
+class Px4Observer(Observer):
     """The ground truth: PX4's API/offboard link (UDP 14540 <- 14580, no delay), read in a thread."""
 
     def __init__(self, log_path: Path):
-        from pymavlink import mavutil
-
-        self.m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{OBSERVER_PORT}", source_system=250,
-                                            source_component=191)
-        self.rows: list[dict] = []
-        self.mode: int | None = None
-        self.armed = False
-        self.alt_m = float("nan")
-        self.airspeed = float("nan")
         self.params: dict[str, float] = {}
-        self.texts: list[tuple[float, str]] = []
-        self.stop = threading.Event()
-        self.log = log_path.open("w")
-        self.t0 = time.monotonic()
-        self.thread = threading.Thread(target=self._run, daemon=True)
-        self.thread.start()
-
-    def _run(self) -> None:
-        last_hb = 0.0
-        while not self.stop.is_set():
-            now = time.monotonic()
-            if now - last_hb > 1.0 and self.mode is not None:  # once PX4 is heard (the reply address)
-                self.m.mav.heartbeat_send(6, 8, 0, 0, 4)  # GCS, INVALID autopilot
-                last_hb = now
-            msg = self.m.recv_match(blocking=True, timeout=0.2)
-            if msg is None:
-                continue
-            row = self._row(now, msg)
-            if row is not None:
-                self.rows.append(row)
-                self.log.write(json.dumps(row) + "\n")
+        super().__init__(log_path, f"udpin:127.0.0.1:{OBSERVER_PORT}", heartbeat_before_heard=False)
 
     def _row(self, now: float, m) -> dict | None:
         kind = m.get_type()
@@ -112,13 +82,6 @@ class Px4Observer:
             return {"t": t, "k": "text", "text": m.text}
         return None
 
-    def now(self) -> float:
-        return time.monotonic() - self.t0
-
-    def command(self, cmd: int, *params: float) -> None:
-        p = list(params) + [0.0] * (7 - len(params))
-        self.m.mav.command_long_send(1, 1, cmd, 0, *p)
-
     def set_mode(self, main: int, sub: int = 0) -> None:
         self.command(176, 1, main, sub)  # MAV_CMD_DO_SET_MODE, MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
 
@@ -131,23 +94,6 @@ class Px4Observer:
             if not abs(self.params.get(name, math.nan) - value) <= 1e-4:  # unknown (NaN) too
                 self.m.mav.param_set_send(1, 1, name.encode(), value, 9)  # MAV_PARAM_TYPE_REAL32
                 self.m.mav.param_request_read_send(1, 1, name.encode(), -1)  # the set's echo does not come here
-
-    def wait(self, what: str, cond, timeout_s: float, poll_s: float = 0.2, every=None) -> None:
-        deadline = time.monotonic() + timeout_s
-        while not cond():
-            if time.monotonic() > deadline:
-                raise TimeoutError(f"observer: {what} not within {timeout_s:.0f} s "
-                                   f"(mode {self.mode}, armed {self.armed}, alt {self.alt_m:.1f} m; "
-                                   f"last texts {[t for _, t in self.texts[-5:]]})")
-            if every is not None:
-                every()
-            time.sleep(poll_s)
-
-    def close(self) -> None:
-        self.stop.set()
-        self.thread.join(timeout=2.0)
-        self.log.close()
-        self.m.close()
 
 
 def take_off(obs: Px4Observer) -> None:
@@ -293,19 +239,7 @@ def main(argv: list[str] | None = None) -> int:
     if why:
         print(f"px4_harness: {why}", file=sys.stderr)
         return 2
-    if not in_private_netns():
-        if os.environ.get("RPS_SITL_INNER"):
-            print("px4_harness: unshare -n did not give a private network namespace", file=sys.stderr)
-            return 2
-        if os.geteuid() != 0:
-            print("px4_harness: needs root for a private network namespace", file=sys.stderr)
-            return 2
-        inner = " ".join(_quote(x) for x in [sys.executable, __file__, *(argv if argv is not None else sys.argv[1:])])
-        return subprocess.call(["unshare", "-n", "sh", "-c", f"ip link set lo up && exec {inner}"],
-                               env={**os.environ, "RPS_SITL_INNER": "1"})
-    r = fly(a)
-    print(json.dumps({k: v for k, v in r.items() if k not in ("station", "series")}))
-    return 0 if "error" not in r else 1
+    return run_in_private_netns("px4_harness", __file__, argv, lambda: fly(a))
 
 
 if __name__ == "__main__":

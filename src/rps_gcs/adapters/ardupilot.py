@@ -205,7 +205,9 @@ class ArduPilotAdapter:
             theta = view.pitch_rad
         else:
             dt = min(max(now_s - self._t_last_s, 0.0), 0.2)  # a long gap is not integrated
-            q = n_yc_to_pitch_rate(n_yc_g, view.speed_mps, view.gamma_rad, view.roll_rad) if _finite(n_yc_g) else 0.0
+            # the carrier at the attitude this adapter commands (wings level), not at the measured bank:
+            # that one is a downlink old, and while rolling out of a turn after engaging it read as a pitch-up
+            q = n_yc_to_pitch_rate(n_yc_g, view.speed_mps, view.gamma_rad, 0.0) if _finite(n_yc_g) else 0.0
             self.rejected_nonfinite += not _finite(n_yc_g)
             theta = self.theta_cmd_rad + q * dt
         lo = max(lim.min_rad, view.pitch_rad - lim.max_lead_rad)
