@@ -1,13 +1,18 @@
 """A short soak: 60 s at 100 Hz telemetry; the RSS of both processes levels off.
 
-RSS is sampled every second with psutil. "Levels off": over the last third of the run the
-least-squares slope is below 20 KiB/s (1.2 MiB/min) for each process. The full 30-minute
+The *anonymous* resident memory (RssAnon: heap, stacks, arenas — where a leak lives) is sampled
+every second. "Levels off": over the last third of the run the least-squares slope is below
+20 KiB/s (1.2 MiB/min) for each process. Not the whole RSS: it also counts the pages of the
+~100 MB rerun and numpy libraries as code paths first touch them, which depends on the page cache
+(measured: 137 MiB in one checkout, 185 MiB in a fresh clone of the same commit with the same
+wheels, and a late-touched path read as 34-61 KiB/s of "growth" there). The full 30-minute
 version with a figure is bench/soak.py.
 """
 
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 import psutil
@@ -18,6 +23,17 @@ from fleet import free_udp_port, start_station, start_vehicle, stop, summary
 pytestmark = pytest.mark.slow
 SOAK_S = 60.0
 SLOPE_LIMIT_BPS = 20 * 1024
+
+
+def anon_rss_bytes(proc: psutil.Process) -> int:
+    """RssAnon from /proc/PID/status (Linux); the whole RSS where that is not available."""
+    try:
+        for line in Path(f"/proc/{proc.pid}/status").read_text().splitlines():
+            if line.startswith("RssAnon:"):
+                return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return proc.memory_info().rss
 
 
 def soak(out, duration_s: float, telemetry_hz: float = 100.0):
@@ -35,8 +51,8 @@ def soak(out, duration_s: float, telemetry_hz: float = 100.0):
     try:
         while gcs.poll() is None and time.monotonic() - t0 < duration_s + 15:
             try:
-                rows.append((time.monotonic() - t0, pg.memory_info().rss, pe.memory_info().rss))
-            except psutil.NoSuchProcess:
+                rows.append((time.monotonic() - t0, anon_rss_bytes(pg), anon_rss_bytes(pe)))
+            except (psutil.NoSuchProcess, ValueError):
                 break
             time.sleep(1.0)
         gcs.wait(timeout=30)
