@@ -49,3 +49,22 @@ def tracking_metrics(t: np.ndarray, theta_ref: np.ndarray, theta: np.ndarray, n_
         "n_yc_max_abs_g": finite(np.max(np.abs(n_yc))),
         "status": classify(t, err, n_yc, stopped),
     }
+
+
+class Ring:
+    """The last ``size`` floats in a preallocated array: a timing record whose memory is fixed from
+    the start (a deque of Python floats costs ~32 B a sample and grows until it is full)."""
+
+    def __init__(self, size: int):
+        self._a = np.empty(size)
+        self._n = 0
+
+    def append(self, value: float) -> None:
+        self._a[self._n % self._a.size] = value
+        self._n += 1
+
+    def __len__(self) -> int:
+        return min(self._n, self._a.size)
+
+    def values(self) -> np.ndarray:
+        return self._a[:len(self)].copy()

@@ -33,7 +33,7 @@ from rps_gcs.events import EventLog
 from rps_gcs.mavlink.endpoint import (Assembler, CommandAck, GcsEndpoint, Kinematics, Load, ParamValue, StatusText,
                                       Synced, VehicleHeartbeat)
 from rps_gcs.mavlink import signing
-from rps_gcs.metrics import tracking_metrics
+from rps_gcs.metrics import Ring, tracking_metrics
 from rps_gcs.pilot.manual import ManualControlInput
 from rps_gcs.pilot.reference import raw_command
 from rps_gcs.station import LinkEstimate, Station, Telemetry
@@ -97,9 +97,9 @@ def write_json_atomic(path: Path, obj) -> None:
 
 
 def _pcts(values) -> dict | None:
-    if not values:
+    if not len(values):
         return None
-    a = np.asarray(values)
+    a = values.values() if isinstance(values, Ring) else np.asarray(values)
     return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)), "max": float(a.max()),
             "n": int(a.size)}  # the vehicle clock going back by more than this: the vehicle rebooted
 
@@ -184,9 +184,9 @@ class GcsProcess:
         self.stop = asyncio.Event()
         self.errors = 0
         self.tick_lateness_s: list[float] = []
-        self.latency_s: deque = deque(maxlen=20_000)  # tick start -> command handed to the socket
-        self.tick_jitter_s: deque = deque(maxlen=20_000)  # control tick start - its deadline
-        self.sample_to_command_s: deque = deque(maxlen=20_000)  # telemetry datagram in -> command out
+        self.latency_s = Ring(20_000)  # tick start -> command handed to the socket
+        self.tick_jitter_s = Ring(20_000)  # control tick start - its deadline
+        self.sample_to_command_s = Ring(20_000)  # telemetry datagram in -> command out
         self._used_arrival: float | None = None
         self.estimate = LinkEstimate(False, cfg.link.uplink_delay_s, cfg.link.downlink_delay_s, float("nan"))
 
@@ -582,7 +582,7 @@ class GcsProcess:
         return max(0.0, 1.0 - n / self.cfg.station.telemetry_rate_hz)
 
     # ---- loops ------------------------------------------------------------------------
-    async def _every(self, period_s: float, fn, lateness: deque | None = None) -> None:
+    async def _every(self, period_s: float, fn, lateness: Ring | None = None) -> None:
         nxt = self.clock()
         while not self.stop.is_set():
             if lateness is not None:
