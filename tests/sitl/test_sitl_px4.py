@@ -63,10 +63,11 @@ def test_ident_in_offboard_reproduces_the_shipped_profile(tmp_path):
     shipped = load_profile(ROOT / "configs" / "airframes" / "px4_sih.toml")
     r = flight(tmp_path, "ident", 250, "--amplitude-g", "0.15")
     new = load_profile(tmp_path / "profile.toml")
-    # three flights gave T_bar 0.50-0.60 s at R^2 0.48-0.49: the FOPDT leaves SIH's slow load
-    # oscillation unexplained (docs/real-autopilot.md), so the bounds are wider than ArduPlane's
+    # four flights gave T_bar 0.43-0.60 s (-18 % / +14 % of the shipped 0.526) at R^2 0.48-0.52: the
+    # FOPDT leaves SIH's slow load oscillation unexplained (docs/real-autopilot.md). 20 % failed one
+    # run in two here; 25 % is the measured spread with a margin, not the 15 % (ArduPlane's)
     assert new.fit_r2 > 0.3, new
     assert abs(new.T_bar_s + new.vehicle_delay_s - shipped.T_bar_s - shipped.vehicle_delay_s) \
-        < 0.2 * (shipped.T_bar_s + shipped.vehicle_delay_s), (new, shipped)
+        < 0.25 * (shipped.T_bar_s + shipped.vehicle_delay_s), (new, shipped)
     assert abs(new.V_trim_mps - shipped.V_trim_mps) < 0.15 * shipped.V_trim_mps, (new, shipped)
     assert r["station"]["mode"]["confirmed"] and r["final_mode"] == AUTO_LOITER and r["final_alt_m"] > 15.0
