@@ -34,17 +34,17 @@ value (pitch, roll, flight-path angle, airspeed, n_yc) never reaches the wire.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
-from dataclasses import dataclass
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
 from rps_gcs.adapters.base import VehicleView  # noqa: E402
-from rps_gcs.control.speed_hold import SpeedHold, SpeedHoldParams  # noqa: E402
+from rps_gcs.adapters.envelope import Envelope, PitchLimits  # noqa: E402
+from rps_gcs.control.speed_hold import SpeedHoldParams  # noqa: E402
 from rps_gcs.mavlink.carrier import NYC_NAME, n_yc_to_pitch_rate  # noqa: E402
+from rps_gcs.mavlink.finite import finite as _finite  # noqa: E402
 
 GUIDED = 15  # ArduPlane/mode.h, Mode::Number::GUIDED
 LOITER = 12
@@ -57,18 +57,17 @@ TYPE_MASK_ROLL_PITCH_THRUST = (mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IG
 # ArduPilot's telemetry: no HIGHRES_IMU unless built with it; SCALED_IMU / RAW_IMU in mG
 WANTED = (mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
           mavlink.MAVLINK_MSG_ID_VFR_HUD, mavlink.MAVLINK_MSG_ID_SCALED_IMU)
-# The parameters read before engaging: (name in V4.5+, older name, scale to SI-ish units).
-# ArduPlane renamed LIM_PITCH_MAX [cdeg] -> PTCH_LIM_MAX_DEG [deg] etc. in 4.5.
+# The parameters read before engaging, in rps_gcs.adapters.envelope's keys and units: (name in
+# V4.5+, scale), (older name, scale). ArduPlane renamed LIM_PITCH_MAX [cdeg] -> PTCH_LIM_MAX_DEG [deg] etc.
 PARAMS = {
     "pitch_max_deg": (("PTCH_LIM_MAX_DEG", 1.0), ("LIM_PITCH_MAX", 0.01)),
     "pitch_min_deg": (("PTCH_LIM_MIN_DEG", 1.0), ("LIM_PITCH_MIN", 0.01)),
     "roll_limit_deg": (("ROLL_LIMIT_DEG", 1.0), ("LIM_ROLL_CD", 0.01)),
     "airspeed_min_mps": (("AIRSPEED_MIN", 1.0), ("ARSPD_FBW_MIN", 1.0)),
-    "airspeed_cruise_mps": (("AIRSPEED_CRUISE", 1.0), ("TRIM_ARSPD_CM", 0.01)),
-    "trim_throttle_pct": (("TRIM_THROTTLE", 1.0),),
-    "throttle_max_pct": (("THR_MAX", 1.0),),
+    "airspeed_trim_mps": (("AIRSPEED_CRUISE", 1.0), ("TRIM_ARSPD_CM", 0.01)),
+    "trim_thrust": (("TRIM_THROTTLE", 0.01),),  # %
+    "thrust_max": (("THR_MAX", 0.01),),  # %
 }
-REQUIRED = ("pitch_max_deg", "pitch_min_deg", "roll_limit_deg", "airspeed_min_mps")
 STALL_HYSTERESIS_MPS = 3.0
 RECOVERY_PITCH_RAD = math.radians(-5.0)
 
@@ -84,24 +83,7 @@ def ardupilot_taken_axes(type_mask: int) -> tuple[bool, bool, bool]:
     return bool(att & 0b10000001), bool(att & 0b10000010), bool(att & 0b10000100)
 
 
-def _finite(*values) -> bool:
-    return all(v is not None and math.isfinite(v) for v in values)
-
-
-@dataclass(frozen=True)
-class PitchLimits:
-    min_rad: float = math.radians(-25.0)
-    max_rad: float = math.radians(20.0)
-    max_lead_rad: float = math.radians(15.0)
-
-    def __post_init__(self):
-        if not self.min_rad < 0.0 < self.max_rad:
-            raise ValueError("pitch limits: need min < 0 < max")
-        if self.max_lead_rad <= 0:
-            raise ValueError("max_lead_rad: must be > 0")
-
-
-class ArduPilotAdapter:
+class ArduPilotAdapter(Envelope):
     name = "ardupilot"
     holds_on_silence = False
     pairing_tol_s = 0.025  # ArduPilot stamps each message with millis() when it is sent
@@ -112,68 +94,14 @@ class ArduPilotAdapter:
 
     def __init__(self, limits: PitchLimits = PitchLimits(), speed_hold: SpeedHoldParams | None = None,
                  stall_margin_mps: float = 2.0, require_params: bool = False, trim_from_autopilot: bool = False):
-        self.station_limits = limits
-        self.trim_from_autopilot = trim_from_autopilot  # V_trim, trim thrust from AIRSPEED_CRUISE, TRIM_THROTTLE
-        self.limits = limits
-        self.speed_hold_params = speed_hold
-        self.speed_hold = SpeedHold(speed_hold) if speed_hold is not None else None
-        self.stall_margin_mps = stall_margin_mps
-        self.require_params = require_params
-        self.params: dict[str, float] = {}  # by the keys of PARAMS, in their units
+        # trim_from_autopilot: V_trim and the trim thrust from AIRSPEED_CRUISE, TRIM_THROTTLE
+        super().__init__(PARAMS, limits, speed_hold, stall_margin_mps, STALL_HYSTERESIS_MPS, require_params,
+                         trim_from_autopilot)
         self.theta_cmd_rad: float | None = None
         self.thrust: float | None = None
         self._t_last_s: float | None = None
         self.clamped = 0  # commands cut by the pitch limits or the lead bound
         self.rejected_nonfinite = 0  # ticks with a non-finite input: nothing sent
-        self.protecting = False  # stall protection active
-        self.protections = 0
-
-    # ---- parameters ---------------------------------------------------------------------
-    @property
-    def params_wanted(self) -> tuple[str, ...]:
-        """Every autopilot parameter name worth asking for (both spellings)."""
-        return tuple(name for alts in PARAMS.values() for name, _ in alts)
-
-    def missing_params(self) -> tuple[str, ...]:
-        if not self.require_params:
-            return ()
-        return tuple(PARAMS[k][0][0] for k in REQUIRED if k not in self.params)
-
-    def apply_param(self, name: str, value: float) -> bool:
-        """Take one PARAM_VALUE; True when it is one the adapter uses."""
-        for key, alts in PARAMS.items():
-            for alt, scale in alts:
-                if alt == name and math.isfinite(value):
-                    self.params[key] = value * scale
-                    self._update_limits()
-                    return True
-        return False
-
-    def _update_limits(self) -> None:
-        st, pr = self.station_limits, self.params
-        lo, hi = st.min_rad, st.max_rad
-        if "pitch_min_deg" in pr and pr["pitch_min_deg"] < 0:
-            lo = max(lo, math.radians(pr["pitch_min_deg"]))
-        if "pitch_max_deg" in pr and pr["pitch_max_deg"] > 0:
-            hi = min(hi, math.radians(pr["pitch_max_deg"]))
-        self.limits = PitchLimits(lo, hi, st.max_lead_rad)
-        sh = self.speed_hold_params
-        if sh is None:
-            return
-        changes = {}
-        if "throttle_max_pct" in pr and 0 < pr["throttle_max_pct"] / 100.0 < sh.thrust_max:
-            changes["thrust_max"] = pr["throttle_max_pct"] / 100.0
-        if self.trim_from_autopilot and pr.get("airspeed_cruise_mps", 0) > 0:
-            changes["V_trim_mps"] = pr["airspeed_cruise_mps"]
-        if self.trim_from_autopilot and 0 < pr.get("trim_throttle_pct", 0) <= 100:
-            changes["trim_thrust"] = pr["trim_throttle_pct"] / 100.0
-        if changes:
-            self.speed_hold = _replace_params(self.speed_hold, dataclasses.replace(sh, **changes))
-
-    @property
-    def stall_guard_mps(self) -> float | None:
-        v_min = self.params.get("airspeed_min_mps")
-        return None if v_min is None or v_min <= 0 else v_min + self.stall_margin_mps
 
     # ---- commands -----------------------------------------------------------------------
     def reset(self) -> None:
@@ -181,16 +109,6 @@ class ArduPilotAdapter:
         self._t_last_s = None
         if self.speed_hold is not None:
             self.speed_hold.reset()
-
-    def _stall_check(self, airspeed_mps: float | None) -> None:
-        guard = self.stall_guard_mps
-        if guard is None or airspeed_mps is None or not math.isfinite(airspeed_mps):
-            return
-        if not self.protecting and airspeed_mps < guard:
-            self.protecting = True
-            self.protections += 1
-        elif self.protecting and airspeed_mps > guard + STALL_HYSTERESIS_MPS:
-            self.protecting = False
 
     def pitch_command(self, now_s: float, n_yc_g: float, view: VehicleView) -> float | None:
         """The integrated, bounded pitch angle for this tick; None until a pitch was measured
@@ -219,7 +137,7 @@ class ArduPilotAdapter:
         return theta
 
     def command_frames(self, now_s: float, n_yc_g: float, view: VehicleView) -> list:
-        self._stall_check(view.airspeed_mps)
+        self.check_stall(view.airspeed_mps)
         theta = self.pitch_command(now_s, n_yc_g, view)
         if theta is None:
             return []
@@ -246,14 +164,6 @@ class ArduPilotAdapter:
         if previous_mode is None or previous_mode == GUIDED:
             return []  # nothing to go back to: the 3 s timeout hands pitch back to ArduPlane
         return [_set_mode(view, previous_mode)]
-
-
-def _replace_params(hold: SpeedHold, params: SpeedHoldParams) -> SpeedHold:
-    """The same hold (its integrator kept) with new parameters (read from the autopilot)."""
-    params.validate()
-    new = SpeedHold(params)
-    new.integral, new._t_last_s = hold.integral, hold._t_last_s
-    return new
 
 
 def _set_mode(view: VehicleView, custom_mode: int):

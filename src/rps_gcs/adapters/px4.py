@@ -37,7 +37,6 @@ non-finite value reaches the wire.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 from dataclasses import dataclass
@@ -45,10 +44,11 @@ from dataclasses import dataclass
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
-from rps_gcs.adapters.ardupilot import PitchLimits  # noqa: E402
 from rps_gcs.adapters.base import VehicleView  # noqa: E402
-from rps_gcs.control.speed_hold import SpeedHold, SpeedHoldParams  # noqa: E402
+from rps_gcs.adapters.envelope import Envelope, PitchLimits  # noqa: E402
+from rps_gcs.control.speed_hold import SpeedHoldParams  # noqa: E402
 from rps_gcs.mavlink.carrier import NYC_NAME, n_yc_to_pitch_rate  # noqa: E402
+from rps_gcs.mavlink.finite import finite as _finite  # noqa: E402
 
 MAIN_MODE_AUTO, MAIN_MODE_OFFBOARD = 4, 6
 SUB_MODE_AUTO_LOITER = 3
@@ -56,19 +56,16 @@ TYPE_MASK_RATES_THRUST = mavlink.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE  # 0x8
 WANTED = (mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mavlink.MAVLINK_MSG_ID_HIGHRES_IMU,
           mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_VFR_HUD)
 # PX4 parameters read before engaging (all REAL32 in PX4: PARAM_VALUE carries them as floats)
-PARAMS = {"pitch_max_deg": "FW_P_LIM_MAX", "pitch_min_deg": "FW_P_LIM_MIN", "roll_limit_deg": "FW_R_LIM",
-          "airspeed_min_mps": "FW_AIRSPD_MIN", "airspeed_trim_mps": "FW_AIRSPD_TRIM",
-          "trim_thrust": "FW_THR_TRIM", "thrust_max": "FW_THR_MAX"}
-REQUIRED = ("pitch_max_deg", "pitch_min_deg", "roll_limit_deg", "airspeed_min_mps")
+# (in rps_gcs.adapters.envelope's keys; PX4's units are already those)
+PARAMS = {"pitch_max_deg": (("FW_P_LIM_MAX", 1.0),), "pitch_min_deg": (("FW_P_LIM_MIN", 1.0),),
+          "roll_limit_deg": (("FW_R_LIM", 1.0),), "airspeed_min_mps": (("FW_AIRSPD_MIN", 1.0),),
+          "airspeed_trim_mps": (("FW_AIRSPD_TRIM", 1.0),), "trim_thrust": (("FW_THR_TRIM", 1.0),),
+          "thrust_max": (("FW_THR_MAX", 1.0),)}
 RECOVERY_PITCH_RAD = math.radians(-5.0)
 
 
 def main_mode(custom_mode: int | None) -> int | None:
     return None if custom_mode is None else (custom_mode >> 16) & 0xFF
-
-
-def _finite(*values) -> bool:
-    return all(v is not None and math.isfinite(v) for v in values)
 
 
 @dataclass(frozen=True)
@@ -96,7 +93,7 @@ class Px4Settings:
             self.speed_hold.validate()
 
 
-class Px4Adapter:
+class Px4Adapter(Envelope):
     name = "px4"
     holds_on_silence = False
     pairing_tol_s = 0.01
@@ -106,79 +103,17 @@ class Px4Adapter:
     mode_delay_s = 1.5  # > 1 s of setpoints before OFFBOARD is accepted
 
     def __init__(self, settings: Px4Settings = Px4Settings()):
+        super().__init__(PARAMS, settings.limits, settings.speed_hold, settings.stall_margin_mps,
+                         settings.stall_hysteresis_mps, settings.require_params, settings.trim_from_autopilot)
         self.settings = settings
-        self.limits = settings.limits
-        self.speed_hold_params = settings.speed_hold
-        self.speed_hold = SpeedHold(settings.speed_hold) if settings.speed_hold is not None else None
-        self.params: dict[str, float] = {}
         self.thrust: float | None = None
         self.clamped = 0  # pitch-rate commands cut by the pitch envelope
         self.rejected_nonfinite = 0
-        self.protecting = False
-        self.protections = 0
-
-    # ---- parameters ---------------------------------------------------------------------
-    @property
-    def params_wanted(self) -> tuple[str, ...]:
-        return tuple(PARAMS.values())
-
-    def missing_params(self) -> tuple[str, ...]:
-        if not self.settings.require_params:
-            return ()
-        return tuple(PARAMS[k] for k in REQUIRED if k not in self.params)
-
-    def apply_param(self, name: str, value: float) -> bool:
-        for key, px4_name in PARAMS.items():
-            if px4_name == name and math.isfinite(value):
-                self.params[key] = value
-                self._update_from_params()
-                return True
-        return False
-
-    def _update_from_params(self) -> None:
-        st, pr = self.settings.limits, self.params
-        lo, hi = st.min_rad, st.max_rad
-        if pr.get("pitch_min_deg", 0.0) < 0:
-            lo = max(lo, math.radians(pr["pitch_min_deg"]))
-        if pr.get("pitch_max_deg", 0.0) > 0:
-            hi = min(hi, math.radians(pr["pitch_max_deg"]))
-        self.limits = PitchLimits(lo, hi, st.max_lead_rad)
-        sh = self.speed_hold_params
-        if sh is None:
-            return
-        changes = {}
-        if 0 < pr.get("thrust_max", 0.0) < sh.thrust_max:
-            changes["thrust_max"] = pr["thrust_max"]
-        if self.settings.trim_from_autopilot and pr.get("airspeed_trim_mps", 0.0) > 0:
-            changes["V_trim_mps"] = pr["airspeed_trim_mps"]
-        if self.settings.trim_from_autopilot and 0 < pr.get("trim_thrust", 0.0) <= 1.0:
-            changes["trim_thrust"] = pr["trim_thrust"]
-        if changes:
-            params = dataclasses.replace(sh, **changes)
-            params.validate()
-            hold = SpeedHold(params)
-            hold.integral, hold._t_last_s = self.speed_hold.integral, self.speed_hold._t_last_s
-            self.speed_hold = hold
-
-    @property
-    def stall_guard_mps(self) -> float | None:
-        v_min = self.params.get("airspeed_min_mps")
-        return None if v_min is None or v_min <= 0 else v_min + self.settings.stall_margin_mps
 
     # ---- commands -----------------------------------------------------------------------
     def reset(self) -> None:
         if self.speed_hold is not None:
             self.speed_hold.reset()
-
-    def _stall_check(self, airspeed_mps: float | None) -> None:
-        guard = self.stall_guard_mps
-        if guard is None or not _finite(airspeed_mps):
-            return
-        if not self.protecting and airspeed_mps < guard:
-            self.protecting = True
-            self.protections += 1
-        elif self.protecting and airspeed_mps > guard + self.settings.stall_hysteresis_mps:
-            self.protecting = False
 
     def pitch_rate(self, n_yc_g: float, view: VehicleView, roll: float) -> float:
         """n_yc as a body pitch rate, kept inside the pitch envelope (or the stall recovery)."""
@@ -201,7 +136,7 @@ class Px4Adapter:
         if not (_finite(n_yc_g, view.gamma_rad, view.speed_mps) and view.speed_mps > 0):
             self.rejected_nonfinite += 1
             return []
-        self._stall_check(view.airspeed_mps)
+        self.check_stall(view.airspeed_mps)
         q = self.pitch_rate(n_yc_g, view, roll)
         p = -self.settings.roll_gain_per_s * roll
         if self.speed_hold is None:

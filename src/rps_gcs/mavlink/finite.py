@@ -6,8 +6,9 @@ from __future__ import annotations
 import math
 
 
-def finite(*values: float) -> bool:
-    return all(math.isfinite(v) for v in values)
+def finite(*values: float | None) -> bool:
+    """Every value is a finite number (None, a value not yet measured, is not)."""
+    return all(v is not None and math.isfinite(v) for v in values)
 
 
 def has_non_finite_field(msg) -> bool:
