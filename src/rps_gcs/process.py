@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from rps_gcs.adapters import VehicleView, kind_for_autopilot, make_adapter
+from rps_gcs.adapters.envelope import Envelope
 from rps_gcs.config.gcs import GcsFile
 from rps_gcs.connection import Endpoint
 from rps_gcs.display.rerun_display import DEG, Display
@@ -320,14 +321,13 @@ class GcsProcess:
 
     def _on_param(self, ev: ParamValue) -> None:
         ad = self.adapter
-        if ad is None or not hasattr(ad, "apply_param") or not ad.apply_param(ev.name, ev.value):
+        if not isinstance(ad, Envelope) or not ad.apply_param(ev.name, ev.value):
             return
         first = ev.name not in self.autopilot_params
         self.autopilot_params[ev.name] = ev.value
-        if first and not ad.missing_params() and getattr(ad, "limits", None) is not None \
-                and not self._limits_announced:
+        if first and not ad.missing_params() and not self._limits_announced:
             self._limits_announced = True
-            lim, guard = ad.limits, getattr(ad, "stall_guard_mps", None)
+            lim, guard = ad.limits, ad.stall_guard_mps
             self.event(f"autopilot limits read: pitch [{math.degrees(lim.min_rad):.1f}, "
                        f"{math.degrees(lim.max_rad):.1f}] deg"
                        + (f", stall protection below {guard:.1f} m/s" if guard else ""))
@@ -335,7 +335,7 @@ class GcsProcess:
     def _request_params(self, now: float) -> None:
         """Ask for the adapter's parameters until they are all in (bounded)."""
         ad = self.adapter
-        if ad is None or not getattr(ad, "params_wanted", ()) or self.ep.target_system is None:
+        if not isinstance(ad, Envelope) or self.ep.target_system is None:
             return
         if not ad.missing_params() and self.param_requests > 0:
             return
@@ -469,10 +469,10 @@ class GcsProcess:
     # ---- control ----------------------------------------------------------------------
     def adapter_missing_params(self) -> tuple[str, ...]:
         ad = self.adapter
-        return ad.missing_params() if ad is not None and hasattr(ad, "missing_params") else ()
+        return ad.missing_params() if isinstance(ad, Envelope) else ()
 
     def _stall_event(self, ad) -> None:
-        now_protecting = bool(getattr(ad, "protecting", False))
+        now_protecting = isinstance(ad, Envelope) and ad.protecting
         if now_protecting != self.protecting:
             self.protecting = now_protecting
             if now_protecting:

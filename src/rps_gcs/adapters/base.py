@@ -48,8 +48,8 @@ class Adapter(Protocol):
     def disengage_frames(self, view: VehicleView, previous_mode: int | None) -> list:
         """Hand control back (to ``previous_mode``, the custom_mode before engaging), or []."""
 
-    # Optional (real autopilots' adapters get them from rps_gcs.adapters.envelope.Envelope; the
-    # process checks with getattr):
+    # Real autopilots' adapters are also an rps_gcs.adapters.envelope.Envelope (the process
+    # checks with isinstance):
     # params_wanted: tuple[str, ...]  autopilot parameters to read before engaging
     # apply_param(name, value) -> bool; missing_params() -> tuple[str, ...]  (engage waits for none)
     # protecting: bool  the adapter's own envelope protection (stall) is flying, not the station
