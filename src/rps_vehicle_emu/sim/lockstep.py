@@ -20,6 +20,7 @@ from rps_gcs.session.pilot_seat import model_pilot
 from rps_gcs.station import Station, StationTick, Telemetry
 from rps_vehicle_emu.link.delay import FixedDelay
 from rps_vehicle_emu.sim.config import SimConfig
+from rps_vehicle_emu.sim.schedule import LinkSchedule, ScheduleReader, drive
 from rps_vehicle_emu.vehicle.first_order import FirstOrderVehicle
 from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
 from rps_vehicle_emu.vehicle.trim import trim
@@ -96,6 +97,18 @@ def build_vehicle(cfg: SimConfig, unc: ResolvedUncertainty):
     return Vehicle(af.params, unc, tr, f.sim.plant_rate_hz)
 
 
+def link_schedules(cfg: SimConfig, dt_s: float) -> tuple[LinkSchedule, LinkSchedule]:
+    """(uplink, downlink) deliveries of a whole run: one command per control tick up, one
+    sample every telemetry period down, sent at plant steps k (t = k * dt)."""
+    f = cfg.file
+    n_steps = round(f.sim.duration_s * f.sim.plant_rate_hz)
+    steps_per_tick = round(f.sim.plant_rate_hz / f.station.control_rate_hz)
+    steps_per_tm = f.sim.plant_rate_hz // f.sim.telemetry_rate_hz
+    up_t = np.array([k * dt_s for k in range(0, n_steps + 1, steps_per_tick)])
+    down_t = np.array([k * dt_s for k in range(0, n_steps + 1, steps_per_tm)])
+    return (drive(FixedDelay(f.link.uplink_delay_s), up_t), drive(FixedDelay(f.link.downlink_delay_s), down_t))
+
+
 def run(cfg: SimConfig) -> SimResult:
     f = cfg.file
     rng = np.random.default_rng(f.sim.seed)
@@ -104,8 +117,9 @@ def run(cfg: SimConfig) -> SimResult:
     band = speed_band_mps(cfg)
     station = Station(f.controller, f.predictor, f.reference, f.station.control_rate_hz,
                       cfg.predictor_uplink_s, cfg.predictor_downlink_s)
-    uplink, downlink = FixedDelay(f.link.uplink_delay_s), FixedDelay(f.link.downlink_delay_s)
     dt = vehicle.dt_s
+    up_schedule, down_schedule = link_schedules(cfg, dt)
+    uplink, downlink = ScheduleReader(up_schedule), ScheduleReader(down_schedule)
     steps_per_tick = round(f.sim.plant_rate_hz / f.station.control_rate_hz)
     steps_per_tm = f.sim.plant_rate_hz // f.sim.telemetry_rate_hz
     n_steps = round(f.sim.duration_s * f.sim.plant_rate_hz)
@@ -115,29 +129,27 @@ def run(cfg: SimConfig) -> SimResult:
     targets: list[float] = []
     ticks: list[StationTick] = []
     truth: list[VehicleSample] = []
+    sent: list[VehicleSample] = []  # telemetry by send index
     stopped = None
     wall0 = time.perf_counter()
     for k in range(n_steps + 1):
         t = k * dt
         if k % steps_per_tm == 0:
-            s = vehicle.sample()
-            downlink.send(t, (s.t_s, s.gamma_rad, s.n_y_g))
+            sent.append(vehicle.sample())
         if k % steps_per_tick == 0:
-            for t_arr, (t_meas, gamma, n_y) in downlink.poll(t):
-                station.ingest(Telemetry(t_meas, t_arr, gamma, n_y))
+            for t_arr, i in downlink.due(t):
+                s = sent[i]
+                station.ingest(Telemetry(s.t_s, t_arr, s.gamma_rad, s.n_y_g))
             tick, target = station_step(station, pilot, direct, t, f.reference.profile, ticks[-1] if ticks else None)
             targets.append(target)
             ticks.append(tick)
-            uplink.send(t, 1.0 + tick.u_g)
             s = vehicle.sample()
             truth.append(s)
             stopped = left_envelope(s, band)
             if stopped:
                 break
-        nxt = uplink.next_delivery_s()
-        if nxt is not None and nxt <= t + 1e-9:
-            for _, n_yc in uplink.poll(t):
-                vehicle.command(min(max(n_yc, lo), hi))
+        for _, j in uplink.due(t):
+            vehicle.command(min(max(1.0 + ticks[j].u_g, lo), hi))
         if k < n_steps:
             vehicle.advance(1)
     wall = time.perf_counter() - wall0
