@@ -89,10 +89,25 @@ def test_link_estimate_is_one_formula_downlink_age_uplink_the_rest():
     m.sample_age(0.3)
     est = m.estimate
     assert (est.downlink_s, est.rtt_s) == (0.3, 0.8) and est.uplink_s == pytest.approx(0.5)
-    m.round_trip(0.2)  # a shorter round trip than the downlink: the uplink cannot go negative
-    assert m.estimate.uplink_s == 0.0
+    for _ in range(3):
+        m.round_trip(0.2)  # shorter round trips than the downlink: the uplink cannot go negative
+    assert m.estimate.rtt_s == 0.2 and m.estimate.uplink_s == 0.0
     m.reset()
     assert not m.estimate.valid
+
+
+def test_link_estimate_is_a_median_one_late_sample_or_reply_moves_nothing():
+    m = LinkMonitor(known_uplink_s=0.25, known_downlink_s=0.25, telemetry_rate_hz=100.0, failsafe_timeout_s=0.5)
+    for k in range(100):
+        m.sample_age(0.25 + 0.001 * (k % 5))
+        if k % 20 == 0:
+            m.round_trip(0.5)
+    m.sample_age(2.04)  # read two seconds late by a loaded station
+    m.round_trip(3.0)  # one reply stuck behind it
+    m.sample_age(float("nan"))
+    m.round_trip(float("inf"))
+    est = m.estimate
+    assert est.downlink_s == pytest.approx(0.252) and est.rtt_s == 0.5 and est.uplink_s == pytest.approx(0.248)
 
 
 def test_failsafe_enters_once_and_ends_on_the_next_sample():

@@ -1,16 +1,23 @@
 """The link as the station measures it: telemetry arrivals (rate, loss, silence) and the one
 estimate of the uplink and downlink delays (pure; times are station seconds).
 
-One formula for the delays: the downlink is the newest sample's age when it arrived (its vehicle
-timestamp moved onto the station clock by TIMESYNC), the uplink is the round trip minus that
-downlink. Before the first TIMESYNC round trip the configured delays stand (``valid`` False)."""
+One formula for the delays: the downlink is the samples' age when they arrived (their vehicle
+timestamps moved onto the station clock by TIMESYNC), the uplink is the round trip minus that
+downlink. Both are medians of the recent measurements (the last ``AGE_WINDOW`` ages, the last
+``RTT_WINDOW`` round trips): one sample read late by a busy station, or one slow TIMESYNC reply,
+moves neither. Before the first TIMESYNC round trip the configured delays stand (``valid`` False)."""
 
 from __future__ import annotations
 
 import math
+import statistics
 from collections import deque
 
 from rps_gcs.station import LinkEstimate
+
+
+AGE_WINDOW = 51  # about half a second of samples at the usual 50-100 Hz
+RTT_WINDOW = 5  # TIMESYNC round trips (about 5 s at 1 Hz)
 
 
 class ArrivalWindow:
@@ -51,8 +58,8 @@ class LinkMonitor:
         self.arrivals = ArrivalWindow(1.0)
         self.last_arrival_s: float | None = None
         self.failsafe = False
-        self._rtt_s: float | None = None
-        self._age_s: float | None = None
+        self._rtts: deque[float] = deque(maxlen=RTT_WINDOW)
+        self._ages: deque[float] = deque(maxlen=AGE_WINDOW)
 
     # ---- arrivals and the failsafe ------------------------------------------------------
     def arrived(self, now_s: float) -> bool:
@@ -84,20 +91,24 @@ class LinkMonitor:
 
     # ---- the delays ---------------------------------------------------------------------
     def round_trip(self, rtt_s: float) -> None:
-        """A TIMESYNC round trip completed."""
-        self._rtt_s = rtt_s
+        """A TIMESYNC round trip completed (a non-finite one is not a measurement)."""
+        if math.isfinite(rtt_s):
+            self._rtts.append(rtt_s)
 
     def sample_age(self, age_s: float) -> None:
-        """The newest sample's age on arrival, on the synchronised clock."""
-        self._age_s = max(age_s, 0.0)
+        """A sample's age on arrival, on the synchronised clock."""
+        if math.isfinite(age_s):
+            self._ages.append(max(age_s, 0.0))
 
     def reset(self) -> None:
         """The vehicle restarted: its clock and everything measured against it are gone."""
-        self._rtt_s = self._age_s = None
+        self._rtts.clear()
+        self._ages.clear()
 
     @property
     def estimate(self) -> LinkEstimate:
-        if self._rtt_s is None or not math.isfinite(self._rtt_s):
+        if not self._rtts:
             return LinkEstimate(False, self.known_uplink_s, self.known_downlink_s, float("nan"))
-        down = self._age_s if self._age_s is not None else self.known_downlink_s
-        return LinkEstimate(True, max(self._rtt_s - down, 0.0), down, self._rtt_s)
+        rtt = statistics.median(self._rtts)
+        down = statistics.median(self._ages) if self._ages else self.known_downlink_s
+        return LinkEstimate(True, max(rtt - down, 0.0), down, rtt)
