@@ -6,16 +6,31 @@ STAMP  := $(VENV)/.rps-installed
 OUT    ?= out/demo
 EMU    ?= emu.toml
 
-.PHONY: install test test-sitl demo sim-demo bench bench-sitl screenshot web-shot config-schema sync-configs clean
+.PHONY: install browser test test-sitl demo sim-demo bench bench-sitl screenshot web-shot config-schema sync-configs clean
 
 $(STAMP): pyproject.toml requirements-peers.txt
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[test,jsbsim]'
+	$(BIN)/python -m pip install -q -e '.[test,jsbsim,browser]'
 	$(BIN)/python -m pip install -q --no-deps -r requirements-peers.txt
 	@touch $(STAMP)
 
 install: $(STAMP)
+
+# The one system package the tests use: a Chromium for the web-viewer test (Python's playwright
+# drives it; it is installed by make install). Installs Debian's chromium with apt-get when no
+# chromium is on PATH (as root, or with sudo); says how otherwise. Without it that test skips.
+browser:
+	@if command -v chromium >/dev/null || command -v chromium-browser >/dev/null; then \
+	  echo "make browser: $$(command -v chromium || command -v chromium-browser) is there"; \
+	elif command -v apt-get >/dev/null; then \
+	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  echo "make browser: installing Debian's chromium ($$SUDO apt-get install chromium)"; \
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq chromium >/dev/null; \
+	  chromium --version; \
+	else \
+	  echo "make browser: no apt-get here; install a Chromium and put it on PATH (or set CHROMIUM=/path)"; exit 2; \
+	fi
 
 # The SITL flights (tests/sitl) run too when ARDUPLANE_BIN / ARDUPLANE_DEFAULTS are set; they
 # skip with the reason otherwise (../shared/sitl/README.md builds ArduPlane SITL).

@@ -17,9 +17,9 @@ spec.loader.exec_module(shot)
 
 @pytest.mark.slow
 def test_the_printed_url_opens_the_viewer_in_headless_chromium(tmp_path):
-    pytest.importorskip("playwright.sync_api", reason="pip install playwright (the [browser] extra)")
+    pytest.importorskip("playwright.sync_api", reason="no playwright: make install installs it (the [browser] extra)")
     if shot.chromium() is None and not list(Path.home().glob(".cache/ms-playwright/chromium*")):
-        pytest.skip("no Chromium: apt-get install chromium, or playwright install chromium")
+        pytest.skip("no Chromium on PATH: make browser installs Debian's (or set CHROMIUM=/path)")
     png = tmp_path / "viewer.png"
     url = shot.shoot(png, fly_s=6.0)
     assert "?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A" in url
