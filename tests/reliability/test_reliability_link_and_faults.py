@@ -135,9 +135,17 @@ def test_measured_horizon_follows_the_delay_change(switching):
     _, down = read_series(out / "run.rrd", "/link/downlink_s")
     assert len(up) > 100
     rel = t - t[0]
-    # the relay clock starts at the vehicle's first datagram, ~0.8 s before the station engages
-    # (t[0]): the phases are [4.2, 10.2) s here; compare well inside each
-    early, mid, late = (rel > 2) & (rel < 4.5), (rel > 8) & (rel < 10.5), rel > 14
+    # The relay's clock starts at the vehicle's first datagram, the series at the station's
+    # engagement: how far apart depends on the machine's load. So the phases are found from the
+    # series itself (the first downlink above 0.3 s), and the 6 s phase length is checked.
+    high = np.flatnonzero(down > 0.3)
+    assert len(high) > 0, "the downlink estimate never saw the 0.40 s phase"
+    t_up = rel[high[0]]
+    back = np.flatnonzero((rel > t_up + 1.0) & (down < 0.3))
+    assert len(back) > 0, "the downlink estimate never came back from the 0.40 s phase"
+    assert rel[back[0]] - t_up == pytest.approx(6.0, abs=1.0)
+    early, mid, late = rel < t_up - 0.5, (rel > t_up + 2.0) & (rel < t_up + 5.0), rel > t_up + 8.5
+    assert early.sum() > 10 and mid.sum() > 10 and late.sum() > 10
     assert np.median(down[early]) == pytest.approx(0.16, abs=0.04)
     assert np.median(down[mid]) == pytest.approx(0.41, abs=0.05)
     assert np.median(down[late]) == pytest.approx(0.16, abs=0.04)

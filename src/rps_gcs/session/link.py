@@ -16,7 +16,7 @@ from collections import deque
 from rps_gcs.station import LinkEstimate
 
 
-AGE_WINDOW = 51  # about half a second of samples at the usual 50-100 Hz
+AGE_WINDOW = 25  # a quarter to half a second of samples at the usual 50-100 Hz
 RTT_WINDOW = 5  # TIMESYNC round trips (about 5 s at 1 Hz)
 
 
