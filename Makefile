@@ -34,8 +34,11 @@ browser:
 
 # The SITL flights (tests/sitl) run too when ARDUPLANE_BIN / ARDUPLANE_DEFAULTS are set; they
 # skip with the reason otherwise (../shared/sitl/README.md builds ArduPlane SITL).
+# Two workers (pytest-xdist), one test file per worker at a time: a file's live flights and its
+# module fixtures stay together, and two files run side by side. WORKERS=1 runs them in turn.
+WORKERS ?= 2
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(WORKERS) --dist loadfile
 
 # Only the ArduPlane SITL flights (needs ARDUPLANE_BIN, ARDUPLANE_DEFAULTS and root for unshare -n)
 test-sitl: $(STAMP)

@@ -38,7 +38,7 @@ NEEDS_MORE = {"make": "runs in the clone (make demo / make test are this suite's
 NEEDS_INPUT = {("rps-ident", "tlog"): "fits the tlog of a flown excitation (an interrupted fly has none)"}
 SERVER_WAIT_S = 6.0  # a server runs this long before the next command of its block starts
 FINITE_TIMEOUT_S = 180.0
-BLOCK_RUN_S = 12.0  # servers run at least this long in all
+BLOCK_RUN_S = 12.0  # a block's servers run at least this long in all
 
 
 def sh_blocks(path: Path) -> list[list[str]]:
@@ -126,7 +126,8 @@ def test_doc_commands_run_as_written_from_another_directory(tmp_path, where, cmd
                     _interrupt(p)
             else:
                 p.wait(timeout=FINITE_TIMEOUT_S)
-        time.sleep(max(0.0, BLOCK_RUN_S - (time.monotonic() - t0)))
+        if any(is_server(cmd) for cmd, _, _ in started):  # a block of finite commands is done
+            time.sleep(max(0.0, BLOCK_RUN_S - (time.monotonic() - t0)))
     finally:
         running = {id(p) for _, p, _ in started if p.poll() is None or p.returncode in (-2, 130)}
         for _, p, _ in started:
