@@ -4,15 +4,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from rps_gcs.config import ConfigError, apply_overrides, build, load_toml
 from rps_gcs.config.model import ConfigModel
+from rps_gcs.config.gcs import GcsStation
 from rps_gcs.config.schema import ControllerConfig, LinkDelays, PredictorConfig, ReferenceConfig, StationConfig
 from rps_gcs.pilot.model import PilotModelParams
 from rps_vehicle_emu.config import AirframeFile, load_airframe, resolve_relative
+from rps_vehicle_emu.link.spec import parse_spec
 from rps_vehicle_emu.vehicle.params import JsbsimPlant, Uncertainty
 
 
@@ -48,6 +50,55 @@ class PilotSection(ConfigModel):
     model: PilotModelParams = Field(default_factory=PilotModelParams)
 
 
+def _netem_field(direction: str) -> Any:
+    return Field(None, description=f"the true {direction} as a netem spec in rps-emu's grammar ('delay 250ms 20ms "
+                                   f"loss 1%'); replaces {direction}_delay_s as the true link, whose default becomes "
+                                   "the spec's delay")
+
+
+class SimLinkSection(LinkDelays):
+    """The true link in the simulation (sim only: rps-gcs's [link] is the plain LinkDelays).
+
+    With a netem spec the spec is the true link of that direction. ``*_delay_s`` stays the
+    nominal delay, the one the predictor assumes unless [predictor] sets its own; left out,
+    it is the spec's ``delay``; set to anything else, the file is refused (a deliberate
+    mismatch belongs in [predictor]). A spec's delay must lie within the ``*_delay_s`` bounds."""
+
+    uplink_netem: str | None = _netem_field("uplink")
+    downlink_netem: str | None = _netem_field("downlink")
+    timesync_hz: float = Field(GcsStation.model_fields["timesync_hz"].default, ge=0.1, le=50.0,
+                               description="the station's TIMESYNC request rate (rps-gcs [station] timesync_hz)")
+
+    @field_validator("uplink_netem", "downlink_netem")
+    @classmethod
+    def _parses(cls, v: str | None) -> str | None:
+        if v is not None:
+            parse_spec(v)  # ValueError naming the bad token
+        return v
+
+    @model_validator(mode="before")
+    @classmethod
+    def _nominal_delay(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        data = dict(data)
+        for d in ("uplink", "downlink"):
+            spec = data.get(f"{d}_netem")
+            try:
+                mu = parse_spec(spec).delay_s if isinstance(spec, str) else None
+            except ValueError:
+                continue  # reported by _parses, against the key
+            if mu is None:
+                continue
+            given = data.get(f"{d}_delay_s")
+            if given is None:
+                data[f"{d}_delay_s"] = mu
+            elif isinstance(given, (int, float)) and abs(given - mu) > 1e-9:
+                raise ValueError(f"{d}_netem: its delay {mu:g} s differs from {d}_delay_s = {given:g} s; give one "
+                                 f"(the predictor's own assumption goes in predictor.{d}_delay_s)")
+        return data
+
+
 class SimConfigFile(ConfigModel):
     """A lockstep simulation case (configs/case*.toml)."""
 
@@ -56,7 +107,7 @@ class SimConfigFile(ConfigModel):
     sim: SimSection = Field(default_factory=SimSection)
     vehicle: VehicleSection = Field(default_factory=VehicleSection)
     uncertainty: Uncertainty = Field(default_factory=Uncertainty)
-    link: LinkDelays = Field(default_factory=LinkDelays, description="the true link in the simulation")
+    link: SimLinkSection = Field(default_factory=SimLinkSection, description="the true link in the simulation")
     station: StationConfig = Field(default_factory=StationConfig)
     predictor: PredictorConfig = Field(default_factory=PredictorConfig)
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
@@ -106,5 +157,8 @@ def load_sim_config(path: str | Path, overrides: list[str] = (), seed: int | Non
         ratio = s.plant_rate_hz / rate
         if abs(ratio - round(ratio)) > 1e-9:
             raise ConfigError(path, name, f"must divide sim.plant_rate_hz ({s.plant_rate_hz})")
+    per_sync = file_cfg.station.control_rate_hz / file_cfg.link.timesync_hz
+    if abs(per_sync - round(per_sync)) > 1e-9:
+        raise ConfigError(path, "link.timesync_hz", f"must divide station.control_rate_hz ({file_cfg.station.control_rate_hz:g})")
     airframe_path = resolve_relative(path, file_cfg.vehicle.file)
     return SimConfig(str(path), file_cfg, load_airframe(airframe_path))

@@ -18,9 +18,10 @@ from rps_gcs.pilot.model import ModelPilot
 from rps_gcs.pilot.reference import raw_command
 from rps_gcs.session.pilot_seat import model_pilot
 from rps_gcs.station import Station, StationTick, Telemetry
-from rps_vehicle_emu.link.delay import FixedDelay
 from rps_vehicle_emu.sim.config import SimConfig
-from rps_vehicle_emu.sim.schedule import LinkSchedule, ScheduleReader, drive
+from rps_vehicle_emu.sim.links import link_plan
+from rps_vehicle_emu.sim.measured_link import MeasuredIntake
+from rps_vehicle_emu.sim.schedule import LinkSchedule, ScheduleReader
 from rps_vehicle_emu.vehicle.first_order import FirstOrderVehicle
 from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
 from rps_vehicle_emu.vehicle.trim import trim
@@ -39,6 +40,8 @@ class SimResult:
     sim_wall_s: float
     predictor: object
     pilot_target_rad: list[float] = field(default_factory=list)  # the pilot model's task, per tick
+    link_counters: dict = field(default_factory=dict)  # links.LinkPlan.counters
+    measured_link: object = None  # the station's final measured LinkEstimate (horizon "measured")
 
     def array(self, name: str) -> np.ndarray:
         return np.array([getattr(k, name) for k in self.ticks])
@@ -59,18 +62,19 @@ def left_envelope(s: VehicleSample, speed_band_mps: tuple[float, float] = (ENVEL
 
 
 def station_step(station: Station, pilot: ModelPilot | None, direct: bool, t: float, profile,
-                 last: StationTick | None) -> tuple[StationTick, float]:
+                 last: StationTick | None, measured=None) -> tuple[StationTick, float]:
     """One station tick with the pilot in the loop: the pilot model looks at what the last
-    tick displayed. Returns the tick and the pilot's target (NaN without a pilot model)."""
+    tick displayed. Returns the tick and the pilot's target (NaN without a pilot model).
+    ``measured``: the station's measured LinkEstimate (used with horizon "measured")."""
     if pilot is None:
-        return station.tick(t), float("nan")
+        return station.tick(t, measured=measured), float("nan")
     target = pilot.target.x_c
     shown_d = last.theta_delayed_rad if last is not None else 0.0
     shown_q = last.theta_pred_rad if last is not None else 0.0
     out = pilot.step(raw_command(profile, t), shown_d, shown_q)
     if direct:
-        return station.tick(t, u_pilot_g=out), target
-    return station.tick(t, raw_rad=out), target
+        return station.tick(t, u_pilot_g=out, measured=measured), target
+    return station.tick(t, raw_rad=out, measured=measured), target
 
 
 def speed_band_mps(cfg: SimConfig) -> tuple[float, float]:
@@ -99,14 +103,21 @@ def build_vehicle(cfg: SimConfig, unc: ResolvedUncertainty):
 
 def link_schedules(cfg: SimConfig, dt_s: float) -> tuple[LinkSchedule, LinkSchedule]:
     """(uplink, downlink) deliveries of a whole run: one command per control tick up, one
-    sample every telemetry period down, sent at plant steps k (t = k * dt)."""
-    f = cfg.file
-    n_steps = round(f.sim.duration_s * f.sim.plant_rate_hz)
-    steps_per_tick = round(f.sim.plant_rate_hz / f.station.control_rate_hz)
-    steps_per_tm = f.sim.plant_rate_hz // f.sim.telemetry_rate_hz
-    up_t = np.array([k * dt_s for k in range(0, n_steps + 1, steps_per_tick)])
-    down_t = np.array([k * dt_s for k in range(0, n_steps + 1, steps_per_tm)])
-    return (drive(FixedDelay(f.link.uplink_delay_s), up_t), drive(FixedDelay(f.link.downlink_delay_s), down_t))
+    sample every telemetry period down, sent at plant steps k (t = k * dt), through the
+    configured links with the TIMESYNC traffic between them (sim.links.link_plan)."""
+    plan = link_plan(cfg, dt_s)
+    return plan.uplink, plan.downlink
+
+
+def deliver_telemetry(station: Station, intake: MeasuredIntake | None, t: float, due, sent) -> None:
+    """The samples the downlink delivers by ``t``: perfectly stamped (known horizon), or
+    stamped through the simulated TIMESYNC exchange (measured horizon)."""
+    if intake is not None:
+        intake.take(t, [(t_arr, sent[i]) for t_arr, i in due])
+        return
+    for t_arr, i in due:
+        s = sent[i]
+        station.ingest(Telemetry(s.t_s, t_arr, s.gamma_rad, s.n_y_g))
 
 
 def run(cfg: SimConfig) -> SimResult:
@@ -118,8 +129,10 @@ def run(cfg: SimConfig) -> SimResult:
     station = Station(f.controller, f.predictor, f.reference, f.station.control_rate_hz,
                       cfg.predictor_uplink_s, cfg.predictor_downlink_s)
     dt = vehicle.dt_s
-    up_schedule, down_schedule = link_schedules(cfg, dt)
-    uplink, downlink = ScheduleReader(up_schedule), ScheduleReader(down_schedule)
+    plan = link_plan(cfg, dt)
+    uplink, downlink = ScheduleReader(plan.uplink), ScheduleReader(plan.downlink)
+    intake = (MeasuredIntake(station, plan.timesync, cfg.predictor_downlink_s, f.sim.telemetry_rate_hz)
+              if f.predictor.horizon == "measured" else None)
     steps_per_tick = round(f.sim.plant_rate_hz / f.station.control_rate_hz)
     steps_per_tm = f.sim.plant_rate_hz // f.sim.telemetry_rate_hz
     n_steps = round(f.sim.duration_s * f.sim.plant_rate_hz)
@@ -137,10 +150,9 @@ def run(cfg: SimConfig) -> SimResult:
         if k % steps_per_tm == 0:
             sent.append(vehicle.sample())
         if k % steps_per_tick == 0:
-            for t_arr, i in downlink.due(t):
-                s = sent[i]
-                station.ingest(Telemetry(s.t_s, t_arr, s.gamma_rad, s.n_y_g))
-            tick, target = station_step(station, pilot, direct, t, f.reference.profile, ticks[-1] if ticks else None)
+            deliver_telemetry(station, intake, t, downlink.due(t), sent)
+            tick, target = station_step(station, pilot, direct, t, f.reference.profile, ticks[-1] if ticks else None,
+                                        intake.estimate if intake is not None else None)
             targets.append(target)
             ticks.append(tick)
             s = vehicle.sample()
@@ -153,4 +165,5 @@ def run(cfg: SimConfig) -> SimResult:
         if k < n_steps:
             vehicle.advance(1)
     wall = time.perf_counter() - wall0
-    return SimResult(cfg, ticks, truth, unc, stopped, wall, station.predictor, targets)
+    return SimResult(cfg, ticks, truth, unc, stopped, wall, station.predictor, targets, plan.counters,
+                     intake.estimate if intake is not None else None)

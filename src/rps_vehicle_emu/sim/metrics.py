@@ -58,4 +58,19 @@ def compute(result) -> dict[str, Any]:
             "delta_moment": result.resolved_uncertainty.delta_moment,
         },
         "sim_wall_s": result.sim_wall_s,
+        "link": link_metrics(result, finite),
     }
+
+
+def link_metrics(result, finite) -> dict[str, Any]:
+    """The links' counters per direction (TIMESYNC packets included; ``lost`` counts corrupted
+    frames, which the receiver's CRC drops) and, with the measured horizon, the station's final
+    measured uplink / downlink / RTT."""
+    f = result.config.file
+    out: dict[str, Any] = {"uplink_netem": f.link.uplink_netem, "downlink_netem": f.link.downlink_netem,
+                           **result.link_counters}
+    m = result.measured_link
+    if m is not None:
+        out["measured"] = {"valid": m.valid, "uplink_s": finite(m.uplink_s), "downlink_s": finite(m.downlink_s),
+                           "rtt_s": finite(m.rtt_s)}
+    return out

@@ -64,3 +64,35 @@ class ScheduleReader:
             i += 1
         self._i = i
         return out
+
+
+class _Frame(bytes):
+    """A packet of a given size that remembers which send it is: the link sees its length (for
+    ``rate``); a corrupted copy comes back as plain bytes, which the receiver's CRC drops."""
+
+    index: int
+
+
+def drive_frames(link, send_t_s: np.ndarray, size_bytes: np.ndarray) -> tuple[LinkSchedule, int]:
+    """As :func:`drive`, with packets of ``size_bytes``; corrupted deliveries are left out
+    (a MAVLink receiver's CRC drops them). Returns (schedule, number of corrupted deliveries)."""
+    t_out: list[float] = []
+    p_out: list[int] = []
+    corrupted = 0
+
+    def take(due) -> None:
+        nonlocal corrupted
+        for t_arr, pkt in due:
+            if isinstance(pkt, _Frame):
+                t_out.append(t_arr)
+                p_out.append(pkt.index)
+            else:
+                corrupted += 1
+
+    for i, (t, n) in enumerate(zip(send_t_s.tolist(), size_bytes.tolist())):
+        take(link.poll(t))
+        frame = _Frame(n)
+        frame.index = i
+        link.send(t, frame)
+    take(link.poll(float("inf")))
+    return LinkSchedule(np.array(t_out, dtype=np.float64), np.array(p_out, dtype=np.int64)), corrupted
