@@ -1,7 +1,8 @@
 """rps-sim: the lockstep simulation from the command line.
 
     rps-sim CONFIG --out DIR [--set section.key=value ...] [--seed N] [--no-figures] [--no-rrd]
-    rps-sim margin CONFIG [--set ...] [--max-delay S] [--step S] [--fixed-predictor] [--criterion stable]
+    rps-sim margin CONFIG [--set ...] [--max-delay S] [--step S] [--fixed-predictor]
+                   [--criterion settled|stable|linear|long] [--long-s S]
 
 CONFIG: a case file; a docs-style path such as configs/case2.toml that does not exist here is read
 from the packaged copy. Exit codes: 0; 2 on a configuration or usage error (the message names it).
@@ -63,15 +64,19 @@ def _run(argv: list[str]) -> int:
 
 
 def _margin(argv: list[str]) -> int:
-    ap = argparse.ArgumentParser(prog="rps-sim margin", description="Largest total link delay that still settles.")
+    ap = argparse.ArgumentParser(prog="rps-sim margin", description="The total link delay a loop tolerates "
+                                 "(rps_vehicle_emu.sim.margin; docs/results.md, Delay margins).")
     ap.add_argument("config")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE")
     ap.add_argument("--max-delay", type=float, default=2.0, help="largest total delay tried [s]")
     ap.add_argument("--step", type=float, default=0.1, help="coarse scan step [s]")
     ap.add_argument("--fixed-predictor", action="store_true",
                     help="keep the predictor's configured delay instead of following the link")
-    ap.add_argument("--criterion", choices=("settled", "stable"), default="settled",
-                    help="settled: the run's status; stable: a calm command with a slow angle error counts too")
+    ap.add_argument("--criterion", choices=("settled", "stable", "linear", "long"), default="settled",
+                    help="settled: the run's status (last 5 s); stable: a calm command with a slow angle error "
+                         "counts too; linear: the spectral radius of the linearised sampled loop; long: the "
+                         "envelope of a long run (--long-s) decays")
+    ap.add_argument("--long-s", type=float, default=120.0, help="run length of --criterion long [s]")
     ap.add_argument("--json", action="store_true", help="print the result as JSON")
     a = ap.parse_args(argv)
     from rps_vehicle_emu.sim.margin import delay_margin
@@ -81,14 +86,17 @@ def _margin(argv: list[str]) -> int:
     if a.step > a.max_delay:
         raise ValueError(f"--step {a.step:g}: larger than --max-delay {a.max_delay:g}")
     r = delay_margin(str(_config(a.config)), a.sets, a.max_delay, a.step, follow_predictor=not a.fixed_predictor,
-                     criterion=a.criterion)
+                     criterion=a.criterion, long_s=a.long_s)
     if a.json:
         print(json.dumps({"margin_s": r.margin_s, "first_failure_s": r.first_failure_s,
-                          "first_failure_status": r.first_failure_status, "trace": r.trace}))
+                          "first_failure_status": r.first_failure_status, "at_grid_end": r.at_grid_end,
+                          "criterion": a.criterion, "trace": r.trace}))
     else:
         for d, st in r.trace:
             print(f"  total delay {d:.3f} s: {st}")
-        print(f"delay margin: {r.margin_s} s (first failure at {r.first_failure_s} s: {r.first_failure_status})")
+        after = ("stable at the grid's end" if r.at_grid_end else
+                 f"first failure at {r.first_failure_s} s: {r.first_failure_status}")
+        print(f"delay margin ({a.criterion}): {r.label} ({after})")
     return 0
 
 

@@ -1,40 +1,68 @@
-"""Delay margin: the largest total link delay at which a controller/predictor pair settles.
+"""Delay margin: how much total link delay a controller/predictor pair tolerates.
 
 The delay is split between uplink and downlink in the config's ratio (half and half when the
 config has none), and the predictor's known delay follows the link (the paper's assumption
 that the link delay is known), unless ``follow_predictor`` is False.
 
-Two criteria: ``settled`` (the run's status is settled) and ``stable`` (settled, or a
-"limit cycle" in the angle error alone while the command stays calm, n_yc within 0.5 g peak to
-peak over the last 5 s: a prediction that cannot foresee the d_i over a long horizon leaves a
-slow tracking error, not an oscillating loop). Run them on long runs (``sim.duration_s=60``):
-the status looks at the last 5 s only, so a slowly decaying oscillation fails a 20 s run.
+Four criteria:
+- ``settled`` (the run's status is settled) and ``stable`` (settled, or a "limit cycle" in the
+  angle error alone while the command stays calm, n_yc within 0.5 g peak to peak over the last
+  5 s): window rules on one run of ``sim.duration_s``; the margin is the **largest** delay of the
+  grid that passes, refined by bisection above it. The status looks at the last 5 s only, so a
+  slowly decaying oscillation fails a 20 s run: these undersell a margin unless the runs are long.
+- ``linear``: the spectral radius of the linearised sampled closed loop (sim.stability), no run;
+  the margin is the **first** delay, scanning up from 0, where the loop stops being stable,
+  refined by bisection below it.
+- ``long``: the envelope of a long nonlinear run (``long_s``, a doublet about trim) decays; the
+  margin found as for ``linear``. ``limit_cycle`` (a sustained oscillation) fails it.
+A margin at the grid's end is a lower bound (``at_grid_end``; printed "≥ max").
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from rps_gcs.metrics import N_YC_P2P_LIMIT_G
 from rps_vehicle_emu.sim.config import load_sim_config
 from rps_vehicle_emu.sim.lockstep import run
-from rps_gcs.metrics import N_YC_P2P_LIMIT_G
 from rps_vehicle_emu.sim.metrics import compute
+
+CRITERIA = ("settled", "stable", "linear", "long")
+LONG_S = 120.0
 
 
 @dataclass(frozen=True)
 class MarginResult:
-    margin_s: float | None  # largest settled total delay (None: settles nowhere on the grid)
+    margin_s: float | None  # the margin (None: fails at the smallest delay tried)
     first_failure_s: float | None  # the first failing delay above the margin (None: none up to max)
     first_failure_status: str | None
     trace: tuple[tuple[float, str], ...]
+    at_grid_end: bool = False  # passes at the largest delay tried: the margin is at least that
+
+    @property
+    def label(self) -> str:
+        if self.margin_s is None:
+            return "none"
+        return f"≥ {self.margin_s:.2f} s" if self.at_grid_end else f"{self.margin_s:.3f} s"
 
 
-def status_at(config: str, overrides: list[str], total_s: float, up_share: float, follow: bool,
-              criterion: str = "settled") -> str:
+def delay_sets(overrides: list[str], total_s: float, up_share: float, follow: bool) -> list[str]:
     up, down = total_s * up_share, total_s * (1.0 - up_share)
     sets = list(overrides) + [f"link.uplink_delay_s={up}", f"link.downlink_delay_s={down}"]
     if follow:
         sets += [f"predictor.uplink_delay_s={up}", f"predictor.downlink_delay_s={down}"]
+    return sets
+
+
+def status_at(config: str, overrides: list[str], total_s: float, up_share: float, follow: bool,
+              criterion: str = "settled", long_s: float = LONG_S) -> str:
+    sets = delay_sets(overrides, total_s, up_share, follow)
+    if criterion in ("linear", "long"):
+        from rps_vehicle_emu.sim.stability import LONG_RUN_SETS, linear_verdict, long_status
+
+        if criterion == "linear":
+            return linear_verdict(load_sim_config(config, sets)).status
+        return long_status(run(load_sim_config(config, sets + LONG_RUN_SETS + [f"sim.duration_s={long_s}"])))[0]
     m = compute(run(load_sim_config(config, sets)))
     if criterion == "stable" and m["status"] == "limit_cycle" and m["n_yc_peak_to_peak_last_5s_g"] <= N_YC_P2P_LIMIT_G:
         return "settled"  # calm command, slow angle error: stable by this criterion
@@ -42,33 +70,63 @@ def status_at(config: str, overrides: list[str], total_s: float, up_share: float
 
 
 def delay_margin(config: str, overrides: list[str] = (), max_s: float = 2.0, step_s: float = 0.1,
-                 tol_s: float = 0.01, follow_predictor: bool = True, criterion: str = "settled") -> MarginResult:
-    if criterion not in ("settled", "stable"):
-        raise ValueError(f"criterion must be 'settled' or 'stable', got {criterion!r}")
+                 tol_s: float = 0.01, follow_predictor: bool = True, criterion: str = "settled",
+                 long_s: float = LONG_S) -> MarginResult:
+    if criterion not in CRITERIA:
+        raise ValueError(f"criterion must be one of {', '.join(CRITERIA)}, got {criterion!r}")
     cfg = load_sim_config(config, list(overrides)).file
     total = cfg.link.uplink_delay_s + cfg.link.downlink_delay_s
     share = cfg.link.uplink_delay_s / total if total > 0 else 0.5
+
+    def status(d: float) -> str:
+        return status_at(config, list(overrides), d, share, follow_predictor, criterion, long_s)
+
+    grid = [i * step_s for i in range(int(round(max_s / step_s)) + 1)]
+    if criterion in ("linear", "long"):
+        return _first_crossing(status, grid, tol_s)
+    return _largest_settled(status, grid, tol_s)
+
+
+def _bisect(status, lo: float, hi: float, bad_status: str, good: str, tol_s: float, trace: list):
+    for _ in range(20):  # bounded
+        if hi - lo <= tol_s:
+            break
+        mid = 0.5 * (lo + hi)
+        st = status(mid)
+        trace.append((mid, st))
+        if st == good:
+            lo = mid
+        else:
+            hi, bad_status = mid, st
+    return lo, hi, bad_status
+
+
+def _first_crossing(status, grid: list[float], tol_s: float) -> MarginResult:
+    """Scan up until the loop is no longer stable, then bisect the crossing."""
     trace: list[tuple[float, str]] = []
-    n = int(round(max_s / step_s))
-    for i in range(n + 1):  # the whole grid: settling need not be monotonic in the delay
-        d = i * step_s
-        trace.append((d, status_at(config, list(overrides), d, share, follow_predictor, criterion)))
+    for d in grid:
+        st = status(d)
+        trace.append((d, st))
+        if st != "stable":
+            break
+    else:
+        return MarginResult(grid[-1], None, None, tuple(trace), at_grid_end=True)
+    if len(trace) == 1:
+        return MarginResult(None, trace[0][0], trace[0][1], tuple(trace))
+    lo, hi, bad = _bisect(status, trace[-2][0], trace[-1][0], trace[-1][1], "stable", tol_s, trace)
+    return MarginResult(lo, hi, bad, tuple(sorted(trace)))
+
+
+def _largest_settled(status, grid: list[float], tol_s: float) -> MarginResult:
+    """The whole grid (settling need not be monotonic in the delay), then bisection above the
+    largest settled point."""
+    trace = [(d, status(d)) for d in grid]
     settled = [d for d, st in trace if st == "settled"]
     if not settled:
         return MarginResult(None, trace[0][0], trace[0][1], tuple(trace))
     top = max(settled)
     after = [(d, st) for d, st in trace if d > top]
     if not after:
-        return MarginResult(top, None, None, tuple(trace))
-    lo, (hi, bad_status) = top, after[0]
-    for _ in range(20):  # bisection above the largest settled grid point, bounded
-        if hi - lo <= tol_s:
-            break
-        mid = 0.5 * (lo + hi)
-        st = status_at(config, list(overrides), mid, share, follow_predictor, criterion)
-        trace.append((mid, st))
-        if st == "settled":
-            lo = mid
-        else:
-            hi, bad_status = mid, st
-    return MarginResult(lo, hi, bad_status, tuple(sorted(trace)))
+        return MarginResult(top, None, None, tuple(trace), at_grid_end=True)
+    lo, hi, bad = _bisect(status, top, after[0][0], after[0][1], "settled", tol_s, trace)
+    return MarginResult(lo, hi, bad, tuple(sorted(trace)))
