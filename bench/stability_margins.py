@@ -19,6 +19,8 @@ STIFF = ["controller.lqr.q_theta=600", "controller.lqr.q_integral=80"]
 SCENARIOS = {  # name: (overrides, max delay, grid step)
     "LQR + none": (["controller.kind=lqr", "predictor.kind=none"], 3.0, 0.25),
     "stiff LQR + none": (["controller.kind=lqr", "predictor.kind=none"] + STIFF, 2.0, 0.25),
+    "Fig. 4 LQR + none": (["controller.kind=lqr", "predictor.kind=none", "controller.lqr.q_theta=6000",
+                           "controller.lqr.q_integral=800"], 1.0, 0.1),
     "LQR + history": (["controller.kind=lqr"], 4.0, 0.5),
     "SPASM ε=0.1 + history": ([], 4.0, 0.5),
     "DSMC + history": (["controller.kind=dsmc"], 4.0, 0.5),
@@ -38,12 +40,14 @@ def main() -> None:
             continue
         t0 = time.time()
         r = delay_margin(CASE, sets, max_s=max_s, step_s=step, tol_s=0.01, criterion="linear")
-        checks = []
-        for d in ((r.margin_s or 0.0) - 0.1, None if r.at_grid_end else (r.first_failure_s or 0.0) + 0.1):
-            if d is None or d < 0:
-                checks.append("–")
-                continue
-            checks.append(f"{d:.2f} → {status_at(CASE, sets, d, 0.5, True, 'long', a.long_s)}")
+        def long(d: float) -> str:
+            return f"{d:.2f} → {status_at(CASE, sets, d, 0.5, True, 'long', a.long_s)}"
+
+        below = [] if r.margin_s is None or r.margin_s < 0.1 else [long(r.margin_s - 0.1)]
+        if r.stable_from_s or r.margin_s is None:  # where the linear loop is unstable at small delays
+            below.insert(0, long(0.0))
+        above = "–" if r.at_grid_end or r.first_failure_s is None else long(r.first_failure_s + 0.1)
+        checks = ["; ".join(below) or "–", above]
         print(f"| {name} | {r.label} ({r.first_failure_status or 'stable'} above) | {checks[0]} | {checks[1]} "
               f"| {time.time() - t0:.0f} |", flush=True)
 

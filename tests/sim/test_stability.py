@@ -60,3 +60,11 @@ def test_a_margin_at_the_grids_end_is_a_lower_bound(capsys):
 def test_an_unknown_criterion_is_refused():
     with pytest.raises(ValueError, match="criterion"):
         delay_margin(CASE2, FIRST_ORDER_LQR, criterion="window")
+
+
+def test_a_loop_unstable_at_small_delays_is_reported_from_where_it_becomes_stable():
+    from rps_vehicle_emu.sim.margin import _first_crossing
+
+    r = _first_crossing(lambda d: "stable" if 0.3 <= d < 1.3 else "unstable", [0.0, 0.5, 1.0, 1.5, 2.0], 0.01)
+    assert r.stable_from_s == 0.5 and r.margin_s == pytest.approx(1.3, abs=0.01) and not r.at_grid_end
+    assert r.first_failure_status == "unstable" and r.label.endswith("stable from 0.50 s")

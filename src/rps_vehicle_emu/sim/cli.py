@@ -90,7 +90,7 @@ def _margin(argv: list[str]) -> int:
     if a.json:
         print(json.dumps({"margin_s": r.margin_s, "first_failure_s": r.first_failure_s,
                           "first_failure_status": r.first_failure_status, "at_grid_end": r.at_grid_end,
-                          "criterion": a.criterion, "trace": r.trace}))
+                          "stable_from_s": r.stable_from_s, "criterion": a.criterion, "trace": r.trace}))
     else:
         for d, st in r.trace:
             print(f"  total delay {d:.3f} s: {st}")

@@ -11,8 +11,8 @@ Four criteria:
   grid that passes, refined by bisection above it. The status looks at the last 5 s only, so a
   slowly decaying oscillation fails a 20 s run: these undersell a margin unless the runs are long.
 - ``linear``: the spectral radius of the linearised sampled closed loop (sim.stability), no run;
-  the margin is the **first** delay, scanning up from 0, where the loop stops being stable,
-  refined by bisection below it.
+  the margin is the **first** delay, scanning up from the first stable one, where the loop stops
+  being stable, refined by bisection below it (``stable_from_s`` when that is not 0).
 - ``long``: the envelope of a long nonlinear run (``long_s``, a doublet about trim) decays; the
   margin found as for ``linear``. ``limit_cycle`` (a sustained oscillation) fails it.
 A margin at the grid's end is a lower bound (``at_grid_end``; printed "≥ max").
@@ -38,12 +38,14 @@ class MarginResult:
     first_failure_status: str | None
     trace: tuple[tuple[float, str], ...]
     at_grid_end: bool = False  # passes at the largest delay tried: the margin is at least that
+    stable_from_s: float | None = 0.0  # linear / long: the first stable grid delay (not 0: unstable below)
 
     @property
     def label(self) -> str:
         if self.margin_s is None:
             return "none"
-        return f"≥ {self.margin_s:.2f} s" if self.at_grid_end else f"{self.margin_s:.3f} s"
+        text = f"≥ {self.margin_s:.2f} s" if self.at_grid_end else f"{self.margin_s:.3f} s"
+        return text if not self.stable_from_s else f"{text}, stable from {self.stable_from_s:.2f} s"
 
 
 def delay_sets(overrides: list[str], total_s: float, up_share: float, follow: bool) -> list[str]:
@@ -102,19 +104,24 @@ def _bisect(status, lo: float, hi: float, bad_status: str, good: str, tol_s: flo
 
 
 def _first_crossing(status, grid: list[float], tol_s: float) -> MarginResult:
-    """Scan up until the loop is no longer stable, then bisect the crossing."""
+    """Scan up to the first stable delay, on until the loop is no longer stable, then bisect
+    that crossing. A loop unstable at small delays (SPASM ε = 0.1's zero-delay chatter) and
+    stable above is reported with ``stable_from_s``, the first stable grid delay."""
     trace: list[tuple[float, str]] = []
+    stable_from = None
     for d in grid:
         st = status(d)
         trace.append((d, st))
-        if st != "stable":
+        if st == "stable" and stable_from is None:
+            stable_from = d
+        elif st != "stable" and stable_from is not None:
             break
     else:
-        return MarginResult(grid[-1], None, None, tuple(trace), at_grid_end=True)
-    if len(trace) == 1:
-        return MarginResult(None, trace[0][0], trace[0][1], tuple(trace))
+        if stable_from is None:
+            return MarginResult(None, trace[0][0], trace[0][1], tuple(trace))
+        return MarginResult(grid[-1], None, None, tuple(trace), at_grid_end=True, stable_from_s=stable_from)
     lo, hi, bad = _bisect(status, trace[-2][0], trace[-1][0], trace[-1][1], "stable", tol_s, trace)
-    return MarginResult(lo, hi, bad, tuple(sorted(trace)))
+    return MarginResult(lo, hi, bad, tuple(sorted(trace)), stable_from_s=stable_from)
 
 
 def _largest_settled(status, grid: list[float], tol_s: float) -> MarginResult:
