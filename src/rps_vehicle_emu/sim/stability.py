@@ -27,6 +27,7 @@ from rps_vehicle_emu.sim.config import SimConfig
 from rps_vehicle_emu.sim.linearise import PlantMap, Timing, controller_rows, predictor_rows, timing
 
 SIGMA_MARGINAL_PER_S = 1e-3
+LINEAR_PREDICTORS = ("none", "paper", "history")
 LONG_RUN_SETS = ["reference.profile.kind=doublet", "reference.profile.amplitude_rad=0.1",
                  "reference.profile.width_s=2.0", "reference.profile.start_s=1.0"]
 WINDOW_S = 10.0  # envelope windows of the long run
@@ -52,6 +53,8 @@ def _blocks(t: Timing, n_x: int, n_hist: int, nz: int) -> tuple[int, int, int, i
 def tick_matrices(cfg: SimConfig, lambda_hat: float | None = None, gamma_op_rad: float = 0.0) -> list[np.ndarray]:
     """The m tick matrices ξ_{k+1} = M_p ξ_k (p = k mod m), ξ = [x, y_{k-1..}, u_{k-1..}, z]."""
     f, t = cfg.file, timing(cfg)
+    if f.predictor.kind not in LINEAR_PREDICTORS:  # smith keeps its own state; the implicit one solves a fixed point
+        raise ValueError(f"the linear judge covers predictor.kind {', '.join(LINEAR_PREDICTORS)}, not {f.predictor.kind!r}")
     plant = PlantMap(cfg, gamma_op_rad)
     station = Station(f.controller, f.predictor, f.reference, f.station.control_rate_hz,
                       cfg.predictor_uplink_s, cfg.predictor_downlink_s)
