@@ -79,14 +79,14 @@ class Intake:
         # g (n cos(phi) - cos(gamma)): in a banked turn (an autopilot's loiter before engaging)
         # n_z ~ 1/cos(phi) is not a climb
         roll = self.ep.roll_rad if self.ep.roll_rad is not None and math.isfinite(self.ep.roll_rad) else 0.0
+        if best is not None:  # every arrival's age: the link's delay, not the newest sample's (a fast one)
+            self.link.sample_age(now_s - t_meas)
         if not self.station.ingest(Telemetry(t_meas, now_s, gamma_rad, n_y_g * math.cos(roll))):
             self.record.stale_samples += 1
             return  # duplicate or older than what we have: recognised by its timestamp
         self.speed_mps = speed_mps
         engaged = self.engaged_at_s()
         self.record.sample(None if engaged is None else now_s - engaged, t_meas, gamma_rad, n_y_g)
-        if best is not None:
-            self.link.sample_age(now_s - t_meas)
         self.outputs.scalars(now_s, {"fpa/delayed": math.degrees(gamma_rad), "ny/delayed": n_y_g - 1.0})
 
     def _heartbeat(self, now_s: float, ev: VehicleHeartbeat) -> None:

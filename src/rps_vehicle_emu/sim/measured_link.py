@@ -71,5 +71,6 @@ class MeasuredIntake:
         best = self.sync.best(now_s)
         t_meas = s.t_s + best.offset_s if best is not None else now_s - self.known_downlink_s
         self.link.arrived(now_s)
-        if self.station.ingest(Telemetry(t_meas, now_s, s.gamma_rad, s.n_y_g)) and best is not None:
+        if best is not None:  # every arrival's age, as Intake.sample
             self.link.sample_age(now_s - t_meas)
+        self.station.ingest(Telemetry(t_meas, now_s, s.gamma_rad, s.n_y_g))
