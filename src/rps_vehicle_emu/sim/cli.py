@@ -2,6 +2,8 @@
 
     rps-sim CONFIG --out DIR [--set section.key=value ...] [--seed N] [--no-figures] [--no-rrd]
     rps-sim margin CONFIG [--set ...] [--max-delay S] [--step S] [--fixed-predictor] [--criterion stable]
+    rps-sim campaign SPEC --out DIR [--workers N] [--scheduler ADDRESS] [--batch-size B]
+    rps-sim plot DIR
 
 CONFIG: a case file; a docs-style path such as configs/case2.toml that does not exist here is read
 from the packaged copy. Exit codes: 0; 2 on a configuration or usage error (the message names it).
@@ -26,7 +28,9 @@ def _config(text: str) -> Path:
 def _run(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(prog="rps-sim", description="Deterministic lockstep simulation of the rps loop.",
                                  epilog="rps-sim margin CONFIG [--set ...] [--max-delay S] [--step S]: the largest "
-                                        "total link delay that still settles (rps-sim margin --help)")
+                                        "total link delay that still settles (rps-sim margin --help); rps-sim campaign SPEC "
+                                        "--out DIR, rps-sim plot DIR: many scenarios on a Dask cluster "
+                                        "(docs/campaigns.md)")
     ap.add_argument("config", help="a case file, e.g. configs/case2.toml")
     ap.add_argument("--out", required=True, help="output directory (metrics.json, figures/, run.rrd)")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
@@ -92,18 +96,62 @@ def _margin(argv: list[str]) -> int:
     return 0
 
 
+def _campaign(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(prog="rps-sim campaign", description="Many scenarios from one SPEC file, on a "
+                                 "Dask cluster; resumable (docs/campaigns.md).")
+    ap.add_argument("spec", help="a campaign SPEC, e.g. configs/campaigns/delay_vs_estimate_error.toml")
+    ap.add_argument("--out", required=True, help="output directory (results.parquet, campaign.json, parts/)")
+    ap.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
+    ap.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786, instead of a LocalCluster")
+    ap.add_argument("--batch-size", type=int, default=10, help="scenarios per Dask task (default 10)")
+    a = ap.parse_args(argv)
+    from rps_vehicle_emu.sim.campaign.run import run_campaign
+
+    if a.workers < 1 or a.batch_size < 1:
+        raise ValueError(f"--{'workers' if a.workers < 1 else 'batch-size'}: must be >= 1")
+    out = check_out_dir(a.out)
+    s = run_campaign(_config(a.spec), out, a.workers, a.scheduler, a.batch_size)
+    rate = s["throughput_scenario_s_per_wall_s"]
+    print(f"{s['scenario_count']} scenarios ({s['scenarios_run']} run, {s['scenarios_resumed']} resumed) on "
+          f"{s['workers']} workers ({s['scheduler']}): {s['statuses']}; "
+          f"{s['scenario_seconds_simulated']:.0f} scenario-s in {s['run_wall_s']:.1f} s"
+          + (f" ({rate:.1f} scenario-s per wall s)" if rate else ""))
+    print(f"outputs: {out / 'results.parquet'}, {out / 'campaign.json'} (figures: rps-sim plot {out})")
+    for f in s["failed_chunks"]:
+        print(f"rps-sim campaign: not finished: {f}", file=sys.stderr)
+    if s["failed_chunks"]:
+        print("rps-sim campaign: run the same command again to retry them", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _plot(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(prog="rps-sim plot", description="Figures of a campaign, from results.parquet.")
+    ap.add_argument("dir", help="a campaign's --out directory")
+    a = ap.parse_args(argv)
+    from rps_vehicle_emu.sim.campaign.plot import plot_campaign
+
+    written = plot_campaign(Path(a.dir))
+    print(f"figures: {', '.join(str(p) for p in written)}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     try:
-        if argv and argv[0] == "margin":
-            return _margin(argv[1:])
+        if argv and argv[0] in ("margin", "campaign", "plot"):
+            return {"margin": _margin, "campaign": _campaign, "plot": _plot}[argv[0]](argv[1:])
         return _run(argv)
     except ConfigError as exc:
         print(f"rps-sim: config error: {exc}", file=sys.stderr)
         return 2
-    except ValueError as exc:  # --out, --max-delay, --step
+    except ValueError as exc:  # --out, --max-delay, --step, another spec's --out
         print(f"rps-sim: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("rps-sim: interrupted (a campaign resumes with the same command)", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

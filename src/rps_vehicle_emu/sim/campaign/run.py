@@ -1,0 +1,168 @@
+"""The campaign's shell: the Dask cluster, the chunks, the progress line and the files.
+
+Chunks of ``batch_size`` scenarios are Dask tasks (``engine.run_chunk``); each finished chunk is
+a Parquet part at once (table.py), so a killed campaign loses only the chunks in flight and the
+same command resumes it. DIR/spec.json pins the directory to one spec (its hash): another spec's
+results are refused, not mixed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import platform
+import time
+import uuid
+from collections import Counter
+from datetime import datetime, timezone
+from importlib import metadata
+from pathlib import Path
+from typing import Any, Iterator
+
+from rps_vehicle_emu.sim.campaign import engine
+from rps_vehicle_emu.sim.campaign.progress import CampaignProgress
+from rps_vehicle_emu.sim.campaign.scenarios import Scenario, build_scenarios
+from rps_vehicle_emu.sim.campaign.spec import LoadedSpec, load_spec
+from rps_vehicle_emu.sim.campaign.table import combine, finished, row, write_part, write_results
+
+VERSIONED = ("rps", "numpy", "scipy", "dask", "distributed", "pyarrow")
+WORKER_WAIT_S = 60.0
+
+
+class CampaignDirError(ValueError):
+    """--out holds another spec's results."""
+
+
+def claim_dir(out: Path, loaded: LoadedSpec) -> None:
+    """Write DIR/spec.json, or check that the one there is this spec's."""
+    pin = out / "spec.json"
+    if pin.exists():
+        held = json.loads(pin.read_text()).get("spec_hash")
+        if held != loaded.spec_hash:
+            raise CampaignDirError(f"--out {out}: holds the results of another spec (spec.json: {held}; "
+                                   f"{loaded.path}: {loaded.spec_hash}); give another --out or remove it")
+        return
+    if (out / "parts").is_dir() and any((out / "parts").iterdir()):
+        raise CampaignDirError(f"--out {out}: has parts/ but no spec.json; give another --out or remove it")
+    pin.write_text(json.dumps({"spec_hash": loaded.spec_hash, "spec_file": str(loaded.path),
+                               "spec": loaded.normalised()}, indent=2) + "\n")
+
+
+@contextlib.contextmanager
+def open_client(client=None, scheduler: str | None = None, workers: int = 2) -> Iterator[tuple[Any, str]]:
+    """(a distributed.Client, where it runs): the given client, the scheduler at ``scheduler``,
+    or a LocalCluster of ``workers`` single-threaded processes on 127.0.0.1."""
+    if client is not None:
+        yield client, str(client.scheduler.address)
+        return
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        with Client(scheduler, timeout="30s") as c:
+            c.wait_for_workers(1, timeout=WORKER_WAIT_S)
+            yield c, scheduler
+        return
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None, silence_logs=logging.WARNING) as cluster, Client(cluster) as c:
+        yield c, "LocalCluster"
+
+
+def _submit(client, loaded: LoadedSpec, todo: list[Scenario], batch_size: int) -> dict:
+    tag = uuid.uuid4().hex[:8]
+    futures = {}
+    for k in range(0, len(todo), batch_size):
+        chunk = todo[k:k + batch_size]
+        items = engine.prepare(str(loaded.base_path), chunk)
+        futures[client.submit(engine.run_chunk, items, pure=False, key=f"rps-campaign-{tag}-{chunk[0].index}")] = chunk
+    return futures
+
+
+def _execute(client, loaded: LoadedSpec, todo: list[Scenario], batch_size: int, parts: Path,
+             progress: CampaignProgress) -> dict[str, Any]:
+    """Run the chunks; each finished one becomes a part. Returns what ran (counts, seconds)."""
+    from distributed import as_completed
+
+    futures = _submit(client, loaded, todo, batch_size)
+    by_index = {s.index: s for s in todo}
+    ran, sim_s, failed = 0, 0.0, []
+    t0 = time.perf_counter()
+    try:
+        for fut in as_completed(list(futures)):
+            try:
+                outcomes = fut.result()
+            except Exception as exc:  # noqa: BLE001 - the cluster lost the chunk (a worker died): not persisted
+                failed.append(f"scenarios {futures[fut][0].index}..{futures[fut][-1].index}: "
+                              f"{type(exc).__name__}: {exc}")
+                continue
+            rows = [row(by_index[o["scenario"]], o) for o in outcomes]
+            write_part(parts, rows)
+            ran += len(rows)
+            sim_s += sum(o["metrics"]["duration_s"] for o in outcomes if o["metrics"] is not None)
+            progress.advance(len(rows))
+    finally:
+        client.cancel(list(futures))  # an interrupt: nothing keeps running for a campaign that is gone
+    return {"ran": ran, "sim_s": sim_s, "run_wall_s": time.perf_counter() - t0, "failed_chunks": failed}
+
+
+def _versions() -> dict[str, str | None]:
+    out = {}
+    for name in VERSIONED:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def table_meta(loaded: LoadedSpec) -> dict[str, Any]:
+    """What plot.py needs to know of the spec, stored in results.parquet's schema."""
+    s = loaded.spec
+    return {"name": s.name, "draws": s.draws, "ties": list(loaded.ties),
+            "axes": [{"key": a.key, "kind": "grid" if a.is_grid else "monte_carlo",
+                      "config_key": a.is_config_key} for a in s.axis]}
+
+
+def run_campaign(spec_path: str | Path, out: str | Path, workers: int = 2, scheduler: str | None = None,
+                 batch_size: int = 10, client=None, progress_stream=None) -> dict[str, Any]:
+    """Run (or resume) a campaign; writes DIR/parts/, DIR/results.parquet, DIR/campaign.json
+    and returns campaign.json's content."""
+    t0 = time.perf_counter()
+    loaded = load_spec(spec_path)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    claim_dir(out, loaded)
+    scenarios = build_scenarios(loaded)
+    done = finished(out / "parts")
+    todo = [s for s in scenarios if s.index not in done]
+    with open_client(client, scheduler, workers) as (c, where):
+        n_workers = len(c.scheduler_info()["workers"])
+        started = time.perf_counter()
+        with CampaignProgress(len(scenarios), len(scenarios) - len(todo), progress_stream,
+                              label=loaded.spec.name or loaded.path.stem) as progress:
+            ran = _execute(c, loaded, todo, batch_size, out / "parts", progress) if todo else \
+                {"ran": 0, "sim_s": 0.0, "run_wall_s": 0.0, "failed_chunks": []}
+    cols = ["scenario", "seed", *(a.key for a in loaded.spec.axis), *loaded.ties, "status", "error"]
+    table = combine(out / "parts", cols)
+    write_results(table, out / "results.parquet", table_meta(loaded))
+    summary = _summary(loaded, len(scenarios), len(scenarios) - len(todo), ran, table, where, n_workers, batch_size)
+    summary |= {"startup_s": started - t0, "wall_s": time.perf_counter() - t0}
+    (out / "campaign.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def _summary(loaded: LoadedSpec, n: int, resumed: int, ran: dict[str, Any], table, where: str, n_workers: int,
+             batch_size: int) -> dict[str, Any]:
+    statuses = Counter(table.column("status").to_pylist()) if table.num_rows else Counter()
+    run_wall = ran["run_wall_s"]
+    return {
+        "spec_file": str(loaded.path), "spec": loaded.normalised(), "spec_hash": loaded.spec_hash,
+        "base": str(loaded.base_path), "versions": _versions(), "python": platform.python_version(),
+        "engine": f"{engine.run_batch.__module__}.{engine.run_batch.__name__}",
+        "scenario_count": n, "scenarios_in_table": table.num_rows, "scenarios_run": ran["ran"],
+        "scenarios_resumed": resumed, "failed_chunks": ran["failed_chunks"], "statuses": dict(sorted(statuses.items())),
+        "scenario_seconds_simulated": ran["sim_s"], "run_wall_s": run_wall,
+        "throughput_scenario_s_per_wall_s": ran["sim_s"] / run_wall if run_wall > 0 else None,
+        "workers": n_workers, "scheduler": where, "batch_size": batch_size,
+        "finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+    }
