@@ -168,5 +168,6 @@ class Tie:
 
     def evaluate(self, env: dict[str, Any]):
         if not self.template:
-            return self.pieces[0].evaluate(env)
+            v = self.pieces[0].evaluate(env)
+            return round(v, 12) if isinstance(v, float) else v  # 0.15, not 0.15000000000000002
         return "".join(p if isinstance(p, str) else format_number(p.evaluate(env)) for p in self.pieces)
