@@ -12,7 +12,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def destination(rel: Path) -> Path:
     """Where the shipped copy of configs/``rel`` lives: the station's files in rps_gcs (it ships
-    alone), the emulator's and simulation's in rps_vehicle_emu."""
+    alone), the emulator's and simulation's in rps_vehicle_emu, the campaign specs
+    (configs/campaigns/, whose ``base = "../case2.toml"`` finds the packaged case beside them)
+    in rps_vehicle_emu/configs/campaigns/."""
     station = rel.parts[0] == "airframes" or rel.name.startswith("gcs")
     return ROOT / "src" / ("rps_gcs" if station else "rps_vehicle_emu") / "configs" / rel
 

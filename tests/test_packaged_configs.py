@@ -47,3 +47,19 @@ def test_a_docs_style_relative_path_falls_back_to_the_packaged_copy(tmp_path):
                         "--set", "station.sysid=200"], cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     assert "using the packaged" in r.stderr and "sysid = 200" in r.stdout
+
+
+def test_the_campaign_specs_are_packaged_beside_the_cases_they_name(tmp_path, monkeypatch):
+    """configs/campaigns/*.toml ship in rps_vehicle_emu/configs/campaigns/, and a spec read
+    from another directory finds its base case (``../case2.toml``) in the package."""
+    from rps_gcs.config.packaged import packaged_config
+    from rps_vehicle_emu.sim.campaign.spec import load_spec
+
+    specs = sorted((ROOT / "configs" / "campaigns").glob("*.toml"))
+    assert specs, "configs/campaigns/ holds the shipped campaigns"
+    for spec in specs:
+        assert sync.destination(spec.relative_to(ROOT / "configs")) == \
+            ROOT / "src" / "rps_vehicle_emu" / "configs" / "campaigns" / spec.name
+    monkeypatch.chdir(tmp_path)
+    loaded = load_spec(packaged_config("rps_vehicle_emu", "campaigns/delay_vs_estimate_error.toml"))
+    assert loaded.base_path == packaged_config("rps_vehicle_emu", "case2.toml").resolve()
