@@ -93,6 +93,8 @@ def _locate(cls: type[BaseModel], loc: tuple, extra: bool) -> tuple[str, type[Ba
     for i, part in enumerate(loc):
         if isinstance(part, int):
             key += f"[{part}]"
+            if get_origin(node) is list and _is_model(item := _unwrap(get_args(node)[0])):
+                node = item  # a list of tables ([[axis]]): the key goes on inside the item
             continue
         if _is_model(node) and part in node.model_fields:
             key, owner, name = _join(key, part), node, part

@@ -79,7 +79,8 @@ def curves(rows, x: str, title: str, figs: Path) -> list[Path]:
     pos = (lambda v: v) if numeric else xs.index
     fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
     ax.plot([pos(r[x]) for r in rows], [_iae(r) for r in rows], ".", alpha=0.5, label="scenarios")
-    med = [np.nanmedian([_iae(r) for r in rows if r[x] == v] or [np.nan]) for v in xs]
+    finite = [[_iae(r) for r in rows if r[x] == v and np.isfinite(_iae(r))] for v in xs]
+    med = [float(np.median(f)) if f else np.nan for f in finite]  # a value where every run failed: a gap
     ax.plot([pos(v) for v in xs], med, "-o", label="median")
     ax.set(xlabel=x, ylabel=IAE, title=f"{title}: IAE along {x}")
     ax.legend()

@@ -1,0 +1,279 @@
+"""rps-sim campaign and rps-sim plot as a user runs them: the SPEC refused with file, key and
+reason; the same spec gives the same table; a killed campaign resumes with only the missing
+scenarios; a failing scenario is a row; the figures are written; a real Dask scheduler and worker
+on 127.0.0.1 run a campaign. Tiny specs (2 s scenarios, 2-6 of them) keep it quick."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from rps_gcs.config import ConfigError
+from rps_vehicle_emu.sim.campaign import engine
+from rps_vehicle_emu.sim.campaign.expr import Expr, ExprError, Tie
+from rps_vehicle_emu.sim.campaign.run import CampaignDirError, run_campaign
+from rps_vehicle_emu.sim.campaign.scenarios import build_scenarios
+from rps_vehicle_emu.sim.campaign.spec import load_spec
+
+ROOT = Path(__file__).resolve().parents[2]
+CASE2 = ROOT / "configs" / "case2.toml"
+BIN = Path(sys.executable).parent
+GRID = f"""
+name = "tiny_grid"
+base = "{CASE2}"
+seed = 5
+set = ["sim.duration_s=2"]
+[[axis]]
+key = "total_delay_s"
+values = [0.2, 0.6]
+[[axis]]
+key = "delay_error_s"
+values = [0.0, 0.1]
+[tie]
+"link.uplink_delay_s" = "total_delay_s / 2"
+"link.downlink_delay_s" = "total_delay_s / 2"
+"predictor.uplink_delay_s" = "(total_delay_s + delay_error_s) / 2"
+"""
+
+
+def write(tmp_path: Path, text: str, name: str = "spec.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+@pytest.fixture(scope="module")
+def client():
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster, Client(cluster) as c:
+        yield c
+
+
+def without_wall(table):
+    return table.drop_columns([c for c in ("sim_wall_s",) if c in table.column_names])
+
+
+# --- the spec ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("extra, key, reason", [
+    ('bogus = 1', "bogus", "unknown key"),
+    ('[[axis]]\nkey = "link.uplink_delay_s"', "axis[0].values", "a grid axis takes values"),
+    ('[[axis]]\nkey = "link.uplink_delay_s"\nvalues = [0.1, 7.0]', "axis[0].values[1]",
+     "link.uplink_delay_s: must lie in [0, 5], got 7.0"),
+    ('[[axis]]\nkey = "link.no_such_key"\nvalues = [1.0]', "axis[0].values[0]", "link.no_such_key: unknown key"),
+    ('[[axis]]\nkey = "x"\ndistribution = "uniform"\nlow = 1.0', "axis[0].high", "takes high, low"),
+    ('[[axis]]\nkey = "sim.seed"\nvalues = [1, 2]', "axis[0].key", "sim.seed is set from each scenario"),
+    ('[[axis]]\nkey = "x"\nvalues = [1.0]\n[tie]\n"link.uplink_delay_s" = "x + y"', 'tie."link.uplink_delay_s"',
+     "unknown name 'y'"),
+    ('[[axis]]\nkey = "x"\nvalues = [1.0]\n[tie]\n"link.uplink_delay_s" = "x ** 2"', 'tie."link.uplink_delay_s"',
+     "unexpected '*'"),
+    ('[[axis]]\nkey = "x"\nvalues = [9.0]\n[tie]\n"link.uplink_delay_s" = "x"', 'tie."link.uplink_delay_s"',
+     "must lie in [0, 5]"),
+])
+def test_a_bad_spec_is_refused_with_the_file_the_key_and_the_reason(tmp_path, extra, key, reason):
+    spec = write(tmp_path, f'base = "{CASE2}"\n{extra}\n')
+    with pytest.raises(ConfigError) as err:
+        load_spec(spec)
+    assert err.value.file == str(spec) and err.value.key == key and reason in err.value.reason, str(err.value)
+
+
+def test_a_bad_spec_exits_2_from_the_command_line(tmp_path, capsys):
+    from rps_vehicle_emu.sim.cli import main
+
+    spec = write(tmp_path, f'base = "{CASE2}"\nset = ["link.uplink_delay_s=-1"]\n')
+    assert main(["campaign", str(spec), "--out", str(tmp_path / "out")]) == 2
+    assert f"{spec}: set[0]: link.uplink_delay_s: must lie in [0, 5], got -1" in capsys.readouterr().err
+
+
+def test_tie_expressions_are_arithmetic_and_nothing_else():
+    assert Expr.parse("a.b + 2 * (c - -1) / 4").evaluate({"a.b": 1, "c": 3}) == 3.0
+    assert Tie.parse("delay {d * 1000}ms {j}ms loss {l}%").evaluate({"d": 0.25, "j": 30, "l": 2.5}) == \
+        "delay 250ms 30ms loss 2.5%"
+    for bad in ("__import__('os')", "a.__class__()", "a if b else c", "a ** 2", "a[0]", "", "(a"):
+        with pytest.raises(ExprError):
+            Expr.parse(bad)
+
+
+# --- scenarios and seeds ----------------------------------------------------------------------
+
+def test_scenario_seeds_are_spawned_from_the_spec_seed_by_index(tmp_path):
+    mc = GRID + '[[axis]]\nkey = "uncertainty.delta_lift"\ndistribution = "uniform"\nlow = -0.1\nhigh = 0.1\n'
+    a = build_scenarios(load_spec(write(tmp_path, mc)))
+    b = build_scenarios(load_spec(write(tmp_path, mc, "again.toml")))
+    assert a == b and len(a) == 4
+    children = np.random.SeedSequence(5).spawn(len(a))
+    assert [s.seed for s in a] == [int(c.generate_state(1)[0]) for c in children]
+    assert all(f"sim.seed={s.seed}" in s.overrides for s in a)
+    lifts = [dict(s.values)["uncertainty.delta_lift"] for s in a]
+    assert len(set(lifts)) == 4 and all(-0.1 <= v <= 0.1 for v in lifts)
+    assert dict(a[3].values)["predictor.uplink_delay_s"] == 0.35  # (0.6 + 0.1) / 2, a tied key
+
+
+def test_the_chunk_runner_turns_a_raising_scenario_into_its_row(monkeypatch):
+    def engine_that_fails_on_0_3(cfgs):
+        if any(c.file.link.uplink_delay_s == 0.3 for c in cfgs):
+            raise RuntimeError("boom at 0.3 s")
+        return [{"status": "settled", "duration_s": c.file.sim.duration_s} for c in cfgs]
+
+    monkeypatch.setattr(engine, "run_batch", engine_that_fails_on_0_3)
+    from rps_vehicle_emu.sim.config import load_sim_config
+
+    items = [(i, load_sim_config(CASE2, [f"link.uplink_delay_s={d}"]), None) for i, d in enumerate((0.1, 0.3, 0.5))]
+    out = engine.run_chunk(items + [(3, None, "config: x: bad")])
+    assert [o["scenario"] for o in out] == [0, 1, 2, 3]
+    assert [o["error"] for o in out] == [None, "RuntimeError: boom at 0.3 s", None, "config: x: bad"]
+    assert out[0]["metrics"]["status"] == "settled" and out[1]["metrics"] is None
+
+
+# --- campaigns on a cluster -------------------------------------------------------------------
+
+def test_the_same_spec_gives_the_same_table_and_the_figures(tmp_path, client):
+    spec = write(tmp_path, GRID)
+    s1 = run_campaign(spec, tmp_path / "a", client=client, batch_size=3)
+    s2 = run_campaign(spec, tmp_path / "b", client=client, batch_size=1)
+    t1, t2 = (pq.read_table(tmp_path / d / "results.parquet") for d in "ab")
+    assert t1.num_rows == 4 and without_wall(t1).equals(without_wall(t2))
+    assert t1.column("scenario").to_pylist() == [0, 1, 2, 3]
+    assert {"total_delay_s", "delay_error_s", "link.uplink_delay_s", "status", "error", "iae_theta_rad_s",
+            "uncertainty_delta_lift"} <= set(t1.column_names) and "Phi" not in t1.column_names
+    assert s1["scenario_seconds_simulated"] == pytest.approx(8.0) and s1["scenarios_run"] == 4
+    js = json.loads((tmp_path / "a" / "campaign.json").read_text())
+    assert js["spec"]["name"] == "tiny_grid" and js["scheduler"] == str(client.scheduler.address)
+    assert set(js["versions"]) == {"rps", "numpy", "scipy", "dask", "distributed", "pyarrow"} and s2["workers"] == 1
+
+    from rps_vehicle_emu.sim.cli import main
+
+    assert main(["plot", str(tmp_path / "a")]) == 0
+    assert {p.name for p in (tmp_path / "a" / "figures").glob("*.png")} == {"heatmap_iae.png", "heatmap_status.png"}
+
+
+def test_a_killed_campaign_resumes_with_only_the_missing_scenarios(tmp_path, client):
+    spec = write(tmp_path, GRID.replace("values = [0.0, 0.1]", "values = [0.0, 0.05, 0.1]"))
+    out = tmp_path / "out"
+    first = run_campaign(spec, out, client=client, batch_size=2)
+    assert first["scenarios_run"] == 6 and len(list((out / "parts").glob("part-*.parquet"))) == 3
+    full = pq.read_table(out / "results.parquet")
+    (out / "parts" / "part-0000002.parquet").unlink()  # the chunk in flight when it was killed
+    (out / "parts" / ".part-0000004.parquet.99.tmp").write_bytes(b"half a file")  # a write cut short
+    (out / "results.parquet").unlink()
+    kept = {p.name: p.stat().st_mtime_ns for p in (out / "parts").glob("part-*.parquet")}
+    again = run_campaign(spec, out, client=client, batch_size=4)
+    assert (again["scenarios_run"], again["scenarios_resumed"]) == (2, 4)
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "parts").glob("part-*.parquet") if p.name in kept} == kept
+    assert without_wall(pq.read_table(out / "results.parquet")).equals(without_wall(full))
+    assert run_campaign(spec, out, client=client)["scenarios_run"] == 0
+    with pytest.raises(CampaignDirError, match="another spec"):
+        run_campaign(write(tmp_path, GRID, "other.toml"), out, client=client)
+
+
+def test_a_scenario_that_fails_is_a_row_with_status_error_and_the_curves_are_drawn(tmp_path, client):
+    spec = write(tmp_path, f"""
+name = "with_errors"
+base = "{CASE2}"
+seed = 3
+draws = 2
+set = ["sim.duration_s=2"]
+[[axis]]
+key = "x"
+values = [1.0, 0.0]
+[[axis]]
+key = "uncertainty.delta_lift"
+distribution = "normal"
+mean = 0.0
+std = 0.05
+[tie]
+"link.uplink_delay_s" = "0.2 / x"
+""")
+    s = run_campaign(spec, tmp_path / "out", client=client, batch_size=4)
+    rows = pq.read_table(tmp_path / "out" / "results.parquet").to_pylist()
+    assert len(rows) == 4 and s["statuses"]["error"] == 2
+    assert [r["status"] == "error" for r in rows] == [False, False, True, True]
+    assert all("division by zero" in r["error"] for r in rows[2:]) and rows[0]["error"] is None
+    from rps_vehicle_emu.sim.campaign.plot import plot_campaign
+
+    names = {p.name for p in plot_campaign(tmp_path / "out")}
+    assert names == {"curve_iae.png", "margin_curve.png", "iae_histogram.png", "status_counts.png"}
+    assert all((tmp_path / "out" / "figures" / n).stat().st_size > 5000 for n in names)
+
+
+# --- the shipped campaigns --------------------------------------------------------------------
+
+def _sim_has_netem_keys() -> bool:
+    from rps_vehicle_emu.sim.config import SimConfigFile
+
+    return "uplink_netem" in SimConfigFile.model_fields["link"].annotation.model_fields
+
+
+@pytest.mark.parametrize("name, count", [("delay_vs_estimate_error", 88), ("delay_vs_lag_mismatch", 42),
+                                         ("jitter_vs_loss", 50), ("case2_monte_carlo", 1000)])
+def test_the_shipped_campaigns_read_and_are_sized_as_documented(name, count):
+    if name == "jitter_vs_loss" and not _sim_has_netem_keys():
+        pytest.skip("link.uplink_netem / link.downlink_netem are not in this branch's sim config (another helper's)")
+    loaded = load_spec(ROOT / "configs" / "campaigns" / f"{name}.toml")
+    assert loaded.scenario_count == count and len(build_scenarios(loaded)) == count
+
+
+# --- a real scheduler and worker --------------------------------------------------------------
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _wait_for_port(port: int, procs, timeout_s: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if any(p.poll() is not None for p in procs):
+            raise AssertionError(f"a dask process exited: {[p.returncode for p in procs]}")
+        with socket.socket() as s:
+            s.settimeout(1.0)
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.2)
+    raise AssertionError(f"the scheduler did not listen on 127.0.0.1:{port} within {timeout_s} s")
+
+
+@pytest.mark.slow
+def test_a_campaign_runs_on_a_real_dask_scheduler_and_worker(tmp_path):
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = os.environ | {"DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
+    logs = [open(tmp_path / f"{n}.log", "w") for n in ("scheduler", "worker")]
+    procs = [subprocess.Popen([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--no-dashboard"], stdout=logs[0], stderr=subprocess.STDOUT, env=env)]
+    try:
+        _wait_for_port(port, procs)
+        procs.append(subprocess.Popen([str(BIN / "dask"), "worker", address, "--host", "127.0.0.1", "--nworkers", "1",
+                                       "--nthreads", "1", "--no-dashboard"], stdout=logs[1], stderr=subprocess.STDOUT,
+                                      env=env, cwd=tmp_path))
+        from rps_vehicle_emu.sim.cli import main
+
+        spec = write(tmp_path, GRID)
+        assert main(["campaign", str(spec), "--out", str(tmp_path / "out"), "--scheduler", address,
+                     "--batch-size", "2"]) == 0
+        js = json.loads((tmp_path / "out" / "campaign.json").read_text())
+        assert (js["scheduler"], js["workers"], js["scenarios_run"]) == (address, 1, 4)
+        assert pq.read_table(tmp_path / "out" / "results.parquet").num_rows == 4
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(timeout=5)
+        for f in logs:
+            f.close()
