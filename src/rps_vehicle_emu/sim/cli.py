@@ -2,7 +2,7 @@
 
     rps-sim CONFIG --out DIR [--set section.key=value ...] [--seed N] [--no-figures] [--no-rrd]
     rps-sim margin CONFIG [--set ...] [--max-delay S] [--step S] [--fixed-predictor] [--criterion stable]
-    rps-sim campaign SPEC --out DIR [--workers N] [--scheduler ADDRESS] [--batch-size B]
+    rps-sim campaign SPEC --out DIR [--workers N] [--scheduler ADDRESS] [--batch-size B] [--set ...]
     rps-sim plot DIR
 
 CONFIG: a case file; a docs-style path such as configs/case2.toml that does not exist here is read
@@ -105,13 +105,15 @@ def _campaign(argv: list[str]) -> int:
     ap.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786, instead of a LocalCluster")
     ap.add_argument("--batch-size", type=int, default=10, help="scenarios per Dask task (default 10)")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="a fixed override for every scenario, added to the spec's set (so to its hash)")
     a = ap.parse_args(argv)
     from rps_vehicle_emu.sim.campaign.run import run_campaign
 
     if a.workers < 1 or a.batch_size < 1:
         raise ValueError(f"--{'workers' if a.workers < 1 else 'batch-size'}: must be >= 1")
     out = check_out_dir(a.out)
-    s = run_campaign(_config(a.spec), out, a.workers, a.scheduler, a.batch_size)
+    s = run_campaign(_config(a.spec), out, a.workers, a.scheduler, a.batch_size, extra_set=a.sets)
     rate = s["throughput_scenario_s_per_wall_s"]
     print(f"{s['scenario_count']} scenarios ({s['scenarios_run']} run, {s['scenarios_resumed']} resumed) on "
           f"{s['workers']} workers ({s['scheduler']}): {s['statuses']}; "

@@ -124,11 +124,11 @@ def table_meta(loaded: LoadedSpec) -> dict[str, Any]:
 
 
 def run_campaign(spec_path: str | Path, out: str | Path, workers: int = 2, scheduler: str | None = None,
-                 batch_size: int = 10, client=None, progress_stream=None) -> dict[str, Any]:
+                 batch_size: int = 10, client=None, progress_stream=None, extra_set: list[str] = ()) -> dict[str, Any]:
     """Run (or resume) a campaign; writes DIR/parts/, DIR/results.parquet, DIR/campaign.json
-    and returns campaign.json's content."""
+    and returns campaign.json's content. ``extra_set``: overrides added to the spec's ``set``."""
     t0 = time.perf_counter()
-    loaded = load_spec(spec_path)
+    loaded = load_spec(spec_path, list(extra_set))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     claim_dir(out, loaded)
@@ -156,7 +156,7 @@ def _summary(loaded: LoadedSpec, n: int, resumed: int, ran: dict[str, Any], tabl
     statuses = Counter(table.column("status").to_pylist()) if table.num_rows else Counter()
     run_wall = ran["run_wall_s"]
     return {
-        "spec_file": str(loaded.path), "spec": loaded.normalised(), "spec_hash": loaded.spec_hash,
+        "spec_file": str(loaded.path.resolve()), "spec": loaded.normalised(), "spec_hash": loaded.spec_hash,
         "base": str(loaded.base_path), "versions": _versions(), "python": platform.python_version(),
         "engine": f"{engine.run_batch.__module__}.{engine.run_batch.__name__}",
         "scenario_count": n, "scenarios_in_table": table.num_rows, "scenarios_run": ran["ran"],

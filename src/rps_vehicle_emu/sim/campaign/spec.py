@@ -178,10 +178,15 @@ def toml_value(v: Value) -> str:
     return json.dumps(v)  # a TOML basic string
 
 
-def load_spec(path: str | Path) -> LoadedSpec:
-    """Read and check a SPEC file; a ConfigError names the file, the key and the reason."""
+def load_spec(path: str | Path, extra_set: list[str] = ()) -> LoadedSpec:
+    """Read and check a SPEC file; a ConfigError names the file, the key and the reason.
+    ``extra_set`` (rps-sim campaign --set) is appended to the spec's ``set``: part of the spec,
+    so of its hash too."""
     path = Path(path)
-    spec = build(CampaignSpec, load_toml(path), path)
+    table = load_toml(path)
+    if extra_set:
+        table["set"] = [*table.get("set", []), *extra_set] if isinstance(table.get("set", []), list) else table["set"]
+    spec = build(CampaignSpec, table, path)
     for i, axis in enumerate(spec.axis):
         _check_axis_form(path, spec, i, axis)
     ties = _parse_ties(path, spec)
