@@ -115,8 +115,9 @@ def _campaign(argv: list[str]) -> int:
     out = check_out_dir(a.out)
     s = run_campaign(_config(a.spec), out, a.workers, a.scheduler, a.batch_size, extra_set=a.sets)
     rate = s["throughput_scenario_s_per_wall_s"]
-    print(f"{s['scenario_count']} scenarios ({s['scenarios_run']} run, {s['scenarios_resumed']} resumed) on "
-          f"{s['workers']} workers ({s['scheduler']}): {s['statuses']}; "
+    where = f"on {s['workers']} workers ({s['scheduler']})" if s["scheduler"] else "(all done before: no cluster)"
+    print(f"{s['scenario_count']} scenarios ({s['scenarios_run']} run, {s['scenarios_resumed']} resumed) {where}: "
+          f"{s['statuses']}; "
           f"{s['scenario_seconds_simulated']:.0f} scenario-s in {s['run_wall_s']:.1f} s"
           + (f" ({rate:.1f} scenario-s per wall s)" if rate else ""))
     print(f"outputs: {out / 'results.parquet'}, {out / 'campaign.json'} (figures: rps-sim plot {out})")

@@ -135,13 +135,14 @@ def run_campaign(spec_path: str | Path, out: str | Path, workers: int = 2, sched
     scenarios = build_scenarios(loaded)
     done = finished(out / "parts")
     todo = [s for s in scenarios if s.index not in done]
-    with open_client(client, scheduler, workers) as (c, where):
-        n_workers = len(c.scheduler_info()["workers"])
-        started = time.perf_counter()
-        with CampaignProgress(len(scenarios), len(scenarios) - len(todo), progress_stream,
-                              label=loaded.spec.name or loaded.path.stem) as progress:
-            ran = _execute(c, loaded, todo, batch_size, out / "parts", progress) if todo else \
-                {"ran": 0, "sim_s": 0.0, "run_wall_s": 0.0, "failed_chunks": []}
+    ran, where, n_workers, started = {"ran": 0, "sim_s": 0.0, "run_wall_s": 0.0, "failed_chunks": []}, None, 0, t0
+    if todo:  # everything done already: no cluster is started
+        with open_client(client, scheduler, workers) as (c, where):
+            n_workers = len(c.scheduler_info()["workers"])
+            started = time.perf_counter()
+            with CampaignProgress(len(scenarios), len(scenarios) - len(todo), progress_stream,
+                                  label=loaded.spec.name or loaded.path.stem) as progress:
+                ran = _execute(c, loaded, todo, batch_size, out / "parts", progress)
     cols = ["scenario", "seed", *(a.key for a in loaded.spec.axis), *loaded.ties, "status", "error"]
     table = combine(out / "parts", cols)
     write_results(table, out / "results.parquet", table_meta(loaded))
