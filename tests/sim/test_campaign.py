@@ -177,6 +177,36 @@ def test_a_killed_campaign_resumes_with_only_the_missing_scenarios(tmp_path, cli
         run_campaign(write(tmp_path, GRID, "other.toml"), out, client=client)
 
 
+@pytest.mark.slow
+def test_ctrl_c_keeps_the_finished_chunks_and_the_same_command_runs_the_rest(tmp_path, client):
+    import signal
+
+    spec = write(tmp_path, GRID.replace('"sim.duration_s=2"', '"sim.duration_s=1"').replace(
+        "values = [0.2, 0.6]", "start = 0.1\nstop = 0.8\nnum = 30"))  # 60 scenarios
+    out = tmp_path / "out"
+    p = subprocess.Popen([sys.executable, "-m", "rps_vehicle_emu.sim.cli", "campaign", str(spec), "--out", str(out),
+                          "--workers", "1", "--batch-size", "1"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                         text=True, start_new_session=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        deadline = time.monotonic() + 90
+        while len(list((out / "parts").glob("part-*.parquet"))) < 2 and time.monotonic() < deadline \
+                and p.poll() is None:
+            time.sleep(0.1)
+        os.killpg(p.pid, signal.SIGINT)  # a terminal's Ctrl-C: the whole process group, workers too
+        text, _ = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait(timeout=10)
+    assert p.returncode == 130 and "Traceback" not in text and "resumes with the same command" in text, text
+    kept = len(list((out / "parts").glob("part-*.parquet")))
+    assert 2 <= kept < 60
+    again = run_campaign(spec, out, client=client, batch_size=10)
+    assert (again["scenarios_run"], again["scenarios_resumed"]) == (60 - kept, kept)
+    assert pq.read_table(out / "results.parquet").column("scenario").to_pylist() == list(range(60))
+
+
 def test_a_scenario_that_fails_is_a_row_with_status_error_and_the_curves_are_drawn(tmp_path, client):
     spec = write(tmp_path, f"""
 name = "with_errors"

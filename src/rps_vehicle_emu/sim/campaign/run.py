@@ -64,7 +64,8 @@ def open_client(client=None, scheduler: str | None = None, workers: int = 2) -> 
             yield c, scheduler
         return
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None, silence_logs=logging.WARNING) as cluster, Client(cluster) as c:
+                      dashboard_address=None, silence_logs=logging.WARNING,
+                      preload=["rps_vehicle_emu.sim.campaign.worker_setup"]) as cluster, Client(cluster) as c:
         yield c, "LocalCluster"
 
 
