@@ -105,6 +105,20 @@ def test_tie_expressions_are_arithmetic_and_nothing_else():
             Expr.parse(bad)
 
 
+def test_the_progress_is_plain_lines_with_an_eta_when_not_on_a_terminal():
+    import io
+
+    from rps_vehicle_emu.sim.campaign.progress import CampaignProgress, eta_text
+
+    buf = io.StringIO()
+    with CampaignProgress(10, 4, buf, every_s=0.0, label="c") as p:
+        p.advance(3)
+        p.advance(3)
+    lines = buf.getvalue().splitlines()
+    assert lines[0].startswith("c: 4/10 scenarios (40 %)") and lines[-1].startswith("c: 10/10 scenarios (100 %)")
+    assert lines[-1].endswith("ETA 0 s") and eta_text(10.0, 2, 6) == "30 s" and eta_text(1.0, 0, 5) == "?"
+
+
 # --- scenarios and seeds ----------------------------------------------------------------------
 
 def test_scenario_seeds_are_spawned_from_the_spec_seed_by_index(tmp_path):

@@ -110,8 +110,11 @@ class Axis(ConfigModel):
 
     def checked_values(self) -> list[tuple[str, Value]]:
         """(field, value) pairs to check against the base case: the grid, the bounds, the choices."""
+        if self.is_grid and self.values is not None:
+            return [(f"values[{j}]", v) for j, v in enumerate(self.grid_values())]
         if self.is_grid:
-            return [(f"values[{j}]" if self.values is not None else f"[{j}] (start/stop/num)", v)
+            last = self.num - 1
+            return [("start" if j == 0 else "stop" if j == last else f"num (grid point {j})", v)
                     for j, v in enumerate(self.grid_values())]
         if self.distribution == "uniform":
             return [("low", self.low), ("high", self.high)]
