@@ -23,6 +23,7 @@ from rps_vehicle_emu.sim.campaign.table import read_results  # noqa: E402
 STATUSES = ("settled", "limit_cycle", "diverged", "nan", "error")
 COLOURS = ("#2ca02c", "#ff7f0e", "#d62728", "#9467bd", "#222222")
 IAE = "iae_theta_rad_s"
+MAX_LABELLED_CELLS = 150  # a heatmap with more cells than this is read by its colours alone
 MAX_FACETS = 6  # a third grid axis with more values than this is pooled into the cells
 
 
@@ -58,6 +59,10 @@ def heatmaps(rows, x: str, y: str, title: str, figs: Path, suffix: str = "") -> 
     fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
     im = ax.imshow(iae, origin="lower", aspect="auto", cmap="viridis")
     fig.colorbar(im, ax=ax, label=f"{IAE} (median)")
+    if iae.size <= MAX_LABELLED_CELLS:
+        for (j, i), v in np.ndenumerate(iae):
+            if np.isfinite(v):
+                ax.text(i, j, f"{v:.3g}", ha="center", va="center", fontsize=6, color="white")
     _ticks(ax, xs, ys)
     ax.set(xlabel=x, ylabel=y, title=f"{title}: IAE")
     out.append(_save(fig, figs / f"heatmap_iae{suffix}.png"))

@@ -20,7 +20,7 @@ class CampaignProgress:
     """``advance(n)`` as chunks finish; a context manager (the bar closes on exit)."""
 
     def __init__(self, total: int, done: int, stream: TextIO | None = None, tty: bool | None = None,
-                 every_s: float = 2.0, label: str = "campaign"):
+                 every_s: float = 5.0, label: str = "campaign"):
         self.total, self.done, self.ran = total, done, 0
         self.stream = stream or sys.stdout
         self.tty = self.stream.isatty() if tty is None else tty
