@@ -28,10 +28,15 @@ from rps_vehicle_emu.sim.campaign.table import combine, finished, row, write_par
 
 VERSIONED = ("rps", "numpy", "scipy", "dask", "distributed", "pyarrow")
 WORKER_WAIT_S = 60.0
+CONNECT_WAIT_S = 30.0
 
 
 class CampaignDirError(ValueError):
     """--out holds another spec's results."""
+
+
+class CampaignClusterError(ValueError):
+    """--scheduler cannot be reached, or has no worker."""
 
 
 def claim_dir(out: Path, loaded: LoadedSpec) -> None:
@@ -59,8 +64,17 @@ def open_client(client=None, scheduler: str | None = None, workers: int = 2) -> 
     from distributed import Client, LocalCluster
 
     if scheduler:
-        with Client(scheduler, timeout="30s") as c:
-            c.wait_for_workers(1, timeout=WORKER_WAIT_S)
+        try:
+            c = Client(scheduler, timeout=f"{CONNECT_WAIT_S:g}s")
+        except (OSError, TimeoutError, ValueError) as exc:  # refused, unreachable, a malformed address
+            raise CampaignClusterError(f"--scheduler {scheduler}: cannot connect ({type(exc).__name__}: {exc})") \
+                from None
+        with c:
+            try:
+                c.wait_for_workers(1, timeout=WORKER_WAIT_S)
+            except TimeoutError:
+                raise CampaignClusterError(f"--scheduler {scheduler}: no worker joined within "
+                                           f"{WORKER_WAIT_S:g} s (start one: dask worker {scheduler})") from None
             yield c, scheduler
         return
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
