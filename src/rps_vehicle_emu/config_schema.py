@@ -20,6 +20,7 @@ from rps_gcs.config.gcs import GcsFile
 from rps_gcs.config.schema_export import stale_schemas, write_schemas
 from rps_vehicle_emu.config import AirframeFile
 from rps_vehicle_emu.emu.config import EmuFile
+from rps_vehicle_emu.sim.campaign.spec import CampaignSpec
 from rps_vehicle_emu.sim.config import SimConfigFile
 
 # kind -> (model, the configs/ files of that kind, as globs relative to configs/)
@@ -29,6 +30,7 @@ KINDS: dict[str, tuple[type[BaseModel], tuple[str, ...]]] = {
     "sim-case": (SimConfigFile, ("case*.toml", "jsbsim_*.toml")),
     "vehicle": (AirframeFile, ("vehicle*.toml",)),
     "airframe-profile": (AirframeProfileFile, ("airframes/*.toml",)),
+    "campaign": (CampaignSpec, ("campaigns/*.toml",)),
 }
 SCHEMA_DIR = Path("docs/config-schema")
 
