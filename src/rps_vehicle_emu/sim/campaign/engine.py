@@ -7,6 +7,10 @@
 The configs are built on the client (``prepare``), so the workers need the installed package
 only, not the case files at the same path; a scenario whose config is refused (a normal draw
 out of range) arrives here as its error text.
+
+A batch engine that threads inside (numba ``prange``) meets Dask's worker processes: give it
+one thread per worker (``functools.partial(run_batch, threads=1)``) or run one worker per
+machine with all its cores, not both defaults at once (N workers x N threads on N cores).
 """
 
 from __future__ import annotations
