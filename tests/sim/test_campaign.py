@@ -96,6 +96,19 @@ def test_a_bad_spec_exits_2_from_the_command_line(tmp_path, capsys):
     assert f"{spec}: set[0]: link.uplink_delay_s: must lie in [0, 5], got -1" in capsys.readouterr().err
 
 
+def test_the_spec_hash_follows_the_spec_and_the_base_case_not_the_comments(tmp_path):
+    import shutil
+
+    for name in ("case2.toml", "vehicle.toml"):
+        shutil.copy(ROOT / "configs" / name, tmp_path / name)
+    text = GRID.replace(f'base = "{CASE2}"', 'base = "case2.toml"')
+    h = load_spec(write(tmp_path, text)).spec_hash
+    assert load_spec(write(tmp_path, "# a comment\n" + text, "commented.toml")).spec_hash == h
+    assert load_spec(write(tmp_path, text.replace("seed = 5", "seed = 6"), "reseeded.toml")).spec_hash != h
+    (tmp_path / "case2.toml").write_text((tmp_path / "case2.toml").read_text().replace("seed = 1", "seed = 2"))
+    assert load_spec(tmp_path / "spec.toml").spec_hash != h
+
+
 def test_tie_expressions_are_arithmetic_and_nothing_else():
     assert Expr.parse("a.b + 2 * (c - -1) / 4").evaluate({"a.b": 1, "c": 3}) == 3.0
     assert Tie.parse("delay {d * 1000}ms {j}ms loss {l}%").evaluate({"d": 0.25, "j": 30, "l": 2.5}) == \
