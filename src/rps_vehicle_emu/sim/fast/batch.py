@@ -1,0 +1,122 @@
+"""Many scenarios at once: the closed-loop kernel in a numba ``prange`` over scenarios, the
+parameters stacked in arrays, then metrics.compute on each (the columns it reads only).
+
+run_batch(cfgs) returns, per scenario, the dict metrics.compute gives on lockstep.run(cfg)
+(``sim_wall_s``: the scenario's share of the batch's wall time). Scenarios the fast engine does
+not support run on the reference engine, one after another.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+import rps_vehicle_emu.sim.fast.layout as L
+from rps_vehicle_emu.sim.config import SimConfig
+from rps_vehicle_emu.sim.fast.loop import closed_loop
+from rps_vehicle_emu.sim.fast.pack import Scenario, prepare
+from rps_vehicle_emu.sim.fast.support import supports
+
+# what metrics.compute reads: (tick or truth, column)
+KEPT = (("tick", L.T_T_S), ("tick", L.T_THETA_REF_RAD), ("tick", L.T_U_G), ("tick", L.T_LAMBDA_HAT),
+        ("truth", L.S_GAMMA_RAD))
+KEPT_NAMES = ("t_s", "theta_ref_rad", "u_g", "lambda_hat", "gamma_rad")
+
+
+@njit(cache=True, parallel=True)
+def batch_kernel(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all, step_all, tab_off, n_ticks,
+                 kept, n_rows, stops):
+    """closed_loop for each scenario i (its slices of the stacked inputs), keeping KEPT's columns."""
+    for i in prange(P.shape[0]):
+        ticks = np.zeros((n_ticks[i], 16))
+        truth = np.zeros((n_ticks[i], 12))
+        a, b, c = tab_off[i, 0], tab_off[i, 1], tab_off[i, 2]
+        n, stop = closed_loop(P[i], up_t[up_off[i]:up_off[i + 1]], up_p[up_off[i]:up_off[i + 1]],
+                              down_t[down_off[i]:down_off[i + 1]], down_p[down_off[i]:down_off[i + 1]],
+                              pow_all[a:a + tab_off[i, 3]], w_all[b:b + tab_off[i, 4]],
+                              step_all[c:c + tab_off[i, 5]], ticks, truth)
+        n_rows[i], stops[i] = n, stop
+        for r in range(n):
+            kept[i, r, 0] = ticks[r, 0]
+            kept[i, r, 1] = ticks[r, 1]
+            kept[i, r, 2] = ticks[r, 14]
+            kept[i, r, 3] = ticks[r, 12]
+            kept[i, r, 4] = truth[r, 3]
+
+
+@dataclass
+class _Columns:
+    """The part of a result metrics.compute reads."""
+
+    config: SimConfig
+    columns: dict[str, np.ndarray]
+    resolved_uncertainty: object
+    stopped_early: str | None
+    sim_wall_s: float
+    predictor: object
+
+    def array(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    truth_array = array
+
+
+def _stack(scs: list[Scenario]):
+    """The scenarios' inputs as flat arrays with offsets (tables shared by identity)."""
+    up_off = np.cumsum([0] + [len(s.up) for s in scs])
+    down_off = np.cumsum([0] + [len(s.down) for s in scs])
+    uniq: dict[int, int] = {}
+    tabs: list[tuple] = []
+    for s in scs:
+        if id(s.tables) not in uniq:
+            uniq[id(s.tables)] = len(tabs)
+            tabs.append(s.tables)
+    starts = [np.cumsum([0] + [t[k].shape[0] for t in tabs]) for k in range(3)]
+    tab_off = np.array([[starts[k][uniq[id(s.tables)]] for k in range(3)] + [s.tables[k].shape[0] for k in range(3)]
+                        for s in scs], dtype=np.int64)
+    cat = [np.concatenate([t[k] for t in tabs]) for k in range(3)]
+    return (np.stack([s.P for s in scs]),
+            np.concatenate([s.up.deliver_t_s for s in scs]), np.concatenate([s.up.packet for s in scs]), up_off,
+            np.concatenate([s.down.deliver_t_s for s in scs]), np.concatenate([s.down.packet for s in scs]),
+            down_off, cat[0], cat[1], cat[2], tab_off, np.array([s.n_ticks for s in scs], dtype=np.int64))
+
+
+def simulate_batch(scs: list[Scenario], threads: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(kept columns [n, rows, 5], rows filled, stop codes, kernel wall seconds)."""
+    args = _stack(scs)
+    n_max = int(args[-1].max())
+    kept = np.full((len(scs), n_max, len(KEPT)), np.nan)
+    n_rows, stops = np.zeros(len(scs), dtype=np.int64), np.zeros(len(scs), dtype=np.int64)
+    old = numba.get_num_threads()
+    numba.set_num_threads(min(threads or old, numba.config.NUMBA_NUM_THREADS))
+    try:
+        wall0 = time.perf_counter()
+        batch_kernel(*args, kept, n_rows, stops)
+        wall = time.perf_counter() - wall0
+    finally:
+        numba.set_num_threads(old)
+    return kept, n_rows, stops, wall
+
+
+def run_batch(cfgs: list[SimConfig], threads: int | None = None) -> list[dict]:
+    """metrics.compute's dict for each config, in order (threads: numba threads, default all)."""
+    from rps_vehicle_emu.sim.lockstep import run as reference_run
+    from rps_vehicle_emu.sim.metrics import compute
+
+    fast = [i for i, c in enumerate(cfgs) if supports(c) is None]
+    out: list[dict | None] = [None] * len(cfgs)
+    if fast:
+        scs = [prepare(cfgs[i]) for i in fast]
+        kept, n_rows, stops, wall = simulate_batch(scs, threads)
+        share = wall * (threads or numba.get_num_threads()) / len(scs)
+        for j, (i, sc) in enumerate(zip(fast, scs)):
+            cols = {name: kept[j, :n_rows[j], k] for k, name in enumerate(KEPT_NAMES)}
+            out[i] = compute(_Columns(sc.cfg, cols, sc.unc, L.STOP_NAMES[stops[j]], share, sc.station.predictor))
+    for i, c in enumerate(cfgs):
+        if out[i] is None:
+            out[i] = compute(reference_run(c))
+    return out

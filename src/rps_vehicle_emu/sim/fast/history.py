@@ -1,0 +1,147 @@
+"""The station's command history and the history predictor's propagation as numba kernels.
+
+CommandHistory (rps_gcs/prediction/history.py) is a list [(-inf, u0), (t_1, u_1), ...] pruned
+now and then; here the records live in two arrays ``rt``/``ru`` that are never shifted, and
+``base`` says where the kept part starts: logical entry 0 is (-inf, 0.0), logical entry i >= 1
+is record ``base + i - 1``. ``record`` prunes exactly when and where CommandHistory does, so
+``value_at`` and ``segments`` give the same answers, stale queries included.
+
+``propagate`` is prediction/predictor.py's: runs of >= 4 equal durations (keyed to 1 µs) take
+RunCache's Phi^n and weights (``run_pow``/``run_w``, read from the station's own RunCache);
+single steps take StepCache's (Phi, Theta B) (``step_tab``, read from its StepCache for the
+keys up to one control period, the closed form below beyond).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from rps_vehicle_emu.sim.fast.layout import A00, A01, A11, B0, B1, RUN_KEY, STEP_QUANTUM
+
+PRUNE_AFTER = 64  # CommandHistory.record's amortised pruning threshold
+
+
+@njit(cache=True)
+def bisect_right(rt, base, n, x):
+    """bisect.bisect_right over the logical list (entry 0 is -inf)."""
+    lo, hi = base, n
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if x < rt[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return 1 + lo - base
+
+
+@njit(cache=True)
+def value_at(rt, ru, base, n, t):
+    i = bisect_right(rt, base, n, t) - 1
+    return 0.0 if i == 0 else ru[base + i - 1]
+
+
+@njit(cache=True)
+def record(rt, ru, base, n, t, u, keep_s):
+    """Append (t, u); returns the new (base, n)."""
+    rt[n] = t
+    ru[n] = u
+    n += 1
+    cut = bisect_right(rt, base, n, t - keep_s) - 1
+    if cut > PRUNE_AFTER:
+        base = base + cut - 1
+    return base, n
+
+
+@njit(cache=True)
+def segments(rt, ru, base, n, t0, t1, seg_d, seg_u):
+    """CommandHistory.segments(t0, t1) into seg_d/seg_u; returns their count."""
+    if t1 <= t0:
+        return 0
+    i = bisect_right(rt, base, n, t0) - 1
+    t, m, length = t0, 0, 1 + n - base
+    while t < t1:
+        t_next = rt[base + i] if i + 1 < length else math.inf
+        end = t_next if t_next < t1 else t1
+        if end > t:
+            seg_d[m] = end - t
+            seg_u[m] = 0.0 if i == 0 else ru[base + i - 1]
+            m += 1
+        t = end
+        i += 1
+    return m
+
+
+@njit(cache=True)
+def transition(P, tau):
+    """(Phi00, Phi01, Phi10, Phi11, gam0, gam1) of the station's upper-triangular model over tau:
+    Phi = e^{A tau}, gam = (integral_0^tau e^{A s} ds) B, in closed form (a != d)."""
+    a, b, d = P[A00], P[A01], P[A11]
+    ea, ed = math.exp(a * tau), math.exp(d * tau)
+    ia = tau if a == 0.0 else math.expm1(a * tau) / a
+    i_d = tau if d == 0.0 else math.expm1(d * tau) / d
+    phi01 = b * ea * math.expm1((d - a) * tau) / (d - a)
+    th01 = b * (i_d - ia) / (d - a)
+    return ea, phi01, 0.0, ed, ia * P[B0] + th01 * P[B1], i_d * P[B1]
+
+
+@njit(cache=True)
+def step_entry(P, step_tab, dt):
+    """StepCache.get(dt)."""
+    key = round(dt / P[STEP_QUANTUM])
+    if key < step_tab.shape[0]:
+        e = step_tab[key]
+        return e[0], e[1], e[2], e[3], e[4], e[5]
+    return transition(P, key * P[STEP_QUANTUM])
+
+
+@njit(cache=True)
+def run_of(P, run_pow, run_w, seg_d, seg_u, i, n_run, x0, x1):
+    """x after n_run equal steps: RunCache's Phi^n x + W^T u (its own matrices when the key is the
+    control period's, else the same products built from the closed form)."""
+    key = round(seg_d[i] * 1e6)
+    if key == P[RUN_KEY] and n_run < run_pow.shape[0]:
+        Pn = run_pow[n_run]
+        w0, w1 = 0.0, 0.0
+        for j in range(n_run):
+            w = run_w[n_run - 1 - j]
+            w0 += w[0] * seg_u[i + j]
+            w1 += w[1] * seg_u[i + j]
+        return Pn[0, 0] * x0 + Pn[0, 1] * x1 + w0, Pn[1, 0] * x0 + Pn[1, 1] * x1 + w1
+    p00, p01, p10, p11, g0, g1 = transition(P, key * 1e-6)
+    q00, q01, q10, q11 = 1.0, 0.0, 0.0, 1.0  # Phi^k, k = n-1-j as j runs down
+    w0, w1 = 0.0, 0.0
+    for j in range(n_run - 1, -1, -1):
+        u = seg_u[i + j]
+        w0 += (q00 * g0 + q01 * g1) * u
+        w1 += (q10 * g0 + q11 * g1) * u
+        q00, q01, q10, q11 = (p00 * q00 + p01 * q10, p00 * q01 + p01 * q11,
+                              p10 * q00 + p11 * q10, p10 * q01 + p11 * q11)
+    return q00 * x0 + q01 * x1 + w0, q10 * x0 + q11 * x1 + w1
+
+
+@njit(cache=True)
+def propagate(P, run_pow, run_w, step_tab, seg_d, seg_u, m, x0, x1):
+    """predictor.propagate over the m segments."""
+    i = 0
+    while i < m:
+        key = round(seg_d[i] * 1e6)
+        j = i + 1
+        while j < m and round(seg_d[j] * 1e6) == key:
+            j += 1
+        if j - i >= 4:
+            x0, x1 = run_of(P, run_pow, run_w, seg_d, seg_u, i, j - i, x0, x1)
+        else:
+            for k in range(i, j):
+                p11, p12, p21, p22, g1, g2 = step_entry(P, step_tab, seg_d[k])
+                u = seg_u[k]
+                x0, x1 = p11 * x0 + p12 * x1 + g1 * u, p21 * x0 + p22 * x1 + g2 * u
+        i = j
+    return x0, x1
+
+
+def empty_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tables for a predictor that never propagates (paper, none)."""
+    return np.zeros((1, 2, 2)), np.zeros((1, 2)), np.zeros((0, 6))

@@ -1,0 +1,94 @@
+"""lockstep.run's loop as one numba kernel: the same order within an instant (sample into the
+downlink; on a control tick, deliveries, Station.tick, the truth sample and the envelope check;
+uplink deliveries; one plant step), the links read from their delivery schedules.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from rps_vehicle_emu.sim.fast.layout import (DT, ENV_ALPHA, ENV_GAMMA, ENV_NY, EPS, N_STEPS, N_YC0,
+                                             PLANT_FIRST_ORDER, PLANT_KIND, SPT, SPTM, STOP_ENVELOPE, STOP_NAN,
+                                             T_U_G, V_MAX, V_MIN, VEH_HI, VEH_LO, X0, SP_LINIT, SP_LMAX, SP_LMIN)
+from rps_vehicle_emu.sim.fast.plant import first_order_step, rk4_step, sample_first_order, sample_nonlinear
+from rps_vehicle_emu.sim.fast.station import ST_INSIDE, ST_LAM, N_STATE, ingest, tick
+
+
+@njit(cache=True)
+def left_envelope(P, row):
+    """lockstep.left_envelope on a truth row: 0, STOP_NAN or STOP_ENVELOPE."""
+    v, alpha, gamma, n_y = row[1], row[2], row[3], row[7]
+    if not (math.isfinite(v) and math.isfinite(alpha) and math.isfinite(gamma) and math.isfinite(n_y)):
+        return STOP_NAN
+    if abs(gamma) > P[ENV_GAMMA] or abs(alpha) > P[ENV_ALPHA]:
+        return STOP_ENVELOPE
+    if abs(n_y) > P[ENV_NY] or not P[V_MIN] < v < P[V_MAX]:
+        return STOP_ENVELOPE
+    return 0
+
+
+@njit(cache=True)
+def sample(P, x, n_yc, t, row):
+    if P[PLANT_KIND] == PLANT_FIRST_ORDER:
+        sample_first_order(P, x, n_yc, t, row)
+    else:
+        sample_nonlinear(P, x, n_yc, t, row)
+
+
+@njit(cache=True)
+def advance(P, x, n_yc, t, h):
+    if P[PLANT_KIND] == PLANT_FIRST_ORDER:
+        return first_order_step(P, x, n_yc, t, h)
+    return rk4_step(P, x, n_yc, t, h)
+
+
+@njit(cache=True)
+def initial_state(P):
+    S = np.zeros(N_STATE)
+    S[ST_LAM] = P[SP_LINIT]
+    S[ST_INSIDE] = 1.0 if P[SP_LMIN] <= P[SP_LINIT] <= P[SP_LMAX] else 0.0
+    x = (P[X0], P[X0 + 1], P[X0 + 2], P[X0 + 3], P[X0 + 4], P[X0 + 5], P[X0 + 6], P[X0 + 7])
+    return S, x
+
+
+@njit(cache=True)
+def closed_loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, ticks, truth):
+    """Fill ``ticks``/``truth`` (one row per control tick); returns (rows filled, stop code)."""
+    dt, n_steps, spt, sptm = P[DT], int(P[N_STEPS]), int(P[SPT]), int(P[SPTM])
+    S, x = initial_state(P)
+    n_yc = P[N_YC0]
+    n_ticks = ticks.shape[0]
+    rt, ru = np.empty(n_ticks + 1), np.empty(n_ticks + 1)
+    seg_d, seg_u = np.empty(n_ticks + 3), np.empty(n_ticks + 3)
+    tabs = (run_pow, run_w, step_tab, seg_d, seg_u)
+    sent = np.empty((n_steps // sptm + 1, 3))  # t_s, gamma, n_y of each telemetry send
+    row = np.empty(12)
+    n_sent, nt, di, ui, stop = 0, 0, 0, 0, 0
+    for k in range(n_steps + 1):
+        t = k * dt
+        t_veh = 0.0 + k * dt  # Vehicle.t_s = t0 + steps * dt
+        if k % sptm == 0:
+            sample(P, x, n_yc, t_veh, row)
+            sent[n_sent, 0], sent[n_sent, 1], sent[n_sent, 2] = row[0], row[3], row[7]
+            n_sent += 1
+        if k % spt == 0:
+            while di < down_t.shape[0] and down_t[di] <= t + P[EPS]:
+                i = down_p[di]
+                ingest(S, sent[i, 0], down_t[di], sent[i, 1], sent[i, 2])
+                di += 1
+            tick(P, S, rt, ru, tabs, t, ticks[nt])
+            sample(P, x, n_yc, t_veh, truth[nt])
+            nt += 1
+            stop = left_envelope(P, truth[nt - 1])
+            if stop:
+                break
+        while ui < up_t.shape[0] and up_t[ui] <= t + P[EPS]:
+            n_yc = min(max(1.0 + ticks[up_p[ui], T_U_G], P[VEH_LO]), P[VEH_HI])
+            ui += 1
+        if k < n_steps:
+            x = advance(P, x, n_yc, t_veh, dt)
+    return nt, stop
+

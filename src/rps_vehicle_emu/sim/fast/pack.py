@@ -1,0 +1,177 @@
+"""Every number the kernels use, read from the reference objects lockstep.run builds: the trimmed
+Vehicle (or FirstOrderVehicle), the Station (its LinearModel, Predictor Phi/Theta/StepCache/
+RunCache, Prefilter and preview matrices, Spasm/Lqr/Dsmc gains), the envelope and the link
+schedules. Nothing is re-derived: the live station's numbers are the numbers simulated.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from rps_gcs.station import Station
+from rps_vehicle_emu.link.delay import EPS_S
+from rps_vehicle_emu.sim import lockstep
+from rps_vehicle_emu.sim.config import SimConfig
+import rps_vehicle_emu.sim.fast.layout as L
+from rps_vehicle_emu.sim.fast.history import empty_tables
+from rps_vehicle_emu.sim.schedule import LinkSchedule
+from rps_vehicle_emu.vehicle.first_order import FirstOrderVehicle
+from rps_vehicle_emu.vehicle.model import CD_TERMS, CL_TERMS, CM_TERMS, ResolvedUncertainty, scaled_aero
+from rps_vehicle_emu.vehicle.params import G_MPS2
+
+_TABLES: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # by model and control period
+
+
+@dataclass
+class Scenario:
+    """One run's inputs, ready for the kernel."""
+
+    cfg: SimConfig
+    P: np.ndarray  # float64[N_PARAMS]
+    up: LinkSchedule
+    down: LinkSchedule
+    tables: tuple[np.ndarray, np.ndarray, np.ndarray]  # run_pow, run_w, step_tab
+    station: Station
+    unc: ResolvedUncertainty
+    n_ticks: int
+
+
+def _plant_nonlinear(P: np.ndarray, v) -> None:
+    p, unc, ref = v.params, v.uncertainty, v.trim.speed_ref
+    a = scaled_aero(p.aero, unc)
+    af, atm, cas, sh = p.airframe, p.atmosphere, p.cas, p.speed_hold
+    P[L.M_KG:L.G + 1] = af.mass_kg, af.wing_area_m2, af.mean_chord_m, af.iyy_kgm2, G_MPS2
+    P[L.MG] = af.mass_kg * G_MPS2
+    P[L.RHO0:L.GR + 1] = atm.rho0_kgpm3, atm.h0_m, atm.scale_height_m, atm.sea_level_temp_k, atm.lapse_rate_kpm, \
+        1.4 * 287.053
+    P[L.K_NY:L.DE_LIM + 1] = cas.k_ny, cas.k_alpha, cas.k_q, af.elevator_limit_rad
+    P[L.DVA:L.DNW + 1] = [value for pair in unc.d for value in pair]
+    P[L.USE_D], P[L.HOLD] = float(unc.enabled), float(sh.enabled)
+    P[L.KP:L.FMAX + 1] = sh.kp_per_s, sh.ki_per_s2, sh.engine_lag_s, sh.thrust_max_n
+    P[L.V_REF:L.SIN_G_TRIM + 1] = ref.v_ref_mps, ref.thrust_trim_n, math.sin(ref.gamma_trim_rad)
+    P[L.CL0:L.CM_MADE + 1] = [getattr(a, n) for n in CL_TERMS + CD_TERMS + CM_TERMS]
+    P[L.X0:L.X0 + 8] = v.x
+    P[L.N_YC0], P[L.PLANT_KIND] = v.n_yc_g, L.PLANT_NONLINEAR
+
+
+def _plant_first_order(P: np.ndarray, v: FirstOrderVehicle) -> None:
+    amp, w = v.uncertainty.d[2] if v.uncertainty.enabled else (0.0, 0.0)
+    P[L.G] = G_MPS2
+    P[L.FO_T:L.FO_W + 1] = v.T_s, v.V_mps, v.H0_m, amp, w
+    P[L.X0:L.X0 + 3] = v.gamma, v.n_y, v.H
+    P[L.N_YC0], P[L.PLANT_KIND] = v.n_yc_g, L.PLANT_FIRST_ORDER
+
+
+def _loop(P: np.ndarray, cfg: SimConfig, dt: float) -> None:
+    f, env = cfg.file, lockstep.ENVELOPE
+    P[L.DT] = dt
+    P[L.N_STEPS] = round(f.sim.duration_s * f.sim.plant_rate_hz)
+    P[L.SPT] = round(f.sim.plant_rate_hz / f.station.control_rate_hz)
+    P[L.SPTM] = f.sim.plant_rate_hz // f.sim.telemetry_rate_hz
+    P[L.VEH_LO], P[L.VEH_HI] = cfg.limits.n_yc_min_g, cfg.limits.n_yc_max_g
+    P[L.V_MIN], P[L.V_MAX] = lockstep.speed_band_mps(cfg)
+    P[L.ENV_GAMMA], P[L.ENV_ALPHA], P[L.ENV_NY], P[L.EPS] = env["gamma_rad"], env["alpha_rad"], env["n_y_g"], EPS_S
+
+
+def _predictor(P: np.ndarray, st: Station) -> None:
+    pr, m, pf = st.predictor, st.model, st.prefilter
+    P[L.CTRL_DT] = st.dt_s
+    P[L.PRED_KIND] = {"paper": L.PRED_PAPER, "history": L.PRED_HISTORY, "none": L.PRED_NONE}[pr.kind]
+    P[L.UPLINK_S], P[L.DOWNLINK_S], P[L.VEH_DELAY] = st.uplink_s, st.downlink_s, st.vehicle_delay_s
+    P[L.PRED_HORIZON], P[L.PRED_UPLINK] = pr.horizon_s, pr.uplink_s
+    P[L.PHI00:L.PHI11 + 1] = pr.Phi.ravel()
+    P[L.PGAM0:L.PGAM1 + 1] = pr._gamma  # Theta @ B
+    P[L.A00:L.A11 + 1] = m.A.ravel()
+    P[L.B0:L.B1 + 1] = m.B
+    P[L.PF_A10], P[L.PF_A11], P[L.PF_B1] = pf.A[1, 0], pf.A[1, 1], pf.B[1]
+    P[L.PF_PHI00:L.PF_PHI11 + 1] = pf._phi.ravel()
+    P[L.PF_GAM0:L.PF_GAM1 + 1] = pf._gam
+    tau = st.uplink_s + st.vehicle_delay_s  # the preview Station.tick asks for (known horizon)
+    pf.preview(0.0, tau)
+    phi, gam = pf._preview[round(tau * 1e6)]
+    P[L.PV_PHI00:L.PV_PHI11 + 1] = phi.ravel()
+    P[L.PV_GAM0:L.PV_GAM1 + 1] = gam
+    P[L.PREVIEW] = 0.0 if st.ref_cfg.preview == "hold" else 1.0
+    prof = st.ref_cfg.profile
+    P[L.PROF_KIND] = L.PROFILE_CODES[prof.kind]
+    P[L.PROF_AMP:L.PROF_DUR + 1] = (prof.amplitude_rad, prof.start_s, prof.width_s, prof.sweep_f0_hz,
+                                    prof.sweep_f1_hz, prof.sweep_duration_s)
+    P[L.HIST_KEEP] = st.history.keep_s
+    P[L.RUN_KEY] = round(st.dt_s * 1e6)
+    P[L.STEP_QUANTUM] = pr._steps.quantum_s
+
+
+def _controller(P: np.ndarray, st: Station) -> None:
+    c = st.ctrl_cfg
+    P[L.CTRL_KIND] = {"spasm": L.CTRL_SPASM, "lqr": L.CTRL_LQR, "dsmc": L.CTRL_DSMC, "direct": L.CTRL_DIRECT}[c.kind]
+    P[L.U_LO], P[L.U_HI], P[L.DIRECT_GAIN], P[L.MODEL_V] = (c.n_yc_min_g, c.n_yc_max_g, c.direct_gain_g_per_rad,
+                                                            st.model.V_mps)
+    if st.spasm is not None:
+        sp, p = st.spasm, st.spasm.p
+        P[L.SP_GAMMA:L.SP_LINIT + 1] = (p.gamma_adapt, p.c, p.eta, p.epsilon, p.k_s, p.lambda_min, p.lambda_max,
+                                        sp.lambda_hat)
+        P[L.SP_SURFACE] = 1.0 if p.surface == "reference_load" else 0.0
+        P[L.SP_VG], P[L.SP_A11], P[L.SP_A12] = sp.V_over_g_s, sp.A11, sp.A12
+    else:  # lambda_hat stays NaN-free but unused
+        P[L.SP_LMIN], P[L.SP_LMAX] = 0.0, 1.0
+    if st.lqr is not None:
+        P[L.LQR_K1:L.LQR_K3 + 1] = st.lqr.K
+        P[L.LQR_VG] = st.lqr.model.V_mps / G_MPS2
+    if st.dsmc is not None:
+        d = st.dsmc
+        P[L.DS_C:L.DS_T + 1] = d.p.c, d.p.k_i, d.p.kappa, d.p.eta, d.V_over_g_s, d.T_s
+
+
+def tables(st: Station) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The history predictor's RunCache (control period) and StepCache (up to one period) values,
+    from the station's own caches; memoised by model and period (they are pure functions)."""
+    pr = st.predictor
+    if pr.kind != "history":
+        return empty_tables()
+    m = st.model
+    key = (m.A.tobytes(), m.B.tobytes(), st.dt_s, st.history.keep_s, pr._steps.quantum_s)
+    if key not in _TABLES:
+        n_max = int(st.history.keep_s / st.dt_s) + 80  # the longest run the pruned history can hold
+        pr._runs.get(st.dt_s, n_max)
+        powers, w_rev = pr._runs._runs[round(st.dt_s * 1e6)]
+        q = pr._steps.quantum_s
+        steps = [pr._steps.get(k * q) for k in range(round(st.dt_s / q) + 2)]
+        _TABLES[key] = (np.array(powers), np.array(w_rev), np.array(steps, dtype=np.float64))
+    return _TABLES[key]
+
+
+def fixed_delay_schedules(cfg: SimConfig, dt_s: float) -> tuple[LinkSchedule, LinkSchedule] | None:
+    """lockstep.link_schedules for a plain fixed-delay [link], without driving FixedDelay packet
+    by packet (a FIFO with a fixed delay delivers send + delay in send order: the same floats);
+    None when the link section is anything else."""
+    f = cfg.file
+    if set(type(f.link).model_fields) != {"uplink_delay_s", "downlink_delay_s"}:
+        return None
+    n_steps = round(f.sim.duration_s * f.sim.plant_rate_hz)
+    spt = round(f.sim.plant_rate_hz / f.station.control_rate_hz)
+    sptm = f.sim.plant_rate_hz // f.sim.telemetry_rate_hz
+    up = np.arange(0, n_steps + 1, spt, dtype=np.int64) * dt_s
+    down = np.arange(0, n_steps + 1, sptm, dtype=np.int64) * dt_s
+    return (LinkSchedule(up + float(f.link.uplink_delay_s), np.arange(len(up), dtype=np.int64)),
+            LinkSchedule(down + float(f.link.downlink_delay_s), np.arange(len(down), dtype=np.int64)))
+
+
+def prepare(cfg: SimConfig, schedules: tuple[LinkSchedule, LinkSchedule] | None = None) -> Scenario:
+    """The reference objects of lockstep.run (same seed, same order), read into a Scenario."""
+    f = cfg.file
+    unc = ResolvedUncertainty.resolve(f.uncertainty, np.random.default_rng(f.sim.seed))
+    vehicle = lockstep.build_vehicle(cfg, unc)
+    station = Station(f.controller, f.predictor, f.reference, f.station.control_rate_hz,
+                      cfg.predictor_uplink_s, cfg.predictor_downlink_s)
+    P = np.zeros(L.N_PARAMS)
+    (_plant_first_order if isinstance(vehicle, FirstOrderVehicle) else _plant_nonlinear)(P, vehicle)
+    _loop(P, cfg, vehicle.dt_s)
+    _predictor(P, station)
+    _controller(P, station)
+    if schedules is None:
+        schedules = fixed_delay_schedules(cfg, vehicle.dt_s) or lockstep.link_schedules(cfg, vehicle.dt_s)
+    n_ticks = int(P[L.N_STEPS]) // int(P[L.SPT]) + 1
+    return Scenario(cfg, P, schedules[0], schedules[1], tables(station), station, unc, n_ticks)

@@ -1,0 +1,154 @@
+"""The plants as numba kernels: the same arithmetic as vehicle/model.py (``make_dynamics``'s ``f``,
+``outputs``), vehicle/vehicle.py (RK4, ``sample``) and vehicle/first_order.py, in the same order
+of operations, on the constants pack.py reads from the trimmed reference Vehicle.
+
+State: ``x`` float64[8] (model.py's order), the held command ``n_yc`` and the step count.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from rps_vehicle_emu.sim.fast.layout import (CBAR_M, CD0, CD_A, CD_DE, CD_MA, CD_MA2, CD_MAA, CD_MADE, CL0, CL_A,
+                                             CL_A2, CL_ADE, CL_DE, CL_MA, CL_MAA, CL_MADE, CM0, CM_A, CM_A2, CM_ADE,
+                                             CM_DE, CM_MAA, CM_MADE, DAA, DAW, DE_LIM, DGA, DGW, DNA, DNW, DQA, DQW,
+                                             DVA, DVW, F_TRIM, FMAX, FO_AMP, FO_T, FO_V, FO_W, GR, H0, HOLD, HS,
+                                             IYY, K_ALPHA, K_NY, K_Q, KI, KP, LAPSE, M_KG, MG, RHO0, S_M2, SIN_G_TRIM,
+                                             T0K, TAU_E, USE_D, V_REF, G)
+
+
+@njit(cache=True)
+def disturbances(P, t):
+    """(d_V, d_alpha, d_gamma, d_q, d_ny) at t; zeros when the uncertainty is off."""
+    if P[USE_D] == 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    return (P[DVA] * math.sin(P[DVW] * t), P[DAA] * math.sin(P[DAW] * t), P[DGA] * math.sin(P[DGW] * t),
+            P[DQA] * math.sin(P[DQW] * t), P[DNA] * math.sin(P[DNW] * t))
+
+
+@njit(cache=True)
+def elevator(P, alpha, q, z):
+    de = P[K_Q] * (P[K_ALPHA] * (z - alpha) - q)
+    lim = P[DE_LIM]
+    return lim if de > lim else -lim if de < -lim else de
+
+
+@njit(cache=True)
+def mach_of(P, v, h):
+    temp_k = P[T0K] - P[LAPSE] * (h if h < 11000.0 else 11000.0)
+    return v / math.sqrt(P[GR] * (temp_k if temp_k > 150.0 else 150.0))
+
+
+@njit(cache=True)
+def lift_coefficient(P, alpha, de, mach):
+    return (P[CL0] + P[CL_A] * alpha + P[CL_DE] * de + P[CL_MA] * mach + P[CL_A2] * alpha * alpha
+            + P[CL_ADE] * alpha * de + P[CL_MAA] * mach * alpha + P[CL_MADE] * mach * de)
+
+
+@njit(cache=True)
+def drag_moment(P, alpha, de, mach):
+    cd = (P[CD0] + P[CD_A] * alpha + P[CD_DE] * de + P[CD_MA] * mach + P[CD_MAA] * mach * alpha
+          + P[CD_MADE] * mach * de + P[CD_MA2] * mach * mach)
+    cm = (P[CM0] + P[CM_A] * alpha + P[CM_DE] * de + P[CM_A2] * alpha * alpha
+          + P[CM_ADE] * alpha * de + P[CM_MAA] * mach * alpha + P[CM_MADE] * mach * de)
+    return cd, cm
+
+
+@njit(cache=True)
+def derivative(P, d, x, n_yc):
+    """dx/dt of eqs. (1)-(3) with the CAS and the speed hold; ``d`` the disturbances at this t."""
+    v, alpha, gamma, q, h, z, thrust, ev = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
+    de = elevator(P, alpha, q, z)
+    rho = P[RHO0] * math.exp(-(h - P[H0]) / P[HS])
+    qbar_s = 0.5 * rho * v * v * P[S_M2]
+    mach = mach_of(P, v, h)
+    cl = lift_coefficient(P, alpha, de, mach)
+    cd, cm = drag_moment(P, alpha, de, mach)
+    m, g = P[M_KG], P[G]
+    lift = qbar_s * cl
+    drag = qbar_s * cd
+    sg, cg = math.sin(gamma), math.cos(gamma)
+    l_mv = lift / (m * v)
+    n_y = lift / P[MG]
+    v_dot = (thrust - drag) / m - g * sg
+    g_cg_v = g * cg / v
+    alpha_dot = -l_mv + q + g_cg_v
+    gamma_dot = l_mv - g_cg_v
+    q_dot = qbar_s * P[CBAR_M] * cm / P[IYY]
+    if P[USE_D] != 0.0:
+        v_dot += d[0]
+        alpha_dot += d[1]
+        gamma_dot += d[2]
+        q_dot += d[3]
+        n_y += d[4]
+    ev_err = P[V_REF] - v
+    thrust_dot = 0.0
+    if P[HOLD] != 0.0:
+        f_cmd = P[F_TRIM] + m * g * (sg - P[SIN_G_TRIM]) + m * (P[KP] * ev_err + P[KI] * ev)
+        f_cmd = 0.0 if f_cmd < 0.0 else P[FMAX] if f_cmd > P[FMAX] else f_cmd
+        thrust_dot = (f_cmd - thrust) / P[TAU_E]
+    return (v_dot, alpha_dot, gamma_dot, q_dot, v * sg, P[K_NY] * (n_yc - n_y), thrust_dot, ev_err)
+
+
+@njit(cache=True)
+def _shifted(x, k, a):
+    return (x[0] + a * k[0], x[1] + a * k[1], x[2] + a * k[2], x[3] + a * k[3],
+            x[4] + a * k[4], x[5] + a * k[5], x[6] + a * k[6], x[7] + a * k[7])
+
+
+@njit(cache=True)
+def rk4_step(P, x, n_yc, t, h):
+    """One classical RK4 step of ``h`` from (t, x), command held (Vehicle.advance(1)); x: an 8-tuple."""
+    hh, h6 = 0.5 * h, h / 6.0
+    d_mid = disturbances(P, t + hh)  # k2 and k3 share their time
+    k1 = derivative(P, disturbances(P, t), x, n_yc)
+    k2 = derivative(P, d_mid, _shifted(x, k1, hh), n_yc)
+    k3 = derivative(P, d_mid, _shifted(x, k2, hh), n_yc)
+    k4 = derivative(P, disturbances(P, t + h), _shifted(x, k3, h), n_yc)
+    return (x[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+            x[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+            x[2] + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
+            x[3] + h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
+            x[4] + h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4]),
+            x[5] + h6 * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5]),
+            x[6] + h6 * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6]),
+            x[7] + h6 * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7]))
+
+
+@njit(cache=True)
+def sample_nonlinear(P, x, n_yc, t, row):
+    """Vehicle.sample() into ``row`` (VehicleSample's field order)."""
+    v, alpha, gamma, q, h = x[0], x[1], x[2], x[3], x[4]
+    de = elevator(P, alpha, q, x[5])
+    rho = P[RHO0] * math.exp(-(h - P[H0]) / P[HS])
+    mach = mach_of(P, v, h)
+    cl = lift_coefficient(P, alpha, de, mach)
+    n_y = 0.5 * rho * (v * v) * P[S_M2] * cl / P[MG]  # outputs(): rho * V**2
+    if P[USE_D] != 0.0:
+        n_y += P[DNA] * math.sin(P[DNW] * t)
+    row[0], row[1], row[2], row[3], row[4], row[5] = t, v, alpha, gamma, q, h
+    row[6], row[7], row[8], row[9], row[10], row[11] = alpha + gamma, n_y, de, x[6], n_yc, mach
+
+
+@njit(cache=True)
+def first_order_step(P, x, n_yc, t, h):
+    """FirstOrderVehicle.advance(1); x = (gamma, n_y, H, 0, ...)."""
+    T, V, g = P[FO_T], P[FO_V], P[G]
+    e = math.exp(-h / T)
+    gamma, n_y, alt = x[0], x[1], x[2]
+    n_new = n_yc + (n_y - n_yc) * e
+    n_mid = 0.5 * (n_y + n_new)
+    g_mid = gamma + 0.5 * h * g * (n_y - math.cos(gamma)) / V
+    gamma = gamma + h * (g * (n_mid - math.cos(g_mid)) / V + P[FO_AMP] * math.sin(P[FO_W] * (t + 0.5 * h)))
+    alt = alt + h * V * math.sin(g_mid)
+    return (gamma, n_new, alt, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@njit(cache=True)
+def sample_first_order(P, x, n_yc, t, row):
+    V = P[FO_V]
+    gamma, n_y = x[0], x[1]
+    row[0], row[1], row[2], row[3], row[4], row[5] = t, V, 0.0, gamma, P[G] * (n_y - math.cos(gamma)) / V, x[2]
+    row[6], row[7], row[8], row[9], row[10], row[11] = gamma, n_y, 0.0, 0.0, n_yc, 0.0

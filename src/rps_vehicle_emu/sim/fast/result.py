@@ -1,0 +1,49 @@
+"""The fast engine's run: the surface of lockstep.SimResult (``array``, ``truth_array``, ``ticks``,
+``truth``, ``config``, ``predictor``, ...) over the kernel's output rows, so metrics.compute,
+the figures and the Rerun recording read it unchanged."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from rps_gcs.station import StationTick
+from rps_vehicle_emu.sim.config import SimConfig
+from rps_vehicle_emu.sim.fast.layout import T_NON_FINITE, TICK_FIELDS, TRUTH_FIELDS
+from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
+from rps_vehicle_emu.vehicle.vehicle import VehicleSample
+
+_TICK_COL = {name: i for i, name in enumerate(TICK_FIELDS)}
+_TRUTH_COL = {name: i for i, name in enumerate(TRUTH_FIELDS)}
+
+
+@dataclass
+class FastResult:
+    config: SimConfig
+    tick_rows: np.ndarray  # float64[n, 16], StationTick's field order
+    truth_rows: np.ndarray  # float64[n, 12], VehicleSample's field order
+    resolved_uncertainty: ResolvedUncertainty
+    stopped_early: str | None
+    sim_wall_s: float
+    predictor: object
+
+    def array(self, name: str) -> np.ndarray:
+        col = self.tick_rows[:, _TICK_COL[name]]
+        return col.astype(bool) if _TICK_COL[name] == T_NON_FINITE else col.copy()
+
+    def truth_array(self, name: str) -> np.ndarray:
+        return self.truth_rows[:, _TRUTH_COL[name]].copy()
+
+    @cached_property
+    def ticks(self) -> list[StationTick]:
+        return [StationTick(*row[:T_NON_FINITE].tolist(), bool(row[T_NON_FINITE])) for row in self.tick_rows]
+
+    @cached_property
+    def truth(self) -> list[VehicleSample]:
+        return [VehicleSample(*row.tolist()) for row in self.truth_rows]
+
+    @property
+    def pilot_target_rad(self) -> list[float]:
+        return [float("nan")] * len(self.tick_rows)  # no pilot model in the fast engine

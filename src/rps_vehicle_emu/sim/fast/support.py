@@ -1,0 +1,26 @@
+"""What the fast engine covers; anything else runs on the reference lockstep.run."""
+
+from __future__ import annotations
+
+from rps_vehicle_emu.sim.config import SimConfig
+
+
+def supports(cfg: SimConfig) -> str | None:
+    """None when the fast engine simulates ``cfg`` exactly as lockstep.run does; else the reason."""
+    f = cfg.file
+    if f.vehicle.model not in ("nonlinear", "first_order"):
+        return f"vehicle.model {f.vehicle.model!r}: only 'nonlinear' and 'first_order' have kernels"
+    if f.predictor.kind not in ("history", "paper", "none"):
+        return f"predictor.kind {f.predictor.kind!r}: only 'history', 'paper' and 'none' have kernels"
+    if f.predictor.horizon != "known":
+        return f"predictor.horizon {f.predictor.horizon!r}: only 'known' has a kernel"
+    if f.pilot.source != "profile":
+        return f"pilot.source {f.pilot.source!r}: the pilot model has no kernel"
+    if f.controller.kind not in ("spasm", "lqr", "dsmc", "direct"):
+        return f"controller.kind {f.controller.kind!r}: no kernel"
+    if f.reference.preview not in ("hold", "now"):
+        return f"reference.preview {f.reference.preview!r}: no kernel"
+    if f.reference.profile.kind not in ("hold", "step", "doublet", "sweep"):
+        return f"reference.profile.kind {f.reference.profile.kind!r}: no kernel"
+    # the closed-form transition needs distinct diagonal entries: A = [[g sin(theta0)/V, g/V], [0, -1/T]]
+    return None
