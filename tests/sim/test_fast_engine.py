@@ -1,0 +1,183 @@
+"""The fast engine (rps_vehicle_emu.sim.fast) against the reference lockstep.run: every tick and
+truth array within 1e-9 on the case files and variants, the batch's metrics equal to
+metrics.compute on the reference, and supports() naming what falls back."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from rps_gcs.prediction.history import CommandHistory
+from rps_gcs.prediction.linear_model import LinearModel, transition
+from rps_gcs.station import StationTick
+from rps_vehicle_emu.sim import lockstep
+from rps_vehicle_emu.sim.config import load_sim_config
+from rps_vehicle_emu.sim.fast import history as fh
+from rps_vehicle_emu.sim.fast import layout as L
+from rps_vehicle_emu.sim.fast import run, run_batch, supports
+from rps_vehicle_emu.sim.fast.pack import fixed_delay_schedules
+from rps_vehicle_emu.sim.metrics import compute
+from rps_vehicle_emu.sim.schedule import LinkSchedule
+from rps_vehicle_emu.vehicle.vehicle import VehicleSample
+
+TOL = 1e-9
+CASES = ["case1", "case2", "case3_short", "case3_long"]
+
+
+def _cfg(case: str, *sets: str):
+    return load_sim_config(f"configs/{case}.toml", list(sets))
+
+
+def assert_same_run(ref, fast) -> None:
+    assert fast.stopped_early == ref.stopped_early
+    assert len(fast.tick_rows) == len(ref.ticks)
+    for f in dataclasses.fields(StationTick):
+        a, b = ref.array(f.name).astype(float), fast.array(f.name).astype(float)
+        assert np.array_equal(np.isnan(a), np.isnan(b)), f.name
+        ok = ~np.isnan(a)
+        assert np.max(np.abs(a[ok] - b[ok]), initial=0.0) <= TOL, f.name
+    for f in dataclasses.fields(VehicleSample):
+        assert np.max(np.abs(ref.truth_array(f.name) - fast.truth_array(f.name))) <= TOL, f.name
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_each_case_file_full_length_matches_the_reference(case):
+    cfg = _cfg(case)
+    assert supports(cfg) is None
+    ref, fast = lockstep.run(cfg), run(cfg)
+    assert_same_run(ref, fast)
+    m_ref, m_fast = compute(ref), compute(fast)
+    m_ref.pop("sim_wall_s"), m_fast.pop("sim_wall_s")
+    _same_metrics(m_ref, m_fast)
+
+
+def _same_metrics(a: dict, b: dict) -> None:
+    assert a.keys() == b.keys()
+    for k in a:
+        if isinstance(a[k], float):
+            assert b[k] == pytest.approx(a[k], abs=TOL), k
+        elif isinstance(a[k], list):
+            assert np.allclose(a[k], b[k], atol=TOL, rtol=0), k
+        else:
+            assert a[k] == b[k], k
+
+
+VARIANTS = {
+    "lqr": ("case2", "controller.kind=lqr"),
+    "dsmc": ("case2", "controller.kind=dsmc"),
+    "direct": ("case2", "controller.kind=direct"),
+    "paper": ("case2", "predictor.kind=paper"),
+    "none": ("case3_short", "predictor.kind=none"),
+    "reference_load": ("case2", "controller.spasm.surface=reference_load"),
+    "preview_now": ("case2", "reference.preview=now"),
+    "doublet": ("case2", "reference.profile.kind=doublet", "reference.profile.width_s=1.5",
+                "reference.profile.start_s=0.5"),
+    "sweep": ("case3_long", "reference.profile.kind=sweep", "reference.profile.sweep_duration_s=5",
+              "reference.profile.sweep_f1_hz=1.0"),
+    "hold": ("case1", "reference.profile.kind=hold"),
+    "first_order": ("case2", "vehicle.model=first_order"),
+    "vehicle_delay": ("case2", "predictor.vehicle_delay_s=0.05", "predictor.kind=paper"),
+    "random_uncertainty": ("case2", "uncertainty.mode=random", "sim.seed=7"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(VARIANTS))
+def test_variants_match_the_reference(name):
+    case, *sets = VARIANTS[name]
+    cfg = _cfg(case, "sim.duration_s=6", *sets)
+    assert supports(cfg) is None
+    assert_same_run(lockstep.run(cfg), run(cfg))
+
+
+def test_an_envelope_stop_ends_both_runs_at_the_same_tick():
+    cfg = _cfg("case2", "reference.profile.amplitude_rad=1.2")  # overshoots |gamma| = 1.2 rad
+    ref, fast = lockstep.run(cfg), run(cfg)
+    assert ref.stopped_early == "envelope"
+    assert len(ref.ticks) < 4001
+    assert_same_run(ref, fast)
+
+
+def _impaired(s: LinkSchedule, rng, jitter_s: float, loss: float, dup: float) -> LinkSchedule:
+    """Jitter (hence reordering), loss and duplicates, built by hand on a fixed-delay schedule."""
+    t = s.deliver_t_s + rng.uniform(0.0, jitter_s, len(s))
+    keep = rng.uniform(size=len(s)) >= loss
+    t, p = t[keep], s.packet[keep]
+    twice = rng.uniform(size=len(t)) < dup
+    t = np.concatenate([t, t[twice] + rng.uniform(0.0, 0.05, twice.sum())])
+    p = np.concatenate([p, p[twice]])
+    order = np.argsort(t, kind="stable")
+    return LinkSchedule(t[order], p[order])
+
+
+def test_a_reordered_duplicated_lossy_schedule_matches_the_reference(monkeypatch):
+    cfg = _cfg("case2", "sim.duration_s=8")
+    rng = np.random.default_rng(3)
+    up, down = lockstep.link_schedules(cfg, 1.0 / cfg.file.sim.plant_rate_hz)
+    sched = (_impaired(up, rng, 0.03, 0.1, 0.1), _impaired(down, rng, 0.04, 0.2, 0.1))
+    assert np.any(np.diff(sched[1].packet) < 0) and len(np.unique(sched[1].packet)) < len(sched[1].packet)
+    monkeypatch.setattr(lockstep, "link_schedules", lambda c, dt: sched)
+    assert_same_run(lockstep.run(cfg), run(cfg, sched))
+
+
+def test_fixed_delay_schedules_equal_driving_the_link():
+    for case in CASES:
+        cfg = _cfg(case)
+        dt = 1.0 / cfg.file.sim.plant_rate_hz
+        for a, b in zip(fixed_delay_schedules(cfg, dt), lockstep.link_schedules(cfg, dt)):
+            assert np.array_equal(a.deliver_t_s, b.deliver_t_s) and np.array_equal(a.packet, b.packet)
+
+
+def test_batch_metrics_equal_metrics_compute_on_the_reference():
+    cfgs = [_cfg("case2", "sim.duration_s=6", f"sim.seed={s}", "uncertainty.mode=random") for s in range(3)]
+    cfgs += [_cfg("case3_long", "sim.duration_s=6", "controller.kind=lqr"),
+             _cfg("case1", "sim.duration_s=6", "predictor.kind=smith")]  # the last falls back
+    got = run_batch(cfgs, threads=2)
+    for cfg, m in zip(cfgs, got):
+        want = compute(lockstep.run(cfg))
+        want.pop("sim_wall_s"), m.pop("sim_wall_s")
+        _same_metrics(want, m)
+
+
+@pytest.mark.parametrize("sets, word", [
+    (("vehicle.model=jsbsim",), "jsbsim"),
+    (("predictor.kind=smith",), "smith"),
+    (("predictor.kind=filtered_smith",), "filtered_smith"),
+    (("predictor.kind=paper_implicit",), "paper_implicit"),
+    (("predictor.horizon=measured",), "measured"),
+    (("pilot.source=model",), "pilot"),
+])
+def test_supports_names_the_reason_for_a_fallback(sets, word):
+    reason = supports(_cfg("case2", *sets))
+    assert reason is not None and word in reason
+
+
+def test_closed_form_transition_equals_van_loan():
+    for theta0 in (0.0, 0.3):
+        m = LinearModel.paper(246.0, 0.28, theta0)
+        P = np.zeros(L.N_PARAMS)
+        P[L.A00:L.A11 + 1], P[L.B0:L.B1 + 1] = m.A.ravel(), m.B
+        for tau in (0.0, 1e-5, 0.00317, 0.005, 0.3, 0.8):
+            phi, theta = transition(m.A, tau)
+            want = [*phi.ravel(), *(theta @ m.B)]
+            assert np.allclose(fh.transition(P, tau), want, rtol=1e-13, atol=1e-16)
+
+
+def test_history_kernel_answers_like_command_history_across_pruning():
+    rng = np.random.default_rng(0)
+    h, keep = CommandHistory(0.0, keep_s=1.0), 1.0
+    rt, ru = np.empty(2000), np.empty(2000)
+    base, n = 0, 0
+    seg_d, seg_u = np.empty(2003), np.empty(2003)
+    for k in range(1500):
+        t, u = k * 0.005, float(rng.normal())
+        h.record(t, u)
+        base, n = fh.record(rt, ru, base, n, t, u, keep)
+        for q in (t - 3.0, t - 0.97, t - 0.2, t):
+            assert fh.value_at(rt, ru, base, n, q) == h.value_at(q)
+            m = fh.segments(rt, ru, base, n, q - 0.1234, t + 0.001, seg_d, seg_u)
+            assert list(zip(seg_d[:m], seg_u[:m])) == h.segments(q - 0.1234, t + 0.001)
+    assert base > 0  # pruned on the way
+    assert math.isfinite(seg_d[0])
