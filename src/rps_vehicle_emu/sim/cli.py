@@ -1,6 +1,7 @@
 """rps-sim: the lockstep simulation from the command line.
 
     rps-sim CONFIG --out DIR [--set section.key=value ...] [--seed N] [--no-figures] [--no-rrd]
+            [--engine auto|fast|reference]
     rps-sim margin CONFIG [--set ...] [--max-delay S] [--step S] [--fixed-predictor] [--criterion stable]
 
 CONFIG: a case file; a docs-style path such as configs/case2.toml that does not exist here is read
@@ -34,15 +35,17 @@ def _run(argv: list[str]) -> int:
     ap.add_argument("--seed", type=int, default=None, help="random seed (overrides sim.seed)")
     ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     ap.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
+    ap.add_argument("--engine", choices=("auto", "fast", "reference"), default="auto",
+                    help="auto: the fast (numba) engine where it covers the config, else the reference loop")
     a = ap.parse_args(argv)
     from rps_vehicle_emu.sim.config import load_sim_config
-    from rps_vehicle_emu.sim.lockstep import run
+    from rps_vehicle_emu.sim.engine import simulate
     from rps_vehicle_emu.sim.metrics import compute
 
     out = check_out_dir(a.out)  # before the run: an unwritable --out is said at once, not after it
     cfg = load_sim_config(_config(a.config), a.sets, a.seed)
-    result = run(cfg)
-    metrics = compute(result)
+    result, engine = simulate(cfg, a.engine)
+    metrics = compute(result) | {"engine": engine}
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     if not a.no_figures:
         from rps_vehicle_emu.sim.figures import run_figures
@@ -56,7 +59,7 @@ def _run(argv: list[str]) -> int:
           f"down {metrics['downlink_delay_s']} s -> {metrics['status']}; IAE {metrics['iae_theta_rad_s']:.3f} rad·s, "
           f"final |e| {metrics['final_abs_error_rad']:.4f} rad, n_yc p-p (last 5 s) "
           f"{metrics['n_yc_peak_to_peak_last_5s_g']:.3f} g, lambda_hat {metrics['lambda_hat_final']}; "
-          f"{metrics['sim_wall_s']:.2f} s wall")
+          f"{metrics['sim_wall_s']:.2f} s wall ({engine} engine)")
     print(f"outputs: {out / 'metrics.json'}" + ("" if a.no_figures else f", {out / 'figures'}/*.png")
           + ("" if a.no_rrd else f", {out / 'run.rrd'} (open with: {rerun_executable() or 'rerun'} {out / 'run.rrd'})"))
     return 0
@@ -101,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"rps-sim: config error: {exc}", file=sys.stderr)
         return 2
-    except ValueError as exc:  # --out, --max-delay, --step
+    except ValueError as exc:  # --out, --max-delay, --step, --engine fast on a config it does not cover
         print(f"rps-sim: {exc}", file=sys.stderr)
         return 2
 

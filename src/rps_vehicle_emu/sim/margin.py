@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.lockstep import run
+from rps_vehicle_emu.sim.engine import simulate
 from rps_gcs.metrics import N_YC_P2P_LIMIT_G
 from rps_vehicle_emu.sim.metrics import compute
 
@@ -35,7 +35,7 @@ def status_at(config: str, overrides: list[str], total_s: float, up_share: float
     sets = list(overrides) + [f"link.uplink_delay_s={up}", f"link.downlink_delay_s={down}"]
     if follow:
         sets += [f"predictor.uplink_delay_s={up}", f"predictor.downlink_delay_s={down}"]
-    m = compute(run(load_sim_config(config, sets)))
+    m = compute(simulate(load_sim_config(config, sets))[0])  # the fast engine where it applies
     if criterion == "stable" and m["status"] == "limit_cycle" and m["n_yc_peak_to_peak_last_5s_g"] <= N_YC_P2P_LIMIT_G:
         return "settled"  # calm command, slow angle error: stable by this criterion
     return m["status"]

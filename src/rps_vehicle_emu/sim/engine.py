@@ -1,0 +1,29 @@
+"""Which engine runs a lockstep simulation: the fast numba one (sim/fast) when it covers the
+config, the reference lockstep.run otherwise. Both give the same arrays (within 1e-9,
+tests/sim/test_fast_engine.py)."""
+
+from __future__ import annotations
+
+from rps_vehicle_emu.sim import lockstep
+from rps_vehicle_emu.sim.config import SimConfig
+
+ENGINES = ("auto", "fast", "reference")
+
+
+def simulate(cfg: SimConfig, engine: str = "auto"):
+    """(result, engine used). ``auto``: fast when ``fast.supports(cfg)`` is None; ``fast``: the fast
+    engine or a ValueError with its reason; ``reference``: lockstep.run."""
+    if engine not in ENGINES:
+        raise ValueError(f"--engine {engine!r}: one of {', '.join(ENGINES)}")
+    if engine == "reference":
+        return lockstep.run(cfg), "reference"
+    from rps_vehicle_emu.sim.fast.support import supports  # numba loads only when the fast engine may run
+
+    reason = supports(cfg)
+    if reason is None:
+        from rps_vehicle_emu.sim.fast.engine import run
+
+        return run(cfg), "fast"
+    if engine == "fast":
+        raise ValueError(f"--engine fast: {reason}")
+    return lockstep.run(cfg), "reference"
