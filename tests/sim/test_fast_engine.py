@@ -205,3 +205,14 @@ def test_rps_sim_picks_the_engine_and_says_which(tmp_path):
     _same_metrics(got["reference"], got["auto"])
     p = _rps_sim("configs/case2.toml", "--out", tmp_path / "x", "--engine", "fast", "--set", "predictor.kind=smith")
     assert p.returncode == 2 and "smith" in p.stderr
+
+
+def test_the_kernel_cache_is_dropped_as_one_when_a_source_changes(tmp_path):
+    from rps_vehicle_emu.sim.fast import jit_cache
+
+    (tmp_path / "loop.closed_loop-1.py311.nbi").write_text("stale")
+    assert jit_cache.drop_stale_cache(tmp_path) is True
+    assert not list(tmp_path.glob("*.nbi"))
+    (tmp_path / "loop.closed_loop-1.py311.nbi").write_text("fresh")
+    assert jit_cache.drop_stale_cache(tmp_path) is False  # same sources: kept
+    assert list(tmp_path.glob("*.nbi"))

@@ -102,21 +102,32 @@ def simulate_batch(scs: list[Scenario], threads: int | None = None) -> tuple[np.
     return kept, n_rows, stops, wall
 
 
-def run_batch(cfgs: list[SimConfig], threads: int | None = None) -> list[dict]:
-    """metrics.compute's dict for each config, in order (threads: numba threads, default all)."""
+def run_batch(cfgs: list[SimConfig], threads: int | None = None, timings: dict | None = None) -> list[dict]:
+    """metrics.compute's dict for each config, in order (threads: numba threads, default all).
+    ``timings``, when given, receives the wall seconds of prepare_s (reading the reference
+    objects), kernel_s, metrics_s and reference_s (the fallbacks)."""
     from rps_vehicle_emu.sim.lockstep import run as reference_run
     from rps_vehicle_emu.sim.metrics import compute
 
+    clock = {"prepare_s": 0.0, "kernel_s": 0.0, "metrics_s": 0.0, "reference_s": 0.0}
     fast = [i for i, c in enumerate(cfgs) if supports(c) is None]
     out: list[dict | None] = [None] * len(cfgs)
     if fast:
+        t0 = time.perf_counter()
         scs = [prepare(cfgs[i]) for i in fast]
-        kept, n_rows, stops, wall = simulate_batch(scs, threads)
-        share = wall * (threads or numba.get_num_threads()) / len(scs)
+        clock["prepare_s"] = time.perf_counter() - t0
+        kept, n_rows, stops, clock["kernel_s"] = simulate_batch(scs, threads)
+        share = clock["kernel_s"] * (threads or numba.get_num_threads()) / len(scs)
+        t0 = time.perf_counter()
         for j, (i, sc) in enumerate(zip(fast, scs)):
             cols = {name: kept[j, :n_rows[j], k] for k, name in enumerate(KEPT_NAMES)}
             out[i] = compute(_Columns(sc.cfg, cols, sc.unc, L.STOP_NAMES[stops[j]], share, sc.station.predictor))
+        clock["metrics_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
     for i, c in enumerate(cfgs):
         if out[i] is None:
             out[i] = compute(reference_run(c))
+    clock["reference_s"] = time.perf_counter() - t0
+    if timings is not None:
+        timings.update(clock)
     return out

@@ -8,8 +8,9 @@ is record ``base + i - 1``. ``record`` prunes exactly when and where CommandHist
 
 ``propagate`` is prediction/predictor.py's: runs of >= 4 equal durations (keyed to 1 µs) take
 RunCache's Phi^n and weights (``run_pow``/``run_w``, read from the station's own RunCache);
-single steps take StepCache's (Phi, Theta B) (``step_tab``, read from its StepCache for the
-keys up to one control period, the closed form below beyond).
+single steps take StepCache's (Phi, Theta B) for the keys in ``step_tab`` (rows: key, values;
+read from the station's StepCache for one control period) and the closed form below for others
+(it agrees with the Van Loan exponential to ~1e-16).
 """
 
 from __future__ import annotations
@@ -90,10 +91,11 @@ def transition(P, tau):
 @njit(cache=True)
 def step_entry(P, step_tab, dt):
     """StepCache.get(dt)."""
-    key = round(dt / P[STEP_QUANTUM])
-    if key < step_tab.shape[0]:
-        e = step_tab[key]
-        return e[0], e[1], e[2], e[3], e[4], e[5]
+    key = np.rint(dt / P[STEP_QUANTUM])  # rint: round() without its slow path (both half-even)
+    for r in range(step_tab.shape[0]):
+        if step_tab[r, 0] == key:
+            return (step_tab[r, 1], step_tab[r, 2], step_tab[r, 3], step_tab[r, 4], step_tab[r, 5],
+                    step_tab[r, 6])
     return transition(P, key * P[STEP_QUANTUM])
 
 
@@ -101,15 +103,15 @@ def step_entry(P, step_tab, dt):
 def run_of(P, run_pow, run_w, seg_d, seg_u, i, n_run, x0, x1):
     """x after n_run equal steps: RunCache's Phi^n x + W^T u (its own matrices when the key is the
     control period's, else the same products built from the closed form)."""
-    key = round(seg_d[i] * 1e6)
+    key = np.rint(seg_d[i] * 1e6)
     if key == P[RUN_KEY] and n_run < run_pow.shape[0]:
-        Pn = run_pow[n_run]
         w0, w1 = 0.0, 0.0
         for j in range(n_run):
-            w = run_w[n_run - 1 - j]
-            w0 += w[0] * seg_u[i + j]
-            w1 += w[1] * seg_u[i + j]
-        return Pn[0, 0] * x0 + Pn[0, 1] * x1 + w0, Pn[1, 0] * x0 + Pn[1, 1] * x1 + w1
+            u = seg_u[i + j]
+            w0 += run_w[n_run - 1 - j, 0] * u
+            w1 += run_w[n_run - 1 - j, 1] * u
+        return (run_pow[n_run, 0, 0] * x0 + run_pow[n_run, 0, 1] * x1 + w0,
+                run_pow[n_run, 1, 0] * x0 + run_pow[n_run, 1, 1] * x1 + w1)
     p00, p01, p10, p11, g0, g1 = transition(P, key * 1e-6)
     q00, q01, q10, q11 = 1.0, 0.0, 0.0, 1.0  # Phi^k, k = n-1-j as j runs down
     w0, w1 = 0.0, 0.0
@@ -127,9 +129,9 @@ def propagate(P, run_pow, run_w, step_tab, seg_d, seg_u, m, x0, x1):
     """predictor.propagate over the m segments."""
     i = 0
     while i < m:
-        key = round(seg_d[i] * 1e6)
+        key = np.rint(seg_d[i] * 1e6)
         j = i + 1
-        while j < m and round(seg_d[j] * 1e6) == key:
+        while j < m and np.rint(seg_d[j] * 1e6) == key:
             j += 1
         if j - i >= 4:
             x0, x1 = run_of(P, run_pow, run_w, seg_d, seg_u, i, j - i, x0, x1)
@@ -144,4 +146,4 @@ def propagate(P, run_pow, run_w, step_tab, seg_d, seg_u, m, x0, x1):
 
 def empty_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Tables for a predictor that never propagates (paper, none)."""
-    return np.zeros((1, 2, 2)), np.zeros((1, 2)), np.zeros((0, 6))
+    return np.zeros((1, 2, 2)), np.zeros((1, 2)), np.zeros((0, 7))

@@ -13,7 +13,8 @@ from numba import njit
 from rps_vehicle_emu.sim.fast.layout import (DT, ENV_ALPHA, ENV_GAMMA, ENV_NY, EPS, N_STEPS, N_YC0,
                                              PLANT_FIRST_ORDER, PLANT_KIND, SPT, SPTM, STOP_ENVELOPE, STOP_NAN,
                                              T_U_G, V_MAX, V_MIN, VEH_HI, VEH_LO, X0, SP_LINIT, SP_LMAX, SP_LMIN)
-from rps_vehicle_emu.sim.fast.plant import first_order_step, rk4_step, sample_first_order, sample_nonlinear
+from rps_vehicle_emu.sim.fast.plant import (disturbances, first_order_step, rk4_step, sample_first_order,
+                                            sample_nonlinear)
 from rps_vehicle_emu.sim.fast.station import ST_INSIDE, ST_LAM, N_STATE, ingest, tick
 
 
@@ -39,10 +40,14 @@ def sample(P, x, n_yc, t, row):
 
 
 @njit(cache=True)
-def advance(P, x, n_yc, t, h):
+def advance(P, x, n_yc, t, h, d_prev_t, d_prev):
+    """One plant step from t; (d_prev_t, d_prev): the disturbances the last step evaluated at its end,
+    reused when t is that same float. Returns (x, end time, disturbances there)."""
     if P[PLANT_KIND] == PLANT_FIRST_ORDER:
-        return first_order_step(P, x, n_yc, t, h)
-    return rk4_step(P, x, n_yc, t, h)
+        return first_order_step(P, x, n_yc, t, h), math.nan, d_prev
+    d_t = d_prev if t == d_prev_t else disturbances(P, t)
+    x, d_end = rk4_step(P, x, n_yc, t, h, d_t)
+    return x, t + h, d_end
 
 
 @njit(cache=True)
@@ -67,14 +72,18 @@ def closed_loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, ticks, 
     sent = np.empty((n_steps // sptm + 1, 3))  # t_s, gamma, n_y of each telemetry send
     row = np.empty(12)
     n_sent, nt, di, ui, stop = 0, 0, 0, 0, 0
+    tm_in, tick_in = 0, 0  # steps to the next telemetry send and control tick (k % sptm, k % spt)
+    d_t, d = math.nan, (0.0, 0.0, 0.0, 0.0, 0.0)
     for k in range(n_steps + 1):
         t = k * dt
         t_veh = 0.0 + k * dt  # Vehicle.t_s = t0 + steps * dt
-        if k % sptm == 0:
+        if tm_in == 0:
+            tm_in = sptm
             sample(P, x, n_yc, t_veh, row)
             sent[n_sent, 0], sent[n_sent, 1], sent[n_sent, 2] = row[0], row[3], row[7]
             n_sent += 1
-        if k % spt == 0:
+        if tick_in == 0:
+            tick_in = spt
             while di < down_t.shape[0] and down_t[di] <= t + P[EPS]:
                 i = down_p[di]
                 ingest(S, sent[i, 0], down_t[di], sent[i, 1], sent[i, 2])
@@ -89,6 +98,8 @@ def closed_loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, ticks, 
             n_yc = min(max(1.0 + ticks[up_p[ui], T_U_G], P[VEH_LO]), P[VEH_HI])
             ui += 1
         if k < n_steps:
-            x = advance(P, x, n_yc, t_veh, dt)
+            x, d_t, d = advance(P, x, n_yc, t_veh, dt, d_t, d)
+        tm_in -= 1
+        tick_in -= 1
     return nt, stop
 

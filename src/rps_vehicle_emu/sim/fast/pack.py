@@ -23,6 +23,7 @@ from rps_vehicle_emu.vehicle.model import CD_TERMS, CL_TERMS, CM_TERMS, Resolved
 from rps_vehicle_emu.vehicle.params import G_MPS2
 
 _TABLES: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # by model and control period
+_STATIONS: dict[tuple, tuple] = {}  # by the station's config (_station_part)
 
 
 @dataclass
@@ -126,8 +127,9 @@ def _controller(P: np.ndarray, st: Station) -> None:
 
 
 def tables(st: Station) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The history predictor's RunCache (control period) and StepCache (up to one period) values,
-    from the station's own caches; memoised by model and period (they are pure functions)."""
+    """The history predictor's RunCache values for the control period (Phi^n, weights) and its
+    StepCache entry for one full period (other single steps: history.transition's closed form);
+    memoised by model and period (pure functions of them)."""
     pr = st.predictor
     if pr.kind != "history":
         return empty_tables()
@@ -137,10 +139,29 @@ def tables(st: Station) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         n_max = int(st.history.keep_s / st.dt_s) + 80  # the longest run the pruned history can hold
         pr._runs.get(st.dt_s, n_max)
         powers, w_rev = pr._runs._runs[round(st.dt_s * 1e6)]
-        q = pr._steps.quantum_s
-        steps = [pr._steps.get(k * q) for k in range(round(st.dt_s / q) + 2)]
-        _TABLES[key] = (np.array(powers), np.array(w_rev), np.array(steps, dtype=np.float64))
+        step_key = round(st.dt_s / pr._steps.quantum_s)
+        step = [float(step_key), *pr._steps.get(step_key * pr._steps.quantum_s)]
+        _TABLES[key] = (np.array(powers), np.array(w_rev), np.array([step], dtype=np.float64))
     return _TABLES[key]
+
+
+def _station_part(cfg: SimConfig) -> tuple[np.ndarray, Station, tuple]:
+    """(P with the station's numbers, the Station read, its tables), memoised by what the Station is
+    built from: a batch of scenarios that differ in seed or plant builds one Station (each build
+    costs a few scipy expm calls, ~10 ms each when OpenBLAS threads meet a loaded machine)."""
+    f = cfg.file
+    key = (f.controller.model_dump_json(), f.predictor.model_dump_json(), f.reference.model_dump_json(),
+           f.station.control_rate_hz, cfg.predictor_uplink_s, cfg.predictor_downlink_s)
+    if key not in _STATIONS:
+        station = Station(f.controller, f.predictor, f.reference, f.station.control_rate_hz,
+                          cfg.predictor_uplink_s, cfg.predictor_downlink_s)
+        P = np.zeros(L.N_PARAMS)
+        _predictor(P, station)
+        _controller(P, station)
+        if len(_STATIONS) >= 256:
+            _STATIONS.clear()
+        _STATIONS[key] = (P, station, tables(station))
+    return _STATIONS[key]
 
 
 def fixed_delay_schedules(cfg: SimConfig, dt_s: float) -> tuple[LinkSchedule, LinkSchedule] | None:
@@ -164,14 +185,11 @@ def prepare(cfg: SimConfig, schedules: tuple[LinkSchedule, LinkSchedule] | None 
     f = cfg.file
     unc = ResolvedUncertainty.resolve(f.uncertainty, np.random.default_rng(f.sim.seed))
     vehicle = lockstep.build_vehicle(cfg, unc)
-    station = Station(f.controller, f.predictor, f.reference, f.station.control_rate_hz,
-                      cfg.predictor_uplink_s, cfg.predictor_downlink_s)
-    P = np.zeros(L.N_PARAMS)
+    P_station, station, tabs = _station_part(cfg)
+    P = P_station.copy()  # the plant and loop entries are disjoint from the station's
     (_plant_first_order if isinstance(vehicle, FirstOrderVehicle) else _plant_nonlinear)(P, vehicle)
     _loop(P, cfg, vehicle.dt_s)
-    _predictor(P, station)
-    _controller(P, station)
     if schedules is None:
         schedules = fixed_delay_schedules(cfg, vehicle.dt_s) or lockstep.link_schedules(cfg, vehicle.dt_s)
     n_ticks = int(P[L.N_STEPS]) // int(P[L.SPT]) + 1
-    return Scenario(cfg, P, schedules[0], schedules[1], tables(station), station, unc, n_ticks)
+    return Scenario(cfg, P, schedules[0], schedules[1], tabs, station, unc, n_ticks)

@@ -99,14 +99,17 @@ def _shifted(x, k, a):
 
 
 @njit(cache=True)
-def rk4_step(P, x, n_yc, t, h):
-    """One classical RK4 step of ``h`` from (t, x), command held (Vehicle.advance(1)); x: an 8-tuple."""
+def rk4_step(P, x, n_yc, t, h, d_t):
+    """One classical RK4 step of ``h`` from (t, x), command held (Vehicle.advance(1)); x: an 8-tuple.
+    ``d_t``: the disturbances at t (the previous step's at its t + h when that is the same float).
+    Returns (x after the step, the disturbances at t + h)."""
     hh, h6 = 0.5 * h, h / 6.0
     d_mid = disturbances(P, t + hh)  # k2 and k3 share their time
-    k1 = derivative(P, disturbances(P, t), x, n_yc)
+    d_end = disturbances(P, t + h)
+    k1 = derivative(P, d_t, x, n_yc)
     k2 = derivative(P, d_mid, _shifted(x, k1, hh), n_yc)
     k3 = derivative(P, d_mid, _shifted(x, k2, hh), n_yc)
-    k4 = derivative(P, disturbances(P, t + h), _shifted(x, k3, h), n_yc)
+    k4 = derivative(P, d_end, _shifted(x, k3, h), n_yc)
     return (x[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
             x[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
             x[2] + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
@@ -114,7 +117,7 @@ def rk4_step(P, x, n_yc, t, h):
             x[4] + h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4]),
             x[5] + h6 * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5]),
             x[6] + h6 * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6]),
-            x[7] + h6 * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7]))
+            x[7] + h6 * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7])), d_end
 
 
 @njit(cache=True)

@@ -1,0 +1,116 @@
+"""Lockstep speed: the fast engine (rps_vehicle_emu.sim.fast) against the reference loop.
+
+    .venv/bin/python bench/fast_engine.py [--runs 5] [--sizes 50,200,500] [--threads 1,2] [--skip-compile]
+
+Prints one JSON line per measurement:
+- ``compile``: a fresh process's first fast run, with an empty numba cache (the JIT compile) and
+  with the cache this checkout already holds (``cache=True``: what later processes pay);
+- ``case``: per case file, the real-time factor of one reference run and of the fast engine (median
+  of --runs), the loop's wall time only (as SimResult.sim_wall_s), plus the fast loop's CPU time;
+- ``batch``: run_batch on N Case II scenarios of 20 s (uncertainty.mode=random, seeds 0..N-1) per
+  thread count: scenario-seconds per wall second of the kernel alone and of the whole call
+  (prepare + kernel + metrics).
+Each line carries os.getloadavg() at its end: the machine is shared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CASES = ("case1", "case2", "case3_short", "case3_long")
+FIRST_RUN = """
+import time, json
+t0 = time.perf_counter()
+from rps_vehicle_emu.sim.config import load_sim_config
+from rps_vehicle_emu.sim.fast import run, run_batch
+cfg = load_sim_config("configs/case2.toml", ["sim.duration_s=1"])
+t1 = time.perf_counter(); run(cfg); t2 = time.perf_counter(); run(cfg); t3 = time.perf_counter()
+run_batch([cfg, cfg], threads=2); t4 = time.perf_counter(); run_batch([cfg, cfg], threads=2); t5 = time.perf_counter()
+print(json.dumps({"import_s": t1 - t0, "first_run_s": t2 - t1, "second_run_s": t3 - t2,
+                  "first_batch_s": t4 - t3, "second_batch_s": t5 - t4}))
+"""
+
+
+def emit(kind: str, **fields) -> None:
+    print(json.dumps({"kind": kind, **fields, "load_average": [round(v, 2) for v in os.getloadavg()]}), flush=True)
+
+
+def compile_times() -> None:
+    """The JIT compile in a fresh process: empty cache vs this checkout's cache."""
+    with tempfile.TemporaryDirectory() as cold:
+        for label, env in (("empty_cache", {"NUMBA_CACHE_DIR": cold}), ("warm_cache", {})):
+            p = subprocess.run([sys.executable, "-c", FIRST_RUN], cwd=ROOT, env=os.environ | env,
+                               capture_output=True, text=True, check=True)
+            emit("compile", cache=label, **{k: round(v, 3) for k, v in json.loads(p.stdout).items()})
+
+
+def case_speed(runs: int) -> None:
+    from rps_vehicle_emu.sim.config import load_sim_config
+    from rps_vehicle_emu.sim.fast.engine import simulate
+    from rps_vehicle_emu.sim.fast.pack import prepare
+    from rps_vehicle_emu.sim.lockstep import run
+
+    for case in CASES:
+        cfg = load_sim_config(ROOT / "configs" / f"{case}.toml")
+        dur = cfg.file.sim.duration_s
+        ref_wall = run(cfg).sim_wall_s
+        sc = prepare(cfg)
+        simulate(sc)  # compiled (or loaded from the cache) outside the timing
+        walls, cpus = [], []
+        for _ in range(runs):
+            c0 = time.process_time()
+            walls.append(simulate(sc)[3])
+            cpus.append(time.process_time() - c0)
+        emit("case", config=f"configs/{case}.toml", sim_s=dur, reference_wall_s=round(ref_wall, 4),
+             reference_realtime=round(dur / ref_wall, 1), fast_wall_s_median=round(statistics.median(walls), 5),
+             fast_realtime_median=round(dur / statistics.median(walls), 1),
+             fast_realtime_best=round(dur / min(walls), 1),
+             fast_realtime_cpu_median=round(dur / statistics.median(cpus), 1), runs=runs)
+
+
+def batch_speed(sizes: list[int], threads: list[int]) -> None:
+    from rps_vehicle_emu.sim.config import load_sim_config
+    from rps_vehicle_emu.sim.fast import run_batch
+
+    base = load_sim_config(ROOT / "configs" / "case2.toml", ["sim.duration_s=1"])
+    run_batch([base, base], threads=max(threads))  # compiled (or loaded) outside the timing
+    for n in sizes:
+        cfgs = [load_sim_config(ROOT / "configs" / "case2.toml", [f"sim.seed={s}", "uncertainty.mode=random"])
+                for s in range(n)]
+        scen_s = sum(c.file.sim.duration_s for c in cfgs)
+        for th in threads:
+            timings: dict = {}
+            c0 = time.process_time()
+            t0 = time.perf_counter()
+            run_batch(cfgs, threads=th, timings=timings)
+            wall = time.perf_counter() - t0
+            cpu = time.process_time() - c0
+            emit("batch", scenarios=n, scenario_s=scen_s, threads=th, wall_s=round(wall, 3), cpu_s=round(cpu, 3),
+                 **{k: round(v, 3) for k, v in timings.items()},
+                 scenario_s_per_wall_s=round(scen_s / wall), scenario_s_per_kernel_s=round(scen_s / timings["kernel_s"]))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--sizes", default="50,200,500")
+    ap.add_argument("--threads", default="1,2")
+    ap.add_argument("--skip-compile", action="store_true")
+    a = ap.parse_args()
+    if not a.skip_compile:
+        compile_times()
+    case_speed(a.runs)
+    batch_speed([int(v) for v in a.sizes.split(",")], [int(v) for v in a.threads.split(",")])
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,36 @@
+"""numba's on-disk cache (``cache=True``) is checked per source file: a kernel whose own file did not
+change is loaded as compiled, even when a kernel it calls from another file did (then it runs the
+old callee). So the cache of this package is kept as one unit: when any kernel source changes,
+every cached kernel of the package is dropped and compiled again."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+STAMP = "kernel_sources.sha256"
+
+
+def sources_digest() -> str:
+    h = hashlib.sha256()
+    for path in sorted(HERE.glob("*.py")):
+        h.update(path.name.encode() + b"\0" + path.read_bytes())
+    return h.hexdigest()
+
+
+def drop_stale_cache(cache_dir: Path = HERE / "__pycache__") -> bool:
+    """Remove the package's numba cache files when the sources changed since they were written;
+    True when it did. A read-only install leaves things as they are (numba then caches nowhere)."""
+    digest = sources_digest()
+    stamp = cache_dir / STAMP
+    try:
+        if stamp.exists() and stamp.read_text() == digest:
+            return False
+        cache_dir.mkdir(exist_ok=True)
+        for path in list(cache_dir.glob("*.nbi")) + list(cache_dir.glob("*.nbc")):
+            path.unlink(missing_ok=True)
+        stamp.write_text(digest)
+    except OSError:
+        return False
+    return True
