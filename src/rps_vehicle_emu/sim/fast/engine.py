@@ -15,11 +15,24 @@ from rps_vehicle_emu.sim.fast.support import supports
 from rps_vehicle_emu.sim.schedule import LinkSchedule
 
 
+def warm_up(sc: Scenario) -> float:
+    """Load (or compile) the loop kernel for this scenario's argument types on a zero-step copy,
+    so that the loop's timing leaves the one-time JIT cost out; returns its wall seconds."""
+    P = sc.P.copy()
+    P[L.N_STEPS] = 0
+    run_pow, run_w, step_tab = sc.tables
+    wall0 = time.perf_counter()
+    closed_loop(P, sc.up.deliver_t_s[:0], sc.up.packet[:0], sc.down.deliver_t_s[:0], sc.down.packet[:0],
+                run_pow, run_w, step_tab, np.zeros((1, len(L.TICK_FIELDS))), np.zeros((1, len(L.TRUTH_FIELDS))))
+    return time.perf_counter() - wall0
+
+
 def simulate(sc: Scenario) -> tuple[np.ndarray, np.ndarray, str | None, float]:
     """(tick rows, truth rows, stopped_early, wall seconds of the loop) of a prepared scenario."""
     ticks = np.zeros((sc.n_ticks, len(L.TICK_FIELDS)))
     truth = np.zeros((sc.n_ticks, len(L.TRUTH_FIELDS)))
     run_pow, run_w, step_tab = sc.tables
+    warm_up(sc)
     wall0 = time.perf_counter()
     n, stop = closed_loop(sc.P, sc.up.deliver_t_s, sc.up.packet, sc.down.deliver_t_s, sc.down.packet,
                           run_pow, run_w, step_tab, ticks, truth)
