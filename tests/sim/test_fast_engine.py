@@ -183,28 +183,22 @@ def test_history_kernel_answers_like_command_history_across_pruning():
     assert math.isfinite(seg_d[0])
 
 
-def _rps_sim(*args):
-    import subprocess
-    import sys
-
-    return subprocess.run([sys.executable, "-m", "rps_vehicle_emu.sim.cli", *map(str, args)],
-                          capture_output=True, text=True, timeout=180)
-
-
-def test_rps_sim_picks_the_engine_and_says_which(tmp_path):
+def test_rps_sim_picks_the_engine_and_says_which(tmp_path, capsys):
     import json
+
+    from rps_vehicle_emu.sim.cli import main
 
     got = {}
     for engine in ("auto", "reference"):
-        p = _rps_sim("configs/case2.toml", "--out", tmp_path / engine, "--no-figures", "--no-rrd", "--engine", engine,
-                     "--set", "sim.duration_s=4")
-        assert p.returncode == 0, p.stderr
+        argv = ["configs/case2.toml", "--out", str(tmp_path / engine), "--no-figures", "--no-rrd", "--engine", engine,
+                "--set", "sim.duration_s=4"]
+        assert main(argv) == 0
         got[engine] = json.loads((tmp_path / engine / "metrics.json").read_text())
     assert got["auto"].pop("engine") == "fast" and got["reference"].pop("engine") == "reference"
     got["auto"].pop("sim_wall_s"), got["reference"].pop("sim_wall_s")
     _same_metrics(got["reference"], got["auto"])
-    p = _rps_sim("configs/case2.toml", "--out", tmp_path / "x", "--engine", "fast", "--set", "predictor.kind=smith")
-    assert p.returncode == 2 and "smith" in p.stderr
+    argv = ["configs/case2.toml", "--out", str(tmp_path / "x"), "--engine", "fast", "--set", "predictor.kind=smith"]
+    assert main(argv) == 2 and "smith" in capsys.readouterr().err
 
 
 def test_the_kernel_cache_is_dropped_as_one_when_a_source_changes(tmp_path):

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+
+from rps_gcs.prediction.linear_model import G_MPS2
 from rps_vehicle_emu.sim.config import SimConfig
 
 
@@ -22,5 +25,7 @@ def supports(cfg: SimConfig) -> str | None:
         return f"reference.preview {f.reference.preview!r}: no kernel"
     if f.reference.profile.kind not in ("hold", "step", "doublet", "sweep"):
         return f"reference.profile.kind {f.reference.profile.kind!r}: no kernel"
-    # the closed-form transition needs distinct diagonal entries: A = [[g sin(theta0)/V, g/V], [0, -1/T]]
+    p = f.predictor  # history.transition's closed form needs A's diagonal entries distinct
+    if math.isclose(G_MPS2 * math.sin(p.theta0_rad) / p.V_mps, -1.0 / p.T_bar_s, rel_tol=1e-6):
+        return "predictor: g sin(theta0)/V equals -1/T_bar, the closed-form transition's one degenerate case"
     return None
