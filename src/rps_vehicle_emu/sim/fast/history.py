@@ -25,7 +25,7 @@ from rps_vehicle_emu.sim.fast.layout import A00, A01, A11, B0, B1, RUN_KEY, STEP
 PRUNE_AFTER = 64  # CommandHistory.record's amortised pruning threshold
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def bisect_right(rt, base, n, x):
     """bisect.bisect_right over the logical list (entry 0 is -inf)."""
     lo, hi = base, n
@@ -38,25 +38,27 @@ def bisect_right(rt, base, n, x):
     return 1 + lo - base
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def value_at(rt, ru, base, n, t):
     i = bisect_right(rt, base, n, t) - 1
     return 0.0 if i == 0 else ru[base + i - 1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def record(rt, ru, base, n, t, u, keep_s):
     """Append (t, u); returns the new (base, n)."""
     rt[n] = t
     ru[n] = u
     n += 1
-    cut = bisect_right(rt, base, n, t - keep_s) - 1
-    if cut > PRUNE_AFTER:
-        base = base + cut - 1
+    x = t - keep_s
+    # cut = bisect_right(x) - 1 > PRUNE_AFTER means record base + PRUNE_AFTER is <= x (sorted):
+    # one comparison a tick, the search only when it prunes
+    if n - base > PRUNE_AFTER and rt[base + PRUNE_AFTER] <= x:
+        base = base + bisect_right(rt, base, n, x) - 2
     return base, n
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def segments(rt, ru, base, n, t0, t1, seg_d, seg_u):
     """CommandHistory.segments(t0, t1) into seg_d/seg_u; returns their count."""
     if t1 <= t0:
@@ -75,7 +77,7 @@ def segments(rt, ru, base, n, t0, t1, seg_d, seg_u):
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def transition(P, tau):
     """(Phi00, Phi01, Phi10, Phi11, gam0, gam1) of the station's upper-triangular model over tau:
     Phi = e^{A tau}, gam = (integral_0^tau e^{A s} ds) B, in closed form (a != d)."""
@@ -88,7 +90,7 @@ def transition(P, tau):
     return ea, phi01, 0.0, ed, ia * P[B0] + th01 * P[B1], i_d * P[B1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def step_entry(P, step_tab, dt):
     """StepCache.get(dt)."""
     key = np.rint(dt / P[STEP_QUANTUM])  # rint: round() without its slow path (both half-even)
@@ -99,7 +101,7 @@ def step_entry(P, step_tab, dt):
     return transition(P, key * P[STEP_QUANTUM])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def run_of(P, run_pow, run_w, seg_d, seg_u, i, n_run, x0, x1):
     """x after n_run equal steps: RunCache's Phi^n x + W^T u (its own matrices when the key is the
     control period's, else the same products built from the closed form)."""
@@ -124,7 +126,7 @@ def run_of(P, run_pow, run_w, seg_d, seg_u, i, n_run, x0, x1):
     return q00 * x0 + q01 * x1 + w0, q10 * x0 + q11 * x1 + w1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def propagate(P, run_pow, run_w, step_tab, seg_d, seg_u, m, x0, x1):
     """predictor.propagate over the m segments."""
     i = 0

@@ -18,10 +18,10 @@ from rps_vehicle_emu.sim.fast.plant import (disturbances, first_order_step, rk4_
 from rps_vehicle_emu.sim.fast.station import ST_INSIDE, ST_LAM, N_STATE, ingest, tick
 
 
-@njit(cache=True)
-def left_envelope(P, row):
-    """lockstep.left_envelope on a truth row: 0, STOP_NAN or STOP_ENVELOPE."""
-    v, alpha, gamma, n_y = row[1], row[2], row[3], row[7]
+@njit(cache=True, inline="always")
+def left_envelope(P, truth, r):
+    """lockstep.left_envelope on truth row r: 0, STOP_NAN or STOP_ENVELOPE."""
+    v, alpha, gamma, n_y = truth[r, 1], truth[r, 2], truth[r, 3], truth[r, 7]
     if not (math.isfinite(v) and math.isfinite(alpha) and math.isfinite(gamma) and math.isfinite(n_y)):
         return STOP_NAN
     if abs(gamma) > P[ENV_GAMMA] or abs(alpha) > P[ENV_ALPHA]:
@@ -31,15 +31,15 @@ def left_envelope(P, row):
     return 0
 
 
-@njit(cache=True)
-def sample(P, x, n_yc, t, row):
+@njit(cache=True, inline="always")
+def sample(P, x, n_yc, t, out, r):
     if P[PLANT_KIND] == PLANT_FIRST_ORDER:
-        sample_first_order(P, x, n_yc, t, row)
+        sample_first_order(P, x, n_yc, t, out, r)
     else:
-        sample_nonlinear(P, x, n_yc, t, row)
+        sample_nonlinear(P, x, n_yc, t, out, r)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def advance(P, x, n_yc, t, h, d_prev_t, d_prev):
     """One plant step from t; (d_prev_t, d_prev): the disturbances the last step evaluated at its end,
     reused when t is that same float. Returns (x, end time, disturbances there)."""
@@ -50,7 +50,7 @@ def advance(P, x, n_yc, t, h, d_prev_t, d_prev):
     return x, t + h, d_end
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def initial_state(P):
     S = np.zeros(N_STATE)
     S[ST_LAM] = P[SP_LINIT]
@@ -68,9 +68,8 @@ def closed_loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, ticks, 
     n_ticks = ticks.shape[0]
     rt, ru = np.empty(n_ticks + 1), np.empty(n_ticks + 1)
     seg_d, seg_u = np.empty(n_ticks + 3), np.empty(n_ticks + 3)
-    tabs = (run_pow, run_w, step_tab, seg_d, seg_u)
     sent = np.empty((n_steps // sptm + 1, 3))  # t_s, gamma, n_y of each telemetry send
-    row = np.empty(12)
+    row = np.empty((1, 12))
     n_sent, nt, di, ui, stop = 0, 0, 0, 0, 0
     tm_in, tick_in = 0, 0  # steps to the next telemetry send and control tick (k % sptm, k % spt)
     d_t, d = math.nan, (0.0, 0.0, 0.0, 0.0, 0.0)
@@ -79,8 +78,8 @@ def closed_loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, ticks, 
         t_veh = 0.0 + k * dt  # Vehicle.t_s = t0 + steps * dt
         if tm_in == 0:
             tm_in = sptm
-            sample(P, x, n_yc, t_veh, row)
-            sent[n_sent, 0], sent[n_sent, 1], sent[n_sent, 2] = row[0], row[3], row[7]
+            sample(P, x, n_yc, t_veh, row, 0)
+            sent[n_sent, 0], sent[n_sent, 1], sent[n_sent, 2] = row[0, 0], row[0, 3], row[0, 7]
             n_sent += 1
         if tick_in == 0:
             tick_in = spt
@@ -88,10 +87,10 @@ def closed_loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, ticks, 
                 i = down_p[di]
                 ingest(S, sent[i, 0], down_t[di], sent[i, 1], sent[i, 2])
                 di += 1
-            tick(P, S, rt, ru, tabs, t, ticks[nt])
-            sample(P, x, n_yc, t_veh, truth[nt])
+            tick(P, S, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, t, ticks, nt)
+            sample(P, x, n_yc, t_veh, truth, nt)
             nt += 1
-            stop = left_envelope(P, truth[nt - 1])
+            stop = left_envelope(P, truth, nt - 1)
             if stop:
                 break
         while ui < up_t.shape[0] and up_t[ui] <= t + P[EPS]:

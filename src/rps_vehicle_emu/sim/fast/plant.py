@@ -19,7 +19,7 @@ from rps_vehicle_emu.sim.fast.layout import (CBAR_M, CD0, CD_A, CD_DE, CD_MA, CD
                                              T0K, TAU_E, USE_D, V_REF, G)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def disturbances(P, t):
     """(d_V, d_alpha, d_gamma, d_q, d_ny) at t; zeros when the uncertainty is off."""
     if P[USE_D] == 0.0:
@@ -28,26 +28,26 @@ def disturbances(P, t):
             P[DQA] * math.sin(P[DQW] * t), P[DNA] * math.sin(P[DNW] * t))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def elevator(P, alpha, q, z):
     de = P[K_Q] * (P[K_ALPHA] * (z - alpha) - q)
     lim = P[DE_LIM]
     return lim if de > lim else -lim if de < -lim else de
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mach_of(P, v, h):
     temp_k = P[T0K] - P[LAPSE] * (h if h < 11000.0 else 11000.0)
     return v / math.sqrt(P[GR] * (temp_k if temp_k > 150.0 else 150.0))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def lift_coefficient(P, alpha, de, mach):
     return (P[CL0] + P[CL_A] * alpha + P[CL_DE] * de + P[CL_MA] * mach + P[CL_A2] * alpha * alpha
             + P[CL_ADE] * alpha * de + P[CL_MAA] * mach * alpha + P[CL_MADE] * mach * de)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def drag_moment(P, alpha, de, mach):
     cd = (P[CD0] + P[CD_A] * alpha + P[CD_DE] * de + P[CD_MA] * mach + P[CD_MAA] * mach * alpha
           + P[CD_MADE] * mach * de + P[CD_MA2] * mach * mach)
@@ -56,7 +56,7 @@ def drag_moment(P, alpha, de, mach):
     return cd, cm
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def derivative(P, d, x, n_yc):
     """dx/dt of eqs. (1)-(3) with the CAS and the speed hold; ``d`` the disturbances at this t."""
     v, alpha, gamma, q, h, z, thrust, ev = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
@@ -92,13 +92,13 @@ def derivative(P, d, x, n_yc):
     return (v_dot, alpha_dot, gamma_dot, q_dot, v * sg, P[K_NY] * (n_yc - n_y), thrust_dot, ev_err)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _shifted(x, k, a):
     return (x[0] + a * k[0], x[1] + a * k[1], x[2] + a * k[2], x[3] + a * k[3],
             x[4] + a * k[4], x[5] + a * k[5], x[6] + a * k[6], x[7] + a * k[7])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rk4_step(P, x, n_yc, t, h, d_t):
     """One classical RK4 step of ``h`` from (t, x), command held (Vehicle.advance(1)); x: an 8-tuple.
     ``d_t``: the disturbances at t (the previous step's at its t + h when that is the same float).
@@ -120,9 +120,9 @@ def rk4_step(P, x, n_yc, t, h, d_t):
             x[7] + h6 * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7])), d_end
 
 
-@njit(cache=True)
-def sample_nonlinear(P, x, n_yc, t, row):
-    """Vehicle.sample() into ``row`` (VehicleSample's field order)."""
+@njit(cache=True, inline="always")
+def sample_nonlinear(P, x, n_yc, t, out, r):
+    """Vehicle.sample() into row ``r`` of ``out`` (VehicleSample's field order)."""
     v, alpha, gamma, q, h = x[0], x[1], x[2], x[3], x[4]
     de = elevator(P, alpha, q, x[5])
     rho = P[RHO0] * math.exp(-(h - P[H0]) / P[HS])
@@ -131,11 +131,11 @@ def sample_nonlinear(P, x, n_yc, t, row):
     n_y = 0.5 * rho * (v * v) * P[S_M2] * cl / P[MG]  # outputs(): rho * V**2
     if P[USE_D] != 0.0:
         n_y += P[DNA] * math.sin(P[DNW] * t)
-    row[0], row[1], row[2], row[3], row[4], row[5] = t, v, alpha, gamma, q, h
-    row[6], row[7], row[8], row[9], row[10], row[11] = alpha + gamma, n_y, de, x[6], n_yc, mach
+    out[r, 0], out[r, 1], out[r, 2], out[r, 3], out[r, 4], out[r, 5] = t, v, alpha, gamma, q, h
+    out[r, 6], out[r, 7], out[r, 8], out[r, 9], out[r, 10], out[r, 11] = alpha + gamma, n_y, de, x[6], n_yc, mach
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def first_order_step(P, x, n_yc, t, h):
     """FirstOrderVehicle.advance(1); x = (gamma, n_y, H, 0, ...)."""
     T, V, g = P[FO_T], P[FO_V], P[G]
@@ -149,9 +149,10 @@ def first_order_step(P, x, n_yc, t, h):
     return (gamma, n_new, alt, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-@njit(cache=True)
-def sample_first_order(P, x, n_yc, t, row):
+@njit(cache=True, inline="always")
+def sample_first_order(P, x, n_yc, t, out, r):
     V = P[FO_V]
     gamma, n_y = x[0], x[1]
-    row[0], row[1], row[2], row[3], row[4], row[5] = t, V, 0.0, gamma, P[G] * (n_y - math.cos(gamma)) / V, x[2]
-    row[6], row[7], row[8], row[9], row[10], row[11] = gamma, n_y, 0.0, 0.0, n_yc, 0.0
+    out[r, 0], out[r, 1], out[r, 2], out[r, 3], out[r, 4], out[r, 5] = (t, V, 0.0, gamma,
+                                                                        P[G] * (n_y - math.cos(gamma)) / V, x[2])
+    out[r, 6], out[r, 7], out[r, 8], out[r, 9], out[r, 10], out[r, 11] = gamma, n_y, 0.0, 0.0, n_yc, 0.0

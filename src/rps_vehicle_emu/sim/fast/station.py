@@ -29,7 +29,7 @@ ST_HAS_LATEST, ST_LT_MEAS, ST_LT_ARR, ST_LTHETA, ST_LNY, ST_HBASE, ST_HN = range
 N_STATE = 14
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def raw_command(P, t):
     """rps_gcs.pilot.reference.raw_command."""
     kind = P[PROF_KIND]
@@ -47,7 +47,7 @@ def raw_command(P, t):
     return amp * math.sin(2 * math.pi * (P[PROF_F0] * tau + 0.5 * k * tau * tau))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def ingest(S, t_meas, t_arr, theta, n_y):
     """Station.ingest: keep the newest finite sample by vehicle timestamp."""
     if not (math.isfinite(t_meas) and math.isfinite(t_arr) and math.isfinite(theta) and math.isfinite(n_y)):
@@ -57,7 +57,7 @@ def ingest(S, t_meas, t_arr, theta, n_y):
     S[ST_HAS_LATEST], S[ST_LT_MEAS], S[ST_LT_ARR], S[ST_LTHETA], S[ST_LNY] = 1.0, t_meas, t_arr, theta, n_y
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def telemetry(P, S, now):
     """Station._telemetry in known-delay mode: (theta, incremental n_y, age)."""
     if S[ST_HAS_LATEST] == 0.0:
@@ -66,8 +66,8 @@ def telemetry(P, S, now):
     return S[ST_LTHETA], S[ST_LNY] - 1.0, age if math.isfinite(age) else P[DOWNLINK_S]
 
 
-@njit(cache=True)
-def predict(P, S, rt, ru, tabs, theta, n_y, age, now, up):
+@njit(cache=True, inline="always")
+def predict(P, S, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, theta, n_y, age, now, up):
     """Predictor.predict: (theta, n_y, horizon)."""
     kind = P[PRED_KIND]
     if kind == PRED_NONE:
@@ -78,13 +78,12 @@ def predict(P, S, rt, ru, tabs, theta, n_y, age, now, up):
         u = value_at(rt, ru, base, n, t_meas - up)
         return (P[PHI00] * theta + P[PHI01] * n_y + P[PGAM0] * u,
                 P[PHI10] * theta + P[PHI11] * n_y + P[PGAM1] * u, P[PRED_HORIZON])
-    run_pow, run_w, step_tab, seg_d, seg_u = tabs
     m = segments(rt, ru, base, n, t_meas - up, now, seg_d, seg_u)
     x0, x1 = propagate(P, run_pow, run_w, step_tab, seg_d, seg_u, m, theta, n_y)
     return x0, x1, age + up
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def spasm(P, S, th, ny, tc, tcd, tcdd):
     """Spasm.update: (u, s, lambda_hat used); moves lambda_hat."""
     c = P[SP_C]
@@ -114,7 +113,7 @@ def spasm(P, S, th, ny, tc, tcd, tcdd):
     return u, s, lam
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def lqr(P, S, th, ny, tc, tcd):
     n_ff = P[LQR_VG] * tcd
     e = th - tc
@@ -123,7 +122,7 @@ def lqr(P, S, th, ny, tc, tcd):
     return u
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def dsmc(P, S, th, ny, tc, tcd, tcdd):
     """Dsmc.update: (u, s)."""
     h, vg, c, k_i, eta = P[CTRL_DT], P[DS_VG], P[DS_C], P[DS_KI], P[DS_ETA]
@@ -143,7 +142,7 @@ def dsmc(P, S, th, ny, tc, tcd, tcdd):
     return u, s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def command(P, S, th, ny, tc, tcd, tcdd):
     """Station._command: (u unlimited, s, lambda_hat)."""
     kind = P[CTRL_KIND]
@@ -157,7 +156,7 @@ def command(P, S, th, ny, tc, tcd, tcdd):
     return P[MODEL_V] / 9.80665 * tcd + P[DIRECT_GAIN] * (tc - th), math.nan, math.nan
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def reference(P, S, raw):
     """(theta_ref, theta_ref_dot, theta_c, theta_c_dot, theta_c_ddot) before the prefilter steps."""
     x0, x1 = S[ST_PF0], S[ST_PF1]
@@ -169,9 +168,10 @@ def reference(P, S, raw):
     return x0, x1, tc, tcd, P[PF_A10] * tc + P[PF_A11] * tcd + P[PF_B1] * raw
 
 
-@njit(cache=True)
-def tick(P, S, rt, ru, tabs, now, row):
-    """Station.tick(now) (profile pilot, known horizon, no hold) into ``row`` (StationTick's order)."""
+@njit(cache=True, inline="always")
+def tick(P, S, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, now, out, r):
+    """Station.tick(now) (profile pilot, known horizon, no hold) into row ``r`` of ``out`` (StationTick's
+    order; rows by index, not as views: a view per tick costs reference counting)."""
     raw = raw_command(P, now)
     bad = not math.isfinite(raw)
     raw = S[ST_LAST_RAW] if bad else raw
@@ -179,7 +179,7 @@ def tick(P, S, rt, ru, tabs, now, row):
     theta_ref, theta_ref_dot, tc, tcd, tcdd = reference(P, S, raw)
     up = P[UPLINK_S] + P[VEH_DELAY]
     theta_m, ny_m, age = telemetry(P, S, now)
-    th, ny, horizon = predict(P, S, rt, ru, tabs, theta_m, ny_m, age, now, up)
+    th, ny, horizon = predict(P, S, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, theta_m, ny_m, age, now, up)
     s, lam = math.nan, math.nan
     pred_ok = math.isfinite(th) and math.isfinite(ny)
     bad = bad or not pred_ok
@@ -197,7 +197,6 @@ def tick(P, S, rt, ru, tabs, now, row):
                             P[PF_PHI10] * S[ST_PF0] + P[PF_PHI11] * S[ST_PF1] + P[PF_GAM1] * raw)
     if not pred_ok:
         th, ny = theta_m, ny_m
-    row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7] = (now, theta_ref, tc, tcd, raw, theta_m, ny_m,
-                                                                      age)
-    row[8], row[9], row[10], row[11], row[12], row[13], row[14], row[15] = (th, ny, horizon, s, lam, u, u_lim,
-                                                                            1.0 if bad else 0.0)
+    out[r, 0], out[r, 1], out[r, 2], out[r, 3], out[r, 4], out[r, 5] = now, theta_ref, tc, tcd, raw, theta_m
+    out[r, 6], out[r, 7], out[r, 8], out[r, 9], out[r, 10], out[r, 11] = ny_m, age, th, ny, horizon, s
+    out[r, 12], out[r, 13], out[r, 14], out[r, 15] = lam, u, u_lim, 1.0 if bad else 0.0
