@@ -1,6 +1,7 @@
 """Lockstep speed: the fast engine (rps_vehicle_emu.sim.fast) against the reference loop.
 
     .venv/bin/python bench/fast_engine.py [--runs 5] [--sizes 50,200,500] [--threads 1,2] [--skip-compile]
+    .venv/bin/python bench/fast_engine.py --split   # where a Case II run's time goes (variants)
 
 Prints one JSON line per measurement:
 - ``compile``: a fresh process's first fast run, with an empty numba cache (the JIT compile) and
@@ -10,6 +11,8 @@ Prints one JSON line per measurement:
 - ``batch``: run_batch on N Case II scenarios of 20 s (uncertainty.mode=random, seeds 0..N-1) per
   thread count: scenario-seconds per wall second of the kernel alone and of the whole call
   (prepare + kernel + metrics).
+- ``split`` (--split only): the fast loop's best wall time of 15 runs on Case II variants that
+  switch parts off (predictor, disturbances, the nonlinear plant), to see what costs what.
 Each line carries os.getloadavg() at its end: the machine is shared.
 """
 
@@ -96,7 +99,24 @@ def batch_speed(sizes: list[int], threads: list[int]) -> None:
             cpu = time.process_time() - c0
             emit("batch", scenarios=n, scenario_s=scen_s, threads=th, wall_s=round(wall, 3), cpu_s=round(cpu, 3),
                  **{k: round(v, 3) for k, v in timings.items()},
-                 scenario_s_per_wall_s=round(scen_s / wall), scenario_s_per_kernel_s=round(scen_s / timings["kernel_s"]))
+                 scenario_s_per_wall_s=round(scen_s / wall), scenario_s_per_kernel_s=round(scen_s / timings["kernel_s"]),
+                 scenario_s_per_cpu_s=round(scen_s / cpu))
+
+
+SPLIT = ([], ["predictor.kind=paper"], ["predictor.kind=none"], ["uncertainty.enabled=false"],
+         ["uncertainty.enabled=false", "predictor.kind=none"], ["vehicle.model=first_order", "predictor.kind=none"])
+
+
+def split_speed(reps: int = 15) -> None:
+    from rps_vehicle_emu.sim.config import load_sim_config
+    from rps_vehicle_emu.sim.fast.engine import simulate
+    from rps_vehicle_emu.sim.fast.pack import prepare
+
+    for sets in SPLIT:
+        sc = prepare(load_sim_config(ROOT / "configs" / "case2.toml", sets))
+        simulate(sc)
+        best = min(simulate(sc)[3] for _ in range(reps))
+        emit("split", config="configs/case2.toml", overrides=sets, loop_ms_best=round(1e3 * best, 2), runs=reps)
 
 
 def main() -> None:
@@ -105,7 +125,11 @@ def main() -> None:
     ap.add_argument("--sizes", default="50,200,500")
     ap.add_argument("--threads", default="1,2")
     ap.add_argument("--skip-compile", action="store_true")
+    ap.add_argument("--split", action="store_true", help="only the split of a Case II run's time")
     a = ap.parse_args()
+    if a.split:
+        split_speed()
+        return
     if not a.skip_compile:
         compile_times()
     case_speed(a.runs)

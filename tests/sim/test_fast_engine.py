@@ -210,3 +210,15 @@ def test_the_kernel_cache_is_dropped_as_one_when_a_source_changes(tmp_path):
     (tmp_path / "loop.closed_loop-1.py311.nbi").write_text("fresh")
     assert jit_cache.drop_stale_cache(tmp_path) is False  # same sources: kept
     assert list(tmp_path.glob("*.nbi"))
+
+
+def test_the_batch_disturbance_table_holds_the_values_the_loop_computes():
+    from rps_vehicle_emu.sim.fast.pack import prepare
+    from rps_vehicle_emu.sim.fast.plant import disturbance_table, disturbances
+
+    P = prepare(_cfg("case2", "sim.duration_s=1")).P
+    table = disturbance_table(P, 1000)
+    h = P[L.DT]
+    for k in (0, 1, 377, 999):
+        t = 0.0 + k * h
+        assert table[k].tolist() == [list(disturbances(P, tj)) for tj in (t, t + 0.5 * h, t + h)]

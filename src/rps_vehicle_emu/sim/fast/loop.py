@@ -40,14 +40,20 @@ def sample(P, x, n_yc, t, out, r):
 
 
 @njit(cache=True, inline="always")
-def advance(P, x, n_yc, t, h, d_prev_t, d_prev):
-    """One plant step from t; (d_prev_t, d_prev): the disturbances the last step evaluated at its end,
-    reused when t is that same float. Returns (x, end time, disturbances there)."""
+def advance(P, x, n_yc, t, h, d_prev_t, d_prev, dist, k):
+    """Plant step k, from t; (d_prev_t, d_prev): the disturbances the last step evaluated at its end,
+    reused when t is that same float; ``dist``: plant.disturbance_table, when the batch made one.
+    Returns (x, end time, disturbances there)."""
     if P[PLANT_KIND] == PLANT_FIRST_ORDER:
         return first_order_step(P, x, n_yc, t, h), math.nan, d_prev
-    d_t = d_prev if t == d_prev_t else disturbances(P, t)
-    x, d_end = rk4_step(P, x, n_yc, t, h, d_t)
-    return x, t + h, d_end
+    if k < dist.shape[0]:
+        d_t = (dist[k, 0, 0], dist[k, 0, 1], dist[k, 0, 2], dist[k, 0, 3], dist[k, 0, 4])
+        d_mid = (dist[k, 1, 0], dist[k, 1, 1], dist[k, 1, 2], dist[k, 1, 3], dist[k, 1, 4])
+        d_end = (dist[k, 2, 0], dist[k, 2, 1], dist[k, 2, 2], dist[k, 2, 3], dist[k, 2, 4])
+    else:
+        d_t = d_prev if t == d_prev_t else disturbances(P, t)
+        d_mid, d_end = disturbances(P, t + 0.5 * h), disturbances(P, t + h)
+    return rk4_step(P, x, n_yc, h, d_t, d_mid, d_end), t + h, d_end
 
 
 @njit(cache=True, inline="always")
@@ -60,8 +66,9 @@ def initial_state(P):
 
 
 @njit(cache=True)
-def closed_loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, ticks, truth):
-    """Fill ``ticks``/``truth`` (one row per control tick); returns (rows filled, stop code)."""
+def closed_loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, dist, ticks, truth):
+    """Fill ``ticks``/``truth`` (one row per control tick); returns (rows filled, stop code).
+    ``dist``: a disturbance table (plant.disturbance_table) or an empty one (computed as it goes)."""
     dt, n_steps, spt, sptm = P[DT], int(P[N_STEPS]), int(P[SPT]), int(P[SPTM])
     S, x = initial_state(P)
     n_yc = P[N_YC0]
@@ -97,7 +104,7 @@ def closed_loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, ticks, 
             n_yc = min(max(1.0 + ticks[up_p[ui], T_U_G], P[VEH_LO]), P[VEH_HI])
             ui += 1
         if k < n_steps:
-            x, d_t, d = advance(P, x, n_yc, t_veh, dt, d_t, d)
+            x, d_t, d = advance(P, x, n_yc, t_veh, dt, d_t, d, dist, k)
         tm_in -= 1
         tick_in -= 1
     return nt, stop

@@ -9,14 +9,15 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+import numpy as np
+from numba import njit, prange
 
 from rps_vehicle_emu.sim.fast.layout import (CBAR_M, CD0, CD_A, CD_DE, CD_MA, CD_MA2, CD_MAA, CD_MADE, CL0, CL_A,
                                              CL_A2, CL_ADE, CL_DE, CL_MA, CL_MAA, CL_MADE, CM0, CM_A, CM_A2, CM_ADE,
                                              CM_DE, CM_MAA, CM_MADE, DAA, DAW, DE_LIM, DGA, DGW, DNA, DNW, DQA, DQW,
                                              DVA, DVW, F_TRIM, FMAX, FO_AMP, FO_T, FO_V, FO_W, GR, H0, HOLD, HS,
                                              IYY, K_ALPHA, K_NY, K_Q, KI, KP, LAPSE, M_KG, MG, RHO0, S_M2, SIN_G_TRIM,
-                                             T0K, TAU_E, USE_D, V_REF, G)
+                                             T0K, TAU_E, USE_D, V_REF, G, DT)
 
 
 @njit(cache=True, inline="always")
@@ -99,13 +100,10 @@ def _shifted(x, k, a):
 
 
 @njit(cache=True, inline="always")
-def rk4_step(P, x, n_yc, t, h, d_t):
-    """One classical RK4 step of ``h`` from (t, x), command held (Vehicle.advance(1)); x: an 8-tuple.
-    ``d_t``: the disturbances at t (the previous step's at its t + h when that is the same float).
-    Returns (x after the step, the disturbances at t + h)."""
+def rk4_step(P, x, n_yc, h, d_t, d_mid, d_end):
+    """One classical RK4 step of ``h``, command held (Vehicle.advance(1)); x: an 8-tuple; d_t, d_mid,
+    d_end: the disturbances at t, t + h/2 (k2 and k3 share it) and t + h."""
     hh, h6 = 0.5 * h, h / 6.0
-    d_mid = disturbances(P, t + hh)  # k2 and k3 share their time
-    d_end = disturbances(P, t + h)
     k1 = derivative(P, d_t, x, n_yc)
     k2 = derivative(P, d_mid, _shifted(x, k1, hh), n_yc)
     k3 = derivative(P, d_mid, _shifted(x, k2, hh), n_yc)
@@ -117,7 +115,22 @@ def rk4_step(P, x, n_yc, t, h, d_t):
             x[4] + h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4]),
             x[5] + h6 * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5]),
             x[6] + h6 * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6]),
-            x[7] + h6 * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7])), d_end
+            x[7] + h6 * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7]))
+
+
+@njit(cache=True, parallel=True)
+def disturbance_table(P, n_steps):
+    """[k, (t, t + h/2, t + h), channel]: the disturbances every RK4 step k of a run evaluates, with
+    t = 0.0 + k h as the loop forms it; a batch of scenarios with the same d_i shares one."""
+    h = P[DT]
+    out = np.empty((n_steps, 3, 5))
+    for k in prange(n_steps):
+        t = 0.0 + k * h
+        for j, tj in enumerate((t, t + 0.5 * h, t + h)):
+            d = disturbances(P, tj)
+            for c in range(5):
+                out[k, j, c] = d[c]
+    return out
 
 
 @njit(cache=True, inline="always")
