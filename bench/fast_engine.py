@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/fast_engine.py [--runs 5] [--sizes 50,200,500] [--threads 1,2] [--skip-compile]
     .venv/bin/python bench/fast_engine.py --split   # where a Case II run's time goes (variants)
+    .venv/bin/python bench/fast_engine.py --diff    # the largest |fast - reference| per case file
 
 Prints one JSON line per measurement:
 - ``compile``: a fresh process's first fast run, with an empty numba cache (the JIT compile) and
@@ -119,6 +120,31 @@ def split_speed(reps: int = 15) -> None:
         emit("split", config="configs/case2.toml", overrides=sets, loop_ms_best=round(1e3 * best, 2), runs=reps)
 
 
+def diffs() -> None:
+    """Per case file: the largest absolute difference between the engines, per array kind."""
+    import dataclasses
+
+    import numpy as np
+
+    from rps_gcs.station import StationTick
+    from rps_vehicle_emu.sim.config import load_sim_config
+    from rps_vehicle_emu.sim.fast import run as fast_run
+    from rps_vehicle_emu.sim.lockstep import run
+    from rps_vehicle_emu.vehicle.vehicle import VehicleSample
+
+    for case in CASES:
+        cfg = load_sim_config(ROOT / "configs" / f"{case}.toml")
+        ref, fast = run(cfg), fast_run(cfg)
+        worst = {}
+        for f in dataclasses.fields(StationTick):
+            a, b = ref.array(f.name).astype(float), fast.array(f.name).astype(float)
+            worst[f.name] = float(np.nanmax(np.abs(a - b))) if np.isfinite(a).any() else 0.0
+        for f in dataclasses.fields(VehicleSample):
+            worst[f"truth.{f.name}"] = float(np.max(np.abs(ref.truth_array(f.name) - fast.truth_array(f.name))))
+        top = sorted(worst.items(), key=lambda kv: -kv[1])[:3]
+        emit("diff", config=f"configs/{case}.toml", ticks=len(ref.ticks), largest=[[k, f"{v:.2e}"] for k, v in top])
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=5)
@@ -126,9 +152,10 @@ def main() -> None:
     ap.add_argument("--threads", default="1,2")
     ap.add_argument("--skip-compile", action="store_true")
     ap.add_argument("--split", action="store_true", help="only the split of a Case II run's time")
+    ap.add_argument("--diff", action="store_true", help="only the engines' largest differences per case file")
     a = ap.parse_args()
-    if a.split:
-        split_speed()
+    if a.split or a.diff:
+        (split_speed if a.split else diffs)()
         return
     if not a.skip_compile:
         compile_times()
