@@ -9,8 +9,9 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.np.unsafe.ndarray import to_fixed_tuple
 
-from rps_vehicle_emu.sim.fast.layout import (DT, ENV_ALPHA, ENV_GAMMA, ENV_NY, EPS, N_STEPS, N_YC0,
+from rps_vehicle_emu.sim.fast.layout import (N_PARAMS, DT, ENV_ALPHA, ENV_GAMMA, ENV_NY, EPS, N_STEPS, N_YC0,
                                              PLANT_FIRST_ORDER, PLANT_KIND, SPT, SPTM, STOP_ENVELOPE, STOP_NAN,
                                              T_U_G, V_MAX, V_MIN, VEH_HI, VEH_LO, X0, SP_LINIT, SP_LMAX, SP_LMIN)
 from rps_vehicle_emu.sim.fast.plant import (disturbances, first_order_step, rk4_step, sample_first_order,
@@ -69,6 +70,7 @@ def initial_state(P):
 def closed_loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, dist, ticks, truth):
     """Fill ``ticks``/``truth`` (one row per control tick); returns (rows filled, stop code).
     ``dist``: a disturbance table (plant.disturbance_table) or an empty one (computed as it goes)."""
+    P = to_fixed_tuple(P, N_PARAMS)  # a tuple: numba counts references on an array at every call
     dt, n_steps, spt, sptm = P[DT], int(P[N_STEPS]), int(P[SPT]), int(P[SPTM])
     S, x = initial_state(P)
     n_yc = P[N_YC0]
