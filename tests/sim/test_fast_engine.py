@@ -222,3 +222,8 @@ def test_the_batch_disturbance_table_holds_the_values_the_loop_computes():
     for k in (0, 1, 377, 999):
         t = 0.0 + k * h
         assert table[k].tolist() == [list(disturbances(P, tj)) for tj in (t, t + 0.5 * h, t + h)]
+
+
+def test_the_output_rows_follow_the_reference_records_field_order():
+    assert L.TICK_FIELDS == tuple(f.name for f in dataclasses.fields(StationTick))
+    assert L.TRUTH_FIELDS == tuple(f.name for f in dataclasses.fields(VehicleSample))

@@ -178,34 +178,11 @@ STOP_NONE, STOP_NAN, STOP_ENVELOPE = 0, 1, 2
 STOP_NAMES = (None, "nan", "envelope")
 
 # output rows: the StationTick fields and the VehicleSample fields, in their order
-TICK_FIELDS = ('t_s',
-               'theta_ref_rad',
-               'theta_c_rad',
-               'theta_c_dot_radps',
-               'raw_command_rad',
-               'theta_delayed_rad',
-               'n_y_delayed_g',
-               'telemetry_age_s',
-               'theta_pred_rad',
-               'n_y_pred_g',
-               'horizon_s',
-               's',
-               'lambda_hat',
-               'u_unlimited_g',
-               'u_g',
-               'non_finite')
-TRUTH_FIELDS = ('t_s',
-                'V_mps',
-                'alpha_rad',
-                'gamma_rad',
-                'q_radps',
-                'H_m',
-                'pitch_rad',
-                'n_y_g',
-                'elevator_rad',
-                'thrust_n',
-                'n_yc_g',
-                'mach')
+TICK_FIELDS = ("t_s", "theta_ref_rad", "theta_c_rad", "theta_c_dot_radps", "raw_command_rad", "theta_delayed_rad",
+               "n_y_delayed_g", "telemetry_age_s", "theta_pred_rad", "n_y_pred_g", "horizon_s", "s", "lambda_hat",
+               "u_unlimited_g", "u_g", "non_finite")
+TRUTH_FIELDS = ("t_s", "V_mps", "alpha_rad", "gamma_rad", "q_radps", "H_m", "pitch_rad", "n_y_g", "elevator_rad",
+                "thrust_n", "n_yc_g", "mach")
 T_T_S = 0
 T_THETA_REF_RAD = 1
 T_THETA_C_RAD = 2
