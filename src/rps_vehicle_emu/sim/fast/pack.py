@@ -24,6 +24,9 @@ from rps_vehicle_emu.vehicle.params import G_MPS2
 
 _TABLES: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # by model and control period
 _STATIONS: dict[tuple, tuple] = {}  # by the station's config (_station_part)
+FIXED_LINK_FIELDS = {"uplink_delay_s", "downlink_delay_s"}
+NETEM_FIELDS = {"uplink_netem", "downlink_netem"}  # netem specs (sim [link]): a fixed delay when both are None
+INERT_WHEN_FIXED = {"timesync_hz"}  # TIMESYNC packets share a FIFO fixed delay without moving the data's times
 
 
 @dataclass
@@ -167,9 +170,12 @@ def _station_part(cfg: SimConfig) -> tuple[np.ndarray, Station, tuple]:
 def fixed_delay_schedules(cfg: SimConfig, dt_s: float) -> tuple[LinkSchedule, LinkSchedule] | None:
     """lockstep.link_schedules for a plain fixed-delay [link], without driving FixedDelay packet
     by packet (a FIFO with a fixed delay delivers send + delay in send order: the same floats);
-    None when the link section is anything else."""
+    None when the link section is anything else (tests/sim/test_fast_engine.py holds the two equal)."""
     f = cfg.file
-    if set(type(f.link).model_fields) != {"uplink_delay_s", "downlink_delay_s"}:
+    fields = set(type(f.link).model_fields)
+    if not fields <= FIXED_LINK_FIELDS | NETEM_FIELDS | INERT_WHEN_FIXED:
+        return None
+    if any(getattr(f.link, name) is not None for name in NETEM_FIELDS & fields):
         return None
     n_steps = round(f.sim.duration_s * f.sim.plant_rate_hz)
     spt = round(f.sim.plant_rate_hz / f.station.control_rate_hz)
