@@ -9,7 +9,7 @@ not support run on the reference engine, one after another.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba
 import numpy as np
@@ -60,6 +60,8 @@ class _Columns:
     stopped_early: str | None
     sim_wall_s: float
     predictor: object
+    link_counters: dict = field(default_factory=dict)
+    measured_link: object = None
 
     def array(self, name: str) -> np.ndarray:
         return self.columns[name]

@@ -4,7 +4,7 @@ the figures and the Rerun recording read it unchanged."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -28,6 +28,8 @@ class FastResult:
     stopped_early: str | None
     sim_wall_s: float
     predictor: object
+    link_counters: dict = field(default_factory=dict)  # SimResult's, where the link plan gives them
+    measured_link: object = None  # the measured horizon falls back to the reference loop
 
     def array(self, name: str) -> np.ndarray:
         col = self.tick_rows[:, _TICK_COL[name]]
