@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 from rps_gcs.metrics import N_YC_P2P_LIMIT_G
 from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.lockstep import run
+from rps_vehicle_emu.sim.engine import simulate
 from rps_vehicle_emu.sim.metrics import compute
 
 CRITERIA = ("settled", "stable", "linear", "long")
@@ -64,8 +64,9 @@ def status_at(config: str, overrides: list[str], total_s: float, up_share: float
 
         if criterion == "linear":
             return linear_verdict(load_sim_config(config, sets)).status
-        return long_status(run(load_sim_config(config, sets + LONG_RUN_SETS + [f"sim.duration_s={long_s}"])))[0]
-    m = compute(run(load_sim_config(config, sets)))
+        long_cfg = load_sim_config(config, sets + LONG_RUN_SETS + [f"sim.duration_s={long_s}"])
+        return long_status(simulate(long_cfg)[0])[0]
+    m = compute(simulate(load_sim_config(config, sets))[0])  # the fast engine where it applies
     if criterion == "stable" and m["status"] == "limit_cycle" and m["n_yc_peak_to_peak_last_5s_g"] <= N_YC_P2P_LIMIT_G:
         return "settled"  # calm command, slow angle error: stable by this criterion
     return m["status"]

@@ -1,0 +1,167 @@
+"""Lockstep speed: the fast engine (rps_vehicle_emu.sim.fast) against the reference loop.
+
+    .venv/bin/python bench/fast_engine.py [--runs 5] [--sizes 50,200,500] [--threads 1,2] [--skip-compile]
+    .venv/bin/python bench/fast_engine.py --split   # where a Case II run's time goes (variants)
+    .venv/bin/python bench/fast_engine.py --diff    # the largest |fast - reference| per case file
+
+Prints one JSON line per measurement:
+- ``compile``: a fresh process's first fast run, with an empty numba cache (the JIT compile) and
+  with the cache this checkout already holds (``cache=True``: what later processes pay);
+- ``case``: per case file, the real-time factor of one reference run and of the fast engine (median
+  of --runs), the loop's wall time only (as SimResult.sim_wall_s), plus the fast loop's CPU time;
+- ``batch``: run_batch on N Case II scenarios of 20 s (uncertainty.mode=random, seeds 0..N-1) per
+  thread count: scenario-seconds per wall second of the kernel alone and of the whole call
+  (prepare + kernel + metrics).
+- ``split`` (--split only): the fast loop's best wall time of 15 runs on Case II variants that
+  switch parts off (predictor, disturbances, the nonlinear plant), to see what costs what.
+Each line carries os.getloadavg() at its end: the machine is shared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CASES = ("case1", "case2", "case3_short", "case3_long")
+FIRST_RUN = """
+import time, json
+t0 = time.perf_counter()
+from rps_vehicle_emu.sim.config import load_sim_config
+from rps_vehicle_emu.sim.fast import run, run_batch
+cfg = load_sim_config("configs/case2.toml", ["sim.duration_s=1"])
+t1 = time.perf_counter(); run(cfg); t2 = time.perf_counter(); run(cfg); t3 = time.perf_counter()
+run_batch([cfg, cfg], threads=2); t4 = time.perf_counter(); run_batch([cfg, cfg], threads=2); t5 = time.perf_counter()
+print(json.dumps({"import_s": t1 - t0, "first_run_s": t2 - t1, "second_run_s": t3 - t2,
+                  "first_batch_s": t4 - t3, "second_batch_s": t5 - t4}))
+"""
+
+
+def emit(kind: str, **fields) -> None:
+    print(json.dumps({"kind": kind, **fields, "load_average": [round(v, 2) for v in os.getloadavg()]}), flush=True)
+
+
+def compile_times() -> None:
+    """The JIT compile in a fresh process: empty cache vs this checkout's cache."""
+    with tempfile.TemporaryDirectory() as cold:
+        for label, env in (("empty_cache", {"NUMBA_CACHE_DIR": cold}), ("warm_cache", {})):
+            p = subprocess.run([sys.executable, "-c", FIRST_RUN], cwd=ROOT, env=os.environ | env,
+                               capture_output=True, text=True, check=True)
+            emit("compile", cache=label, **{k: round(v, 3) for k, v in json.loads(p.stdout).items()})
+
+
+def case_speed(runs: int) -> None:
+    from rps_vehicle_emu.sim.config import load_sim_config
+    from rps_vehicle_emu.sim.fast.engine import simulate
+    from rps_vehicle_emu.sim.fast.pack import prepare
+    from rps_vehicle_emu.sim.lockstep import run
+
+    for case in CASES:
+        cfg = load_sim_config(ROOT / "configs" / f"{case}.toml")
+        dur = cfg.file.sim.duration_s
+        ref_wall = run(cfg).sim_wall_s
+        sc = prepare(cfg)
+        simulate(sc)  # compiled (or loaded from the cache) outside the timing
+        walls, cpus = [], []
+        for _ in range(runs):
+            c0 = time.process_time()
+            walls.append(simulate(sc)[3])
+            cpus.append(time.process_time() - c0)
+        emit("case", config=f"configs/{case}.toml", sim_s=dur, reference_wall_s=round(ref_wall, 4),
+             reference_realtime=round(dur / ref_wall, 1), fast_wall_s_median=round(statistics.median(walls), 5),
+             fast_realtime_median=round(dur / statistics.median(walls), 1),
+             fast_realtime_best=round(dur / min(walls), 1),
+             fast_realtime_cpu_median=round(dur / statistics.median(cpus), 1), runs=runs)
+
+
+def batch_speed(sizes: list[int], threads: list[int]) -> None:
+    from rps_vehicle_emu.sim.config import load_sim_config
+    from rps_vehicle_emu.sim.fast import run_batch
+
+    base = load_sim_config(ROOT / "configs" / "case2.toml", ["sim.duration_s=1"])
+    run_batch([base, base], threads=max(threads))  # compiled (or loaded) outside the timing
+    for n in sizes:
+        cfgs = [load_sim_config(ROOT / "configs" / "case2.toml", [f"sim.seed={s}", "uncertainty.mode=random"])
+                for s in range(n)]
+        scen_s = sum(c.file.sim.duration_s for c in cfgs)
+        for th in threads:
+            timings: dict = {}
+            c0 = time.process_time()
+            t0 = time.perf_counter()
+            run_batch(cfgs, threads=th, timings=timings)
+            wall = time.perf_counter() - t0
+            cpu = time.process_time() - c0
+            emit("batch", scenarios=n, scenario_s=scen_s, threads=th, wall_s=round(wall, 3), cpu_s=round(cpu, 3),
+                 **{k: round(v, 3) for k, v in timings.items()},
+                 scenario_s_per_wall_s=round(scen_s / wall), scenario_s_per_kernel_s=round(scen_s / timings["kernel_s"]),
+                 scenario_s_per_cpu_s=round(scen_s / cpu))
+
+
+SPLIT = ([], ["predictor.kind=paper"], ["predictor.kind=none"], ["uncertainty.enabled=false"],
+         ["uncertainty.enabled=false", "predictor.kind=none"], ["vehicle.model=first_order", "predictor.kind=none"])
+
+
+def split_speed(reps: int = 15) -> None:
+    from rps_vehicle_emu.sim.config import load_sim_config
+    from rps_vehicle_emu.sim.fast.engine import simulate
+    from rps_vehicle_emu.sim.fast.pack import prepare
+
+    for sets in SPLIT:
+        sc = prepare(load_sim_config(ROOT / "configs" / "case2.toml", sets))
+        simulate(sc)
+        best = min(simulate(sc)[3] for _ in range(reps))
+        emit("split", config="configs/case2.toml", overrides=sets, loop_ms_best=round(1e3 * best, 2), runs=reps)
+
+
+def diffs() -> None:
+    """Per case file: the largest absolute difference between the engines, per array kind."""
+    import dataclasses
+
+    import numpy as np
+
+    from rps_gcs.station import StationTick
+    from rps_vehicle_emu.sim.config import load_sim_config
+    from rps_vehicle_emu.sim.fast import run as fast_run
+    from rps_vehicle_emu.sim.lockstep import run
+    from rps_vehicle_emu.vehicle.vehicle import VehicleSample
+
+    for case in CASES:
+        cfg = load_sim_config(ROOT / "configs" / f"{case}.toml")
+        ref, fast = run(cfg), fast_run(cfg)
+        worst = {}
+        for f in dataclasses.fields(StationTick):
+            a, b = ref.array(f.name).astype(float), fast.array(f.name).astype(float)
+            worst[f.name] = float(np.nanmax(np.abs(a - b))) if np.isfinite(a).any() else 0.0
+        for f in dataclasses.fields(VehicleSample):
+            worst[f"truth.{f.name}"] = float(np.max(np.abs(ref.truth_array(f.name) - fast.truth_array(f.name))))
+        top = sorted(worst.items(), key=lambda kv: -kv[1])[:3]
+        emit("diff", config=f"configs/{case}.toml", ticks=len(ref.ticks), largest=[[k, f"{v:.2e}"] for k, v in top])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--sizes", default="50,200,500")
+    ap.add_argument("--threads", default="1,2")
+    ap.add_argument("--skip-compile", action="store_true")
+    ap.add_argument("--split", action="store_true", help="only the split of a Case II run's time")
+    ap.add_argument("--diff", action="store_true", help="only the engines' largest differences per case file")
+    a = ap.parse_args()
+    if a.split or a.diff:
+        (split_speed if a.split else diffs)()
+        return
+    if not a.skip_compile:
+        compile_times()
+    case_speed(a.runs)
+    batch_speed([int(v) for v in a.sizes.split(",")], [int(v) for v in a.threads.split(",")])
+
+
+if __name__ == "__main__":
+    main()

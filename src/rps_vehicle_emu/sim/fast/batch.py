@@ -1,0 +1,159 @@
+"""Many scenarios at once: the closed-loop kernel in a numba ``prange`` over scenarios, the
+parameters stacked in arrays, then metrics.compute on each (the columns it reads only).
+
+run_batch(cfgs) returns, per scenario, the dict metrics.compute gives on lockstep.run(cfg)
+(``sim_wall_s``: the scenario's share of the batch's wall time). Scenarios the fast engine does
+not support run on the reference engine, one after another.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+import rps_vehicle_emu.sim.fast.layout as L
+from rps_vehicle_emu.sim.config import SimConfig
+from rps_vehicle_emu.sim.fast.loop import closed_loop
+from rps_vehicle_emu.sim.fast.pack import Scenario, prepare
+from rps_vehicle_emu.sim.fast.plant import disturbance_table
+from rps_vehicle_emu.sim.fast.support import supports
+
+# what metrics.compute reads: (tick or truth, column)
+KEPT = (("tick", L.T_T_S), ("tick", L.T_THETA_REF_RAD), ("tick", L.T_U_G), ("tick", L.T_LAMBDA_HAT),
+        ("truth", L.S_GAMMA_RAD))
+KEPT_NAMES = ("t_s", "theta_ref_rad", "u_g", "lambda_hat", "gamma_rad")
+
+
+@njit(cache=True, parallel=True)
+def batch_kernel(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all, step_all, dist_all, tab_off,
+                 n_ticks, kept, n_rows, stops):
+    """closed_loop for each scenario i (its slices of the stacked inputs), keeping KEPT's columns."""
+    for i in prange(P.shape[0]):
+        ticks = np.zeros((n_ticks[i], 16))
+        truth = np.zeros((n_ticks[i], 12))
+        a, b, c = tab_off[i, 0], tab_off[i, 1], tab_off[i, 2]
+        n, stop = closed_loop(P[i], up_t[up_off[i]:up_off[i + 1]], up_p[up_off[i]:up_off[i + 1]],
+                              down_t[down_off[i]:down_off[i + 1]], down_p[down_off[i]:down_off[i + 1]],
+                              pow_all[a:a + tab_off[i, 3]], w_all[b:b + tab_off[i, 4]],
+                              step_all[c:c + tab_off[i, 5]], dist_all[tab_off[i, 6]:tab_off[i, 6] + tab_off[i, 7]],
+                              ticks, truth)
+        n_rows[i], stops[i] = n, stop
+        for r in range(n):
+            kept[i, r, 0] = ticks[r, 0]
+            kept[i, r, 1] = ticks[r, 1]
+            kept[i, r, 2] = ticks[r, 14]
+            kept[i, r, 3] = ticks[r, 12]
+            kept[i, r, 4] = truth[r, 3]
+
+
+@dataclass
+class _Columns:
+    """The part of a result metrics.compute reads."""
+
+    config: SimConfig
+    columns: dict[str, np.ndarray]
+    resolved_uncertainty: object
+    stopped_early: str | None
+    sim_wall_s: float
+    predictor: object
+    link_counters: dict = field(default_factory=dict)
+    measured_link: object = None
+
+    def array(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    truth_array = array
+
+
+MAX_DIST_TABLES = 32  # 2.4 MB each for 20 s at 1000 Hz
+
+
+def _disturbance_tables(scs: list[Scenario]) -> tuple[np.ndarray, np.ndarray]:
+    """(tables stacked, [offset, length] per scenario): one plant.disturbance_table per d_i spec that
+    two or more nonlinear scenarios share (up to MAX_DIST_TABLES); others compute theirs as they go."""
+    groups: dict[tuple, list[int]] = {}
+    for j, s in enumerate(scs):
+        if s.P[L.USE_D] != 0.0 and s.P[L.PLANT_KIND] == L.PLANT_NONLINEAR:
+            groups.setdefault((s.P[L.DVA:L.DNW + 1].tobytes(), s.P[L.DT], int(s.P[L.N_STEPS])), []).append(j)
+    shared = [g for g in groups.values() if len(g) > 1][:MAX_DIST_TABLES]
+    span = np.zeros((len(scs), 2), dtype=np.int64)
+    tables, start = [np.zeros((0, 3, 5))], 0
+    for g in shared:
+        P = scs[g[0]].P
+        tables.append(disturbance_table(P, int(P[L.N_STEPS])))
+        span[g] = start, tables[-1].shape[0]
+        start += tables[-1].shape[0]
+    return np.concatenate(tables), span
+
+
+def _stack(scs: list[Scenario]):
+    """The scenarios' inputs as flat arrays with offsets (tables shared by identity)."""
+    up_off = np.cumsum([0] + [len(s.up) for s in scs])
+    down_off = np.cumsum([0] + [len(s.down) for s in scs])
+    uniq: dict[int, int] = {}
+    tabs: list[tuple] = []
+    for s in scs:
+        if id(s.tables) not in uniq:
+            uniq[id(s.tables)] = len(tabs)
+            tabs.append(s.tables)
+    starts = [np.cumsum([0] + [t[k].shape[0] for t in tabs]) for k in range(3)]
+    dist, span = _disturbance_tables(scs)
+    tab_off = np.array([[starts[k][uniq[id(s.tables)]] for k in range(3)] + [s.tables[k].shape[0] for k in range(3)]
+                        + span[j].tolist() for j, s in enumerate(scs)], dtype=np.int64)
+    cat = [np.concatenate([t[k] for t in tabs]) for k in range(3)]
+    return (np.stack([s.P for s in scs]),
+            np.concatenate([s.up.deliver_t_s for s in scs]), np.concatenate([s.up.packet for s in scs]), up_off,
+            np.concatenate([s.down.deliver_t_s for s in scs]), np.concatenate([s.down.packet for s in scs]),
+            down_off, cat[0], cat[1], cat[2], dist, tab_off, np.array([s.n_ticks for s in scs], dtype=np.int64))
+
+
+def simulate_batch(scs: list[Scenario], threads: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(kept columns [n, rows, 5], rows filled, stop codes, kernel wall seconds)."""
+    args = _stack(scs)
+    n_max = int(args[-1].max())
+    kept = np.full((len(scs), n_max, len(KEPT)), np.nan)
+    n_rows, stops = np.zeros(len(scs), dtype=np.int64), np.zeros(len(scs), dtype=np.int64)
+    old = numba.get_num_threads()
+    numba.set_num_threads(min(threads or old, numba.config.NUMBA_NUM_THREADS))
+    try:
+        wall0 = time.perf_counter()
+        batch_kernel(*args, kept, n_rows, stops)
+        wall = time.perf_counter() - wall0
+    finally:
+        numba.set_num_threads(old)
+    return kept, n_rows, stops, wall
+
+
+def run_batch(cfgs: list[SimConfig], threads: int | None = None, timings: dict | None = None) -> list[dict]:
+    """metrics.compute's dict for each config, in order (threads: numba threads, default all).
+    ``timings``, when given, receives the wall seconds of prepare_s (reading the reference
+    objects), kernel_s, metrics_s and reference_s (the fallbacks)."""
+    from rps_vehicle_emu.sim.lockstep import run as reference_run
+    from rps_vehicle_emu.sim.metrics import compute
+
+    clock = {"prepare_s": 0.0, "kernel_s": 0.0, "metrics_s": 0.0, "reference_s": 0.0}
+    fast = [i for i, c in enumerate(cfgs) if supports(c) is None]
+    out: list[dict | None] = [None] * len(cfgs)
+    if fast:
+        t0 = time.perf_counter()
+        scs = [prepare(cfgs[i]) for i in fast]
+        clock["prepare_s"] = time.perf_counter() - t0
+        kept, n_rows, stops, clock["kernel_s"] = simulate_batch(scs, threads)
+        share = clock["kernel_s"] * (threads or numba.get_num_threads()) / len(scs)
+        t0 = time.perf_counter()
+        for j, (i, sc) in enumerate(zip(fast, scs)):
+            cols = {name: kept[j, :n_rows[j], k] for k, name in enumerate(KEPT_NAMES)}
+            out[i] = compute(_Columns(sc.cfg, cols, sc.unc, L.STOP_NAMES[stops[j]], share, sc.station.predictor))
+        clock["metrics_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for i, c in enumerate(cfgs):
+        if out[i] is None:
+            out[i] = compute(reference_run(c))
+    clock["reference_s"] = time.perf_counter() - t0
+    if timings is not None:
+        timings.update(clock)
+    return out
