@@ -18,7 +18,7 @@ from rps_vehicle_emu.sim.config import load_sim_config
 from rps_vehicle_emu.sim.fast import history as fh
 from rps_vehicle_emu.sim.fast import layout as L
 from rps_vehicle_emu.sim.fast import run, run_batch, supports
-from rps_vehicle_emu.sim.fast.pack import fixed_delay_schedules
+from rps_vehicle_emu.sim.fast.pack import fixed_delay_counters, fixed_delay_schedules
 from rps_vehicle_emu.sim.metrics import compute
 from rps_vehicle_emu.sim.schedule import LinkSchedule
 from rps_vehicle_emu.vehicle.vehicle import VehicleSample
@@ -118,8 +118,25 @@ def test_a_reordered_duplicated_lossy_schedule_matches_the_reference(monkeypatch
     up, down = lockstep.link_schedules(cfg, 1.0 / cfg.file.sim.plant_rate_hz)
     sched = (_impaired(up, rng, 0.03, 0.1, 0.1), _impaired(down, rng, 0.04, 0.2, 0.1))
     assert np.any(np.diff(sched[1].packet) < 0) and len(np.unique(sched[1].packet)) < len(sched[1].packet)
-    monkeypatch.setattr(lockstep, "link_schedules", lambda c, dt: sched)
+    plan = dataclasses.replace(lockstep.link_plan(cfg, 1.0 / cfg.file.sim.plant_rate_hz), uplink=sched[0],
+                               downlink=sched[1])
+    monkeypatch.setattr(lockstep, "link_plan", lambda c, dt: plan)
     assert_same_run(lockstep.run(cfg), run(cfg, sched))
+
+
+def test_fixed_delay_counters_equal_the_link_plans():
+    for case in CASES:
+        cfg = _cfg(case)
+        assert fixed_delay_counters(cfg) == lockstep.link_plan(cfg, 1.0 / cfg.file.sim.plant_rate_hz).counters
+
+
+def test_a_netem_link_runs_on_the_fast_engine_as_on_the_reference():
+    cfg = _cfg("case2", "sim.duration_s=6", "link.uplink_netem=delay 250ms 20ms loss 5%",
+               "link.downlink_netem=delay 250ms 30ms duplicate 2% reorder 5%")
+    assert supports(cfg) is None
+    ref, fast = lockstep.run(cfg), run(cfg)
+    assert_same_run(ref, fast)
+    assert fast.link_counters == ref.link_counters and ref.link_counters["uplink"]["lost"] > 0
 
 
 def test_fixed_delay_schedules_equal_driving_the_link():

@@ -1,16 +1,16 @@
 """Where a chunk of scenarios is simulated: the one seam between a campaign and a simulator.
 
-``run_batch(cfgs) -> list[metrics dict]`` is the engine; today the reference lockstep loop
-(``lockstep.run`` + ``metrics.compute`` per config). A batch engine with the same contract
-(``rps_vehicle_emu.sim.fast.run_batch``) replaces it by changing the one assignment below.
+``run_batch(cfgs) -> list[metrics dict]`` is the engine: the fast numba batch
+(``rps_vehicle_emu.sim.fast.run_batch``, the same metrics within 1e-9, tests/sim/test_fast_engine.py),
+which runs the scenarios it does not cover (JSBSim, measured horizon, ...) on the reference loop.
+``reference_batch`` is the reference loop alone (``lockstep.run`` + ``metrics.compute``).
 
 The configs are built on the client (``prepare``), so the workers need the installed package
 only, not the case files at the same path; a scenario whose config is refused (a normal draw
 out of range) arrives here as its error text.
 
-A batch engine that threads inside (numba ``prange``) meets Dask's worker processes: give it
-one thread per worker (``functools.partial(run_batch, threads=1)``) or run one worker per
-machine with all its cores, not both defaults at once (N workers x N threads on N cores).
+The fast batch threads inside (numba ``prange``); under Dask's worker processes it runs one
+thread per worker (N workers x N threads on N cores would oversubscribe every core).
 """
 
 from __future__ import annotations
@@ -34,7 +34,14 @@ def reference_batch(cfgs: list[SimConfig]) -> list[dict[str, Any]]:
     return [compute(run(cfg)) for cfg in cfgs]
 
 
-run_batch = reference_batch  # the seam (a faster engine: from rps_vehicle_emu.sim.fast import run_batch)
+def fast_batch(cfgs: list[SimConfig]) -> list[dict[str, Any]]:
+    """The fast engine, one thread (a Dask worker process is the unit of parallelism)."""
+    from rps_vehicle_emu.sim.fast import run_batch as fast_run_batch  # numba loads in the worker
+
+    return fast_run_batch(cfgs, threads=1)
+
+
+run_batch = fast_batch  # the seam
 
 
 def prepare(base: str, scenarios: list[Scenario]) -> list[Item]:

@@ -147,7 +147,8 @@ def run_batch(cfgs: list[SimConfig], threads: int | None = None, timings: dict |
         t0 = time.perf_counter()
         for j, (i, sc) in enumerate(zip(fast, scs)):
             cols = {name: kept[j, :n_rows[j], k] for k, name in enumerate(KEPT_NAMES)}
-            out[i] = compute(_Columns(sc.cfg, cols, sc.unc, L.STOP_NAMES[stops[j]], share, sc.station.predictor))
+            out[i] = compute(_Columns(sc.cfg, cols, sc.unc, L.STOP_NAMES[stops[j]], share, sc.station.predictor,
+                                      sc.link_counters))
         clock["metrics_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     for i, c in enumerate(cfgs):

@@ -51,4 +51,4 @@ def run(cfg: SimConfig, schedules: tuple[LinkSchedule, LinkSchedule] | None = No
         raise ValueError(f"fast engine: {reason}")
     sc = prepare(cfg, schedules)
     ticks, truth, stopped, wall = simulate(sc)
-    return FastResult(cfg, ticks, truth, sc.unc, stopped, wall, sc.station.predictor)
+    return FastResult(cfg, ticks, truth, sc.unc, stopped, wall, sc.station.predictor, link_counters=sc.link_counters)

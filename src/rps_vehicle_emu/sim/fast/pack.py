@@ -17,6 +17,7 @@ from rps_vehicle_emu.sim import lockstep
 from rps_vehicle_emu.sim.config import SimConfig
 import rps_vehicle_emu.sim.fast.layout as L
 from rps_vehicle_emu.sim.fast.history import empty_tables
+from rps_vehicle_emu.sim.links import link_plan
 from rps_vehicle_emu.sim.schedule import LinkSchedule
 from rps_vehicle_emu.vehicle.first_order import FirstOrderVehicle
 from rps_vehicle_emu.vehicle.model import CD_TERMS, CL_TERMS, CM_TERMS, ResolvedUncertainty, scaled_aero
@@ -41,6 +42,7 @@ class Scenario:
     station: Station
     unc: ResolvedUncertainty
     n_ticks: int
+    link_counters: dict  # as lockstep's links.LinkPlan.counters
 
 
 def _plant_nonlinear(P: np.ndarray, v) -> None:
@@ -186,8 +188,21 @@ def fixed_delay_schedules(cfg: SimConfig, dt_s: float) -> tuple[LinkSchedule, Li
             LinkSchedule(down + float(f.link.downlink_delay_s), np.arange(len(down), dtype=np.int64)))
 
 
+def fixed_delay_counters(cfg: SimConfig) -> dict:
+    """links.link_plan's counters for a plain fixed-delay [link]: every command, sample and
+    TIMESYNC packet sent is delivered, in order (the test holds them equal to link_plan's)."""
+    f = cfg.file
+    n_steps = round(f.sim.duration_s * f.sim.plant_rate_hz)
+    spt = round(f.sim.plant_rate_hz / f.station.control_rate_hz)
+    n_sync = n_steps // (spt * round(f.station.control_rate_hz / f.link.timesync_hz)) + 1
+    n_up, n_down = n_steps // spt + 1 + n_sync, n_steps // (f.sim.plant_rate_hz // f.sim.telemetry_rate_hz) + 1 + n_sync
+    zero = {"lost": 0, "corrupted": 0, "dropped_limit": 0, "duplicated": 0, "reordered": 0}
+    return {"uplink": {"sent": n_up, "delivered": n_up, **zero}, "downlink": {"sent": n_down, "delivered": n_down, **zero}}
+
+
 def prepare(cfg: SimConfig, schedules: tuple[LinkSchedule, LinkSchedule] | None = None) -> Scenario:
-    """The reference objects of lockstep.run (same seed, same order), read into a Scenario."""
+    """The reference objects of lockstep.run (same seed, same order), read into a Scenario
+    (``schedules``: hand-made deliveries instead of the config's link, no counters then)."""
     f = cfg.file
     unc = ResolvedUncertainty.resolve(f.uncertainty, np.random.default_rng(f.sim.seed))
     vehicle = lockstep.build_vehicle(cfg, unc)
@@ -195,7 +210,12 @@ def prepare(cfg: SimConfig, schedules: tuple[LinkSchedule, LinkSchedule] | None 
     P = P_station.copy()  # the plant and loop entries are disjoint from the station's
     (_plant_first_order if isinstance(vehicle, FirstOrderVehicle) else _plant_nonlinear)(P, vehicle)
     _loop(P, cfg, vehicle.dt_s)
-    if schedules is None:
-        schedules = fixed_delay_schedules(cfg, vehicle.dt_s) or lockstep.link_schedules(cfg, vehicle.dt_s)
+    counters: dict = {}
+    if schedules is None and (schedules := fixed_delay_schedules(cfg, vehicle.dt_s)) is not None:
+        counters = fixed_delay_counters(cfg)
+    elif schedules is None:
+        # netem links: the very plan lockstep.run drives (sim.links.link_plan)
+        plan = link_plan(cfg, vehicle.dt_s)
+        schedules, counters = (plan.uplink, plan.downlink), plan.counters
     n_ticks = int(P[L.N_STEPS]) // int(P[L.SPT]) + 1
-    return Scenario(cfg, P, schedules[0], schedules[1], tabs, station, unc, n_ticks)
+    return Scenario(cfg, P, schedules[0], schedules[1], tabs, station, unc, n_ticks, counters)
