@@ -16,7 +16,7 @@ import pytest
 from badbytes import bad_datagrams
 from fleet import Sender, emu_stats, free_udp_port, start_station, start_vehicle, stop, summary, udp_port_of
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.exclusive]
 
 FLIGHT_S = 16.0
 # the fuzz goes through the emulator's uplink model: room for it (tc's default limit is 1000)
