@@ -51,7 +51,7 @@ def main() -> None:
     a = ap.parse_args()
     rows = pq.read_table(a.dir / "results.parquet").to_pylist()
     meta = json.loads((a.dir / "campaign.json").read_text())
-    axes = [ax["key"] for ax in meta["spec"].get("axis", []) if ax.get("values") is not None or "start" in ax]
+    axes = [ax["key"] for ax in meta["spec"].get("axis", []) if ax.get("distribution") is None]
     print(f"{meta['scenario_count']} scenarios, {meta['scenario_seconds_simulated']:.0f} scenario-s run in "
           f"{meta['run_wall_s']:.1f} s ({meta['throughput_scenario_s_per_wall_s']:.0f} scenario-s per wall second; "
           f"{meta['wall_s']:.1f} s with the cluster's start), {meta['workers']} workers, engine {meta['engine']}, "
