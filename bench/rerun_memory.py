@@ -4,10 +4,11 @@ Logs what a live station logs, at its rates, through rps_gcs.display.Display int
 (no footer, as rps-gcs while flying) and samples the process's RssAnon; prints the slope over
 the last two thirds of the run. Modes: ``hud`` (the HUD and 3D view at 25 Hz), ``scalars``
 (20 scalar entities at 50 Hz), ``both``, ``nolog`` (the HUD geometry built, nothing logged).
-``--trim`` calls glibc's malloc_trim(0) every 10 s; ``--tracemalloc`` prints the Python heap's
+``--flush`` flushes the recording once a second from a worker thread, as rps-gcs does (its
+Outputs.flush); ``--trim`` calls glibc's malloc_trim(0) every 10 s; ``--tracemalloc`` prints the Python heap's
 growth between 30 s and the end (the top entries), to tell a Python leak from a native one.
 
-    .venv/bin/python bench/rerun_memory.py both --seconds 150
+    .venv/bin/python bench/rerun_memory.py both --seconds 150 [--flush]
     MALLOC_ARENA_MAX=2 .venv/bin/python bench/rerun_memory.py both --seconds 150 --trim
 """
 
@@ -21,6 +22,7 @@ import math
 import tempfile
 import time
 import tracemalloc
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -46,9 +48,10 @@ def frame(now: float) -> hg.HudFrame:
                        speed_mps=246.0)
 
 
-def run(mode: str, seconds: float, trim: bool, trace: bool, rrd: Path) -> dict:
+def run(mode: str, seconds: float, trim: bool, trace: bool, rrd: Path, flush: bool = False) -> dict:
     libc = ctypes.CDLL("libc.so.6") if trim else None
     d = Display(rrd, write_footer=False, layout="both")
+    pool = ThreadPoolExecutor(max_workers=1) if flush else None
     if mode == "nolog":
         d.rec.log = lambda *a, **k: None
     t0, k, rows, snap = time.monotonic(), 0, [], None
@@ -59,6 +62,8 @@ def run(mode: str, seconds: float, trim: bool, trace: bool, rrd: Path) -> dict:
             for j in range(2):  # 50 Hz of 20 scalars at the HUD's 25 Hz loop
                 d.log_scalars(now + j * 0.02, {f"s/{i}": math.sin(now + i) for i in range(20)})
         k += 1
+        if pool is not None and k % HUD_HZ == 0:
+            pool.submit(d.flush)
         if k % (10 * HUD_HZ) == 0:
             if libc is not None:
                 libc.malloc_trim(0)
@@ -72,10 +77,12 @@ def run(mode: str, seconds: float, trim: bool, trace: bool, rrd: Path) -> dict:
         gc.collect()
         top = [f"{s.size_diff / 1024:+.1f} KiB at {s.traceback[-1]}"
                for s in tracemalloc.take_snapshot().compare_to(snap, "traceback")[:5]]
+    if pool is not None:
+        pool.shutdown(wait=True)
     d.close()
     r = np.array(rows, dtype=float)
     keep = r[:, 0] >= r[-1, 0] / 3
-    return {"mode": mode, "trim": trim, "slope_KiBps": round(float(np.polyfit(r[keep, 0], r[keep, 1], 1)[0]), 2),
+    return {"mode": mode, "trim": trim, "flush": flush, "slope_KiBps": round(float(np.polyfit(r[keep, 0], r[keep, 1], 1)[0]), 2),
             "anon_start_KiB": r[0, 1], "anon_end_KiB": r[-1, 1], "python_heap_top_growth": top}
 
 
@@ -85,11 +92,12 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=150.0)
     ap.add_argument("--trim", action="store_true")
     ap.add_argument("--tracemalloc", action="store_true")
+    ap.add_argument("--flush", action="store_true")
     a = ap.parse_args()
     if a.tracemalloc:
         tracemalloc.start(6)
     with tempfile.TemporaryDirectory() as tmp:
-        print(json.dumps(run(a.mode, a.seconds, a.trim, a.tracemalloc, Path(tmp) / "run.rrd"), indent=1))
+        print(json.dumps(run(a.mode, a.seconds, a.trim, a.tracemalloc, Path(tmp) / "run.rrd", a.flush), indent=1))
 
 
 if __name__ == "__main__":
