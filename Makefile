@@ -36,7 +36,7 @@ browser:
 # skip with the reason otherwise (../shared/sitl/README.md builds ArduPlane SITL).
 # Two workers (pytest-xdist), one test file per worker at a time: a file's live flights and its
 # module fixtures stay together, and two files run side by side. Then, alone, what loads the
-# machine itself (the 100 000-datagram flood; marker "exclusive") and the
+# machine itself or measures it (the 100 000-datagram flood, the soak; marker "exclusive") and the
 # SITL flights. WORKERS=1 runs the first part in turn too.
 WORKERS ?= 2
 test: $(STAMP)

@@ -141,8 +141,11 @@ def test_measured_horizon_follows_the_delay_change(switching):
     high = np.flatnonzero(down > 0.3)
     assert len(high) > 0, "the downlink estimate never saw the 0.40 s phase"
     t_up = rel[high[0]]
-    back = np.flatnonzero((rel > t_up + 1.0) & (down < 0.3))
-    assert len(back) > 0, "the downlink estimate never came back from the 0.40 s phase"
+    # back: the first sample after which the estimate stays below 0.3 s for a second (one low
+    # sample while the machine is loaded is not the end of the phase)
+    low = (rel > t_up + 1.0) & (down < 0.3)
+    back = [i for i in np.flatnonzero(low) if low[(rel >= rel[i]) & (rel <= rel[i] + 1.0)].all()]
+    assert back, "the downlink estimate never came back from the 0.40 s phase"
     assert rel[back[0]] - t_up == pytest.approx(6.0, abs=1.0)
     early, mid, late = rel < t_up - 0.5, (rel > t_up + 2.0) & (rel < t_up + 5.0), rel > t_up + 8.5
     assert early.sum() > 10 and mid.sum() > 10 and late.sum() > 10

@@ -20,7 +20,7 @@ import pytest
 
 from fleet import free_udp_port, start_station, start_vehicle, stop, summary
 
-pytestmark = pytest.mark.slow  # runs beside other files: it measures memory, not timing
+pytestmark = [pytest.mark.slow, pytest.mark.exclusive]
 SOAK_S = 60.0
 SLOPE_LIMIT_BPS = 20 * 1024
 # rps-gcs with the HUD on grows, and where is not found (docs/reliability.md, "Soak"): a 12-minute
