@@ -47,8 +47,7 @@ class Intake:
         if isinstance(ev, (Kinematics, Load)):
             self._half_sample(now_s, ev)
         elif isinstance(ev, Synced):
-            if self.ep.sync.best(now_s) is not None and self.ep.sync.latest() is not None:
-                self.link.round_trip(self.ep.sync.latest().rtt_s)
+            self.link.synced(self.ep.sync, now_s)
         elif isinstance(ev, StatusText):
             self.outputs.event(f"vehicle: {ev.text}", "WARN" if ev.severity <= 4 else "INFO")
         elif isinstance(ev, VehicleHeartbeat):
@@ -71,16 +70,13 @@ class Intake:
             self.sample(now_s, *pair)
 
     def sample(self, now_s: float, t_vehicle_s: float, gamma_rad: float, n_y_g: float, speed_mps: float) -> None:
-        best = self.ep.sync.best(now_s)
-        t_meas = t_vehicle_s + best.offset_s if best is not None else now_s - self.cfg.link.downlink_delay_s
+        t_meas = self.link.stamp(self.ep.sync, now_s, t_vehicle_s)
         if self.link.arrived(now_s):  # the link is alive whatever order samples come in
             self.outputs.event("telemetry regained: normal control resumes")
         # the longitudinal model's load is the body load's vertical-plane part, V gamma_dot =
         # g (n cos(phi) - cos(gamma)): in a banked turn (an autopilot's loiter before engaging)
         # n_z ~ 1/cos(phi) is not a climb
         roll = self.ep.roll_rad if self.ep.roll_rad is not None and math.isfinite(self.ep.roll_rad) else 0.0
-        if best is not None:  # every arrival's age: the link's delay, not the newest sample's (a fast one)
-            self.link.sample_age(now_s - t_meas)
         if not self.station.ingest(Telemetry(t_meas, now_s, gamma_rad, n_y_g * math.cos(roll))):
             self.record.stale_samples += 1
             return  # duplicate or older than what we have: recognised by its timestamp

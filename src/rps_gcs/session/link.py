@@ -100,6 +100,24 @@ class LinkMonitor:
         if math.isfinite(age_s):
             self._ages.append(max(age_s, 0.0))
 
+    def synced(self, sync, now_s: float) -> None:
+        """``sync`` (a TimesyncEstimator) took a reply: its round trip counts once the clock
+        offset is known."""
+        if sync.best(now_s) is not None and (last := sync.latest()) is not None:
+            self.round_trip(last.rtt_s)
+
+    def stamp(self, sync, now_s: float, t_vehicle_s: float) -> float:
+        """A sample's measurement time on the station clock: its vehicle stamp moved by the best
+        TIMESYNC offset (every arrival's age then counts toward the downlink: the link's delay, not
+        only the newest sample's, a fast one), or one known downlink before its arrival while no
+        offset is known."""
+        best = sync.best(now_s)
+        if best is None:
+            return now_s - self.known_downlink_s
+        t_meas = t_vehicle_s + best.offset_s
+        self.sample_age(now_s - t_meas)
+        return t_meas
+
     def reset(self) -> None:
         """The vehicle restarted: its clock and everything measured against it are gone."""
         self._rtts.clear()

@@ -131,7 +131,7 @@ def run(cfg: SimConfig) -> SimResult:
     dt = vehicle.dt_s
     plan = link_plan(cfg, dt)
     uplink, downlink = ScheduleReader(plan.uplink), ScheduleReader(plan.downlink)
-    intake = (MeasuredIntake(station, plan.timesync, cfg.predictor_downlink_s, f.sim.telemetry_rate_hz)
+    intake = (MeasuredIntake(station, plan.timesync, f.sim.telemetry_rate_hz)
               if f.predictor.horizon == "measured" else None)
     steps_per_tick = round(f.sim.plant_rate_hz / f.station.control_rate_hz)
     steps_per_tm = f.sim.plant_rate_hz // f.sim.telemetry_rate_hz

@@ -21,12 +21,10 @@ FAILSAFE_TIMEOUT_S = GcsStation.model_fields["failsafe_timeout_s"].default
 
 
 class MeasuredIntake:
-    def __init__(self, station: Station, exchange: TimesyncExchange, known_downlink_s: float,
-                 telemetry_rate_hz: float):
+    def __init__(self, station: Station, exchange: TimesyncExchange, telemetry_rate_hz: float):
         self.station = station
         self.sync = TimesyncEstimator()
         self.link = LinkMonitor(station.uplink_s, station.downlink_s, telemetry_rate_hz, FAILSAFE_TIMEOUT_S)
-        self.known_downlink_s = known_downlink_s
         self._requests = exchange.request_t_s.tolist()
         self._req_i = 0
         self._reply_t = exchange.reply.deliver_t_s.tolist()
@@ -57,8 +55,7 @@ class MeasuredIntake:
             self._sent_until(t)
             ts1 = int(self._requests[self._reply_request[j]] * 1e9)
             if self.sync.on_reply(t, ts1, int(self._reply_tc1[j] * 1e9)) is not None:
-                if self.sync.best(t) is not None and self.sync.latest() is not None:  # as Intake.handle
-                    self.link.round_trip(self.sync.latest().rtt_s)
+                self.link.synced(self.sync, t)  # as Intake.handle
 
     def _sent_until(self, t_s: float) -> None:
         """The requests the station had sent by ``t_s`` (the estimator takes only replies to those)."""
@@ -68,9 +65,6 @@ class MeasuredIntake:
 
     def _sample(self, now_s: float, s) -> None:
         """As Intake.sample: the vehicle stamp onto the station clock by the best offset."""
-        best = self.sync.best(now_s)
-        t_meas = s.t_s + best.offset_s if best is not None else now_s - self.known_downlink_s
+        t_meas = self.link.stamp(self.sync, now_s, s.t_s)
         self.link.arrived(now_s)
-        if best is not None:  # every arrival's age, as Intake.sample
-            self.link.sample_age(now_s - t_meas)
         self.station.ingest(Telemetry(t_meas, now_s, s.gamma_rad, s.n_y_g))

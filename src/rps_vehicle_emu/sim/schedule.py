@@ -29,20 +29,9 @@ class LinkSchedule:
 
 
 def drive(link, send_t_s: np.ndarray) -> LinkSchedule:
-    """The schedule ``link`` gives to packets sent at ``send_t_s`` (non-decreasing): before each
-    send, what is due by then is taken out, as a receiver polling at least that often would, so
-    a queue limit sees the packets still held."""
-    t_out: list[float] = []
-    p_out: list[int] = []
-    for i, t in enumerate(send_t_s.tolist()):
-        for t_arr, p in link.poll(t):
-            t_out.append(t_arr)
-            p_out.append(p)
-        link.send(t, i)
-    for t_arr, p in link.poll(float("inf")):
-        t_out.append(t_arr)
-        p_out.append(p)
-    return LinkSchedule(np.array(t_out, dtype=np.float64), np.array(p_out, dtype=np.int64))
+    """The schedule ``link`` gives to packets sent at ``send_t_s`` (non-decreasing), sizes
+    aside: :func:`drive_frames` with zero-byte packets."""
+    return drive_frames(link, send_t_s, np.zeros(len(send_t_s), dtype=np.int64))[0]
 
 
 class ScheduleReader:
@@ -74,8 +63,10 @@ class _Frame(bytes):
 
 
 def drive_frames(link, send_t_s: np.ndarray, size_bytes: np.ndarray) -> tuple[LinkSchedule, int]:
-    """As :func:`drive`, with packets of ``size_bytes``; corrupted deliveries are left out
-    (a MAVLink receiver's CRC drops them). Returns (schedule, number of corrupted deliveries)."""
+    """The schedule ``link`` gives to packets of ``size_bytes`` sent at ``send_t_s``
+    (non-decreasing): before each send, what is due by then is taken out, as a receiver polling
+    at least that often would, so a queue limit sees the packets still held. Corrupted deliveries
+    are left out (a MAVLink receiver's CRC drops them). Returns (schedule, corrupted deliveries)."""
     t_out: list[float] = []
     p_out: list[int] = []
     corrupted = 0
