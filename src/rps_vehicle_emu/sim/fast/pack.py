@@ -210,12 +210,13 @@ def prepare(cfg: SimConfig, schedules: tuple[LinkSchedule, LinkSchedule] | None 
     P = P_station.copy()  # the plant and loop entries are disjoint from the station's
     (_plant_first_order if isinstance(vehicle, FirstOrderVehicle) else _plant_nonlinear)(P, vehicle)
     _loop(P, cfg, vehicle.dt_s)
-    counters: dict = {}
-    if schedules is None and (schedules := fixed_delay_schedules(cfg, vehicle.dt_s)) is not None:
-        counters = fixed_delay_counters(cfg)
-    elif schedules is None:
-        # netem links: the very plan lockstep.run drives (sim.links.link_plan)
-        plan = link_plan(cfg, vehicle.dt_s)
-        schedules, counters = (plan.uplink, plan.downlink), plan.counters
+    counters: dict = {}  # hand-made schedules carry none
+    if schedules is None:
+        schedules = fixed_delay_schedules(cfg, vehicle.dt_s)
+        if schedules is not None:
+            counters = fixed_delay_counters(cfg)
+        else:  # netem links: the very plan lockstep.run drives (sim.links.link_plan)
+            plan = link_plan(cfg, vehicle.dt_s)
+            schedules, counters = (plan.uplink, plan.downlink), plan.counters
     n_ticks = int(P[L.N_STEPS]) // int(P[L.SPT]) + 1
     return Scenario(cfg, P, schedules[0], schedules[1], tabs, station, unc, n_ticks, counters)
