@@ -200,6 +200,39 @@ def test_history_kernel_answers_like_command_history_across_pruning():
     assert math.isfinite(seg_d[0])
 
 
+def test_kept_run_sum_answers_like_propagating_every_segment():
+    """history.propagate_window (the run sum kept from tick to tick) against segments + propagate
+    on the case II station's own tables: steady ticks, a telemetry sample that jumps back and forth
+    (reordered, lost), irregular command times, past the table's length and the resync."""
+    from rps_vehicle_emu.sim.fast.pack import prepare
+
+    sc = prepare(_cfg("case2"))
+    run_pow, run_w, step_tab = sc.tables
+    P = tuple(sc.P)
+    rng = np.random.default_rng(3)
+    n_max = 3000
+    rt, ru, seg_d, seg_u = np.empty(n_max), np.empty(n_max), np.empty(n_max + 3), np.empty(n_max + 3)
+    win = np.empty(5)
+    fh.window_init(win)
+    base, n, kept, fallbacks, t = 0, 0, 0, 0, 0.0
+    for k in range(n_max - 1):
+        now = k * 0.005 + (0.0011 if 1500 <= k < 1520 and k % 5 == 0 else 0.0)  # a few irregular records
+        age = 0.25 + (k % 2) * 0.005 + (0.02 * rng.integers(0, 4) if k % 7 == 0 else 0.0)
+        t0 = now - age - 0.25
+        x = (float(rng.normal()), float(rng.normal()))
+        m = fh.segments(rt, ru, base, n, t0, now, seg_d, seg_u)
+        want = fh.propagate(P, run_pow, run_w, step_tab, seg_d, seg_u, m, *x)
+        done, y0, y1 = fh.propagate_window(P, win, run_pow, run_w, step_tab, rt, ru, base, n, t0, now, *x)
+        if done:
+            kept += 1
+            assert abs(y0 - want[0]) < 1e-12 and abs(y1 - want[1]) < 1e-12, k
+        else:
+            fallbacks += 1
+        base, n = fh.record(rt, ru, base, n, now, float(rng.normal()), 5.0)
+        fh.window_append(P, win, run_pow, run_w, rt, ru, n)
+    assert kept > 0.85 * n_max and fallbacks > 100  # both paths ran
+
+
 def test_rps_sim_picks_the_engine_and_says_which(tmp_path, capsys):
     import json
 

@@ -149,3 +149,99 @@ def propagate(P, run_pow, run_w, step_tab, seg_d, seg_u, m, x0, x1):
 def empty_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Tables for a predictor that never propagates (paper, none)."""
     return np.zeros((1, 2, 2)), np.zeros((1, 2)), np.zeros((0, 7))
+
+
+# The run sum kept from tick to tick. ``propagate``'s run path adds W^T u over the run's commands,
+# O(run length) a tick, while the run of one tick is the last one's with a command appended at the
+# end and a few dropped at the start. ``win`` (float64[5]) keeps that sum over physical records
+# [a, n): win = (a, sum0, sum1, appends since the last exact sum, the last record whose full
+# segment's key is not the control period's), sum = sum_{r=a}^{n-1} run_w[n-1-r] ru[r], the
+# weights Phi^k Gamma by age k. An append is sum <- Phi sum + Gamma u (the weights age by one);
+# moving ``a`` adds or subtracts one record's term. Every RESYNC appends (and whenever the window
+# would outgrow the tables) the sum is formed again in the reference's order, so the round-off of
+# the recursion (Phi's eigenvalues are 1 and exp(-dt/T): it adds, it does not grow) stays bounded.
+W_A, W_S0, W_S1, W_COUNT, W_LASTBAD = range(5)
+RESYNC = 256
+
+
+@njit(cache=True, inline="always")
+def window_init(win):
+    win[W_A], win[W_S0], win[W_S1], win[W_COUNT], win[W_LASTBAD] = 0.0, 0.0, 0.0, 0.0, -1.0
+
+
+@njit(cache=True, inline="always")
+def _window_exact(run_w, ru, a, n):
+    s0, s1, m = 0.0, 0.0, n - a
+    for j in range(m):
+        u = ru[a + j]
+        s0 += run_w[m - 1 - j, 0] * u
+        s1 += run_w[m - 1 - j, 1] * u
+    return s0, s1
+
+
+@njit(cache=True, inline="always")
+def window_append(P, win, run_pow, run_w, rt, ru, n):
+    """After ``record`` appended record n - 1: age the sum and append its command."""
+    r = n - 1
+    if r >= 1 and np.rint((rt[r] - rt[r - 1]) * 1e6) != P[RUN_KEY]:
+        win[W_LASTBAD] = r - 1
+    a = int(win[W_A])
+    if n - a >= run_w.shape[0]:  # too long for the tables: start again, empty
+        win[W_A], win[W_S0], win[W_S1], win[W_COUNT] = n, 0.0, 0.0, 0.0
+        return
+    win[W_COUNT] += 1.0
+    if win[W_COUNT] >= RESYNC:
+        win[W_S0], win[W_S1] = _window_exact(run_w, ru, a, n)
+        win[W_COUNT] = 0.0
+        return
+    s0, s1, u = win[W_S0], win[W_S1], ru[r]
+    win[W_S0] = run_pow[1, 0, 0] * s0 + run_pow[1, 0, 1] * s1 + run_w[0, 0] * u
+    win[W_S1] = run_pow[1, 1, 0] * s0 + run_pow[1, 1, 1] * s1 + run_w[0, 1] * u
+
+
+@njit(cache=True, inline="always")
+def _window_move(win, run_w, ru, n, a_to):
+    a = int(win[W_A])
+    s0, s1 = win[W_S0], win[W_S1]
+    if abs(a - a_to) > n - a_to:  # cheaper to form it anew
+        s0, s1 = _window_exact(run_w, ru, a_to, n)
+        win[W_COUNT] = 0.0
+    else:
+        while a > a_to:
+            a -= 1
+            s0 += run_w[n - 1 - a, 0] * ru[a]
+            s1 += run_w[n - 1 - a, 1] * ru[a]
+        while a < a_to:
+            s0 -= run_w[n - 1 - a, 0] * ru[a]
+            s1 -= run_w[n - 1 - a, 1] * ru[a]
+            a += 1
+    win[W_A], win[W_S0], win[W_S1] = a_to, s0, s1
+
+
+@njit(cache=True, inline="always")
+def propagate_window(P, win, run_pow, run_w, step_tab, rt, ru, base, n, t0, t1, x0, x1):
+    """propagate(segments(t0, t1)) when those segments are one partial segment, then full control
+    periods up to t1 (the station's steady state): the run's W^T u from ``win``. Returns
+    (done, x0, x1); done is False when the segments are anything else (then nothing is moved)."""
+    if t1 <= t0:
+        return False, x0, x1
+    i = bisect_right(rt, base, n, t0) - 1  # logical entry holding at t0
+    p = base + i - 1  # its record
+    if i == 0 or p + 1 > n - 1:
+        return False, x0, x1
+    key = P[RUN_KEY]
+    if win[W_LASTBAD] >= p + 1 or np.rint((t1 - rt[n - 1]) * 1e6) != key:
+        return False, x0, x1
+    first = rt[p + 1] - t0
+    joins = np.rint(first * 1e6) == key
+    a_to = p if joins else p + 1
+    m = n - a_to
+    if m < 4 or m >= run_pow.shape[0] or m > run_w.shape[0]:
+        return False, x0, x1
+    if not joins:  # a group of one: StepCache's entry
+        p11, p12, p21, p22, g1, g2 = step_entry(P, step_tab, first)
+        u = ru[p]
+        x0, x1 = p11 * x0 + p12 * x1 + g1 * u, p21 * x0 + p22 * x1 + g2 * u
+    _window_move(win, run_w, ru, n, a_to)
+    return (True, run_pow[m, 0, 0] * x0 + run_pow[m, 0, 1] * x1 + win[W_S0],
+            run_pow[m, 1, 0] * x0 + run_pow[m, 1, 1] * x1 + win[W_S1])

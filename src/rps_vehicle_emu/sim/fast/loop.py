@@ -16,6 +16,7 @@ from rps_vehicle_emu.sim.fast.layout import (N_PARAMS, DT, ENV_ALPHA, ENV_GAMMA,
                                              T_U_G, V_MAX, V_MIN, VEH_HI, VEH_LO, X0, SP_LINIT, SP_LMAX, SP_LMIN)
 from rps_vehicle_emu.sim.fast.plant import (disturbances, first_order_step, rk4_step, sample_first_order,
                                             sample_nonlinear)
+from rps_vehicle_emu.sim.fast.history import window_init
 from rps_vehicle_emu.sim.fast.station import ST_INSIDE, ST_LAM, N_STATE, ingest, tick
 
 
@@ -76,6 +77,8 @@ def closed_loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, dist, t
     n_yc = P[N_YC0]
     n_ticks = ticks.shape[0]
     rt, ru = np.empty(n_ticks + 1), np.empty(n_ticks + 1)
+    win = np.empty(5)
+    window_init(win)
     seg_d, seg_u = np.empty(n_ticks + 3), np.empty(n_ticks + 3)
     sent = np.empty((n_steps // sptm + 1, 3))  # t_s, gamma, n_y of each telemetry send
     row = np.empty((1, 12))
@@ -96,7 +99,7 @@ def closed_loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, dist, t
                 i = down_p[di]
                 ingest(S, sent[i, 0], down_t[di], sent[i, 1], sent[i, 2])
                 di += 1
-            tick(P, S, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, t, ticks, nt)
+            tick(P, S, win, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, t, ticks, nt)
             sample(P, x, n_yc, t_veh, truth, nt)
             nt += 1
             stop = left_envelope(P, truth, nt - 1)

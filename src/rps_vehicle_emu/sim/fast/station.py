@@ -12,7 +12,7 @@ import math
 
 from numba import njit
 
-from rps_vehicle_emu.sim.fast.history import propagate, record, segments, value_at
+from rps_vehicle_emu.sim.fast.history import propagate, propagate_window, record, segments, value_at, window_append
 from rps_vehicle_emu.sim.fast.layout import (CTRL_DSMC, CTRL_KIND, CTRL_LQR, CTRL_SPASM, DIRECT_GAIN, DOWNLINK_S,
                                              DS_C, DS_ETA, DS_KAPPA, DS_KI, DS_T, DS_VG, HIST_KEEP, LQR_K1, LQR_K2,
                                              LQR_K3, LQR_VG, MODEL_V, PF_A10, PF_A11, PF_B1, PF_GAM0, PF_GAM1,
@@ -67,8 +67,9 @@ def telemetry(P, S, now):
 
 
 @njit(cache=True, inline="always")
-def predict(P, S, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, theta, n_y, age, now, up):
-    """Predictor.predict: (theta, n_y, horizon)."""
+def predict(P, S, win, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, theta, n_y, age, now, up):
+    """Predictor.predict: (theta, n_y, horizon); the history form through the kept run sum
+    (history.propagate_window) when the window allows, else segment by segment."""
     kind = P[PRED_KIND]
     if kind == PRED_NONE:
         return theta, n_y, 0.0
@@ -78,8 +79,10 @@ def predict(P, S, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, theta, n_y, ag
         u = value_at(rt, ru, base, n, t_meas - up)
         return (P[PHI00] * theta + P[PHI01] * n_y + P[PGAM0] * u,
                 P[PHI10] * theta + P[PHI11] * n_y + P[PGAM1] * u, P[PRED_HORIZON])
-    m = segments(rt, ru, base, n, t_meas - up, now, seg_d, seg_u)
-    x0, x1 = propagate(P, run_pow, run_w, step_tab, seg_d, seg_u, m, theta, n_y)
+    done, x0, x1 = propagate_window(P, win, run_pow, run_w, step_tab, rt, ru, base, n, t_meas - up, now, theta, n_y)
+    if not done:
+        m = segments(rt, ru, base, n, t_meas - up, now, seg_d, seg_u)
+        x0, x1 = propagate(P, run_pow, run_w, step_tab, seg_d, seg_u, m, theta, n_y)
     return x0, x1, age + up
 
 
@@ -169,9 +172,10 @@ def reference(P, S, raw):
 
 
 @njit(cache=True, inline="always")
-def tick(P, S, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, now, out, r):
+def tick(P, S, win, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, now, out, r):
     """Station.tick(now) (profile pilot, known horizon, no hold) into row ``r`` of ``out`` (StationTick's
-    order; rows by index, not as views: a view per tick costs reference counting)."""
+    order; rows by index, not as views: a view per tick costs reference counting). ``win``: the
+    history predictor's kept run sum (history.window_init)."""
     raw = raw_command(P, now)
     bad = not math.isfinite(raw)
     raw = S[ST_LAST_RAW] if bad else raw
@@ -179,7 +183,7 @@ def tick(P, S, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, now, out, r):
     theta_ref, theta_ref_dot, tc, tcd, tcdd = reference(P, S, raw)
     up = P[UPLINK_S] + P[VEH_DELAY]
     theta_m, ny_m, age = telemetry(P, S, now)
-    th, ny, horizon = predict(P, S, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, theta_m, ny_m, age, now, up)
+    th, ny, horizon = predict(P, S, win, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, theta_m, ny_m, age, now, up)
     s, lam = math.nan, math.nan
     pred_ok = math.isfinite(th) and math.isfinite(ny)
     bad = bad or not pred_ok
@@ -193,6 +197,8 @@ def tick(P, S, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, now, out, r):
     u_lim = min(max(u, P[U_LO]), P[U_HI])
     base, n = record(rt, ru, int(S[ST_HBASE]), int(S[ST_HN]), now, u_lim, P[HIST_KEEP])
     S[ST_HBASE], S[ST_HN] = base, n
+    if P[PRED_KIND] == PRED_HISTORY:
+        window_append(P, win, run_pow, run_w, rt, ru, n)
     S[ST_PF0], S[ST_PF1] = (P[PF_PHI00] * S[ST_PF0] + P[PF_PHI01] * S[ST_PF1] + P[PF_GAM0] * raw,
                             P[PF_PHI10] * S[ST_PF0] + P[PF_PHI11] * S[ST_PF1] + P[PF_GAM1] * raw)
     if not pred_ok:
