@@ -200,6 +200,25 @@ def test_history_kernel_answers_like_command_history_across_pruning():
     assert math.isfinite(seg_d[0])
 
 
+def test_rk4_stage_air_is_libm_to_round_off():
+    """plant.stage_air (a stage's exp/sqrt/sin/cos off the step's first point) against plant.air
+    (libm) near and far from that point, across the 11 km tropopause and the 150 K floor."""
+    from rps_vehicle_emu.sim.fast import plant
+    from rps_vehicle_emu.sim.fast.pack import prepare
+
+    P = tuple(prepare(_cfg("case2")).P)
+    rng = np.random.default_rng(5)
+    for _ in range(2000):
+        h0, g0 = float(rng.uniform(0.0, 14000.0)), float(rng.uniform(-1.2, 1.2))
+        dh, dg = float(rng.normal(0.0, 0.05)), float(rng.normal(0.0, 3e-4))
+        if rng.random() < 0.1:
+            dh, dg = float(rng.normal(0.0, 500.0)), float(rng.normal(0.0, 0.1))  # not small: libm
+        base = plant.air(P, h0, g0)
+        got, want = plant.stage_air(P, base, h0, g0, h0 + dh, g0 + dg), plant.air(P, h0 + dh, g0 + dg)
+        for a, b in zip(got, want):
+            assert abs(a - b) <= 1e-15 * max(abs(b), 1e-3), (h0, g0, dh, dg)  # a few ulp
+
+
 def test_kept_run_sum_answers_like_propagating_every_segment():
     """history.propagate_window (the run sum kept from tick to tick) against segments + propagate
     on the case II station's own tables: steady ticks, a telemetry sample that jumps back and forth

@@ -58,19 +58,57 @@ def drag_moment(P, alpha, de, mach):
 
 
 @njit(cache=True, inline="always")
-def derivative(P, d, x, n_yc):
-    """dx/dt of eqs. (1)-(3) with the CAS and the speed hold; ``d`` the disturbances at this t."""
+def air(P, h, gamma):
+    """(rho, sqrt(R T), sin gamma, cos gamma): the transcendental part of eqs. (1)-(3) at (h, gamma)."""
+    temp_k = P[T0K] - P[LAPSE] * (h if h < 11000.0 else 11000.0)
+    return (P[RHO0] * math.exp(-(h - P[H0]) / P[HS]), math.sqrt(P[GR] * (temp_k if temp_k > 150.0 else 150.0)),
+            math.sin(gamma), math.cos(gamma))
+
+
+# Beyond these the stage values come from libm (stage_air); inside, the truncated series' first
+# dropped term is below 1e-20 (relative), far under the double's 1.1e-16.
+NEAR_GAMMA, NEAR_EXP, NEAR_TEMP = 1e-3, 1e-4, 1e-4
+
+
+@njit(cache=True, inline="always")
+def stage_air(P, base, h0, g0, h, gamma):
+    """air(P, h, gamma) for an RK4 stage near the step's first point (h0, g0) whose air() is
+    ``base``: by the addition theorems off the first point's libm values (sin(g0 + e) = sin g0 cos e
+    + cos g0 sin e, exp(a + e) = exp(a) exp(e), sqrt(T + e) = sqrt(T) sqrt(1 + e/T)) with the small
+    increment's series; libm itself when the increment is not small or the temperature law
+    switches branch. The result differs from libm's by round-off only (a few ulp), and it saves
+    three of the four exp/sqrt/sin/cos sets an RK4 step evaluates."""
+    rho0, a0, s0, c0 = base
+    e = gamma - g0
+    dh = h - h0
+    x = -dh / P[HS]
+    t0 = P[T0K] - P[LAPSE] * h0
+    eta = -P[LAPSE] * dh / t0
+    if (abs(e) > NEAR_GAMMA or abs(x) > NEAR_EXP or abs(eta) > NEAR_TEMP or h0 >= 11000.0 or h >= 11000.0
+            or t0 <= 150.0 or t0 - P[LAPSE] * dh <= 150.0):
+        return air(P, h, gamma)
+    e2 = e * e
+    cos_e = 1.0 - e2 * (0.5 - e2 * (1.0 / 24.0))
+    sin_e = e * (1.0 - e2 * (1.0 / 6.0 - e2 * (1.0 / 120.0)))
+    exp_x = 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0))))
+    sqrt_1eta = 1.0 + eta * (0.5 + eta * (-0.125 + eta * (0.0625 - eta * (5.0 / 128.0))))
+    return rho0 * exp_x, a0 * sqrt_1eta, s0 * cos_e + c0 * sin_e, c0 * cos_e - s0 * sin_e
+
+
+@njit(cache=True, inline="always")
+def derivative(P, d, x, n_yc, ax):
+    """dx/dt of eqs. (1)-(3) with the CAS and the speed hold; ``d`` the disturbances at this t,
+    ``ax`` air() at this x."""
     v, alpha, gamma, q, h, z, thrust, ev = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
+    rho, a_sound, sg, cg = ax
     de = elevator(P, alpha, q, z)
-    rho = P[RHO0] * math.exp(-(h - P[H0]) / P[HS])
     qbar_s = 0.5 * rho * v * v * P[S_M2]
-    mach = mach_of(P, v, h)
+    mach = v / a_sound
     cl = lift_coefficient(P, alpha, de, mach)
     cd, cm = drag_moment(P, alpha, de, mach)
     m, g = P[M_KG], P[G]
     lift = qbar_s * cl
     drag = qbar_s * cd
-    sg, cg = math.sin(gamma), math.cos(gamma)
     l_mv = lift / (m * v)
     n_y = lift / P[MG]
     v_dot = (thrust - drag) / m - g * sg
@@ -104,10 +142,14 @@ def rk4_step(P, x, n_yc, h, d_t, d_mid, d_end):
     """One classical RK4 step of ``h``, command held (Vehicle.advance(1)); x: an 8-tuple; d_t, d_mid,
     d_end: the disturbances at t, t + h/2 (k2 and k3 share it) and t + h."""
     hh, h6 = 0.5 * h, h / 6.0
-    k1 = derivative(P, d_t, x, n_yc)
-    k2 = derivative(P, d_mid, _shifted(x, k1, hh), n_yc)
-    k3 = derivative(P, d_mid, _shifted(x, k2, hh), n_yc)
-    k4 = derivative(P, d_end, _shifted(x, k3, h), n_yc)
+    base = air(P, x[4], x[2])
+    k1 = derivative(P, d_t, x, n_yc, base)
+    x2 = _shifted(x, k1, hh)
+    k2 = derivative(P, d_mid, x2, n_yc, stage_air(P, base, x[4], x[2], x2[4], x2[2]))
+    x3 = _shifted(x, k2, hh)
+    k3 = derivative(P, d_mid, x3, n_yc, stage_air(P, base, x[4], x[2], x3[4], x3[2]))
+    x4 = _shifted(x, k3, h)
+    k4 = derivative(P, d_end, x4, n_yc, stage_air(P, base, x[4], x[2], x4[4], x4[2]))
     return (x[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
             x[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
             x[2] + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
