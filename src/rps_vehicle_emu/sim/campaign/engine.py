@@ -9,7 +9,7 @@ The configs are built on the client (``prepare``), so the workers need the insta
 only, not the case files at the same path; a scenario whose config is refused (a normal draw
 out of range) arrives here as its error text.
 
-The fast batch threads inside (numba ``prange``); under Dask's worker processes it runs one
+The fast batch runs chunks on a pool of threads; under Dask's worker processes it runs one
 thread per worker (N workers x N threads on N cores would oversubscribe every core).
 """
 

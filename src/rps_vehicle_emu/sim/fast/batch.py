@@ -1,19 +1,25 @@
-"""Many scenarios at once: the closed-loop kernel in a numba ``prange`` over scenarios, the
-parameters stacked in arrays, then metrics.compute on each (the columns it reads only).
+"""Many scenarios at once: chunks of scenarios on a pool of threads, each chunk read from the
+reference objects (pack.prepare), simulated by one closed-loop kernel over its scenarios (the
+parameters stacked in arrays; numba, the GIL released) and reduced by metrics.compute (the
+columns it reads only). While one thread's chunk is in the kernel, another's Python (prepare,
+metrics) runs: the two cores stay busy with both.
 
 run_batch(cfgs) returns, per scenario, the dict metrics.compute gives on lockstep.run(cfg)
-(``sim_wall_s``: the scenario's share of the batch's wall time). Scenarios the fast engine does
+(``sim_wall_s``: the scenario's share of its chunk's kernel time). Scenarios the fast engine does
 not support run on the reference engine, one after another.
 """
 
 from __future__ import annotations
 
+import math
+import os
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 import rps_vehicle_emu.sim.fast.layout as L
 from rps_vehicle_emu.sim.config import SimConfig
@@ -28,13 +34,14 @@ KEPT = (("tick", L.T_T_S), ("tick", L.T_THETA_REF_RAD), ("tick", L.T_U_G), ("tic
 KEPT_NAMES = ("t_s", "theta_ref_rad", "u_g", "lambda_hat", "gamma_rad")
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def batch_kernel(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all, step_all, dist_all, tab_off,
                  n_ticks, kept, n_rows, stops):
-    """closed_loop for each scenario i (its slices of the stacked inputs), keeping KEPT's columns."""
-    for i in prange(P.shape[0]):
-        ticks = np.zeros((n_ticks[i], 16))
-        truth = np.zeros((n_ticks[i], 12))
+    """closed_loop for each scenario i (its slices of the stacked inputs), keeping KEPT's columns
+    (the rows closed_loop filled; the rest of ``kept`` is left as it was)."""
+    for i in range(P.shape[0]):
+        ticks = np.empty((n_ticks[i], 16))
+        truth = np.empty((n_ticks[i], 12))
         a, b, c = tab_off[i, 0], tab_off[i, 1], tab_off[i, 2]
         n, stop = closed_loop(P[i], up_t[up_off[i]:up_off[i + 1]], up_p[up_off[i]:up_off[i + 1]],
                               down_t[down_off[i]:down_off[i + 1]], down_p[down_off[i]:down_off[i + 1]],
@@ -70,21 +77,32 @@ class _Columns:
 
 
 MAX_DIST_TABLES = 32  # 2.4 MB each for 20 s at 1000 Hz
+_DIST: dict[tuple, np.ndarray] = {}  # plant.disturbance_table by (d_i, dt, steps), shared by the chunks
+_DIST_LOCK = threading.Lock()
+
+
+def _disturbance_table(key: tuple, P: np.ndarray) -> np.ndarray:
+    with _DIST_LOCK:
+        if key not in _DIST:
+            if len(_DIST) >= MAX_DIST_TABLES:
+                _DIST.clear()
+            _DIST[key] = disturbance_table(P, int(P[L.N_STEPS]))
+        return _DIST[key]
 
 
 def _disturbance_tables(scs: list[Scenario]) -> tuple[np.ndarray, np.ndarray]:
     """(tables stacked, [offset, length] per scenario): one plant.disturbance_table per d_i spec that
-    two or more nonlinear scenarios share (up to MAX_DIST_TABLES); others compute theirs as they go."""
+    two or more nonlinear scenarios of the chunk share (up to MAX_DIST_TABLES, kept for the next
+    chunks); others compute theirs as they go."""
     groups: dict[tuple, list[int]] = {}
     for j, s in enumerate(scs):
         if s.P[L.USE_D] != 0.0 and s.P[L.PLANT_KIND] == L.PLANT_NONLINEAR:
             groups.setdefault((s.P[L.DVA:L.DNW + 1].tobytes(), s.P[L.DT], int(s.P[L.N_STEPS])), []).append(j)
-    shared = [g for g in groups.values() if len(g) > 1][:MAX_DIST_TABLES]
+    shared = [(k, g) for k, g in groups.items() if len(g) > 1][:MAX_DIST_TABLES]
     span = np.zeros((len(scs), 2), dtype=np.int64)
     tables, start = [np.zeros((0, 3, 5))], 0
-    for g in shared:
-        P = scs[g[0]].P
-        tables.append(disturbance_table(P, int(P[L.N_STEPS])))
+    for key, g in shared:
+        tables.append(_disturbance_table(key, scs[g[0]].P))
         span[g] = start, tables[-1].shape[0]
         start += tables[-1].shape[0]
     return np.concatenate(tables), span
@@ -111,50 +129,75 @@ def _stack(scs: list[Scenario]):
             down_off, cat[0], cat[1], cat[2], dist, tab_off, np.array([s.n_ticks for s in scs], dtype=np.int64))
 
 
-def simulate_batch(scs: list[Scenario], threads: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """(kept columns [n, rows, 5], rows filled, stop codes, kernel wall seconds)."""
+def simulate_batch(scs: list[Scenario]) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(kept columns [n, rows, 5], rows filled, stop codes, kernel wall seconds), on this thread."""
     args = _stack(scs)
     n_max = int(args[-1].max())
     kept = np.full((len(scs), n_max, len(KEPT)), np.nan)
     n_rows, stops = np.zeros(len(scs), dtype=np.int64), np.zeros(len(scs), dtype=np.int64)
-    old = numba.get_num_threads()
-    numba.set_num_threads(min(threads or old, numba.config.NUMBA_NUM_THREADS))
-    try:
-        wall0 = time.perf_counter()
-        batch_kernel(*args, kept, n_rows, stops)
-        wall = time.perf_counter() - wall0
-    finally:
-        numba.set_num_threads(old)
-    return kept, n_rows, stops, wall
+    wall0 = time.perf_counter()
+    batch_kernel(*args, kept, n_rows, stops)
+    return kept, n_rows, stops, time.perf_counter() - wall0
 
 
-def run_batch(cfgs: list[SimConfig], threads: int | None = None, timings: dict | None = None) -> list[dict]:
-    """metrics.compute's dict for each config, in order (threads: numba threads, default all).
-    ``timings``, when given, receives the wall seconds of prepare_s (reading the reference
-    objects), kernel_s, metrics_s and reference_s (the fallbacks)."""
+def _chunk(cfgs: list[SimConfig]) -> tuple[list[dict], dict]:
+    """prepare, the kernel and metrics.compute for one chunk: (metrics dicts, wall seconds of each)."""
+    from rps_vehicle_emu.sim.metrics import compute
+
+    t0 = time.perf_counter()
+    scs = [prepare(c) for c in cfgs]
+    t1 = time.perf_counter()
+    kept, n_rows, stops, kernel_s = simulate_batch(scs)
+    share = kernel_s / len(scs)
+    t2 = time.perf_counter()
+    out = []
+    for j, sc in enumerate(scs):
+        cols = {name: kept[j, :n_rows[j], k] for k, name in enumerate(KEPT_NAMES)}
+        out.append(compute(_Columns(sc.cfg, cols, sc.unc, L.STOP_NAMES[stops[j]], share, sc.station.predictor,
+                                    sc.link_counters)))
+    return out, {"prepare_s": t1 - t0, "kernel_s": kernel_s, "metrics_s": time.perf_counter() - t2}
+
+
+def default_threads() -> int:
+    """The threads run_batch uses when not told: the cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def run_batch(cfgs: list[SimConfig], threads: int | None = None, timings: dict | None = None,
+              chunk: int | None = None) -> list[dict]:
+    """metrics.compute's dict for each config, in order. ``threads``: the pool's threads (default
+    default_threads()); ``chunk``: scenarios per chunk (default: about four chunks a thread, 4..32).
+    ``timings``, when given, receives prepare_s, kernel_s, metrics_s (each summed over the chunks,
+    so with threads > 1 they add up to more than the wall time), reference_s (the fallbacks) and
+    wall_s."""
     from rps_vehicle_emu.sim.lockstep import run as reference_run
     from rps_vehicle_emu.sim.metrics import compute
 
+    wall0 = time.perf_counter()
+    threads = max(1, threads or default_threads())
     clock = {"prepare_s": 0.0, "kernel_s": 0.0, "metrics_s": 0.0, "reference_s": 0.0}
     fast = [i for i, c in enumerate(cfgs) if supports(c) is None]
     out: list[dict | None] = [None] * len(cfgs)
     if fast:
-        t0 = time.perf_counter()
-        scs = [prepare(cfgs[i]) for i in fast]
-        clock["prepare_s"] = time.perf_counter() - t0
-        kept, n_rows, stops, clock["kernel_s"] = simulate_batch(scs, threads)
-        share = clock["kernel_s"] * (threads or numba.get_num_threads()) / len(scs)
-        t0 = time.perf_counter()
-        for j, (i, sc) in enumerate(zip(fast, scs)):
-            cols = {name: kept[j, :n_rows[j], k] for k, name in enumerate(KEPT_NAMES)}
-            out[i] = compute(_Columns(sc.cfg, cols, sc.unc, L.STOP_NAMES[stops[j]], share, sc.station.predictor,
-                                      sc.link_counters))
-        clock["metrics_s"] = time.perf_counter() - t0
+        size = chunk or min(32, max(4, math.ceil(len(fast) / (4 * threads))))
+        parts = [fast[k:k + size] for k in range(0, len(fast), size)]
+        if threads == 1 or len(parts) == 1:
+            done = map(_chunk, ([cfgs[i] for i in part] for part in parts))
+            results = list(done)
+        else:
+            with ThreadPoolExecutor(max_workers=threads, thread_name_prefix="rps-batch") as pool:
+                results = list(pool.map(_chunk, ([cfgs[i] for i in part] for part in parts)))
+        for part, (metrics, spent) in zip(parts, results, strict=True):
+            for i, m in zip(part, metrics, strict=True):
+                out[i] = m
+            for k, v in spent.items():
+                clock[k] += v
     t0 = time.perf_counter()
     for i, c in enumerate(cfgs):
         if out[i] is None:
             out[i] = compute(reference_run(c))
     clock["reference_s"] = time.perf_counter() - t0
+    clock["wall_s"] = time.perf_counter() - wall0
     if timings is not None:
         timings.update(clock)
     return out

@@ -1,6 +1,12 @@
-"""The plants as numba kernels: the same arithmetic as vehicle/model.py (``make_dynamics``'s ``f``,
-``outputs``), vehicle/vehicle.py (RK4, ``sample``) and vehicle/first_order.py, in the same order
-of operations, on the constants pack.py reads from the trimmed reference Vehicle.
+"""The plants as numba kernels: the equations of vehicle/model.py (``make_dynamics``'s ``f``,
+``outputs``), vehicle/vehicle.py (RK4, ``sample``) and vehicle/first_order.py on the constants
+pack.py reads from the trimmed reference Vehicle. ``sample`` and the first-order plant repeat the
+reference's operations in its order; the RK4 derivative is the same equations arranged for a short
+dependency chain (a step is four derivatives in series, so their latency is the plant's speed):
+stages 2-4 take exp/sqrt/sin/cos off the first stage's (``stage_air``), divisions by constants are
+products with their reciprocals, the divisions by V and the speed of sound run beside the rest,
+and the coefficient sums are trees with the Mach terms added last. Only the round-off differs
+(tests/sim/test_fast_engine.py: every array within 1e-9 of the reference).
 
 State: ``x`` float64[8] (model.py's order), the held command ``n_yc`` and the step count.
 """
@@ -10,7 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from rps_vehicle_emu.sim.fast.layout import (CBAR_M, CD0, CD_A, CD_DE, CD_MA, CD_MA2, CD_MAA, CD_MADE, CL0, CL_A,
                                              CL_A2, CL_ADE, CL_DE, CL_MA, CL_MAA, CL_MADE, CM0, CM_A, CM_A2, CM_ADE,
@@ -59,14 +65,15 @@ def drag_moment(P, alpha, de, mach):
 
 @njit(cache=True, inline="always")
 def air(P, h, gamma):
-    """(rho, sqrt(R T), sin gamma, cos gamma): the transcendental part of eqs. (1)-(3) at (h, gamma)."""
+    """(rho, 1 / sqrt(R T), sin gamma, cos gamma): the transcendental part of eqs. (1)-(3) at (h, gamma)."""
     temp_k = P[T0K] - P[LAPSE] * (h if h < 11000.0 else 11000.0)
-    return (P[RHO0] * math.exp(-(h - P[H0]) / P[HS]), math.sqrt(P[GR] * (temp_k if temp_k > 150.0 else 150.0)),
+    return (P[RHO0] * math.exp(-(h - P[H0]) / P[HS]), 1.0 / math.sqrt(P[GR] * (temp_k if temp_k > 150.0 else 150.0)),
             math.sin(gamma), math.cos(gamma))
 
 
 # Beyond these the stage values come from libm (stage_air); inside, the truncated series' first
-# dropped term is below 1e-20 (relative), far under the double's 1.1e-16.
+# dropped terms are below a tenth of the double's 1.1e-16 (in a step of Case II the increments
+# are ~1e-4 rad, ~1e-6 and ~1e-7).
 NEAR_GAMMA, NEAR_EXP, NEAR_TEMP = 1e-3, 1e-4, 1e-4
 
 
@@ -74,48 +81,59 @@ NEAR_GAMMA, NEAR_EXP, NEAR_TEMP = 1e-3, 1e-4, 1e-4
 def stage_air(P, base, h0, g0, h, gamma):
     """air(P, h, gamma) for an RK4 stage near the step's first point (h0, g0) whose air() is
     ``base``: by the addition theorems off the first point's libm values (sin(g0 + e) = sin g0 cos e
-    + cos g0 sin e, exp(a + e) = exp(a) exp(e), sqrt(T + e) = sqrt(T) sqrt(1 + e/T)) with the small
+    + cos g0 sin e, exp(a + e) = exp(a) exp(e), 1/sqrt(T + e) = (1/sqrt(T)) (1 + e/T)^(-1/2)) with the small
     increment's series; libm itself when the increment is not small or the temperature law
     switches branch. The result differs from libm's by round-off only (a few ulp), and it saves
     three of the four exp/sqrt/sin/cos sets an RK4 step evaluates."""
     rho0, a0, s0, c0 = base
     e = gamma - g0
     dh = h - h0
-    x = -dh / P[HS]
+    x = dh * (-1.0 / P[HS])  # the factors hang on the step's first point only: off the stage's chain
     t0 = P[T0K] - P[LAPSE] * h0
-    eta = -P[LAPSE] * dh / t0
+    eta = dh * (-P[LAPSE] / t0)
     if (abs(e) > NEAR_GAMMA or abs(x) > NEAR_EXP or abs(eta) > NEAR_TEMP or h0 >= 11000.0 or h >= 11000.0
             or t0 <= 150.0 or t0 - P[LAPSE] * dh <= 150.0):
         return air(P, h, gamma)
+    # Estrin's grouping (short chains); the first dropped terms, at the bounds: e^5/120 < 1e-17
+    # (absolute, beside sin g0 ~ 1), e^6/720 < 2e-21, x^4/24 < 5e-18, 35/128 eta^4 < 3e-17
     e2 = e * e
-    cos_e = 1.0 - e2 * (0.5 - e2 * (1.0 / 24.0))
-    sin_e = e * (1.0 - e2 * (1.0 / 6.0 - e2 * (1.0 / 120.0)))
-    exp_x = 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0))))
-    sqrt_1eta = 1.0 + eta * (0.5 + eta * (-0.125 + eta * (0.0625 - eta * (5.0 / 128.0))))
-    return rho0 * exp_x, a0 * sqrt_1eta, s0 * cos_e + c0 * sin_e, c0 * cos_e - s0 * sin_e
+    cos_e = (1.0 - 0.5 * e2) + (e2 * e2) * (1.0 / 24.0)
+    sin_e = e - e * e2 * (1.0 / 6.0)
+    x2 = x * x
+    exp_x = (1.0 + x) + x2 * (0.5 + x * (1.0 / 6.0))
+    eta2 = eta * eta
+    rsqrt_1eta = (1.0 - 0.5 * eta) + eta2 * (0.375 - 0.3125 * eta)
+    return rho0 * exp_x, a0 * rsqrt_1eta, s0 * cos_e + c0 * sin_e, c0 * cos_e - s0 * sin_e
 
 
 @njit(cache=True, inline="always")
 def derivative(P, d, x, n_yc, ax):
     """dx/dt of eqs. (1)-(3) with the CAS and the speed hold; ``d`` the disturbances at this t,
-    ``ax`` air() at this x."""
+    ``ax`` air() at this x (or stage_air)."""
     v, alpha, gamma, q, h, z, thrust, ev = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
-    rho, a_sound, sg, cg = ax
-    de = elevator(P, alpha, q, z)
-    qbar_s = 0.5 * rho * v * v * P[S_M2]
-    mach = v / a_sound
-    cl = lift_coefficient(P, alpha, de, mach)
-    cd, cm = drag_moment(P, alpha, de, mach)
+    rho, inv_a, sg, cg = ax
     m, g = P[M_KG], P[G]
+    inv_v = 1.0 / v  # beside the density and coefficient chain
+    mach = v * inv_a
+    de = elevator(P, alpha, q, z)
+    qbar_s = (0.5 * P[S_M2]) * (rho * (v * v))
+    # eq. (3): the terms without Mach first (known early), the Mach ones last
+    a2, ade = alpha * alpha, alpha * de
+    cl = ((P[CL0] + P[CL_A] * alpha) + (P[CL_DE] * de + (P[CL_A2] * a2 + P[CL_ADE] * ade))
+          + mach * (P[CL_MA] + (P[CL_MAA] * alpha + P[CL_MADE] * de)))
+    cd = ((P[CD0] + P[CD_A] * alpha) + P[CD_DE] * de
+          + mach * ((P[CD_MA] + P[CD_MA2] * mach) + (P[CD_MAA] * alpha + P[CD_MADE] * de)))
+    cm = ((P[CM0] + P[CM_A] * alpha) + (P[CM_DE] * de + (P[CM_A2] * a2 + P[CM_ADE] * ade))
+          + mach * (P[CM_MAA] * alpha + P[CM_MADE] * de))
     lift = qbar_s * cl
     drag = qbar_s * cd
-    l_mv = lift / (m * v)
-    n_y = lift / P[MG]
-    v_dot = (thrust - drag) / m - g * sg
-    g_cg_v = g * cg / v
-    alpha_dot = -l_mv + q + g_cg_v
+    l_mv = lift * (inv_v * (1.0 / m))
+    n_y = lift * (1.0 / P[MG])
+    v_dot = (thrust - drag) * (1.0 / m) - g * sg
+    g_cg_v = (g * cg) * inv_v
+    alpha_dot = (q + g_cg_v) - l_mv
     gamma_dot = l_mv - g_cg_v
-    q_dot = qbar_s * P[CBAR_M] * cm / P[IYY]
+    q_dot = qbar_s * cm * (P[CBAR_M] / P[IYY])
     if P[USE_D] != 0.0:
         v_dot += d[0]
         alpha_dot += d[1]
@@ -127,7 +145,7 @@ def derivative(P, d, x, n_yc, ax):
     if P[HOLD] != 0.0:
         f_cmd = P[F_TRIM] + m * g * (sg - P[SIN_G_TRIM]) + m * (P[KP] * ev_err + P[KI] * ev)
         f_cmd = 0.0 if f_cmd < 0.0 else P[FMAX] if f_cmd > P[FMAX] else f_cmd
-        thrust_dot = (f_cmd - thrust) / P[TAU_E]
+        thrust_dot = (f_cmd - thrust) * (1.0 / P[TAU_E])
     return (v_dot, alpha_dot, gamma_dot, q_dot, v * sg, P[K_NY] * (n_yc - n_y), thrust_dot, ev_err)
 
 
@@ -160,13 +178,13 @@ def rk4_step(P, x, n_yc, h, d_t, d_mid, d_end):
             x[7] + h6 * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7]))
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def disturbance_table(P, n_steps):
     """[k, (t, t + h/2, t + h), channel]: the disturbances every RK4 step k of a run evaluates, with
     t = 0.0 + k h as the loop forms it; a batch of scenarios with the same d_i shares one."""
     h = P[DT]
     out = np.empty((n_steps, 3, 5))
-    for k in prange(n_steps):
+    for k in range(n_steps):
         t = 0.0 + k * h
         for j, tj in enumerate((t, t + 0.5 * h, t + h)):
             d = disturbances(P, tj)
