@@ -39,9 +39,9 @@ def batch_kernel(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all
                  n_ticks, kept, n_rows, stops):
     """closed_loop for each scenario i (its slices of the stacked inputs), keeping KEPT's columns
     (the rows closed_loop filled; the rest of ``kept`` is left as it was)."""
+    ticks_all, truth_all = np.empty((n_ticks.max(), 16)), np.empty((n_ticks.max(), 12))  # reused: no page faults
     for i in range(P.shape[0]):
-        ticks = np.empty((n_ticks[i], 16))
-        truth = np.empty((n_ticks[i], 12))
+        ticks, truth = ticks_all[:n_ticks[i]], truth_all[:n_ticks[i]]
         a, b, c = tab_off[i, 0], tab_off[i, 1], tab_off[i, 2]
         n, stop = closed_loop(P[i], up_t[up_off[i]:up_off[i + 1]], up_p[up_off[i]:up_off[i + 1]],
                               down_t[down_off[i]:down_off[i + 1]], down_p[down_off[i]:down_off[i + 1]],

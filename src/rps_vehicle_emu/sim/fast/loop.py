@@ -17,6 +17,7 @@ from rps_vehicle_emu.sim.fast.layout import (N_PARAMS, DT, ENV_ALPHA, ENV_GAMMA,
 from rps_vehicle_emu.sim.fast.plant import (disturbances, first_order_step, rk4_step, sample_first_order,
                                             sample_nonlinear)
 from rps_vehicle_emu.sim.fast.history import window_init
+from rps_vehicle_emu.sim.fast.raw import view
 from rps_vehicle_emu.sim.fast.station import ST_INSIDE, ST_LAM, N_STATE, ingest, tick
 
 
@@ -59,29 +60,42 @@ def advance(P, x, n_yc, t, h, d_prev_t, d_prev, dist, k):
 
 
 @njit(cache=True, inline="always")
-def initial_state(P):
-    S = np.zeros(N_STATE)
+def initial_state(P, S):
+    """Fill the station state S; returns the plant's initial state."""
+    S[:] = 0.0
     S[ST_LAM] = P[SP_LINIT]
     S[ST_INSIDE] = 1.0 if P[SP_LMIN] <= P[SP_LINIT] <= P[SP_LMAX] else 0.0
-    x = (P[X0], P[X0 + 1], P[X0 + 2], P[X0 + 3], P[X0 + 4], P[X0 + 5], P[X0 + 6], P[X0 + 7])
-    return S, x
+    return (P[X0], P[X0 + 1], P[X0 + 2], P[X0 + 3], P[X0 + 4], P[X0 + 5], P[X0 + 6], P[X0 + 7])
 
 
 @njit(cache=True)
 def closed_loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, dist, ticks, truth):
     """Fill ``ticks``/``truth`` (one row per control tick); returns (rows filled, stop code).
     ``dist``: a disturbance table (plant.disturbance_table) or an empty one (computed as it goes)."""
-    P = to_fixed_tuple(P, N_PARAMS)  # a tuple: numba counts references on an array at every call
+    n_ticks = ticks.shape[0]
+    n_sends = int(P[N_STEPS]) // int(P[SPTM]) + 1
+    work = np.empty(4 * n_ticks + 8)  # the command history (rt, ru) and the segment buffers
+    return _loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, dist, ticks, truth, work,
+                 np.empty((n_sends, 3)), np.empty((1, 12)), np.empty(5), np.empty(N_STATE))
+
+
+@njit(cache=True)
+def _loop(P_arr, up_t_, up_p_, down_t_, down_p_, run_pow_, run_w_, step_tab_, dist_, ticks_, truth_, work_,
+          sent_, row_, win_, S_):
+    """closed_loop's body on views of its arguments (raw.view: the caller holds the owners)."""
+    P = to_fixed_tuple(P_arr, N_PARAMS)  # a tuple: numba counts references on an array at every call
+    up_t, up_p, down_t, down_p = view(up_t_), view(up_p_), view(down_t_), view(down_p_)
+    run_pow, run_w, step_tab, dist = view(run_pow_), view(run_w_), view(step_tab_), view(dist_)
+    ticks, truth, work, sent, row, win, S = (view(ticks_), view(truth_), view(work_), view(sent_), view(row_),
+                                             view(win_), view(S_))
     dt, n_steps, spt, sptm = P[DT], int(P[N_STEPS]), int(P[SPT]), int(P[SPTM])
-    S, x = initial_state(P)
+    x = initial_state(P, S)
     n_yc = P[N_YC0]
     n_ticks = ticks.shape[0]
-    rt, ru = np.empty(n_ticks + 1), np.empty(n_ticks + 1)
-    win = np.empty(5)
+    rt, ru = work[:n_ticks + 1], work[n_ticks + 1:2 * n_ticks + 2]
+    seg_d, seg_u = work[2 * n_ticks + 2:3 * n_ticks + 5], work[3 * n_ticks + 5:4 * n_ticks + 8]
     window_init(win)
-    seg_d, seg_u = np.empty(n_ticks + 3), np.empty(n_ticks + 3)
-    sent = np.empty((n_steps // sptm + 1, 3))  # t_s, gamma, n_y of each telemetry send
-    row = np.empty((1, 12))
+    # sent: t_s, gamma, n_y of each telemetry send
     n_sent, nt, di, ui, stop = 0, 0, 0, 0, 0
     tm_in, tick_in = 0, 0  # steps to the next telemetry send and control tick (k % sptm, k % spt)
     d_t, d = math.nan, (0.0, 0.0, 0.0, 0.0, 0.0)
