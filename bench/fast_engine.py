@@ -1,6 +1,7 @@
 """Lockstep speed: the fast engine (rps_vehicle_emu.sim.fast) against the reference loop.
 
-    .venv/bin/python bench/fast_engine.py [--runs 5] [--sizes 50,200,500] [--threads 1,2] [--skip-compile]
+    .venv/bin/python bench/fast_engine.py [--runs 5] [--sizes 50,200,500] [--threads 1,2] [--repeats 3]
+                                          [--chunk N] [--skip-compile] [--batch-only]
     .venv/bin/python bench/fast_engine.py --split   # where a Case II run's time goes (variants)
     .venv/bin/python bench/fast_engine.py --diff    # the largest |fast - reference| per case file
 
@@ -10,8 +11,9 @@ Prints one JSON line per measurement:
 - ``case``: per case file, the real-time factor of one reference run and of the fast engine (median
   of --runs), the loop's wall time only (as SimResult.sim_wall_s), plus the fast loop's CPU time;
 - ``batch``: run_batch on N Case II scenarios of 20 s (uncertainty.mode=random, seeds 0..N-1) per
-  thread count: scenario-seconds per wall second of the kernel alone and of the whole call
-  (prepare + kernel + metrics).
+  thread count, --repeats times: scenario-seconds per wall second of the whole call (prepare +
+  kernel + metrics; best and median), with the best run's split (prepare_s, kernel_s, metrics_s
+  are summed over the chunks, so with 2 threads they add up to more than the wall time).
 - ``split`` (--split only): the fast loop's best wall time of 15 runs on Case II variants that
   switch parts off (predictor, disturbances, the nonlinear plant), to see what costs what.
 Each line carries os.getloadavg() at its end: the machine is shared.
@@ -81,7 +83,7 @@ def case_speed(runs: int) -> None:
              fast_realtime_cpu_median=round(dur / statistics.median(cpus), 1), runs=runs)
 
 
-def batch_speed(sizes: list[int], threads: list[int]) -> None:
+def batch_speed(sizes: list[int], threads: list[int], repeats: int, chunk: int | None) -> None:
     from rps_vehicle_emu.sim.config import load_sim_config
     from rps_vehicle_emu.sim.fast import run_batch
 
@@ -92,15 +94,20 @@ def batch_speed(sizes: list[int], threads: list[int]) -> None:
                 for s in range(n)]
         scen_s = sum(c.file.sim.duration_s for c in cfgs)
         for th in threads:
-            timings: dict = {}
-            c0 = time.process_time()
-            t0 = time.perf_counter()
-            run_batch(cfgs, threads=th, timings=timings)
-            wall = time.perf_counter() - t0
-            cpu = time.process_time() - c0
-            emit("batch", scenarios=n, scenario_s=scen_s, threads=th, wall_s=round(wall, 3), cpu_s=round(cpu, 3),
-                 **{k: round(v, 3) for k, v in timings.items()},
-                 scenario_s_per_wall_s=round(scen_s / wall), scenario_s_per_kernel_s=round(scen_s / timings["kernel_s"]),
+            runs = []
+            for _ in range(repeats):
+                timings: dict = {}
+                c0 = time.process_time()
+                t0 = time.perf_counter()
+                run_batch(cfgs, threads=th, timings=timings, chunk=chunk)
+                runs.append((time.perf_counter() - t0, time.process_time() - c0, timings))
+            walls = sorted(r[0] for r in runs)
+            wall, cpu, timings = min(runs, key=lambda r: r[0])
+            emit("batch", scenarios=n, scenario_s=scen_s, threads=th, chunk=chunk or "auto", repeats=repeats,
+                 wall_s_best=round(wall, 3), wall_s_median=round(statistics.median(walls), 3), cpu_s=round(cpu, 3),
+                 **{k: round(v, 3) for k, v in timings.items() if k != "wall_s"},
+                 scenario_s_per_wall_s_best=round(scen_s / wall),
+                 scenario_s_per_wall_s_median=round(scen_s / statistics.median(walls)),
                  scenario_s_per_cpu_s=round(scen_s / cpu))
 
 
@@ -150,6 +157,9 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--sizes", default="50,200,500")
     ap.add_argument("--threads", default="1,2")
+    ap.add_argument("--repeats", type=int, default=3, help="batch runs per row (best and median reported)")
+    ap.add_argument("--chunk", type=int, default=None, help="scenarios per chunk (default: run_batch's)")
+    ap.add_argument("--batch-only", action="store_true", help="only the batch rows")
     ap.add_argument("--skip-compile", action="store_true")
     ap.add_argument("--split", action="store_true", help="only the split of a Case II run's time")
     ap.add_argument("--diff", action="store_true", help="only the engines' largest differences per case file")
@@ -157,10 +167,11 @@ def main() -> None:
     if a.split or a.diff:
         (split_speed if a.split else diffs)()
         return
-    if not a.skip_compile:
-        compile_times()
-    case_speed(a.runs)
-    batch_speed([int(v) for v in a.sizes.split(",")], [int(v) for v in a.threads.split(",")])
+    if not a.batch_only:
+        if not a.skip_compile:
+            compile_times()
+        case_speed(a.runs)
+    batch_speed([int(v) for v in a.sizes.split(",")], [int(v) for v in a.threads.split(",")], a.repeats, a.chunk)
 
 
 if __name__ == "__main__":

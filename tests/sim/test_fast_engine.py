@@ -231,7 +231,7 @@ def test_kept_run_sum_answers_like_propagating_every_segment():
     rng = np.random.default_rng(3)
     n_max = 3000
     rt, ru, seg_d, seg_u = np.empty(n_max), np.empty(n_max), np.empty(n_max + 3), np.empty(n_max + 3)
-    win = np.empty(5)
+    win = np.empty(fh.WIN_SIZE)
     fh.window_init(win)
     base, n, kept, fallbacks, t = 0, 0, 0, 0, 0.0
     for k in range(n_max - 1):
@@ -281,16 +281,29 @@ def test_the_kernel_cache_is_dropped_as_one_when_a_source_changes(tmp_path):
     assert list(tmp_path.glob("*.nbi"))
 
 
-def test_the_batch_disturbance_table_holds_the_values_the_loop_computes():
-    from rps_vehicle_emu.sim.fast.pack import prepare
-    from rps_vehicle_emu.sim.fast.plant import disturbance_table, disturbances
+def test_the_d_i_oscillator_gives_the_sines_the_reference_evaluates():
+    """plant.osc_turn carried over a whole run's steps (half a step at a time, libm again every
+    OSC_RESYNC steps, as the loop does) against the reference's disturbances at t, t + h/2, t + h."""
+    from rps_vehicle_emu.sim.fast import plant
+    from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
 
-    P = prepare(_cfg("case2", "sim.duration_s=1")).P
-    table = disturbance_table(P, 1000)
+    cfg = _cfg("case2")
+    P = tuple(__import__("rps_vehicle_emu.sim.fast.pack", fromlist=["prepare"]).prepare(cfg).P)
+    unc = ResolvedUncertainty.resolve(cfg.file.uncertainty, np.random.default_rng(0))
     h = P[L.DT]
-    for k in (0, 1, 377, 999):
+    half, worst = plant.osc_at(P, 0.5 * h), 0.0
+    osc = half
+    for k in range(20000):
         t = 0.0 + k * h
-        assert table[k].tolist() == [list(disturbances(P, tj)) for tj in (t, t + 0.5 * h, t + h)]
+        if k % plant.OSC_RESYNC == 0:
+            osc = plant.osc_at(P, t)
+        mid = plant.osc_turn(osc, half)
+        end = plant.osc_turn(mid, half)
+        for o, tj in ((osc, t), (mid, t + 0.5 * h), (end, t + h)):
+            want = [amp * math.sin(w * tj) for amp, w in unc.d]  # model.make_dynamics' d_i
+            worst = max(worst, max(abs(a - b) for a, b in zip(plant.osc_d(P, o), want)))
+        osc = end
+    assert worst < 1e-14, worst  # amplitudes 0.001-0.06
 
 
 def test_the_output_rows_follow_the_reference_records_field_order():

@@ -20,6 +20,7 @@ The input ``n_yc`` is the *total* normal-load command in g (1.0 in level flight)
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Callable
@@ -70,6 +71,7 @@ class SpeedReference:
     gamma_trim_rad: float
 
 
+@functools.lru_cache(maxsize=64)  # both arguments frozen: trim, the Vehicle and its dynamics ask for the same set
 def scaled_aero(aero: Aero, unc: ResolvedUncertainty) -> Aero:
     """Apply Delta_D, Delta_L, Delta_M as relative changes of every term of C_D, C_L, C_M."""
     kd, kl, km = 1.0 + unc.delta_drag, 1.0 + unc.delta_lift, 1.0 + unc.delta_moment

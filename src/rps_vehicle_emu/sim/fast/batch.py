@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 import os
-import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -23,9 +22,9 @@ from numba import njit
 
 import rps_vehicle_emu.sim.fast.layout as L
 from rps_vehicle_emu.sim.config import SimConfig
-from rps_vehicle_emu.sim.fast.loop import closed_loop
+from rps_vehicle_emu.sim.fast.history import WIN_SIZE
+from rps_vehicle_emu.sim.fast.loop import N_STATE, loop_body
 from rps_vehicle_emu.sim.fast.pack import Scenario, prepare
-from rps_vehicle_emu.sim.fast.plant import disturbance_table
 from rps_vehicle_emu.sim.fast.support import supports
 
 # what metrics.compute reads: (tick or truth, column)
@@ -35,19 +34,22 @@ KEPT_NAMES = ("t_s", "theta_ref_rad", "u_g", "lambda_hat", "gamma_rad")
 
 
 @njit(cache=True, nogil=True)
-def batch_kernel(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all, step_all, dist_all, tab_off,
+def batch_kernel(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all, step_all, tab_off,
                  n_ticks, kept, n_rows, stops):
     """closed_loop for each scenario i (its slices of the stacked inputs), keeping KEPT's columns
     (the rows closed_loop filled; the rest of ``kept`` is left as it was)."""
-    ticks_all, truth_all = np.empty((n_ticks.max(), 16)), np.empty((n_ticks.max(), 12))  # reused: no page faults
+    # closed_loop's buffers, once for the chunk (fresh ones per scenario cost page faults)
+    n_max, sends_max = n_ticks.max(), int((P[:, L.N_STEPS] // P[:, L.SPTM]).max()) + 1
+    ticks_all, truth_all, work_all = np.empty((n_max, 16)), np.empty((n_max, 12)), np.empty(4 * n_max + 8)
+    sent, row, win, S = np.empty((sends_max, 3)), np.empty((1, 12)), np.empty(WIN_SIZE), np.empty(N_STATE)
     for i in range(P.shape[0]):
-        ticks, truth = ticks_all[:n_ticks[i]], truth_all[:n_ticks[i]]
+        m = n_ticks[i]
+        ticks, truth = ticks_all[:m], truth_all[:m]
         a, b, c = tab_off[i, 0], tab_off[i, 1], tab_off[i, 2]
-        n, stop = closed_loop(P[i], up_t[up_off[i]:up_off[i + 1]], up_p[up_off[i]:up_off[i + 1]],
-                              down_t[down_off[i]:down_off[i + 1]], down_p[down_off[i]:down_off[i + 1]],
-                              pow_all[a:a + tab_off[i, 3]], w_all[b:b + tab_off[i, 4]],
-                              step_all[c:c + tab_off[i, 5]], dist_all[tab_off[i, 6]:tab_off[i, 6] + tab_off[i, 7]],
-                              ticks, truth)
+        n, stop = loop_body(P[i], up_t[up_off[i]:up_off[i + 1]], up_p[up_off[i]:up_off[i + 1]],
+                        down_t[down_off[i]:down_off[i + 1]], down_p[down_off[i]:down_off[i + 1]],
+                        pow_all[a:a + tab_off[i, 3]], w_all[b:b + tab_off[i, 4]], step_all[c:c + tab_off[i, 5]],
+                        ticks, truth, work_all[:4 * m + 8], sent, row, win, S)
         n_rows[i], stops[i] = n, stop
         for r in range(n):
             kept[i, r, 0] = ticks[r, 0]
@@ -76,38 +78,6 @@ class _Columns:
     truth_array = array
 
 
-MAX_DIST_TABLES = 32  # 2.4 MB each for 20 s at 1000 Hz
-_DIST: dict[tuple, np.ndarray] = {}  # plant.disturbance_table by (d_i, dt, steps), shared by the chunks
-_DIST_LOCK = threading.Lock()
-
-
-def _disturbance_table(key: tuple, P: np.ndarray) -> np.ndarray:
-    with _DIST_LOCK:
-        if key not in _DIST:
-            if len(_DIST) >= MAX_DIST_TABLES:
-                _DIST.clear()
-            _DIST[key] = disturbance_table(P, int(P[L.N_STEPS]))
-        return _DIST[key]
-
-
-def _disturbance_tables(scs: list[Scenario]) -> tuple[np.ndarray, np.ndarray]:
-    """(tables stacked, [offset, length] per scenario): one plant.disturbance_table per d_i spec that
-    two or more nonlinear scenarios of the chunk share (up to MAX_DIST_TABLES, kept for the next
-    chunks); others compute theirs as they go."""
-    groups: dict[tuple, list[int]] = {}
-    for j, s in enumerate(scs):
-        if s.P[L.USE_D] != 0.0 and s.P[L.PLANT_KIND] == L.PLANT_NONLINEAR:
-            groups.setdefault((s.P[L.DVA:L.DNW + 1].tobytes(), s.P[L.DT], int(s.P[L.N_STEPS])), []).append(j)
-    shared = [(k, g) for k, g in groups.items() if len(g) > 1][:MAX_DIST_TABLES]
-    span = np.zeros((len(scs), 2), dtype=np.int64)
-    tables, start = [np.zeros((0, 3, 5))], 0
-    for key, g in shared:
-        tables.append(_disturbance_table(key, scs[g[0]].P))
-        span[g] = start, tables[-1].shape[0]
-        start += tables[-1].shape[0]
-    return np.concatenate(tables), span
-
-
 def _stack(scs: list[Scenario]):
     """The scenarios' inputs as flat arrays with offsets (tables shared by identity)."""
     up_off = np.cumsum([0] + [len(s.up) for s in scs])
@@ -119,14 +89,13 @@ def _stack(scs: list[Scenario]):
             uniq[id(s.tables)] = len(tabs)
             tabs.append(s.tables)
     starts = [np.cumsum([0] + [t[k].shape[0] for t in tabs]) for k in range(3)]
-    dist, span = _disturbance_tables(scs)
     tab_off = np.array([[starts[k][uniq[id(s.tables)]] for k in range(3)] + [s.tables[k].shape[0] for k in range(3)]
-                        + span[j].tolist() for j, s in enumerate(scs)], dtype=np.int64)
+                        for s in scs], dtype=np.int64)
     cat = [np.concatenate([t[k] for t in tabs]) for k in range(3)]
     return (np.stack([s.P for s in scs]),
             np.concatenate([s.up.deliver_t_s for s in scs]), np.concatenate([s.up.packet for s in scs]), up_off,
             np.concatenate([s.down.deliver_t_s for s in scs]), np.concatenate([s.down.packet for s in scs]),
-            down_off, cat[0], cat[1], cat[2], dist, tab_off, np.array([s.n_ticks for s in scs], dtype=np.int64))
+            down_off, cat[0], cat[1], cat[2], tab_off, np.array([s.n_ticks for s in scs], dtype=np.int64))
 
 
 def simulate_batch(scs: list[Scenario]) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:

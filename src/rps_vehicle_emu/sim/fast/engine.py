@@ -14,9 +14,6 @@ from rps_vehicle_emu.sim.fast.result import FastResult
 from rps_vehicle_emu.sim.fast.support import supports
 from rps_vehicle_emu.sim.schedule import LinkSchedule
 
-NO_TABLE = np.zeros((0, 3, 5))  # disturbances computed as the loop goes (a table pays off in batches)
-
-
 def warm_up(sc: Scenario) -> float:
     """Load (or compile) the loop kernel for this scenario's argument types on a zero-step copy,
     so that the loop's timing leaves the one-time JIT cost out; returns its wall seconds."""
@@ -25,7 +22,7 @@ def warm_up(sc: Scenario) -> float:
     run_pow, run_w, step_tab = sc.tables
     wall0 = time.perf_counter()
     closed_loop(P, sc.up.deliver_t_s[:0], sc.up.packet[:0], sc.down.deliver_t_s[:0], sc.down.packet[:0],
-                run_pow, run_w, step_tab, NO_TABLE, np.zeros((1, len(L.TICK_FIELDS))),
+                run_pow, run_w, step_tab, np.zeros((1, len(L.TICK_FIELDS))),
                 np.zeros((1, len(L.TRUTH_FIELDS))))
     return time.perf_counter() - wall0
 
@@ -38,7 +35,7 @@ def simulate(sc: Scenario) -> tuple[np.ndarray, np.ndarray, str | None, float]:
     warm_up(sc)
     wall0 = time.perf_counter()
     n, stop = closed_loop(sc.P, sc.up.deliver_t_s, sc.up.packet, sc.down.deliver_t_s, sc.down.packet,
-                          run_pow, run_w, step_tab, NO_TABLE, ticks, truth)
+                          run_pow, run_w, step_tab, ticks, truth)
     wall = time.perf_counter() - wall0
     return ticks[:n], truth[:n], L.STOP_NAMES[stop], wall
 

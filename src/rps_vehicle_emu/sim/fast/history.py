@@ -155,18 +155,19 @@ def empty_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 # O(run length) a tick, while the run of one tick is the last one's with a command appended at the
 # end and a few dropped at the start. ``win`` (float64[5]) keeps that sum over physical records
 # [a, n): win = (a, sum0, sum1, appends since the last exact sum, the last record whose full
-# segment's key is not the control period's), sum = sum_{r=a}^{n-1} run_w[n-1-r] ru[r], the
+# segment's key is not the control period's, the record found at the last query's start), sum = sum_{r=a}^{n-1} run_w[n-1-r] ru[r], the
 # weights Phi^k Gamma by age k. An append is sum <- Phi sum + Gamma u (the weights age by one);
 # moving ``a`` adds or subtracts one record's term. Every RESYNC appends (and whenever the window
 # would outgrow the tables) the sum is formed again in the reference's order, so the round-off of
 # the recursion (Phi's eigenvalues are 1 and exp(-dt/T): it adds, it does not grow) stays bounded.
-W_A, W_S0, W_S1, W_COUNT, W_LASTBAD = range(5)
+W_A, W_S0, W_S1, W_COUNT, W_LASTBAD, W_HINT = range(6)
+WIN_SIZE = 6
 RESYNC = 256
 
 
 @njit(cache=True, inline="always")
 def window_init(win):
-    win[W_A], win[W_S0], win[W_S1], win[W_COUNT], win[W_LASTBAD] = 0.0, 0.0, 0.0, 0.0, -1.0
+    win[W_A], win[W_S0], win[W_S1], win[W_COUNT], win[W_LASTBAD], win[W_HINT] = 0.0, 0.0, 0.0, 0.0, -1.0, 0.0
 
 
 @njit(cache=True, inline="always")
@@ -223,11 +224,16 @@ def propagate_window(P, win, run_pow, run_w, step_tab, rt, ru, base, n, t0, t1, 
     """propagate(segments(t0, t1)) when those segments are one partial segment, then full control
     periods up to t1 (the station's steady state): the run's W^T u from ``win``. Returns
     (done, x0, x1); done is False when the segments are anything else (then nothing is moved)."""
-    if t1 <= t0:
+    if t1 <= t0 or n - base < 2 or t0 < rt[base]:
         return False, x0, x1
-    i = bisect_right(rt, base, n, t0) - 1  # logical entry holding at t0
-    p = base + i - 1  # its record
-    if i == 0 or p + 1 > n - 1:
+    # the record holding at t0 (bisect_right's answer, found from the last query's: a step or two)
+    p = min(max(int(win[W_HINT]), base), n - 1)
+    while p > base and rt[p] > t0:
+        p -= 1
+    while p + 1 < n and rt[p + 1] <= t0:
+        p += 1
+    win[W_HINT] = p
+    if p + 1 > n - 1:
         return False, x0, x1
     key = P[RUN_KEY]
     if win[W_LASTBAD] >= p + 1 or np.rint((t1 - rt[n - 1]) * 1e6) != key:

@@ -11,12 +11,12 @@ import numpy as np
 from numba import njit
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
-from rps_vehicle_emu.sim.fast.layout import (N_PARAMS, DT, ENV_ALPHA, ENV_GAMMA, ENV_NY, EPS, N_STEPS, N_YC0,
+from rps_vehicle_emu.sim.fast.layout import (N_PARAMS, DNA, DT, USE_D, ENV_ALPHA, ENV_GAMMA, ENV_NY, EPS, N_STEPS, N_YC0,
                                              PLANT_FIRST_ORDER, PLANT_KIND, SPT, SPTM, STOP_ENVELOPE, STOP_NAN,
                                              T_U_G, V_MAX, V_MIN, VEH_HI, VEH_LO, X0, SP_LINIT, SP_LMAX, SP_LMIN)
-from rps_vehicle_emu.sim.fast.plant import (disturbances, first_order_step, rk4_step, sample_first_order,
-                                            sample_nonlinear)
-from rps_vehicle_emu.sim.fast.history import window_init
+from rps_vehicle_emu.sim.fast.plant import (OSC_RESYNC, first_order_step, osc_at, osc_d, osc_turn, rk4_step,
+                                            sample_first_order, sample_nonlinear)
+from rps_vehicle_emu.sim.fast.history import WIN_SIZE, window_init
 from rps_vehicle_emu.sim.fast.raw import view
 from rps_vehicle_emu.sim.fast.station import ST_INSIDE, ST_LAM, N_STATE, ingest, tick
 
@@ -35,28 +35,25 @@ def left_envelope(P, truth, r):
 
 
 @njit(cache=True, inline="always")
-def sample(P, x, n_yc, t, out, r):
+def sample(P, x, n_yc, t, osc, out, r):
     if P[PLANT_KIND] == PLANT_FIRST_ORDER:
         sample_first_order(P, x, n_yc, t, out, r)
     else:
-        sample_nonlinear(P, x, n_yc, t, out, r)
+        sample_nonlinear(P, x, n_yc, t, P[DNA] * osc[4], out, r)
 
 
 @njit(cache=True, inline="always")
-def advance(P, x, n_yc, t, h, d_prev_t, d_prev, dist, k):
-    """Plant step k, from t; (d_prev_t, d_prev): the disturbances the last step evaluated at its end,
-    reused when t is that same float; ``dist``: plant.disturbance_table, when the batch made one.
-    Returns (x, end time, disturbances there)."""
+def advance(P, x, n_yc, t, h, osc, half):
+    """Plant step from t; ``osc``: the d_i oscillator at t (plant.osc_at), ``half``: its turn by h/2.
+    Returns (x, the oscillator at t + h)."""
     if P[PLANT_KIND] == PLANT_FIRST_ORDER:
-        return first_order_step(P, x, n_yc, t, h), math.nan, d_prev
-    if k < dist.shape[0]:
-        d_t = (dist[k, 0, 0], dist[k, 0, 1], dist[k, 0, 2], dist[k, 0, 3], dist[k, 0, 4])
-        d_mid = (dist[k, 1, 0], dist[k, 1, 1], dist[k, 1, 2], dist[k, 1, 3], dist[k, 1, 4])
-        d_end = (dist[k, 2, 0], dist[k, 2, 1], dist[k, 2, 2], dist[k, 2, 3], dist[k, 2, 4])
-    else:
-        d_t = d_prev if t == d_prev_t else disturbances(P, t)
-        d_mid, d_end = disturbances(P, t + 0.5 * h), disturbances(P, t + h)
-    return rk4_step(P, x, n_yc, h, d_t, d_mid, d_end), t + h, d_end
+        return first_order_step(P, x, n_yc, t, h), osc
+    if P[USE_D] == 0.0:
+        z = (0.0, 0.0, 0.0, 0.0, 0.0)
+        return rk4_step(P, x, n_yc, h, z, z, z), osc
+    mid = osc_turn(osc, half)
+    end = osc_turn(mid, half)
+    return rk4_step(P, x, n_yc, h, osc_d(P, osc), osc_d(P, mid), osc_d(P, end)), end
 
 
 @njit(cache=True, inline="always")
@@ -69,23 +66,23 @@ def initial_state(P, S):
 
 
 @njit(cache=True)
-def closed_loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, dist, ticks, truth):
-    """Fill ``ticks``/``truth`` (one row per control tick); returns (rows filled, stop code).
-    ``dist``: a disturbance table (plant.disturbance_table) or an empty one (computed as it goes)."""
+def closed_loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, ticks, truth):
+    """Fill ``ticks``/``truth`` (one row per control tick); returns (rows filled, stop code)."""
     n_ticks = ticks.shape[0]
     n_sends = int(P[N_STEPS]) // int(P[SPTM]) + 1
     work = np.empty(4 * n_ticks + 8)  # the command history (rt, ru) and the segment buffers
-    return _loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, dist, ticks, truth, work,
-                 np.empty((n_sends, 3)), np.empty((1, 12)), np.empty(5), np.empty(N_STATE))
+    return loop_body(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, ticks, truth, work,
+                 np.empty((n_sends, 3)), np.empty((1, 12)), np.empty(WIN_SIZE), np.empty(N_STATE))
 
 
 @njit(cache=True)
-def _loop(P_arr, up_t_, up_p_, down_t_, down_p_, run_pow_, run_w_, step_tab_, dist_, ticks_, truth_, work_,
+def loop_body(P_arr, up_t_, up_p_, down_t_, down_p_, run_pow_, run_w_, step_tab_, ticks_, truth_, work_,
           sent_, row_, win_, S_):
-    """closed_loop's body on views of its arguments (raw.view: the caller holds the owners)."""
+    """closed_loop's body on buffers the caller owns (and holds for the call: the body runs on
+    raw.view views of them); run_batch reuses one set for a whole chunk."""
     P = to_fixed_tuple(P_arr, N_PARAMS)  # a tuple: numba counts references on an array at every call
     up_t, up_p, down_t, down_p = view(up_t_), view(up_p_), view(down_t_), view(down_p_)
-    run_pow, run_w, step_tab, dist = view(run_pow_), view(run_w_), view(step_tab_), view(dist_)
+    run_pow, run_w, step_tab = view(run_pow_), view(run_w_), view(step_tab_)
     ticks, truth, work, sent, row, win, S = (view(ticks_), view(truth_), view(work_), view(sent_), view(row_),
                                              view(win_), view(S_))
     dt, n_steps, spt, sptm = P[DT], int(P[N_STEPS]), int(P[SPT]), int(P[SPTM])
@@ -98,13 +95,16 @@ def _loop(P_arr, up_t_, up_p_, down_t_, down_p_, run_pow_, run_w_, step_tab_, di
     # sent: t_s, gamma, n_y of each telemetry send
     n_sent, nt, di, ui, stop = 0, 0, 0, 0, 0
     tm_in, tick_in = 0, 0  # steps to the next telemetry send and control tick (k % sptm, k % spt)
-    d_t, d = math.nan, (0.0, 0.0, 0.0, 0.0, 0.0)
+    half = osc_at(P, 0.5 * dt)  # the d_i oscillator's turn by half a step
+    osc = half
     for k in range(n_steps + 1):
         t = k * dt
         t_veh = 0.0 + k * dt  # Vehicle.t_s = t0 + steps * dt
+        if k % OSC_RESYNC == 0 and P[USE_D] != 0.0:
+            osc = osc_at(P, t_veh)
         if tm_in == 0:
             tm_in = sptm
-            sample(P, x, n_yc, t_veh, row, 0)
+            sample(P, x, n_yc, t_veh, osc, row, 0)
             sent[n_sent, 0], sent[n_sent, 1], sent[n_sent, 2] = row[0, 0], row[0, 3], row[0, 7]
             n_sent += 1
         if tick_in == 0:
@@ -114,7 +114,7 @@ def _loop(P_arr, up_t_, up_p_, down_t_, down_p_, run_pow_, run_w_, step_tab_, di
                 ingest(S, sent[i, 0], down_t[di], sent[i, 1], sent[i, 2])
                 di += 1
             tick(P, S, win, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, t, ticks, nt)
-            sample(P, x, n_yc, t_veh, truth, nt)
+            sample(P, x, n_yc, t_veh, osc, truth, nt)
             nt += 1
             stop = left_envelope(P, truth, nt - 1)
             if stop:
@@ -123,7 +123,7 @@ def _loop(P_arr, up_t_, up_p_, down_t_, down_p_, run_pow_, run_w_, step_tab_, di
             n_yc = min(max(1.0 + ticks[up_p[ui], T_U_G], P[VEH_LO]), P[VEH_HI])
             ui += 1
         if k < n_steps:
-            x, d_t, d = advance(P, x, n_yc, t_veh, dt, d_t, d, dist, k)
+            x, osc = advance(P, x, n_yc, t_veh, dt, osc, half)
         tm_in -= 1
         tick_in -= 1
     return nt, stop

@@ -35,6 +35,39 @@ def disturbances(P, t):
             P[DQA] * math.sin(P[DQW] * t), P[DNA] * math.sin(P[DNW] * t))
 
 
+# The d_i as the loop meets them: at t_k = k h, t_k + h/2 and t_k + h of every RK4 step, and at the
+# samples (t_k). Instead of ten libm sines a step (or a table of them), each channel's
+# (sin w t, cos w t) is carried from step to step and turned by w h/2 twice (the addition
+# theorem: two products and a sum per component), then formed afresh by libm every OSC_RESYNC
+# steps, so the rotations' round-off (a few ulp a step, adding up) stays below 1e-13 of the
+# amplitude. The values are sin(w (k h)) in exact arithmetic where the reference evaluates libm's
+# sin at the rounded float of t: the two differ by round-off only.
+OSC_RESYNC = 256
+
+
+@njit(cache=True, inline="always")
+def osc_at(P, t):
+    """(sin w_i t for the five channels, then cos w_i t), from libm."""
+    return (math.sin(P[DVW] * t), math.sin(P[DAW] * t), math.sin(P[DGW] * t), math.sin(P[DQW] * t),
+            math.sin(P[DNW] * t), math.cos(P[DVW] * t), math.cos(P[DAW] * t), math.cos(P[DGW] * t),
+            math.cos(P[DQW] * t), math.cos(P[DNW] * t))
+
+
+@njit(cache=True, inline="always")
+def osc_turn(o, r):
+    """``o`` (osc_at's layout) turned by the angles whose (sin, cos) are ``r`` (the same layout)."""
+    return (o[0] * r[5] + o[5] * r[0], o[1] * r[6] + o[6] * r[1], o[2] * r[7] + o[7] * r[2],
+            o[3] * r[8] + o[8] * r[3], o[4] * r[9] + o[9] * r[4],
+            o[5] * r[5] - o[0] * r[0], o[6] * r[6] - o[1] * r[1], o[7] * r[7] - o[2] * r[2],
+            o[8] * r[8] - o[3] * r[3], o[9] * r[9] - o[4] * r[4])
+
+
+@njit(cache=True, inline="always")
+def osc_d(P, o):
+    """(d_V, d_alpha, d_gamma, d_q, d_ny) of the oscillator state ``o``."""
+    return P[DVA] * o[0], P[DAA] * o[1], P[DGA] * o[2], P[DQA] * o[3], P[DNA] * o[4]
+
+
 @njit(cache=True, inline="always")
 def elevator(P, alpha, q, z):
     de = P[K_Q] * (P[K_ALPHA] * (z - alpha) - q)
@@ -178,24 +211,10 @@ def rk4_step(P, x, n_yc, h, d_t, d_mid, d_end):
             x[7] + h6 * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7]))
 
 
-@njit(cache=True, nogil=True)
-def disturbance_table(P, n_steps):
-    """[k, (t, t + h/2, t + h), channel]: the disturbances every RK4 step k of a run evaluates, with
-    t = 0.0 + k h as the loop forms it; a batch of scenarios with the same d_i shares one."""
-    h = P[DT]
-    out = np.empty((n_steps, 3, 5))
-    for k in range(n_steps):
-        t = 0.0 + k * h
-        for j, tj in enumerate((t, t + 0.5 * h, t + h)):
-            d = disturbances(P, tj)
-            for c in range(5):
-                out[k, j, c] = d[c]
-    return out
-
-
 @njit(cache=True, inline="always")
-def sample_nonlinear(P, x, n_yc, t, out, r):
-    """Vehicle.sample() into row ``r`` of ``out`` (VehicleSample's field order)."""
+def sample_nonlinear(P, x, n_yc, t, d_ny, out, r):
+    """Vehicle.sample() into row ``r`` of ``out`` (VehicleSample's field order); ``d_ny`` the n_y
+    disturbance at t."""
     v, alpha, gamma, q, h = x[0], x[1], x[2], x[3], x[4]
     de = elevator(P, alpha, q, x[5])
     rho = P[RHO0] * math.exp(-(h - P[H0]) / P[HS])
@@ -203,7 +222,7 @@ def sample_nonlinear(P, x, n_yc, t, out, r):
     cl = lift_coefficient(P, alpha, de, mach)
     n_y = 0.5 * rho * (v * v) * P[S_M2] * cl / P[MG]  # outputs(): rho * V**2
     if P[USE_D] != 0.0:
-        n_y += P[DNA] * math.sin(P[DNW] * t)
+        n_y += d_ny
     out[r, 0], out[r, 1], out[r, 2], out[r, 3], out[r, 4], out[r, 5] = t, v, alpha, gamma, q, h
     out[r, 6], out[r, 7], out[r, 8], out[r, 9], out[r, 10], out[r, 11] = alpha + gamma, n_y, de, x[6], n_yc, mach
 
