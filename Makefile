@@ -2,20 +2,33 @@
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
-STAMP  := $(VENV)/.rps-installed
 OUT    ?= out/demo
 EMU    ?= emu.toml
 
 .PHONY: install browser test test-sitl demo sim-demo bench bench-sitl screenshot web-shot config-schema sync-configs clean
 
-$(STAMP): pyproject.toml requirements-peers.txt
+# Two installs, each with its stamp: what the tools need (the package with its [jsbsim] extra, 8 MB,
+# for `make demo EMU=emu_jsbsim.toml`), and that plus what only the tests use (the [test] and
+# [browser] extras and MAVProxy: pytest, real MAVLink peers, playwright; ~330 MB more), in one pip
+# run. make demo then make test adds the test tools; make test then make demo installs nothing.
+BASE_STAMP := $(VENV)/.rps-installed-base
+TEST_STAMP := $(VENV)/.rps-installed-test
+
+$(BASE_STAMP): pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[jsbsim]'
+	@touch $(BASE_STAMP)
+
+$(TEST_STAMP): pyproject.toml requirements-peers.txt
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[test,jsbsim,browser]'
 	$(BIN)/python -m pip install -q --no-deps -r requirements-peers.txt
-	@touch $(STAMP)
+	@touch $(BASE_STAMP) $(TEST_STAMP)
 
-install: $(STAMP)
+# everything: the tools and what the tests need (make demo installs only the first)
+install: $(TEST_STAMP)
 
 # The one system package the tests use: a Chromium for the web-viewer test (Python's playwright
 # drives it; it is installed by make install). Installs Debian's chromium with apt-get when no
@@ -39,33 +52,33 @@ browser:
 # machine itself or measures it (the 100 000-datagram flood, the soak; marker "exclusive") and the
 # SITL flights. WORKERS=1 runs the first part in turn too.
 WORKERS ?= 2
-test: $(STAMP)
+test: $(TEST_STAMP)
 	$(BIN)/python -m pytest -q -n $(WORKERS) --dist loadfile -m "not exclusive and not sitl"
 	$(BIN)/python -m pytest -q -m "exclusive or sitl"
 
 # Only the ArduPlane SITL flights (needs ARDUPLANE_BIN, ARDUPLANE_DEFAULTS and root for unshare -n)
-test-sitl: $(STAMP)
+test-sitl: $(TEST_STAMP)
 	$(BIN)/python -m pytest -q -m sitl tests/sitl
 
-demo: $(STAMP)
+demo: $(BASE_STAMP)
 	$(BIN)/python -m rps_vehicle_emu.demo --out $(OUT) --emu-config $(EMU)
 
-sim-demo: $(STAMP)
+sim-demo: $(BASE_STAMP)
 	$(BIN)/rps-sim configs/case2.toml --out out/sim-case2
 
-bench: $(STAMP)
+bench: $(BASE_STAMP)
 	$(BIN)/python bench/sim_speed.py
 	$(BIN)/python bench/cas_fit.py
 
 # The SITL flights behind docs/real-autopilot.md (figures + numbers); needs SITL as test-sitl does
-bench-sitl: $(STAMP)
+bench-sitl: $(TEST_STAMP)
 	$(BIN)/python bench/sitl_flights.py --out out/bench-sitl
 
 # Renders the demo's recording in the Rerun viewer, headless, into $(SHOT) (default out/demo/, so
 # the tracked docs/img/quickened_display.png changes only when asked: make screenshot
 # SHOT=docs/img/quickened_display.png). Needs Mesa's software Vulkan: it says how, it installs nothing.
 SHOT ?= $(OUT)/quickened_display.png
-screenshot: $(STAMP)
+screenshot: $(BASE_STAMP)
 	@test -f $(OUT)/run.rrd || $(MAKE) demo
 	@test -f /usr/share/vulkan/icd.d/lvp_icd.x86_64.json || \
 	  (echo "make screenshot: needs Mesa's software Vulkan (Debian/Ubuntu: sudo apt-get install mesa-vulkan-drivers)"; exit 2)
@@ -73,11 +86,11 @@ screenshot: $(STAMP)
 
 # A live flight's web viewer in headless Chromium (pip install -e '.[browser]' and a Chromium,
 # e.g. Debian's apt-get install chromium); refreshes docs/img/web_viewer.png
-web-shot: $(STAMP)
+web-shot: $(TEST_STAMP)
 	$(BIN)/python bench/web_viewer_shot.py --out docs/img/web_viewer.png
 
 # The JSON Schema of every config file kind, from the models (docs/configuration.md)
-config-schema: $(STAMP)
+config-schema: $(BASE_STAMP)
 	$(BIN)/python -m rps_vehicle_emu.config_schema --out docs/config-schema
 
 # The packaged copies of configs/ (the defaults when --config is absent); a test checks they match
