@@ -48,12 +48,13 @@ browser:
 # The SITL flights (tests/sitl) run too when ARDUPLANE_BIN / ARDUPLANE_DEFAULTS are set; they
 # skip with the reason otherwise (../shared/sitl/README.md builds ArduPlane SITL).
 # Two workers (pytest-xdist), one test file per worker at a time: a file's live flights and its
-# module fixtures stay together, and two files run side by side. Then, alone, what loads the
-# machine itself or measures it (the 100 000-datagram flood, the soak; marker "exclusive") and the
-# SITL flights. WORKERS=1 runs the first part in turn too.
+# module fixtures stay together, and two files run side by side, handed out in the order of
+# tests/conftest.py (the long files first; --no-loadscope-reorder: not xdist's most-tests-first).
+# Then, alone, what loads the machine itself or measures it (the 100 000-datagram flood, the soak;
+# marker "exclusive") and the SITL flights. WORKERS=1 runs the first part in turn too.
 WORKERS ?= 2
 test: $(TEST_STAMP)
-	$(BIN)/python -m pytest -q -n $(WORKERS) --dist loadfile -m "not exclusive and not sitl"
+	$(BIN)/python -m pytest -q -n $(WORKERS) --dist loadfile --no-loadscope-reorder -m "not exclusive and not sitl"
 	$(BIN)/python -m pytest -q -m "exclusive or sitl"
 
 # Only the ArduPlane SITL flights (needs ARDUPLANE_BIN, ARDUPLANE_DEFAULTS and root for unshare -n)

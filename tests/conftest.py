@@ -1,12 +1,102 @@
+import importlib.util
 import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections import Counter
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
+FAST = ROOT / "src" / "rps_vehicle_emu" / "sim" / "fast"
 
 os.environ.setdefault("RERUN", "on")
+
+# make test's first part gives whole files to two workers (--dist loadfile --no-loadscope-reorder),
+# in collection order: these real-time flights first, longest first (seconds on a 2-core machine,
+# measured), then the rest in the order xdist's default would give them (the files with the most
+# tests first). With that default these one- and two-test files started last (the web viewer,
+# 52 s, was the run's last file).
+LONG_FILES_FIRST = (
+    "tests/newcomer/test_doc_commands.py",  # 130 s (its rps-sim blocks last: by then the engine is compiled)
+    "tests/integration/test_ardupilot.py",  # 76 s
+    "tests/reliability/test_reliability_link_and_faults.py",  # 68 s
+    "tests/integration/test_gcs_loop.py",  # 57 s
+    "tests/newcomer/test_web_viewer.py",  # 52 s
+    "tests/integration/test_ident.py",  # 48 s
+    "tests/integration/test_jsbsim_loop.py",  # 30 s
+)
+
+WARM_DONE_ENV, WARM_PID_ENV = "RPS_TEST_NUMBA_WARM_DONE", "RPS_TEST_NUMBA_WARM_PID"
+WARM_WAIT_S = 150.0  # then a test compiles what it needs itself, as without the warm-up
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {path: i for i, path in enumerate(LONG_FILES_FIRST)}
+    per_file = Counter(item.nodeid.split("::")[0] for item in items)
+    items.sort(key=lambda item: (rank.get(path := item.nodeid.split("::")[0], len(rank)), -per_file[path]))
+
+
+def _fast_cache_is_warm() -> bool:
+    """True when numba's cache holds the loop and batch kernels of the current sources (the stamp
+    is the one rps_vehicle_emu.sim.fast.jit_cache writes; read without importing the package)."""
+    spec = importlib.util.spec_from_file_location("_rps_jit_cache", FAST / "jit_cache.py")
+    jit_cache = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(jit_cache)
+    cache = FAST / "__pycache__"
+    stamp = cache / jit_cache.STAMP
+    return (stamp.exists() and stamp.read_text() == jit_cache.sources_digest()
+            and all(any(cache.glob(f"{kernel}-*.nbi")) for kernel in ("loop.closed_loop", "batch.batch_kernel")))
+
+
+def pytest_sessionstart(session):
+    """The controller (not an xdist worker) compiles the fast engine's kernels in the background
+    while the first files, real-time flights, run (tests/numba_warmup.py says why)."""
+    if hasattr(session.config, "workerinput") or WARM_DONE_ENV in os.environ or _fast_cache_is_warm():
+        return
+    done = Path(tempfile.mkdtemp(prefix="rps-numba-warmup-")) / "done"
+    session.config._rps_numba_warmup = subprocess.Popen(
+        [sys.executable, str(ROOT / "tests" / "numba_warmup.py"), str(done)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.environ[WARM_DONE_ENV], os.environ[WARM_PID_ENV] = str(done), str(session.config._rps_numba_warmup.pid)
+
+
+def pytest_sessionfinish(session):
+    warmup = getattr(session.config, "_rps_numba_warmup", None)
+    if warmup is not None and warmup.poll() is None:
+        warmup.terminate()
+        warmup.wait(timeout=10)
+    if warmup is not None:
+        shutil.rmtree(Path(os.environ[WARM_DONE_ENV]).parent, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    """The warm-up still running (a zombie, exited but not yet reaped by the controller, is not)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        if Path("/proc/self").exists():
+            return False
+    try:  # no /proc (macOS)
+        os.kill(pid, 0)
+    except OSError:
+        return False
+    return True
+
+
+@pytest.fixture(scope="session")
+def numba_warm() -> None:
+    """Waits (bounded) for the background compile of the fast engine, when one was started."""
+    done = os.environ.get(WARM_DONE_ENV)
+    if not done:
+        return
+    pid, deadline = int(os.environ[WARM_PID_ENV]), time.monotonic() + WARM_WAIT_S
+    while not Path(done).exists() and _alive(pid) and time.monotonic() < deadline:
+        time.sleep(0.2)
 
 
 @pytest.fixture(scope="session")

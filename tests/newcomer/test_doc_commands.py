@@ -68,7 +68,13 @@ def is_server(cmd: str) -> bool:
     return w[:2] == ["rps-ident", "fly"]
 
 
-CASES = [(f"{p.relative_to(ROOT)}#{i}", cmds) for p in DOCS for i, cmds in enumerate(sh_blocks(p))]
+def runs_the_engine(cmds: list[str]) -> bool:
+    return any(_words(c)[0] == "rps-sim" for c in cmds)
+
+
+# the blocks that run rps-sim last: by then the fast engine's kernels are compiled (tests/conftest.py)
+CASES = sorted(((f"{p.relative_to(ROOT)}#{i}", cmds) for p in DOCS for i, cmds in enumerate(sh_blocks(p))),
+               key=lambda case: runs_the_engine(case[1]))
 
 
 def _skip_reason(cmds: list[str]) -> str | None:
@@ -111,10 +117,12 @@ def _verdict(cmd: str, rc: int, out: str, interrupted: bool) -> str | None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("where, cmds", CASES, ids=[c[0] for c in CASES])
-def test_doc_commands_run_as_written_from_another_directory(tmp_path, where, cmds):
+def test_doc_commands_run_as_written_from_another_directory(request, tmp_path, where, cmds):
     reason = _skip_reason(cmds)
     if reason:
         pytest.skip(reason)
+    if runs_the_engine(cmds):
+        request.getfixturevalue("numba_warm")
     started, t0 = [], time.monotonic()
     try:
         for n, cmd in enumerate(c for c in cmds if _words(c)[0] != "source"):
