@@ -127,6 +127,13 @@ def _chunk(cfgs: list[SimConfig]) -> tuple[list[dict], dict]:
     return out, {"prepare_s": t1 - t0, "kernel_s": kernel_s, "metrics_s": time.perf_counter() - t2}
 
 
+# Scenarios per chunk: small chunks keep a chunk's arrays in cache and let the threads' Python parts
+# (prepare, metrics) interleave with the kernels finely. bench/fast_engine.py --chunk, 500 Case II
+# scenarios on 2 threads, scenario-s per wall second (best of 3): 4: 11 559, 8: 12 261, 16: 10 602,
+# 32: 10 950, 64: 10 174, 125: 9 830 (the machine's own speed wanders by ~20 % between runs).
+CHUNK = 8
+
+
 def default_threads() -> int:
     """The threads run_batch uses when not told: the cores this process may run on."""
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
@@ -135,7 +142,7 @@ def default_threads() -> int:
 def run_batch(cfgs: list[SimConfig], threads: int | None = None, timings: dict | None = None,
               chunk: int | None = None) -> list[dict]:
     """metrics.compute's dict for each config, in order. ``threads``: the pool's threads (default
-    default_threads()); ``chunk``: scenarios per chunk (default: about four chunks a thread, 4..32).
+    default_threads()); ``chunk``: scenarios per chunk (default CHUNK, fewer when the batch is small).
     ``timings``, when given, receives prepare_s, kernel_s, metrics_s (each summed over the chunks,
     so with threads > 1 they add up to more than the wall time), reference_s (the fallbacks) and
     wall_s."""
@@ -148,7 +155,7 @@ def run_batch(cfgs: list[SimConfig], threads: int | None = None, timings: dict |
     fast = [i for i, c in enumerate(cfgs) if supports(c) is None]
     out: list[dict | None] = [None] * len(cfgs)
     if fast:
-        size = chunk or min(32, max(4, math.ceil(len(fast) / (4 * threads))))
+        size = chunk or min(CHUNK, max(1, math.ceil(len(fast) / threads)))
         parts = [fast[k:k + size] for k in range(0, len(fast), size)]
         if threads == 1 or len(parts) == 1:
             done = map(_chunk, ([cfgs[i] for i in part] for part in parts))

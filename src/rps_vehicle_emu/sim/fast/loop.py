@@ -75,7 +75,12 @@ def closed_loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, ticks, 
                  np.empty((n_sends, 3)), np.empty((1, 12)), np.empty(WIN_SIZE), np.empty(N_STATE))
 
 
-@njit(cache=True)
+# Multiply-adds fused (FMA: one rounding instead of two, the only fastmath flag): the RK4 step and the
+# station ~16 % faster; round-off only (tests/sim/test_fast_engine.py, every array within 1e-9).
+FMA = {"contract"}
+
+
+@njit(cache=True, fastmath=FMA)
 def loop_body(P_arr, up_t_, up_p_, down_t_, down_p_, run_pow_, run_w_, step_tab_, ticks_, truth_, work_,
           sent_, row_, win_, S_):
     """closed_loop's body on buffers the caller owns (and holds for the call: the body runs on
