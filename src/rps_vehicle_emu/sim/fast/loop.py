@@ -14,7 +14,7 @@ from numba.np.unsafe.ndarray import to_fixed_tuple
 from rps_vehicle_emu.sim.fast.layout import (N_PARAMS, DNA, DT, USE_D, ENV_ALPHA, ENV_GAMMA, ENV_NY, EPS, N_STEPS, N_YC0,
                                              PLANT_FIRST_ORDER, PLANT_KIND, SPT, SPTM, STOP_ENVELOPE, STOP_NAN,
                                              T_U_G, V_MAX, V_MIN, VEH_HI, VEH_LO, X0, SP_LINIT, SP_LMAX, SP_LMIN)
-from rps_vehicle_emu.sim.fast.plant import (OSC_RESYNC, first_order_step, osc_at, osc_d, osc_turn, rk4_step,
+from rps_vehicle_emu.sim.fast.plant import (OSC_RESYNC, base_air, first_order_step, osc_at, osc_d, osc_turn, rk4_step,
                                             sample_first_order, sample_nonlinear)
 from rps_vehicle_emu.sim.fast.history import WIN_SIZE, window_init
 from rps_vehicle_emu.sim.fast.raw import view
@@ -43,17 +43,17 @@ def sample(P, x, n_yc, t, osc, out, r):
 
 
 @njit(cache=True, inline="always")
-def advance(P, x, n_yc, t, h, osc, half):
-    """Plant step from t; ``osc``: the d_i oscillator at t (plant.osc_at), ``half``: its turn by h/2.
-    Returns (x, the oscillator at t + h)."""
+def advance(P, x, n_yc, t, h, osc, half, base):
+    """Plant step from t; ``osc``: the d_i oscillator at t (plant.osc_at), ``half``: its turn by h/2;
+    ``base``: air() at x (plant.base_air). Returns (x, the oscillator at t + h)."""
     if P[PLANT_KIND] == PLANT_FIRST_ORDER:
         return first_order_step(P, x, n_yc, t, h), osc
     if P[USE_D] == 0.0:
         z = (0.0, 0.0, 0.0, 0.0, 0.0)
-        return rk4_step(P, x, n_yc, h, z, z, z), osc
+        return rk4_step(P, x, n_yc, h, z, z, z, base), osc
     mid = osc_turn(osc, half)
     end = osc_turn(mid, half)
-    return rk4_step(P, x, n_yc, h, osc_d(P, osc), osc_d(P, mid), osc_d(P, end)), end
+    return rk4_step(P, x, n_yc, h, osc_d(P, osc), osc_d(P, mid), osc_d(P, end), base), end
 
 
 @njit(cache=True, inline="always")
@@ -102,6 +102,7 @@ def loop_body(P_arr, up_t_, up_p_, down_t_, down_p_, run_pow_, run_w_, step_tab_
     tm_in, tick_in = 0, 0  # steps to the next telemetry send and control tick (k % sptm, k % spt)
     half = osc_at(P, 0.5 * dt)  # the d_i oscillator's turn by half a step
     osc = half
+    base, bh, bg = (1.0, 1.0, 0.0, 1.0), x[4], x[2]  # air() at (bh, bg): formed at step 0
     for k in range(n_steps + 1):
         t = k * dt
         t_veh = 0.0 + k * dt  # Vehicle.t_s = t0 + steps * dt
@@ -128,7 +129,9 @@ def loop_body(P_arr, up_t_, up_p_, down_t_, down_p_, run_pow_, run_w_, step_tab_
             n_yc = min(max(1.0 + ticks[up_p[ui], T_U_G], P[VEH_LO]), P[VEH_HI])
             ui += 1
         if k < n_steps:
-            x, osc = advance(P, x, n_yc, t_veh, dt, osc, half)
+            if P[PLANT_KIND] != PLANT_FIRST_ORDER:
+                base, bh, bg = base_air(P, k, base, bh, bg, x[4], x[2]), x[4], x[2]
+            x, osc = advance(P, x, n_yc, t_veh, dt, osc, half, base)
         tm_in -= 1
         tick_in -= 1
     return nt, stop

@@ -139,6 +139,21 @@ def stage_air(P, base, h0, g0, h, gamma):
     return rho0 * exp_x, a0 * rsqrt_1eta, s0 * cos_e + c0 * sin_e, c0 * cos_e - s0 * sin_e
 
 
+# The first stage's air() carried from step to step as well (stage_air off the last step's point,
+# whose increments are one step's: ~1e-3 rad at most in Case II), and from libm again every
+# AIR_RESYNC steps: the carried values drift by a few ulp a step, ~1e-15 at the resync.
+AIR_RESYNC = 8
+
+
+@njit(cache=True, inline="always")
+def base_air(P, k, base, h0, g0, h, gamma):
+    """air(P, h, gamma) at plant step k: from libm every AIR_RESYNC steps, else off ``base`` (air at
+    the point (h0, g0) of step k - 1)."""
+    if k % AIR_RESYNC == 0:
+        return air(P, h, gamma)
+    return stage_air(P, base, h0, g0, h, gamma)
+
+
 @njit(cache=True, inline="always")
 def derivative(P, d, x, n_yc, ax):
     """dx/dt of eqs. (1)-(3) with the CAS and the speed hold; ``d`` the disturbances at this t,
@@ -189,11 +204,11 @@ def _shifted(x, k, a):
 
 
 @njit(cache=True, inline="always")
-def rk4_step(P, x, n_yc, h, d_t, d_mid, d_end):
+def rk4_step(P, x, n_yc, h, d_t, d_mid, d_end, base):
     """One classical RK4 step of ``h``, command held (Vehicle.advance(1)); x: an 8-tuple; d_t, d_mid,
-    d_end: the disturbances at t, t + h/2 (k2 and k3 share it) and t + h."""
+    d_end: the disturbances at t, t + h/2 (k2 and k3 share it) and t + h; ``base``: air() at x
+    (from libm, or carried: base_air)."""
     hh, h6 = 0.5 * h, h / 6.0
-    base = air(P, x[4], x[2])
     k1 = derivative(P, d_t, x, n_yc, base)
     x2 = _shifted(x, k1, hh)
     k2 = derivative(P, d_mid, x2, n_yc, stage_air(P, base, x[4], x[2], x2[4], x2[2]))
