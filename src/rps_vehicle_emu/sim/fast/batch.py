@@ -52,11 +52,11 @@ def batch_kernel(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all
                         ticks, truth, work_all[:4 * m + 8], sent, row, win, S)
         n_rows[i], stops[i] = n, stop
         for r in range(n):
-            kept[i, r, 0] = ticks[r, 0]
-            kept[i, r, 1] = ticks[r, 1]
-            kept[i, r, 2] = ticks[r, 14]
-            kept[i, r, 3] = ticks[r, 12]
-            kept[i, r, 4] = truth[r, 3]
+            kept[i, 0, r] = ticks[r, 0]
+            kept[i, 1, r] = ticks[r, 1]
+            kept[i, 2, r] = ticks[r, 14]
+            kept[i, 3, r] = ticks[r, 12]
+            kept[i, 4, r] = truth[r, 3]
 
 
 @dataclass
@@ -99,10 +99,10 @@ def _stack(scs: list[Scenario]):
 
 
 def simulate_batch(scs: list[Scenario]) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """(kept columns [n, rows, 5], rows filled, stop codes, kernel wall seconds), on this thread."""
+    """(kept columns [n, 5, rows], rows filled, stop codes, kernel wall seconds), on this thread."""
     args = _stack(scs)
     n_max = int(args[-1].max())
-    kept = np.full((len(scs), n_max, len(KEPT)), np.nan)
+    kept = np.full((len(scs), len(KEPT), n_max), np.nan)  # a column contiguous: metrics read columns
     n_rows, stops = np.zeros(len(scs), dtype=np.int64), np.zeros(len(scs), dtype=np.int64)
     wall0 = time.perf_counter()
     batch_kernel(*args, kept, n_rows, stops)
@@ -121,7 +121,7 @@ def _chunk(cfgs: list[SimConfig]) -> tuple[list[dict], dict]:
     t2 = time.perf_counter()
     out = []
     for j, sc in enumerate(scs):
-        cols = {name: kept[j, :n_rows[j], k] for k, name in enumerate(KEPT_NAMES)}
+        cols = {name: kept[j, k, :n_rows[j]] for k, name in enumerate(KEPT_NAMES)}
         out.append(compute(_Columns(sc.cfg, cols, sc.unc, L.STOP_NAMES[stops[j]], share, sc.station.predictor,
                                     sc.link_counters)))
     return out, {"prepare_s": t1 - t0, "kernel_s": kernel_s, "metrics_s": time.perf_counter() - t2}
