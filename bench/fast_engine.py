@@ -13,7 +13,8 @@ Prints one JSON line per measurement:
 - ``batch``: run_batch on N Case II scenarios of 20 s (uncertainty.mode=random, seeds 0..N-1) per
   thread count, --repeats times: scenario-seconds per wall second of the whole call (prepare +
   kernel + metrics; best and median), with the best run's split (prepare_s, kernel_s, metrics_s
-  are summed over the chunks, so with 2 threads they add up to more than the wall time).
+  are summed over the chunks, so with 2 threads they add up to more than the wall time), and
+  ``host_probe_ms``: a fixed pure-Python loop timed just before (the machine's speed of the moment).
 - ``split`` (--split only): the fast loop's best wall time of 15 runs on Case II variants that
   switch parts off (predictor, disturbances, the nonlinear plant), to see what costs what.
 Each line carries os.getloadavg() at its end: the machine is shared.
@@ -44,6 +45,17 @@ run_batch([cfg, cfg], threads=2); t4 = time.perf_counter(); run_batch([cfg, cfg]
 print(json.dumps({"import_s": t1 - t0, "first_run_s": t2 - t1, "second_run_s": t3 - t2,
                   "first_batch_s": t4 - t3, "second_batch_s": t5 - t4}))
 """
+
+
+def host_probe_ms() -> float:
+    """A fixed pure-Python loop's best time of 3 [ms]: how fast this shared machine runs right now
+    (its speed wanders by up to ~1.8x over minutes: other tenants on the host), beside each batch row."""
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        sum(i * i for i in range(300_000))
+        best = min(best, time.perf_counter() - t0)
+    return round(1e3 * best, 2)
 
 
 def emit(kind: str, **fields) -> None:
@@ -94,7 +106,7 @@ def batch_speed(sizes: list[int], threads: list[int], repeats: int, chunk: int |
                 for s in range(n)]
         scen_s = sum(c.file.sim.duration_s for c in cfgs)
         for th in threads:
-            runs = []
+            runs, probe = [], host_probe_ms()
             for _ in range(repeats):
                 timings: dict = {}
                 c0 = time.process_time()
@@ -108,7 +120,7 @@ def batch_speed(sizes: list[int], threads: list[int], repeats: int, chunk: int |
                  **{k: round(v, 3) for k, v in timings.items() if k != "wall_s"},
                  scenario_s_per_wall_s_best=round(scen_s / wall),
                  scenario_s_per_wall_s_median=round(scen_s / statistics.median(walls)),
-                 scenario_s_per_cpu_s=round(scen_s / cpu))
+                 scenario_s_per_cpu_s=round(scen_s / cpu), host_probe_ms=probe)
 
 
 SPLIT = ([], ["predictor.kind=paper"], ["predictor.kind=none"], ["uncertainty.enabled=false"],
