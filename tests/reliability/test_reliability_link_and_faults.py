@@ -129,6 +129,8 @@ def switching(tmp_path_factory):
     return {h: (base / h, summary(base / h)) for h in runs}
 
 
+@pytest.mark.exclusive  # times a live estimate's phases to +-1 s: alone (a fresh clone's run beside the
+# first files and the numba warm-up saw the return 1.4 s late)
 def test_measured_horizon_follows_the_delay_change(switching):
     out, s = switching["measured"]
     t, up = read_series(out / "run.rrd", "/link/uplink_s")
@@ -156,6 +158,7 @@ def test_measured_horizon_follows_the_delay_change(switching):
     assert s["status"] in ("settled", "limit_cycle") and s["internal_errors"] == 0
 
 
+@pytest.mark.exclusive  # shares the flights of the test above
 def test_known_horizon_flies_the_changing_delay_bounded(switching):
     """The fixed 0.3 s horizon is 0.5 s short for 6 s: it must stay bounded; how much worse it
     tracks than the measured horizon is a number for docs/reliability.md, not a pass mark."""
