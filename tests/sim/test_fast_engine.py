@@ -152,10 +152,12 @@ def test_batch_metrics_equal_metrics_compute_on_the_reference():
     cfgs += [_cfg("case3_long", "sim.duration_s=6", "controller.kind=lqr"),
              _cfg("case1", "sim.duration_s=6", "predictor.kind=smith")]  # the last falls back
     got = run_batch(cfgs, threads=2)
-    for cfg, m in zip(cfgs, got):
+    one_each = run_batch(cfgs, threads=2, chunk=1)  # more chunks than threads, in any order
+    for cfg, m, m1 in zip(cfgs, got, one_each, strict=True):
         want = compute(lockstep.run(cfg))
-        want.pop("sim_wall_s"), m.pop("sim_wall_s")
+        want.pop("sim_wall_s"), m.pop("sim_wall_s"), m1.pop("sim_wall_s")
         _same_metrics(want, m)
+        _same_metrics(want, m1)
 
 
 @pytest.mark.parametrize("sets, word", [

@@ -140,14 +140,15 @@ def tables(st: Station) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return empty_tables()
     m = st.model
     key = (m.A.tobytes(), m.B.tobytes(), st.dt_s, st.history.keep_s, pr._steps.quantum_s)
-    if key not in _TABLES:
+    got = _TABLES.get(key)  # run_batch's threads share the memo: read once, never after a clear
+    if got is None:
         n_max = int(st.history.keep_s / st.dt_s) + 80  # the longest run the pruned history can hold
         pr._runs.get(st.dt_s, n_max)
         powers, w_rev = pr._runs._runs[round(st.dt_s * 1e6)]
         step_key = round(st.dt_s / pr._steps.quantum_s)
         step = [float(step_key), *pr._steps.get(step_key * pr._steps.quantum_s)]
-        _TABLES[key] = (np.array(powers), np.array(w_rev), np.array([step], dtype=np.float64))
-    return _TABLES[key]
+        got = _TABLES[key] = (np.array(powers), np.array(w_rev), np.array([step], dtype=np.float64))
+    return got
 
 
 def _station_part(cfg: SimConfig) -> tuple[np.ndarray, Station, tuple]:
@@ -157,7 +158,8 @@ def _station_part(cfg: SimConfig) -> tuple[np.ndarray, Station, tuple]:
     f = cfg.file
     key = (f.controller.model_dump_json(), f.predictor.model_dump_json(), f.reference.model_dump_json(),
            f.station.control_rate_hz, cfg.predictor_uplink_s, cfg.predictor_downlink_s)
-    if key not in _STATIONS:
+    got = _STATIONS.get(key)  # as in tables(): one read, the value kept
+    if got is None:
         station = Station(f.controller, f.predictor, f.reference, f.station.control_rate_hz,
                           cfg.predictor_uplink_s, cfg.predictor_downlink_s)
         P = np.zeros(L.N_PARAMS)
@@ -165,8 +167,8 @@ def _station_part(cfg: SimConfig) -> tuple[np.ndarray, Station, tuple]:
         _controller(P, station)
         if len(_STATIONS) >= 256:
             _STATIONS.clear()
-        _STATIONS[key] = (P, station, tables(station))
-    return _STATIONS[key]
+        got = _STATIONS[key] = (P, station, tables(station))
+    return got
 
 
 def fixed_delay_schedules(cfg: SimConfig, dt_s: float) -> tuple[LinkSchedule, LinkSchedule] | None:
