@@ -22,8 +22,7 @@ from numba import njit
 
 import rps_vehicle_emu.sim.fast.layout as L
 from rps_vehicle_emu.sim.config import SimConfig
-from rps_vehicle_emu.sim.fast.history import WIN_SIZE
-from rps_vehicle_emu.sim.fast.loop import N_STATE, loop_body
+from rps_vehicle_emu.sim.fast.loop import loop_body, loop_buffers, telemetry_sends
 from rps_vehicle_emu.sim.fast.pack import Scenario, prepare
 from rps_vehicle_emu.sim.fast.support import supports
 
@@ -38,10 +37,13 @@ def batch_kernel(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all
                  n_ticks, kept, n_rows, stops):
     """closed_loop for each scenario i (its slices of the stacked inputs), keeping KEPT's columns
     (the rows closed_loop filled; the rest of ``kept`` is left as it was)."""
-    # closed_loop's buffers, once for the chunk (fresh ones per scenario cost page faults)
-    n_max, sends_max = n_ticks.max(), int((P[:, L.N_STEPS] // P[:, L.SPTM]).max()) + 1
-    ticks_all, truth_all, work_all = np.empty((n_max, 16)), np.empty((n_max, 12)), np.empty(4 * n_max + 8)
-    sent, row, win, S = np.empty((sends_max, 3)), np.empty((1, 12)), np.empty(WIN_SIZE), np.empty(N_STATE)
+    # closed_loop's buffers, once for the chunk, sized for its longest run (fresh ones per scenario
+    # cost page faults)
+    n_max, sends_max = n_ticks.max(), 0
+    for i in range(P.shape[0]):
+        sends_max = max(sends_max, telemetry_sends(P[i]))
+    ticks_all, truth_all = np.empty((n_max, 16)), np.empty((n_max, 12))
+    work_all, sent, row, win, S = loop_buffers(n_max, sends_max)
     for i in range(P.shape[0]):
         m = n_ticks[i]
         ticks, truth = ticks_all[:m], truth_all[:m]
@@ -158,8 +160,7 @@ def run_batch(cfgs: list[SimConfig], threads: int | None = None, timings: dict |
         size = chunk or min(CHUNK, max(1, math.ceil(len(fast) / threads)))
         parts = [fast[k:k + size] for k in range(0, len(fast), size)]
         if threads == 1 or len(parts) == 1:
-            done = map(_chunk, ([cfgs[i] for i in part] for part in parts))
-            results = list(done)
+            results = [_chunk([cfgs[i] for i in part]) for part in parts]
         else:
             with ThreadPoolExecutor(max_workers=threads, thread_name_prefix="rps-batch") as pool:
                 results = list(pool.map(_chunk, ([cfgs[i] for i in part] for part in parts)))

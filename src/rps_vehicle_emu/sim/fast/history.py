@@ -102,16 +102,23 @@ def step_entry(P, step_tab, dt):
 
 
 @njit(cache=True, inline="always")
+def run_sum(run_w, u, start, m):
+    """W^T u over the m commands u[start:start + m] with RunCache's weights (oldest first)."""
+    w0, w1 = 0.0, 0.0
+    for j in range(m):
+        uj = u[start + j]
+        w0 += run_w[m - 1 - j, 0] * uj
+        w1 += run_w[m - 1 - j, 1] * uj
+    return w0, w1
+
+
+@njit(cache=True, inline="always")
 def run_of(P, run_pow, run_w, seg_d, seg_u, i, n_run, x0, x1):
     """x after n_run equal steps: RunCache's Phi^n x + W^T u (its own matrices when the key is the
     control period's, else the same products built from the closed form)."""
     key = np.rint(seg_d[i] * 1e6)
     if key == P[RUN_KEY] and n_run < run_pow.shape[0]:
-        w0, w1 = 0.0, 0.0
-        for j in range(n_run):
-            u = seg_u[i + j]
-            w0 += run_w[n_run - 1 - j, 0] * u
-            w1 += run_w[n_run - 1 - j, 1] * u
+        w0, w1 = run_sum(run_w, seg_u, i, n_run)
         return (run_pow[n_run, 0, 0] * x0 + run_pow[n_run, 0, 1] * x1 + w0,
                 run_pow[n_run, 1, 0] * x0 + run_pow[n_run, 1, 1] * x1 + w1)
     p00, p01, p10, p11, g0, g1 = transition(P, key * 1e-6)
@@ -153,13 +160,14 @@ def empty_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 # The run sum kept from tick to tick. ``propagate``'s run path adds W^T u over the run's commands,
 # O(run length) a tick, while the run of one tick is the last one's with a command appended at the
-# end and a few dropped at the start. ``win`` (float64[5]) keeps that sum over physical records
-# [a, n): win = (a, sum0, sum1, appends since the last exact sum, the last record whose full
-# segment's key is not the control period's, the record found at the last query's start), sum = sum_{r=a}^{n-1} run_w[n-1-r] ru[r], the
-# weights Phi^k Gamma by age k. An append is sum <- Phi sum + Gamma u (the weights age by one);
-# moving ``a`` adds or subtracts one record's term. Every RESYNC appends (and whenever the window
-# would outgrow the tables) the sum is formed again in the reference's order, so the round-off of
-# the recursion (Phi's eigenvalues are 1 and exp(-dt/T): it adds, it does not grow) stays bounded.
+# end and a few dropped at the start. ``win`` (float64[WIN_SIZE]) keeps that sum over physical
+# records [a, n): win = (a, sum0, sum1, appends since the last exact sum, the last record whose
+# full segment's key is not the control period's, the record found at the last query's start),
+# sum = sum_{r=a}^{n-1} run_w[n-1-r] ru[r], the weights Phi^k Gamma by age k. An append is
+# sum <- Phi sum + Gamma u (the weights age by one); moving ``a`` adds or subtracts one record's
+# term. Every RESYNC appends (and whenever the window would outgrow the tables) the sum is formed
+# again in the reference's order (run_sum), so the round-off of the recursion (Phi's eigenvalues
+# are 1 and exp(-dt/T): it adds, it does not grow) stays bounded.
 W_A, W_S0, W_S1, W_COUNT, W_LASTBAD, W_HINT = range(6)
 WIN_SIZE = 6
 RESYNC = 256
@@ -168,16 +176,6 @@ RESYNC = 256
 @njit(cache=True, inline="always")
 def window_init(win):
     win[W_A], win[W_S0], win[W_S1], win[W_COUNT], win[W_LASTBAD], win[W_HINT] = 0.0, 0.0, 0.0, 0.0, -1.0, 0.0
-
-
-@njit(cache=True, inline="always")
-def _window_exact(run_w, ru, a, n):
-    s0, s1, m = 0.0, 0.0, n - a
-    for j in range(m):
-        u = ru[a + j]
-        s0 += run_w[m - 1 - j, 0] * u
-        s1 += run_w[m - 1 - j, 1] * u
-    return s0, s1
 
 
 @njit(cache=True, inline="always")
@@ -192,7 +190,7 @@ def window_append(P, win, run_pow, run_w, rt, ru, n):
         return
     win[W_COUNT] += 1.0
     if win[W_COUNT] >= RESYNC:
-        win[W_S0], win[W_S1] = _window_exact(run_w, ru, a, n)
+        win[W_S0], win[W_S1] = run_sum(run_w, ru, a, n - a)
         win[W_COUNT] = 0.0
         return
     s0, s1, u = win[W_S0], win[W_S1], ru[r]
@@ -205,7 +203,7 @@ def _window_move(win, run_w, ru, n, a_to):
     a = int(win[W_A])
     s0, s1 = win[W_S0], win[W_S1]
     if abs(a - a_to) > n - a_to:  # cheaper to form it anew
-        s0, s1 = _window_exact(run_w, ru, a_to, n)
+        s0, s1 = run_sum(run_w, ru, a_to, n - a_to)
         win[W_COUNT] = 0.0
     else:
         while a > a_to:

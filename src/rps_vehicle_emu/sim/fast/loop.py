@@ -43,17 +43,19 @@ def sample(P, x, n_yc, t, osc, out, r):
 
 
 @njit(cache=True, inline="always")
-def advance(P, x, n_yc, t, h, osc, half, base):
-    """Plant step from t; ``osc``: the d_i oscillator at t (plant.osc_at), ``half``: its turn by h/2;
-    ``base``: air() at x (plant.base_air). Returns (x, the oscillator at t + h)."""
+def advance(P, k, x, n_yc, t, h, osc, half, air_at):
+    """Plant step k from t; ``osc``: the d_i oscillator at t (plant.osc_at), ``half``: its turn by
+    h/2; ``air_at``: (air() at the last step's x, that x's H, gamma) (plant.base_air).
+    Returns (x, the oscillator at t + h, air_at for the next step)."""
     if P[PLANT_KIND] == PLANT_FIRST_ORDER:
-        return first_order_step(P, x, n_yc, t, h), osc
+        return first_order_step(P, x, n_yc, t, h), osc, air_at
+    base = base_air(P, k, air_at[0], air_at[1], air_at[2], x[4], x[2])
     if P[USE_D] == 0.0:
         z = (0.0, 0.0, 0.0, 0.0, 0.0)
-        return rk4_step(P, x, n_yc, h, z, z, z, base), osc
+        return rk4_step(P, x, n_yc, h, z, z, z, base), osc, (base, x[4], x[2])
     mid = osc_turn(osc, half)
     end = osc_turn(mid, half)
-    return rk4_step(P, x, n_yc, h, osc_d(P, osc), osc_d(P, mid), osc_d(P, end), base), end
+    return rk4_step(P, x, n_yc, h, osc_d(P, osc), osc_d(P, mid), osc_d(P, end), base), end, (base, x[4], x[2])
 
 
 @njit(cache=True, inline="always")
@@ -65,14 +67,25 @@ def initial_state(P, S):
     return (P[X0], P[X0 + 1], P[X0 + 2], P[X0 + 3], P[X0 + 4], P[X0 + 5], P[X0 + 6], P[X0 + 7])
 
 
+@njit(cache=True, inline="always")
+def telemetry_sends(P):
+    """How many telemetry samples a run of P sends (one every SPTM plant steps, step 0 included)."""
+    return int(P[N_STEPS]) // int(P[SPTM]) + 1
+
+
+@njit(cache=True, inline="always")
+def loop_buffers(n_ticks, n_sends):
+    """loop_body's scratch for runs of up to n_ticks control ticks and n_sends telemetry sends:
+    (work: the command history rt, ru and the segment buffers; sent: t_s, gamma, n_y of each send;
+    a sample row; the history window; the station state)."""
+    return np.empty(4 * n_ticks + 8), np.empty((n_sends, 3)), np.empty((1, 12)), np.empty(WIN_SIZE), np.empty(N_STATE)
+
+
 @njit(cache=True)
 def closed_loop(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, ticks, truth):
     """Fill ``ticks``/``truth`` (one row per control tick); returns (rows filled, stop code)."""
-    n_ticks = ticks.shape[0]
-    n_sends = int(P[N_STEPS]) // int(P[SPTM]) + 1
-    work = np.empty(4 * n_ticks + 8)  # the command history (rt, ru) and the segment buffers
-    return loop_body(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, ticks, truth, work,
-                 np.empty((n_sends, 3)), np.empty((1, 12)), np.empty(WIN_SIZE), np.empty(N_STATE))
+    work, sent, row, win, S = loop_buffers(ticks.shape[0], telemetry_sends(P))
+    return loop_body(P, up_t, up_p, down_t, down_p, run_pow, run_w, step_tab, ticks, truth, work, sent, row, win, S)
 
 
 # Multiply-adds fused (FMA: one rounding instead of two, the only fastmath flag): the RK4 step and the
@@ -83,8 +96,8 @@ FMA = {"contract"}
 @njit(cache=True, fastmath=FMA)
 def loop_body(P_arr, up_t_, up_p_, down_t_, down_p_, run_pow_, run_w_, step_tab_, ticks_, truth_, work_,
           sent_, row_, win_, S_):
-    """closed_loop's body on buffers the caller owns (and holds for the call: the body runs on
-    raw.view views of them); run_batch reuses one set for a whole chunk."""
+    """closed_loop's body on buffers the caller owns (loop_buffers; the caller holds them for the
+    call: the body runs on raw.view views of them); run_batch reuses one set for a whole chunk."""
     P = to_fixed_tuple(P_arr, N_PARAMS)  # a tuple: numba counts references on an array at every call
     up_t, up_p, down_t, down_p = view(up_t_), view(up_p_), view(down_t_), view(down_p_)
     run_pow, run_w, step_tab = view(run_pow_), view(run_w_), view(step_tab_)
@@ -97,12 +110,11 @@ def loop_body(P_arr, up_t_, up_p_, down_t_, down_p_, run_pow_, run_w_, step_tab_
     rt, ru = work[:n_ticks + 1], work[n_ticks + 1:2 * n_ticks + 2]
     seg_d, seg_u = work[2 * n_ticks + 2:3 * n_ticks + 5], work[3 * n_ticks + 5:4 * n_ticks + 8]
     window_init(win)
-    # sent: t_s, gamma, n_y of each telemetry send
     n_sent, nt, di, ui, stop = 0, 0, 0, 0, 0
     tm_in, tick_in = 0, 0  # steps to the next telemetry send and control tick (k % sptm, k % spt)
     half = osc_at(P, 0.5 * dt)  # the d_i oscillator's turn by half a step
     osc = half
-    base, bh, bg = (1.0, 1.0, 0.0, 1.0), x[4], x[2]  # air() at (bh, bg): formed at step 0
+    air_at = ((1.0, 1.0, 0.0, 1.0), x[4], x[2])  # a placeholder: step 0 forms air() from libm
     for k in range(n_steps + 1):
         t = k * dt
         t_veh = 0.0 + k * dt  # Vehicle.t_s = t0 + steps * dt
@@ -129,9 +141,7 @@ def loop_body(P_arr, up_t_, up_p_, down_t_, down_p_, run_pow_, run_w_, step_tab_
             n_yc = min(max(1.0 + ticks[up_p[ui], T_U_G], P[VEH_LO]), P[VEH_HI])
             ui += 1
         if k < n_steps:
-            if P[PLANT_KIND] != PLANT_FIRST_ORDER:
-                base, bh, bg = base_air(P, k, base, bh, bg, x[4], x[2]), x[4], x[2]
-            x, osc = advance(P, x, n_yc, t_veh, dt, osc, half, base)
+            x, osc, air_at = advance(P, k, x, n_yc, t_veh, dt, osc, half, air_at)
         tm_in -= 1
         tick_in -= 1
     return nt, stop

@@ -26,15 +26,6 @@ from rps_vehicle_emu.sim.fast.layout import (CBAR_M, CD0, CD_A, CD_DE, CD_MA, CD
                                              T0K, TAU_E, USE_D, V_REF, G, DT)
 
 
-@njit(cache=True, inline="always")
-def disturbances(P, t):
-    """(d_V, d_alpha, d_gamma, d_q, d_ny) at t; zeros when the uncertainty is off."""
-    if P[USE_D] == 0.0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0
-    return (P[DVA] * math.sin(P[DVW] * t), P[DAA] * math.sin(P[DAW] * t), P[DGA] * math.sin(P[DGW] * t),
-            P[DQA] * math.sin(P[DQW] * t), P[DNA] * math.sin(P[DNW] * t))
-
-
 # The d_i as the loop meets them: at t_k = k h, t_k + h/2 and t_k + h of every RK4 step, and at the
 # samples (t_k). Instead of ten libm sines a step (or a table of them), each channel's
 # (sin w t, cos w t) is carried from step to step and turned by w h/2 twice (the addition
@@ -88,15 +79,6 @@ def lift_coefficient(P, alpha, de, mach):
 
 
 @njit(cache=True, inline="always")
-def drag_moment(P, alpha, de, mach):
-    cd = (P[CD0] + P[CD_A] * alpha + P[CD_DE] * de + P[CD_MA] * mach + P[CD_MAA] * mach * alpha
-          + P[CD_MADE] * mach * de + P[CD_MA2] * mach * mach)
-    cm = (P[CM0] + P[CM_A] * alpha + P[CM_DE] * de + P[CM_A2] * alpha * alpha
-          + P[CM_ADE] * alpha * de + P[CM_MAA] * mach * alpha + P[CM_MADE] * mach * de)
-    return cd, cm
-
-
-@njit(cache=True, inline="always")
 def air(P, h, gamma):
     """(rho, 1 / sqrt(R T), sin gamma, cos gamma): the transcendental part of eqs. (1)-(3) at (h, gamma)."""
     temp_k = P[T0K] - P[LAPSE] * (h if h < 11000.0 else 11000.0)
@@ -116,8 +98,8 @@ def stage_air(P, base, h0, g0, h, gamma):
     ``base``: by the addition theorems off the first point's libm values (sin(g0 + e) = sin g0 cos e
     + cos g0 sin e, exp(a + e) = exp(a) exp(e), 1/sqrt(T + e) = (1/sqrt(T)) (1 + e/T)^(-1/2)) with the small
     increment's series; libm itself when the increment is not small or the temperature law
-    switches branch. The result differs from libm's by round-off only (a few ulp), and it saves
-    three of the four exp/sqrt/sin/cos sets an RK4 step evaluates."""
+    switches branch. The result differs from libm's by round-off only (a few ulp); with base_air
+    it leaves libm one exp/sqrt/sin/cos set in 32 of those an RK4 step evaluates."""
     rho0, a0, s0, c0 = base
     e = gamma - g0
     dh = h - h0
