@@ -18,7 +18,10 @@ from rps_vehicle_emu.sim.config import load_sim_config
 from rps_vehicle_emu.sim.fast import history as fh
 from rps_vehicle_emu.sim.fast import layout as L
 from rps_vehicle_emu.sim.fast import run, run_batch, supports
-from rps_vehicle_emu.sim.fast.pack import fixed_delay_counters, fixed_delay_schedules
+from rps_vehicle_emu.sim.fast.batch import simulate_lanes
+from rps_vehicle_emu.sim.fast.lanes import LANES
+from rps_vehicle_emu.sim.fast.pack import fixed_delay_counters, fixed_delay_schedules, prepare
+from rps_vehicle_emu.sim.fast.result import FastResult
 from rps_vehicle_emu.sim.metrics import compute
 from rps_vehicle_emu.sim.schedule import LinkSchedule
 from rps_vehicle_emu.vehicle.vehicle import VehicleSample
@@ -158,6 +161,42 @@ def test_batch_metrics_equal_metrics_compute_on_the_reference():
         want.pop("sim_wall_s"), m.pop("sim_wall_s"), m1.pop("sim_wall_s")
         _same_metrics(want, m)
         _same_metrics(want, m1)
+
+
+def _lane_results(cfgs):
+    """simulate_lanes on cfgs (one lane group) as FastResults, for assert_same_run."""
+    scs = [prepare(c) for c in cfgs]
+    return [FastResult(sc.cfg, tk.copy(), tr.copy(), sc.unc, L.STOP_NAMES[stop], 0.0, sc.station.predictor,
+                       link_counters=sc.link_counters)
+            for sc, (tk, tr, stop) in zip(scs, simulate_lanes(scs), strict=True)]
+
+
+def test_a_lane_group_of_the_case_files_matches_the_reference_lane_by_lane():
+    """The batch's kernel (lanes.py: the plant in SIMD lanes), full length: the four case files,
+    Case II drawn at random, without uncertainty and with an envelope stop in one group of LANES."""
+    cfgs = [_cfg(c) for c in CASES] + [_cfg("case2", "uncertainty.mode=random", "sim.seed=4"),
+                                       _cfg("case2", "uncertainty.enabled=false"),
+                                       _cfg("case2", "reference.profile.amplitude_rad=1.2"),
+                                       _cfg("case3_long", "uncertainty.mode=random", "sim.seed=5")]
+    assert len(cfgs) == LANES
+    results = _lane_results(cfgs)
+    for cfg, fast in zip(cfgs, results, strict=True):
+        assert_same_run(lockstep.run(cfg), fast)
+    assert results[6].stopped_early == "envelope" and [r.stopped_early for r in results].count(None) == 7
+
+
+def test_a_part_filled_lane_group_of_variants_matches_the_reference():
+    """Controllers, predictors, references and an impaired link side by side, fewer than LANES."""
+    names = ["lqr", "dsmc", "direct", "paper", "none", "reference_load", "preview_now", "doublet", "sweep",
+             "hold", "vehicle_delay", "random_uncertainty"]
+    cfgs = [_cfg(VARIANTS[n][0], "sim.duration_s=6", *VARIANTS[n][1:]) for n in names]
+    cfgs.append(_cfg("case2", "sim.duration_s=6", "link.uplink_netem=delay 250ms 20ms loss 5%",
+                     "link.downlink_netem=delay 250ms 30ms duplicate 2% reorder 5%"))
+    groups = [cfgs[:LANES], cfgs[LANES:]]
+    assert 0 < len(groups[1]) < LANES
+    for group in groups:
+        for cfg, fast in zip(group, _lane_results(group), strict=True):
+            assert_same_run(lockstep.run(cfg), fast)
 
 
 @pytest.mark.parametrize("sets, word", [

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -22,6 +23,7 @@ from numba import njit
 
 import rps_vehicle_emu.sim.fast.layout as L
 from rps_vehicle_emu.sim.config import SimConfig
+from rps_vehicle_emu.sim.fast.lanes import LANES, lanes_kernel
 from rps_vehicle_emu.sim.fast.loop import loop_body, loop_buffers, telemetry_sends
 from rps_vehicle_emu.sim.fast.pack import Scenario, prepare
 from rps_vehicle_emu.sim.fast.support import supports
@@ -100,14 +102,63 @@ def _stack(scs: list[Scenario]):
             down_off, cat[0], cat[1], cat[2], tab_off, np.array([s.n_ticks for s in scs], dtype=np.int64))
 
 
+def _lane_key(sc: Scenario) -> tuple | None:
+    """What the scenarios of one lanes_kernel group share (None: not a lane scenario)."""
+    if sc.P[L.PLANT_KIND] == L.PLANT_FIRST_ORDER:
+        return None
+    return tuple(float(sc.P[k]) for k in (L.DT, L.N_STEPS, L.SPT, L.SPTM)) + (sc.n_ticks,)
+
+
+_buffers = threading.local()
+
+
+def _lane_buffers(n_ticks: int) -> tuple[np.ndarray, np.ndarray]:
+    """This thread's (ticks, truth) for lanes_kernel, [LANES, n_ticks, fields]: reused, since fresh
+    ones (7 MB for 20 s) cost their page faults in every chunk."""
+    held = getattr(_buffers, "lanes", None)
+    if held is None or held[0].shape[1] != n_ticks:
+        held = (np.empty((LANES, n_ticks, len(L.TICK_FIELDS))), np.empty((LANES, n_ticks, len(L.TRUTH_FIELDS))))
+        _buffers.lanes = held
+    return held
+
+
+def simulate_lanes(scs: list[Scenario]) -> list[tuple[np.ndarray, np.ndarray, int]]:
+    """(tick rows, truth rows, stop code) of each scenario (<= LANES of them, one _lane_key), on
+    lanes_kernel; the rows are views of this thread's buffers, good until its next call."""
+    assert 0 < len(scs) <= LANES and len({_lane_key(s) for s in scs} - {None}) == 1 and _lane_key(scs[0])
+    ticks, truth = _lane_buffers(scs[0].n_ticks)
+    n_rows, stops = np.zeros(LANES, dtype=np.int64), np.zeros(LANES, dtype=np.int64)
+    lanes_kernel(*_stack(scs)[:-1], ticks, truth, n_rows, stops)
+    return [(ticks[j, :n_rows[j]], truth[j, :n_rows[j]], int(stops[j])) for j in range(len(scs))]
+
+
 def simulate_batch(scs: list[Scenario]) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """(kept columns [n, 5, rows], rows filled, stop codes, kernel wall seconds), on this thread."""
-    args = _stack(scs)
-    n_max = int(args[-1].max())
+    """(kept columns [n, 5, rows], rows filled, stop codes, kernel wall seconds), on this thread:
+    the nonlinear plant's scenarios in lane groups (lanes_kernel), the others one after another
+    (batch_kernel)."""
+    n_max = max(s.n_ticks for s in scs)
     kept = np.full((len(scs), len(KEPT), n_max), np.nan)  # a column contiguous: metrics read columns
     n_rows, stops = np.zeros(len(scs), dtype=np.int64), np.zeros(len(scs), dtype=np.int64)
+    groups: dict[tuple, list[int]] = {}
+    rest = []
+    for i, s in enumerate(scs):
+        key = _lane_key(s)
+        (rest if key is None else groups.setdefault(key, [])).append(i)
     wall0 = time.perf_counter()
-    batch_kernel(*args, kept, n_rows, stops)
+    for members in groups.values():
+        for g in range(0, len(members), LANES):
+            part = members[g:g + LANES]
+            for i, (tk, tr, stop) in zip(part, simulate_lanes([scs[i] for i in part]), strict=True):
+                m = tk.shape[0]
+                for c, (which, col) in enumerate(KEPT):
+                    kept[i, c, :m] = (tk if which == "tick" else tr)[:, col]
+                n_rows[i], stops[i] = m, stop
+    if rest:
+        sub = [scs[i] for i in rest]
+        k_rest = np.full((len(sub), len(KEPT), n_max), np.nan)
+        r_rows, r_stops = np.zeros(len(sub), dtype=np.int64), np.zeros(len(sub), dtype=np.int64)
+        batch_kernel(*_stack(sub), k_rest, r_rows, r_stops)
+        kept[rest], n_rows[rest], stops[rest] = k_rest, r_rows, r_stops
     return kept, n_rows, stops, time.perf_counter() - wall0
 
 
