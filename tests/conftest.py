@@ -42,7 +42,7 @@ def pytest_collection_modifyitems(config, items):
 
 
 def _fast_cache_is_warm() -> bool:
-    """True when numba's cache holds the loop and batch kernels of the current sources (the stamp
+    """True when numba's cache holds the kernel of the current sources (the stamp
     is the one rps_vehicle_emu.sim.fast.jit_cache writes; read without importing the package)."""
     spec = importlib.util.spec_from_file_location("_rps_jit_cache", FAST / "jit_cache.py")
     jit_cache = importlib.util.module_from_spec(spec)
@@ -50,7 +50,7 @@ def _fast_cache_is_warm() -> bool:
     cache = FAST / "__pycache__"
     stamp = cache / jit_cache.STAMP
     return (stamp.exists() and stamp.read_text() == jit_cache.sources_digest()
-            and all(any(cache.glob(f"{kernel}-*.nbi")) for kernel in ("loop.closed_loop", "batch.batch_kernel")))
+            and all(any(cache.glob(f"{kernel}-*.nbi")) for kernel in ("lanes.lanes_kernel", "lanes.lanes_body")))
 
 
 def pytest_sessionstart(session):

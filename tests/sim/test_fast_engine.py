@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 
 from rps_gcs.prediction.history import CommandHistory
 from rps_gcs.prediction.linear_model import LinearModel, transition
@@ -17,6 +18,7 @@ from rps_vehicle_emu.sim import lockstep
 from rps_vehicle_emu.sim.config import load_sim_config
 from rps_vehicle_emu.sim.fast import history as fh
 from rps_vehicle_emu.sim.fast import layout as L
+from rps_vehicle_emu.sim.fast import plant
 from rps_vehicle_emu.sim.fast import run, run_batch, supports
 from rps_vehicle_emu.sim.fast.batch import simulate_lanes
 from rps_vehicle_emu.sim.fast.lanes import LANES
@@ -185,6 +187,23 @@ def test_a_lane_group_of_the_case_files_matches_the_reference_lane_by_lane():
     assert results[6].stopped_early == "envelope" and [r.stopped_early for r in results].count(None) == 7
 
 
+def test_a_scenario_gives_the_same_numbers_alone_or_in_any_lane_group():
+    """A lane's arithmetic does not depend on its neighbours or its place: run() (alone) and any
+    grouping of run_batch give the same bits, so a campaign's table does not depend on its batches."""
+    cfgs = [_cfg("case2", "sim.duration_s=3", *sets) for sets in
+            ([], ["uncertainty.enabled=false"], ["uncertainty.mode=random", "sim.seed=3"], ["controller.kind=lqr"],
+             ["reference.profile.amplitude_rad=1.2"])]
+    alone = [run(c) for c in cfgs]
+    for order in ([0, 1, 2, 3, 4], [4, 2, 0]):
+        for i, fast in zip(order, _lane_results([cfgs[i] for i in order]), strict=True):
+            assert np.array_equal(fast.tick_rows, alone[i].tick_rows, equal_nan=True)
+            assert np.array_equal(fast.truth_rows, alone[i].truth_rows)
+    together, one_each = run_batch(cfgs, threads=1), [run_batch([c], threads=1)[0] for c in cfgs]
+    for a, b in zip(together, one_each, strict=True):
+        a.pop("sim_wall_s"), b.pop("sim_wall_s")
+        assert a == b
+
+
 def test_a_part_filled_lane_group_of_variants_matches_the_reference():
     """Controllers, predictors, references and an impaired link side by side, fewer than LANES."""
     names = ["lqr", "dsmc", "direct", "paper", "none", "reference_load", "preview_now", "doublet", "sweep",
@@ -241,23 +260,40 @@ def test_history_kernel_answers_like_command_history_across_pruning():
     assert math.isfinite(seg_d[0])
 
 
+@njit(error_model="numpy")
+def _stage_air_lanes(W, h0, g0, h, g):
+    """plant.lanes_stage_air for the points (h, g) off (h0, g0), one a lane; (air rows, libm flags)."""
+    for j in range(plant.LANES):
+        W[plant.R_PREV, j], W[plant.R_PREV + 1, j] = h0[j], g0[j]
+        W[plant.R_XS + 4, j], W[plant.R_XS + 2, j] = h[j], g[j]
+        plant.lane_air(W, j, h0[j], g0[j], plant.R_BASE)
+    plant.lanes_fix(W, plant.lanes_stage_air(W, plant.R_XS, plant.R_AIR), plant.R_XS, plant.R_AIR)
+    return W[plant.R_AIR:plant.R_AIR + 4].copy(), W[plant.R_FLAG].copy()
+
+
 def test_rk4_stage_air_is_libm_to_round_off():
-    """plant.stage_air (a stage's exp/sqrt/sin/cos off the step's first point) against plant.air
-    (libm) near and far from that point, across the 11 km tropopause and the 150 K floor."""
-    from rps_vehicle_emu.sim.fast import plant
+    """plant.lanes_stage_air (a stage's exp/sqrt/sin/cos off the step's first point) against libm
+    near and far from that point, across the 11 km tropopause and the 150 K floor."""
     from rps_vehicle_emu.sim.fast.pack import prepare
 
-    P = tuple(prepare(_cfg("case2")).P)
+    P = prepare(_cfg("case2")).P
+    W = np.zeros((plant.N_ROWS, plant.LANES))
+    W[:L.N_PARAMS] = P[:, None]
     rng = np.random.default_rng(5)
-    for _ in range(2000):
-        h0, g0 = float(rng.uniform(0.0, 14000.0)), float(rng.uniform(-1.2, 1.2))
-        dh, dg = float(rng.normal(0.0, 0.05)), float(rng.normal(0.0, 3e-4))
-        if rng.random() < 0.1:
-            dh, dg = float(rng.normal(0.0, 500.0)), float(rng.normal(0.0, 0.1))  # not small: libm
-        base = plant.air(P, h0, g0)
-        got, want = plant.stage_air(P, base, h0, g0, h0 + dh, g0 + dg), plant.air(P, h0 + dh, g0 + dg)
+    n = plant.LANES
+    for _ in range(300):
+        h0, g0 = rng.uniform(0.0, 14000.0, n), rng.uniform(-1.2, 1.2, n)
+        dh, dg = rng.normal(0.0, 0.05, n), rng.normal(0.0, 3e-4, n)
+        far = rng.random(n) < 0.1  # not small: libm
+        dh[far], dg[far] = rng.normal(0.0, 500.0, far.sum()), rng.normal(0.0, 0.1, far.sum())
+        got, libm = _stage_air_lanes(W, h0, g0, h0 + dh, g0 + dg)
+        assert np.all(libm[far] == 1.0)
+        h, g = h0 + dh, g0 + dg
+        temp = P[L.T0K] - P[L.LAPSE] * np.minimum(h, 11000.0)
+        want = (P[L.RHO0] * np.exp(-(h - P[L.H0]) / P[L.HS]), 1.0 / np.sqrt(P[L.GR] * np.maximum(temp, 150.0)),
+                np.sin(g), np.cos(g))
         for a, b in zip(got, want):
-            assert abs(a - b) <= 1e-15 * max(abs(b), 1e-3), (h0, g0, dh, dg)  # a few ulp
+            assert np.all(np.abs(a - b) <= 1e-15 * np.maximum(np.abs(b), 1e-3)), (h0, g0, dh, dg)  # a few ulp
 
 
 def test_kept_run_sum_answers_like_propagating_every_segment():
@@ -314,36 +350,44 @@ def test_rps_sim_picks_the_engine_and_says_which(tmp_path, capsys):
 def test_the_kernel_cache_is_dropped_as_one_when_a_source_changes(tmp_path):
     from rps_vehicle_emu.sim.fast import jit_cache
 
-    (tmp_path / "loop.closed_loop-1.py311.nbi").write_text("stale")
+    (tmp_path / "lanes.lanes_kernel-1.py311.nbi").write_text("stale")
     assert jit_cache.drop_stale_cache(tmp_path) is True
     assert not list(tmp_path.glob("*.nbi"))
-    (tmp_path / "loop.closed_loop-1.py311.nbi").write_text("fresh")
+    (tmp_path / "lanes.lanes_kernel-1.py311.nbi").write_text("fresh")
     assert jit_cache.drop_stale_cache(tmp_path) is False  # same sources: kept
     assert list(tmp_path.glob("*.nbi"))
 
 
+@njit
+def _turn_lanes(W):
+    """plant.lanes_turn twice (t -> t + h/2 -> t + h), as lanes_step turns the oscillator."""
+    plant.lanes_turn(W, plant.R_OSC, plant.R_MID)
+    plant.lanes_turn(W, plant.R_MID, plant.R_END)
+
+
 def test_the_d_i_oscillator_gives_the_sines_the_reference_evaluates():
-    """plant.osc_turn carried over a whole run's steps (half a step at a time, libm again every
-    OSC_RESYNC steps, as the loop does) against the reference's disturbances at t, t + h/2, t + h."""
-    from rps_vehicle_emu.sim.fast import plant
+    """plant.lanes_turn carried over a whole run's steps (half a step at a time, libm again every
+    OSC_RESYNC steps, as the kernel does) against the reference's disturbances at t, t + h/2, t + h."""
+    from rps_vehicle_emu.sim.fast.pack import prepare
     from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
 
     cfg = _cfg("case2")
-    P = tuple(__import__("rps_vehicle_emu.sim.fast.pack", fromlist=["prepare"]).prepare(cfg).P)
+    P = prepare(cfg).P
     unc = ResolvedUncertainty.resolve(cfg.file.uncertainty, np.random.default_rng(0))
+    amp = np.array([a for a, _ in unc.d])
     h = P[L.DT]
-    half, worst = plant.osc_at(P, 0.5 * h), 0.0
-    osc = half
+    W = np.zeros((plant.N_ROWS, plant.LANES))
+    W[plant.R_HALF:plant.R_HALF + 10, 0] = plant.osc_at(P, 0.5 * h)
+    worst = 0.0
     for k in range(20000):
         t = 0.0 + k * h
         if k % plant.OSC_RESYNC == 0:
-            osc = plant.osc_at(P, t)
-        mid = plant.osc_turn(osc, half)
-        end = plant.osc_turn(mid, half)
-        for o, tj in ((osc, t), (mid, t + 0.5 * h), (end, t + h)):
-            want = [amp * math.sin(w * tj) for amp, w in unc.d]  # model.make_dynamics' d_i
-            worst = max(worst, max(abs(a - b) for a, b in zip(plant.osc_d(P, o), want)))
-        osc = end
+            W[plant.R_OSC:plant.R_OSC + 10, 0] = plant.osc_at(P, t)
+        _turn_lanes(W)
+        for row, tj in ((plant.R_OSC, t), (plant.R_MID, t + 0.5 * h), (plant.R_END, t + h)):
+            want = [a * math.sin(w * tj) for a, w in unc.d]  # model.make_dynamics' d_i
+            worst = max(worst, float(np.max(np.abs(amp * W[row:row + 5, 0] - want))))
+        W[plant.R_OSC:plant.R_OSC + 10, 0] = W[plant.R_END:plant.R_END + 10, 0]
     assert worst < 1e-14, worst  # amplitudes 0.001-0.06
 
 

@@ -1,6 +1,6 @@
 """Many scenarios at once: chunks of scenarios on a pool of threads, each chunk read from the
-reference objects (pack.prepare), simulated by one closed-loop kernel over its scenarios (the
-parameters stacked in arrays; numba, the GIL released) and reduced by metrics.compute (the
+reference objects (pack.prepare), simulated by lanes.lanes_kernel in groups of LANES scenarios
+(the parameters stacked in arrays; numba, the GIL released) and reduced by metrics.compute (the
 columns it reads only). While one thread's chunk is in the kernel, another's Python (prepare,
 metrics) runs: the two cores stay busy with both.
 
@@ -19,48 +19,17 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 import rps_vehicle_emu.sim.fast.layout as L
 from rps_vehicle_emu.sim.config import SimConfig
 from rps_vehicle_emu.sim.fast.lanes import LANES, lanes_kernel
-from rps_vehicle_emu.sim.fast.loop import loop_body, loop_buffers, telemetry_sends
-from rps_vehicle_emu.sim.fast.pack import Scenario, prepare
+from rps_vehicle_emu.sim.fast.pack import Scenario, prepare, stack
 from rps_vehicle_emu.sim.fast.support import supports
 
 # what metrics.compute reads: (tick or truth, column)
 KEPT = (("tick", L.T_T_S), ("tick", L.T_THETA_REF_RAD), ("tick", L.T_U_G), ("tick", L.T_LAMBDA_HAT),
         ("truth", L.S_GAMMA_RAD))
 KEPT_NAMES = ("t_s", "theta_ref_rad", "u_g", "lambda_hat", "gamma_rad")
-
-
-@njit(cache=True, nogil=True)
-def batch_kernel(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all, step_all, tab_off,
-                 n_ticks, kept, n_rows, stops):
-    """closed_loop for each scenario i (its slices of the stacked inputs), keeping KEPT's columns
-    (the rows closed_loop filled; the rest of ``kept`` is left as it was)."""
-    # closed_loop's buffers, once for the chunk, sized for its longest run (fresh ones per scenario
-    # cost page faults)
-    n_max, sends_max = n_ticks.max(), 0
-    for i in range(P.shape[0]):
-        sends_max = max(sends_max, telemetry_sends(P[i]))
-    ticks_all, truth_all = np.empty((n_max, 16)), np.empty((n_max, 12))
-    work_all, sent, row, win, S = loop_buffers(n_max, sends_max)
-    for i in range(P.shape[0]):
-        m = n_ticks[i]
-        ticks, truth = ticks_all[:m], truth_all[:m]
-        a, b, c = tab_off[i, 0], tab_off[i, 1], tab_off[i, 2]
-        n, stop = loop_body(P[i], up_t[up_off[i]:up_off[i + 1]], up_p[up_off[i]:up_off[i + 1]],
-                        down_t[down_off[i]:down_off[i + 1]], down_p[down_off[i]:down_off[i + 1]],
-                        pow_all[a:a + tab_off[i, 3]], w_all[b:b + tab_off[i, 4]], step_all[c:c + tab_off[i, 5]],
-                        ticks, truth, work_all[:4 * m + 8], sent, row, win, S)
-        n_rows[i], stops[i] = n, stop
-        for r in range(n):
-            kept[i, 0, r] = ticks[r, 0]
-            kept[i, 1, r] = ticks[r, 1]
-            kept[i, 2, r] = ticks[r, 14]
-            kept[i, 3, r] = ticks[r, 12]
-            kept[i, 4, r] = truth[r, 3]
 
 
 @dataclass
@@ -82,31 +51,9 @@ class _Columns:
     truth_array = array
 
 
-def _stack(scs: list[Scenario]):
-    """The scenarios' inputs as flat arrays with offsets (tables shared by identity)."""
-    up_off = np.cumsum([0] + [len(s.up) for s in scs])
-    down_off = np.cumsum([0] + [len(s.down) for s in scs])
-    uniq: dict[int, int] = {}
-    tabs: list[tuple] = []
-    for s in scs:
-        if id(s.tables) not in uniq:
-            uniq[id(s.tables)] = len(tabs)
-            tabs.append(s.tables)
-    starts = [np.cumsum([0] + [t[k].shape[0] for t in tabs]) for k in range(3)]
-    tab_off = np.array([[starts[k][uniq[id(s.tables)]] for k in range(3)] + [s.tables[k].shape[0] for k in range(3)]
-                        for s in scs], dtype=np.int64)
-    cat = [np.concatenate([t[k] for t in tabs]) for k in range(3)]
-    return (np.stack([s.P for s in scs]),
-            np.concatenate([s.up.deliver_t_s for s in scs]), np.concatenate([s.up.packet for s in scs]), up_off,
-            np.concatenate([s.down.deliver_t_s for s in scs]), np.concatenate([s.down.packet for s in scs]),
-            down_off, cat[0], cat[1], cat[2], tab_off, np.array([s.n_ticks for s in scs], dtype=np.int64))
-
-
-def _lane_key(sc: Scenario) -> tuple | None:
-    """What the scenarios of one lanes_kernel group share (None: not a lane scenario)."""
-    if sc.P[L.PLANT_KIND] == L.PLANT_FIRST_ORDER:
-        return None
-    return tuple(float(sc.P[k]) for k in (L.DT, L.N_STEPS, L.SPT, L.SPTM)) + (sc.n_ticks,)
+def _lane_key(sc: Scenario) -> tuple:
+    """What the scenarios of one lanes_kernel group share."""
+    return tuple(float(sc.P[k]) for k in (L.PLANT_KIND, L.DT, L.N_STEPS, L.SPT, L.SPTM)) + (sc.n_ticks,)
 
 
 _buffers = threading.local()
@@ -125,25 +72,22 @@ def _lane_buffers(n_ticks: int) -> tuple[np.ndarray, np.ndarray]:
 def simulate_lanes(scs: list[Scenario]) -> list[tuple[np.ndarray, np.ndarray, int]]:
     """(tick rows, truth rows, stop code) of each scenario (<= LANES of them, one _lane_key), on
     lanes_kernel; the rows are views of this thread's buffers, good until its next call."""
-    assert 0 < len(scs) <= LANES and len({_lane_key(s) for s in scs} - {None}) == 1 and _lane_key(scs[0])
+    assert 0 < len(scs) <= LANES and len({_lane_key(s) for s in scs}) == 1
     ticks, truth = _lane_buffers(scs[0].n_ticks)
     n_rows, stops = np.zeros(LANES, dtype=np.int64), np.zeros(LANES, dtype=np.int64)
-    lanes_kernel(*_stack(scs)[:-1], ticks, truth, n_rows, stops)
+    lanes_kernel(*stack(scs)[:-1], ticks, truth, n_rows, stops)
     return [(ticks[j, :n_rows[j]], truth[j, :n_rows[j]], int(stops[j])) for j in range(len(scs))]
 
 
 def simulate_batch(scs: list[Scenario]) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """(kept columns [n, 5, rows], rows filled, stop codes, kernel wall seconds), on this thread:
-    the nonlinear plant's scenarios in lane groups (lanes_kernel), the others one after another
-    (batch_kernel)."""
+    """(kept columns [n, 5, rows], rows filled, stop codes, kernel wall seconds), on this thread: the
+    scenarios in lane groups of one _lane_key."""
     n_max = max(s.n_ticks for s in scs)
     kept = np.full((len(scs), len(KEPT), n_max), np.nan)  # a column contiguous: metrics read columns
     n_rows, stops = np.zeros(len(scs), dtype=np.int64), np.zeros(len(scs), dtype=np.int64)
     groups: dict[tuple, list[int]] = {}
-    rest = []
     for i, s in enumerate(scs):
-        key = _lane_key(s)
-        (rest if key is None else groups.setdefault(key, [])).append(i)
+        groups.setdefault(_lane_key(s), []).append(i)
     wall0 = time.perf_counter()
     for members in groups.values():
         for g in range(0, len(members), LANES):
@@ -153,12 +97,6 @@ def simulate_batch(scs: list[Scenario]) -> tuple[np.ndarray, np.ndarray, np.ndar
                 for c, (which, col) in enumerate(KEPT):
                     kept[i, c, :m] = (tk if which == "tick" else tr)[:, col]
                 n_rows[i], stops[i] = m, stop
-    if rest:
-        sub = [scs[i] for i in rest]
-        k_rest = np.full((len(sub), len(KEPT), n_max), np.nan)
-        r_rows, r_stops = np.zeros(len(sub), dtype=np.int64), np.zeros(len(sub), dtype=np.int64)
-        batch_kernel(*_stack(sub), k_rest, r_rows, r_stops)
-        kept[rest], n_rows[rest], stops[rest] = k_rest, r_rows, r_stops
     return kept, n_rows, stops, time.perf_counter() - wall0
 
 

@@ -1,4 +1,4 @@
-"""One run on the fast engine."""
+"""One run on the fast engine (the kernel of lanes.py, given one scenario)."""
 
 from __future__ import annotations
 
@@ -8,35 +8,35 @@ import numpy as np
 
 import rps_vehicle_emu.sim.fast.layout as L
 from rps_vehicle_emu.sim.config import SimConfig
-from rps_vehicle_emu.sim.fast.loop import closed_loop
-from rps_vehicle_emu.sim.fast.pack import Scenario, prepare
+from rps_vehicle_emu.sim.fast.lanes import lanes_kernel
+from rps_vehicle_emu.sim.fast.pack import Scenario, prepare, stack
 from rps_vehicle_emu.sim.fast.result import FastResult
 from rps_vehicle_emu.sim.fast.support import supports
 from rps_vehicle_emu.sim.schedule import LinkSchedule
 
+def _kernel(sc: Scenario, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int, float]:
+    """lanes_kernel on this one scenario (parameters P): (ticks, truth, rows, stop code, wall s)."""
+    ticks = np.zeros((1, sc.n_ticks, len(L.TICK_FIELDS)))
+    truth = np.zeros((1, sc.n_ticks, len(L.TRUTH_FIELDS)))
+    n_rows, stops = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    args = stack([sc])[:-1]
+    wall0 = time.perf_counter()
+    lanes_kernel(np.ascontiguousarray(P[None, :]), *args[1:], ticks, truth, n_rows, stops)
+    return ticks[0], truth[0], int(n_rows[0]), int(stops[0]), time.perf_counter() - wall0
+
+
 def warm_up(sc: Scenario) -> float:
-    """Load (or compile) the loop kernel for this scenario's argument types on a zero-step copy,
-    so that the loop's timing leaves the one-time JIT cost out; returns its wall seconds."""
+    """Load (or compile) the kernel for this scenario's argument types on a zero-step copy, so that
+    the loop's timing leaves the one-time JIT cost out; returns its wall seconds."""
     P = sc.P.copy()
     P[L.N_STEPS] = 0
-    run_pow, run_w, step_tab = sc.tables
-    wall0 = time.perf_counter()
-    closed_loop(P, sc.up.deliver_t_s[:0], sc.up.packet[:0], sc.down.deliver_t_s[:0], sc.down.packet[:0],
-                run_pow, run_w, step_tab, np.zeros((1, len(L.TICK_FIELDS))),
-                np.zeros((1, len(L.TRUTH_FIELDS))))
-    return time.perf_counter() - wall0
+    return _kernel(sc, P)[-1]
 
 
 def simulate(sc: Scenario) -> tuple[np.ndarray, np.ndarray, str | None, float]:
     """(tick rows, truth rows, stopped_early, wall seconds of the loop) of a prepared scenario."""
-    ticks = np.zeros((sc.n_ticks, len(L.TICK_FIELDS)))
-    truth = np.zeros((sc.n_ticks, len(L.TRUTH_FIELDS)))
-    run_pow, run_w, step_tab = sc.tables
     warm_up(sc)
-    wall0 = time.perf_counter()
-    n, stop = closed_loop(sc.P, sc.up.deliver_t_s, sc.up.packet, sc.down.deliver_t_s, sc.down.packet,
-                          run_pow, run_w, step_tab, ticks, truth)
-    wall = time.perf_counter() - wall0
+    ticks, truth, n, stop, wall = _kernel(sc, sc.P)
     return ticks[:n], truth[:n], L.STOP_NAMES[stop], wall
 
 

@@ -222,3 +222,24 @@ def prepare(cfg: SimConfig, schedules: tuple[LinkSchedule, LinkSchedule] | None 
             schedules, counters = (plan.uplink, plan.downlink), plan.counters
     n_ticks = int(P[L.N_STEPS]) // int(P[L.SPT]) + 1
     return Scenario(cfg, P, schedules[0], schedules[1], tabs, station, unc, n_ticks, counters)
+
+
+def stack(scs: list[Scenario]):
+    """The scenarios' inputs as lanes_kernel takes them: flat arrays with offsets (tables shared by
+    identity), then the scenarios' tick counts."""
+    up_off = np.cumsum([0] + [len(s.up) for s in scs])
+    down_off = np.cumsum([0] + [len(s.down) for s in scs])
+    uniq: dict[int, int] = {}
+    tabs: list[tuple] = []
+    for s in scs:
+        if id(s.tables) not in uniq:
+            uniq[id(s.tables)] = len(tabs)
+            tabs.append(s.tables)
+    starts = [np.cumsum([0] + [t[k].shape[0] for t in tabs]) for k in range(3)]
+    tab_off = np.array([[starts[k][uniq[id(s.tables)]] for k in range(3)] + [s.tables[k].shape[0] for k in range(3)]
+                        for s in scs], dtype=np.int64)
+    cat = [np.concatenate([t[k] for t in tabs]) for k in range(3)]
+    return (np.stack([s.P for s in scs]),
+            np.concatenate([s.up.deliver_t_s for s in scs]), np.concatenate([s.up.packet for s in scs]), up_off,
+            np.concatenate([s.down.deliver_t_s for s in scs]), np.concatenate([s.down.packet for s in scs]),
+            down_off, cat[0], cat[1], cat[2], tab_off, np.array([s.n_ticks for s in scs], dtype=np.int64))

@@ -1,29 +1,37 @@
 """The plants as numba kernels: the equations of vehicle/model.py (``make_dynamics``'s ``f``,
 ``outputs``), vehicle/vehicle.py (RK4, ``sample``) and vehicle/first_order.py on the constants
-pack.py reads from the trimmed reference Vehicle. ``sample`` and the first-order plant repeat the
-reference's operations in its order; the RK4 derivative is the same equations arranged for a short
-dependency chain (a step is four derivatives in series, so their latency is the plant's speed):
-stages 2-4 take exp/sqrt/sin/cos off the first stage's (``stage_air``), divisions by constants are
-products with their reciprocals, the divisions by V and the speed of sound run beside the rest,
-and the coefficient sums are trees with the Mach terms added last. Only the round-off differs
-(tests/sim/test_fast_engine.py: every array within 1e-9 of the reference).
+pack.py reads from the trimmed reference Vehicle.
 
-State: ``x`` float64[8] (model.py's order), the held command ``n_yc`` and the step count.
+The nonlinear plant steps in SIMD lanes (``lanes_step``): up to LANES scenarios, one column each
+of the array ``W`` (rows below), each line of the RK4 a loop over the columns that the compiler
+turns into vector instructions (lanes.py says what that takes). The derivative is eq. (1)-(3)
+with the CAS and the speed hold, arranged for a short dependency chain: stages 2-4 take exp /
+sqrt / sin / cos off the step's first point (``lanes_stage_air``), the first stage off the last
+step's (libm every AIR_RESYNC steps), the d_i are oscillators turned half a step at a time
+(``lanes_turn``), divisions by constants are products with reciprocals, the coefficient sums are
+trees with the Mach terms last. ``sample_nonlinear`` and the first-order plant repeat the
+reference's operations in its order. Only the round-off differs (tests/sim/test_fast_engine.py:
+every array within 1e-9 of the reference).
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
-from numba import njit
+from numba import carray, njit
 
+from rps_vehicle_emu.sim.fast.raw import _data
 from rps_vehicle_emu.sim.fast.layout import (CBAR_M, CD0, CD_A, CD_DE, CD_MA, CD_MA2, CD_MAA, CD_MADE, CL0, CL_A,
                                              CL_A2, CL_ADE, CL_DE, CL_MA, CL_MAA, CL_MADE, CM0, CM_A, CM_A2, CM_ADE,
                                              CM_DE, CM_MAA, CM_MADE, DAA, DAW, DE_LIM, DGA, DGW, DNA, DNW, DQA, DQW,
                                              DVA, DVW, F_TRIM, FMAX, FO_AMP, FO_T, FO_V, FO_W, GR, H0, HOLD, HS,
                                              IYY, K_ALPHA, K_NY, K_Q, KI, KP, LAPSE, M_KG, MG, RHO0, S_M2, SIN_G_TRIM,
-                                             T0K, TAU_E, USE_D, V_REF, G, DT)
+                                             T0K, TAU_E, USE_D, V_REF, G, N_PARAMS)
+
+
+# Multiply-adds fused (FMA: one rounding instead of two, the only fastmath flag): the plant and the
+# station ~16 % faster; round-off only (tests/sim/test_fast_engine.py, every array within 1e-9).
+FMA = {"contract"}
 
 
 # The d_i as the loop meets them: at t_k = k h, t_k + h/2 and t_k + h of every RK4 step, and at the
@@ -44,19 +52,28 @@ def osc_at(P, t):
             math.cos(P[DQW] * t), math.cos(P[DNW] * t))
 
 
-@njit(cache=True, inline="always")
-def osc_turn(o, r):
-    """``o`` (osc_at's layout) turned by the angles whose (sin, cos) are ``r`` (the same layout)."""
-    return (o[0] * r[5] + o[5] * r[0], o[1] * r[6] + o[6] * r[1], o[2] * r[7] + o[7] * r[2],
-            o[3] * r[8] + o[8] * r[3], o[4] * r[9] + o[9] * r[4],
-            o[5] * r[5] - o[0] * r[0], o[6] * r[6] - o[1] * r[1], o[7] * r[7] - o[2] * r[2],
-            o[8] * r[8] - o[3] * r[3], o[9] * r[9] - o[4] * r[4])
+# scenarios a group: two vectors of 4 (the plant alone, ns a lane-step: 8 lanes 41-44, 4: 69, 16: 41;
+# the scalar RK4 it replaced 105-135 a step)
+LANES = 8
 
+# the rows of W: the parameters (layout.py's indices), then the lanes' plant quantities
+R_X = N_PARAMS          # x, 8 rows (model.py's order)
+R_XS = R_X + 8          # an RK4 stage's point
+R_K1 = R_XS + 8         # the four stages' derivatives, 8 rows each
+R_K2 = R_K1 + 8
+R_K3 = R_K2 + 8
+R_K4 = R_K3 + 8
+R_BASE = R_K4 + 8       # air() at x: rho, 1/sqrt(R T), sin gamma, cos gamma
+R_AIR = R_BASE + 4      # air() at the stage's point
+R_PREV = R_AIR + 4      # h, gamma of the last step's x (where R_BASE was formed)
+R_OSC = R_PREV + 2      # the d_i oscillator at t (plant.osc_at's layout, 10 rows)
+R_MID = R_OSC + 10      # ... at t + h/2
+R_END = R_MID + 10      # ... at t + h
+R_HALF = R_END + 10     # its turn by h/2
+R_U = R_HALF + 10       # the held command n_yc
+R_FLAG = R_U + 1        # 1 where a lane's stage values come from libm
+N_ROWS = R_FLAG + 1
 
-@njit(cache=True, inline="always")
-def osc_d(P, o):
-    """(d_V, d_alpha, d_gamma, d_q, d_ny) of the oscillator state ``o``."""
-    return P[DVA] * o[0], P[DAA] * o[1], P[DGA] * o[2], P[DQA] * o[3], P[DNA] * o[4]
 
 
 @njit(cache=True, inline="always")
@@ -78,47 +95,10 @@ def lift_coefficient(P, alpha, de, mach):
             + P[CL_ADE] * alpha * de + P[CL_MAA] * mach * alpha + P[CL_MADE] * mach * de)
 
 
-@njit(cache=True, inline="always")
-def air(P, h, gamma):
-    """(rho, 1 / sqrt(R T), sin gamma, cos gamma): the transcendental part of eqs. (1)-(3) at (h, gamma)."""
-    temp_k = P[T0K] - P[LAPSE] * (h if h < 11000.0 else 11000.0)
-    return (P[RHO0] * math.exp(-(h - P[H0]) / P[HS]), 1.0 / math.sqrt(P[GR] * (temp_k if temp_k > 150.0 else 150.0)),
-            math.sin(gamma), math.cos(gamma))
-
-
-# Beyond these the stage values come from libm (stage_air); inside, the truncated series' first
+# Beyond these the stage values come from libm (lanes_stage_air); inside, the truncated series' first
 # dropped terms are below a tenth of the double's 1.1e-16 (in a step of Case II the increments
 # are ~1e-4 rad, ~1e-6 and ~1e-7).
 NEAR_GAMMA, NEAR_EXP, NEAR_TEMP = 1e-3, 1e-4, 1e-4
-
-
-@njit(cache=True, inline="always")
-def stage_air(P, base, h0, g0, h, gamma):
-    """air(P, h, gamma) for an RK4 stage near the step's first point (h0, g0) whose air() is
-    ``base``: by the addition theorems off the first point's libm values (sin(g0 + e) = sin g0 cos e
-    + cos g0 sin e, exp(a + e) = exp(a) exp(e), 1/sqrt(T + e) = (1/sqrt(T)) (1 + e/T)^(-1/2)) with the small
-    increment's series; libm itself when the increment is not small or the temperature law
-    switches branch. The result differs from libm's by round-off only (a few ulp); with base_air
-    it leaves libm one exp/sqrt/sin/cos set in 32 of those an RK4 step evaluates."""
-    rho0, a0, s0, c0 = base
-    e = gamma - g0
-    dh = h - h0
-    x = dh * (-1.0 / P[HS])  # the factors hang on the step's first point only: off the stage's chain
-    t0 = P[T0K] - P[LAPSE] * h0
-    eta = dh * (-P[LAPSE] / t0)
-    if (abs(e) > NEAR_GAMMA or abs(x) > NEAR_EXP or abs(eta) > NEAR_TEMP or h0 >= 11000.0 or h >= 11000.0
-            or t0 <= 150.0 or t0 - P[LAPSE] * dh <= 150.0):
-        return air(P, h, gamma)
-    # Estrin's grouping (short chains); the first dropped terms, at the bounds: e^5/120 < 1e-17
-    # (absolute, beside sin g0 ~ 1), e^6/720 < 2e-21, x^4/24 < 5e-18, 35/128 eta^4 < 3e-17
-    e2 = e * e
-    cos_e = (1.0 - 0.5 * e2) + (e2 * e2) * (1.0 / 24.0)
-    sin_e = e - e * e2 * (1.0 / 6.0)
-    x2 = x * x
-    exp_x = (1.0 + x) + x2 * (0.5 + x * (1.0 / 6.0))
-    eta2 = eta * eta
-    rsqrt_1eta = (1.0 - 0.5 * eta) + eta2 * (0.375 - 0.3125 * eta)
-    return rho0 * exp_x, a0 * rsqrt_1eta, s0 * cos_e + c0 * sin_e, c0 * cos_e - s0 * sin_e
 
 
 # The first stage's air() carried from step to step as well (stage_air off the last step's point,
@@ -127,85 +107,150 @@ def stage_air(P, base, h0, g0, h, gamma):
 AIR_RESYNC = 8
 
 
-@njit(cache=True, inline="always")
-def base_air(P, k, base, h0, g0, h, gamma):
-    """air(P, h, gamma) at plant step k: from libm every AIR_RESYNC steps, else off ``base`` (air at
-    the point (h0, g0) of step k - 1)."""
-    if k % AIR_RESYNC == 0:
-        return air(P, h, gamma)
-    return stage_air(P, base, h0, g0, h, gamma)
+@njit(cache=True, inline="always", error_model="numpy")
+def lanes_derivative(W, rx, rk, ra, ro):
+    """plant.derivative for every lane: x at rows rx, air() at ra, the oscillator at ro, into rk."""
+    for l1 in range(LANES):
+        v, alpha, q, z, thrust, ev = W[rx, l1], W[rx + 1, l1], W[rx + 3, l1], W[rx + 5, l1], W[rx + 6, l1], W[rx + 7, l1]
+        rho, inv_a, sg, cg = W[ra, l1], W[ra + 1, l1], W[ra + 2, l1], W[ra + 3, l1]
+        m, g = W[M_KG, l1], W[G, l1]
+        inv_v = 1.0 / v
+        mach = v * inv_a
+        de = W[K_Q, l1] * (W[K_ALPHA, l1] * (z - alpha) - q)
+        lim = W[DE_LIM, l1]
+        de = lim if de > lim else -lim if de < -lim else de
+        qbar_s = (0.5 * W[S_M2, l1]) * (rho * (v * v))
+        a2, ade = alpha * alpha, alpha * de
+        cl = ((W[CL0, l1] + W[CL_A, l1] * alpha) + (W[CL_DE, l1] * de + (W[CL_A2, l1] * a2 + W[CL_ADE, l1] * ade))
+              + mach * (W[CL_MA, l1] + (W[CL_MAA, l1] * alpha + W[CL_MADE, l1] * de)))
+        cd = ((W[CD0, l1] + W[CD_A, l1] * alpha) + W[CD_DE, l1] * de
+              + mach * ((W[CD_MA, l1] + W[CD_MA2, l1] * mach) + (W[CD_MAA, l1] * alpha + W[CD_MADE, l1] * de)))
+        cm = ((W[CM0, l1] + W[CM_A, l1] * alpha) + (W[CM_DE, l1] * de + (W[CM_A2, l1] * a2 + W[CM_ADE, l1] * ade))
+              + mach * (W[CM_MAA, l1] * alpha + W[CM_MADE, l1] * de))
+        lift = qbar_s * cl
+        drag = qbar_s * cd
+        l_mv = lift * (inv_v * (1.0 / m))
+        n_y = lift * (1.0 / W[MG, l1])
+        g_cg_v = (g * cg) * inv_v
+        # the disturbances: W's amplitudes are zero where the scenario has none (x + 0.0 is x)
+        ev_err = W[V_REF, l1] - v
+        f_cmd = W[F_TRIM, l1] + m * g * (sg - W[SIN_G_TRIM, l1]) + m * (W[KP, l1] * ev_err + W[KI, l1] * ev)
+        fmax = W[FMAX, l1]
+        f_cmd = 0.0 if f_cmd < 0.0 else fmax if f_cmd > fmax else f_cmd
+        thrust_dot = (f_cmd - thrust) * (1.0 / W[TAU_E, l1])
+        W[rk, l1] = ((thrust - drag) * (1.0 / m) - g * sg) + W[DVA, l1] * W[ro, l1]
+        W[rk + 1, l1] = ((q + g_cg_v) - l_mv) + W[DAA, l1] * W[ro + 1, l1]
+        W[rk + 2, l1] = (l_mv - g_cg_v) + W[DGA, l1] * W[ro + 2, l1]
+        W[rk + 3, l1] = qbar_s * cm * (W[CBAR_M, l1] / W[IYY, l1]) + W[DQA, l1] * W[ro + 3, l1]
+        W[rk + 4, l1] = v * sg
+        W[rk + 5, l1] = W[K_NY, l1] * (W[R_U, l1] - (n_y + W[DNA, l1] * W[ro + 4, l1]))
+        W[rk + 6, l1] = thrust_dot if W[HOLD, l1] != 0.0 else 0.0
+        W[rk + 7, l1] = ev_err
 
 
-@njit(cache=True, inline="always")
-def derivative(P, d, x, n_yc, ax):
-    """dx/dt of eqs. (1)-(3) with the CAS and the speed hold; ``d`` the disturbances at this t,
-    ``ax`` air() at this x (or stage_air)."""
-    v, alpha, gamma, q, h, z, thrust, ev = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
-    rho, inv_a, sg, cg = ax
-    m, g = P[M_KG], P[G]
-    inv_v = 1.0 / v  # beside the density and coefficient chain
-    mach = v * inv_a
-    de = elevator(P, alpha, q, z)
-    qbar_s = (0.5 * P[S_M2]) * (rho * (v * v))
-    # eq. (3): the terms without Mach first (known early), the Mach ones last
-    a2, ade = alpha * alpha, alpha * de
-    cl = ((P[CL0] + P[CL_A] * alpha) + (P[CL_DE] * de + (P[CL_A2] * a2 + P[CL_ADE] * ade))
-          + mach * (P[CL_MA] + (P[CL_MAA] * alpha + P[CL_MADE] * de)))
-    cd = ((P[CD0] + P[CD_A] * alpha) + P[CD_DE] * de
-          + mach * ((P[CD_MA] + P[CD_MA2] * mach) + (P[CD_MAA] * alpha + P[CD_MADE] * de)))
-    cm = ((P[CM0] + P[CM_A] * alpha) + (P[CM_DE] * de + (P[CM_A2] * a2 + P[CM_ADE] * ade))
-          + mach * (P[CM_MAA] * alpha + P[CM_MADE] * de))
-    lift = qbar_s * cl
-    drag = qbar_s * cd
-    l_mv = lift * (inv_v * (1.0 / m))
-    n_y = lift * (1.0 / P[MG])
-    v_dot = (thrust - drag) * (1.0 / m) - g * sg
-    g_cg_v = (g * cg) * inv_v
-    alpha_dot = (q + g_cg_v) - l_mv
-    gamma_dot = l_mv - g_cg_v
-    q_dot = qbar_s * cm * (P[CBAR_M] / P[IYY])
-    if P[USE_D] != 0.0:
-        v_dot += d[0]
-        alpha_dot += d[1]
-        gamma_dot += d[2]
-        q_dot += d[3]
-        n_y += d[4]
-    ev_err = P[V_REF] - v
-    thrust_dot = 0.0
-    if P[HOLD] != 0.0:
-        f_cmd = P[F_TRIM] + m * g * (sg - P[SIN_G_TRIM]) + m * (P[KP] * ev_err + P[KI] * ev)
-        f_cmd = 0.0 if f_cmd < 0.0 else P[FMAX] if f_cmd > P[FMAX] else f_cmd
-        thrust_dot = (f_cmd - thrust) * (1.0 / P[TAU_E])
-    return (v_dot, alpha_dot, gamma_dot, q_dot, v * sg, P[K_NY] * (n_yc - n_y), thrust_dot, ev_err)
+@njit(cache=True, inline="always", error_model="numpy")
+def lanes_shift(W, rs, rx, rk, a):
+    """x + a k for every lane, into rows rs."""
+    for l2 in range(LANES):
+        for i2 in range(8):
+            W[rs + i2, l2] = W[rx + i2, l2] + a * W[rk + i2, l2]
 
 
-@njit(cache=True, inline="always")
-def _shifted(x, k, a):
-    return (x[0] + a * k[0], x[1] + a * k[1], x[2] + a * k[2], x[3] + a * k[3],
-            x[4] + a * k[4], x[5] + a * k[5], x[6] + a * k[6], x[7] + a * k[7])
+@njit(cache=True, inline="always", error_model="numpy")
+def lanes_stage_air(W, rs, ra):
+    """plant.stage_air for every lane: air() at the point at rows rs off R_BASE (formed at R_PREV),
+    into rows ra; R_FLAG set where the increment is not small (those lanes need libm: lanes_fix).
+    Returns how many lanes need it."""
+    n_bad = 0
+    for l3 in range(LANES):
+        h0, g0, h = W[R_PREV, l3], W[R_PREV + 1, l3], W[rs + 4, l3]
+        e = W[rs + 2, l3] - g0
+        dh = h - h0
+        lapse = W[LAPSE, l3]
+        x = dh * (-1.0 / W[HS, l3])
+        t0 = W[T0K, l3] - lapse * h0
+        eta = dh * (-lapse / t0)
+        bad = ((abs(e) > NEAR_GAMMA) | (abs(x) > NEAR_EXP) | (abs(eta) > NEAR_TEMP) | (h0 >= 11000.0)
+               | (h >= 11000.0) | (t0 <= 150.0) | (t0 - lapse * dh <= 150.0))
+        e2 = e * e
+        cos_e = (1.0 - 0.5 * e2) + (e2 * e2) * (1.0 / 24.0)
+        sin_e = e - e * e2 * (1.0 / 6.0)
+        x2 = x * x
+        exp_x = (1.0 + x) + x2 * (0.5 + x * (1.0 / 6.0))
+        eta2 = eta * eta
+        rsqrt_1eta = (1.0 - 0.5 * eta) + eta2 * (0.375 - 0.3125 * eta)
+        s0, c0 = W[R_BASE + 2, l3], W[R_BASE + 3, l3]
+        W[ra, l3] = W[R_BASE, l3] * exp_x
+        W[ra + 1, l3] = W[R_BASE + 1, l3] * rsqrt_1eta
+        W[ra + 2, l3] = s0 * cos_e + c0 * sin_e
+        W[ra + 3, l3] = c0 * cos_e - s0 * sin_e
+        W[R_FLAG, l3] = 1.0 if bad else 0.0
+        n_bad += 1 if bad else 0
+    return n_bad
 
 
-@njit(cache=True, inline="always")
-def rk4_step(P, x, n_yc, h, d_t, d_mid, d_end, base):
-    """One classical RK4 step of ``h``, command held (Vehicle.advance(1)); x: an 8-tuple; d_t, d_mid,
-    d_end: the disturbances at t, t + h/2 (k2 and k3 share it) and t + h; ``base``: air() at x
-    (from libm, or carried: base_air)."""
+@njit(cache=True, inline="always", error_model="numpy")
+def lane_air(W, lane, h, gamma, ra):
+    """plant.air (libm) for one lane, into rows ra."""
+    temp_k = W[T0K, lane] - W[LAPSE, lane] * (h if h < 11000.0 else 11000.0)
+    W[ra, lane] = W[RHO0, lane] * math.exp(-(h - W[H0, lane]) / W[HS, lane])
+    W[ra + 1, lane] = 1.0 / math.sqrt(W[GR, lane] * (temp_k if temp_k > 150.0 else 150.0))
+    W[ra + 2, lane] = math.sin(gamma)
+    W[ra + 3, lane] = math.cos(gamma)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def lanes_fix(W, n_bad, rs, ra):
+    """libm's air() for the lanes lanes_stage_air flagged."""
+    if n_bad != 0:
+        for l4 in range(LANES):
+            if W[R_FLAG, l4] != 0.0:
+                lane_air(W, l4, W[rs + 4, l4], W[rs + 2, l4], ra)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def lanes_turn(W, ro, rn):
+    """plant.osc_turn for every lane: the oscillator at rows ro turned by R_HALF, into rows rn."""
+    for l5 in range(LANES):
+        for i5 in range(5):
+            s, c, rs_, rc = W[ro + i5, l5], W[ro + 5 + i5, l5], W[R_HALF + i5, l5], W[R_HALF + 5 + i5, l5]
+            W[rn + i5, l5] = s * rc + c * rs_
+            W[rn + 5 + i5, l5] = c * rc - s * rs_
+
+
+@njit(cache=True, fastmath=FMA, error_model="numpy")
+def lanes_step(W_, k, h):
+    """One RK4 step of h (plant step k) for every lane (Vehicle.advance(1), the command held). A
+    function of its own, not inlined into the kernel by numba: numba's inlining, not LLVM, was most
+    of the kernel's compile time (106 s with this and the station in one body, 38 s apart); ``W``
+    made a carray of constant shape, so that the compiler tells its rows apart."""
+    W = carray(_data(W_), (N_ROWS, LANES))
     hh, h6 = 0.5 * h, h / 6.0
-    k1 = derivative(P, d_t, x, n_yc, base)
-    x2 = _shifted(x, k1, hh)
-    k2 = derivative(P, d_mid, x2, n_yc, stage_air(P, base, x[4], x[2], x2[4], x2[2]))
-    x3 = _shifted(x, k2, hh)
-    k3 = derivative(P, d_mid, x3, n_yc, stage_air(P, base, x[4], x[2], x3[4], x3[2]))
-    x4 = _shifted(x, k3, h)
-    k4 = derivative(P, d_end, x4, n_yc, stage_air(P, base, x[4], x[2], x4[4], x4[2]))
-    return (x[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
-            x[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
-            x[2] + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
-            x[3] + h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
-            x[4] + h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4]),
-            x[5] + h6 * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5]),
-            x[6] + h6 * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6]),
-            x[7] + h6 * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7]))
+    if k % AIR_RESYNC == 0:  # plant.base_air
+        for l6 in range(LANES):
+            lane_air(W, l6, W[R_X + 4, l6], W[R_X + 2, l6], R_BASE)
+    else:
+        lanes_fix(W, lanes_stage_air(W, R_X, R_BASE), R_X, R_BASE)
+    for l7 in range(LANES):
+        W[R_PREV, l7], W[R_PREV + 1, l7] = W[R_X + 4, l7], W[R_X + 2, l7]
+    lanes_turn(W, R_OSC, R_MID)
+    lanes_turn(W, R_MID, R_END)
+    lanes_derivative(W, R_X, R_K1, R_BASE, R_OSC)
+    lanes_shift(W, R_XS, R_X, R_K1, hh)
+    lanes_fix(W, lanes_stage_air(W, R_XS, R_AIR), R_XS, R_AIR)
+    lanes_derivative(W, R_XS, R_K2, R_AIR, R_MID)
+    lanes_shift(W, R_XS, R_X, R_K2, hh)
+    lanes_fix(W, lanes_stage_air(W, R_XS, R_AIR), R_XS, R_AIR)
+    lanes_derivative(W, R_XS, R_K3, R_AIR, R_MID)
+    lanes_shift(W, R_XS, R_X, R_K3, h)
+    lanes_fix(W, lanes_stage_air(W, R_XS, R_AIR), R_XS, R_AIR)
+    lanes_derivative(W, R_XS, R_K4, R_AIR, R_END)
+    for l8 in range(LANES):
+        for i8 in range(8):
+            W[R_X + i8, l8] = W[R_X + i8, l8] + h6 * (W[R_K1 + i8, l8] + 2.0 * W[R_K2 + i8, l8]
+                                                      + 2.0 * W[R_K3 + i8, l8] + W[R_K4 + i8, l8])
+        for j8 in range(10):
+            W[R_OSC + j8, l8] = W[R_END + j8, l8]
 
 
 @njit(cache=True, inline="always")

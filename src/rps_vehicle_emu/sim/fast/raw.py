@@ -6,7 +6,7 @@ that was ~20 atomics a station tick (about 300 ns of its ~400 ns, measured with 
 and two a plant step. ``view(a)`` is ``numba.carray`` over ``a``'s memory: the same data, shape
 and dtype, but no meminfo, so the compiled code has nothing to count. The owner must outlive the
 view: a kernel takes the owners as its arguments (the caller holds them for the call) and makes
-the views on entry (loop.closed_loop).
+the views on entry (lanes.lanes_kernel and lanes_body).
 """
 
 from __future__ import annotations

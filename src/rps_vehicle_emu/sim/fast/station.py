@@ -171,7 +171,7 @@ def reference(P, S, raw):
     return x0, x1, tc, tcd, P[PF_A10] * tc + P[PF_A11] * tcd + P[PF_B1] * raw
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, fastmath={"contract"}, error_model="numpy")
 def tick(P, S, win, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, now, out, r):
     """Station.tick(now) (profile pilot, known horizon, no hold) into row ``r`` of ``out`` (StationTick's
     order; rows by index, not as views: a view per tick costs reference counting). ``win``: the
