@@ -4,6 +4,7 @@
                                           [--chunk N] [--skip-compile] [--batch-only]
     .venv/bin/python bench/fast_engine.py --split   # where a Case II run's time goes (variants)
     .venv/bin/python bench/fast_engine.py --diff    # the largest |fast - reference| per case file
+    .venv/bin/python bench/fast_engine.py --plant   # plant.lanes_step alone: ns a step and a lane-step
 
 Prints one JSON line per measurement:
 - ``compile``: a fresh process's first fast run, with an empty numba cache (the JIT compile) and
@@ -17,12 +18,14 @@ Prints one JSON line per measurement:
   ``host_probe_ms``: a fixed pure-Python loop timed just before (the machine's speed of the moment).
 - ``split`` (--split only): the fast loop's best wall time of 15 runs on Case II variants that
   switch parts off (predictor, disturbances, the nonlinear plant), to see what costs what.
-Each line carries os.getloadavg() at its end: the machine is shared.
+- ``plant`` (--plant only): plant.lanes_step alone, 20 000 steps of LANES Case II scenarios.
+Each line carries os.getloadavg() and the UTC time at its end: the machine is shared, its speed wanders.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import statistics
@@ -59,7 +62,8 @@ def host_probe_ms() -> float:
 
 
 def emit(kind: str, **fields) -> None:
-    print(json.dumps({"kind": kind, **fields, "load_average": [round(v, 2) for v in os.getloadavg()]}), flush=True)
+    print(json.dumps({"kind": kind, **fields, "load_average": [round(v, 2) for v in os.getloadavg()],
+                      "utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}), flush=True)
 
 
 def compile_times() -> None:
@@ -139,6 +143,51 @@ def split_speed(reps: int = 15) -> None:
         emit("split", config="configs/case2.toml", overrides=sets, loop_ms_best=round(1e3 * best, 2), runs=reps)
 
 
+def plant_speed(steps: int = 20_000, reps: int = 9) -> None:
+    """plant.lanes_step alone on LANES Case II scenarios (random uncertainty), a fixed command:
+    ns a step for all the lanes and a lane-step (best of ``reps``, thread CPU time)."""
+    import numpy as np
+
+    import rps_vehicle_emu.sim.fast.layout as L
+    from rps_vehicle_emu.sim.config import load_sim_config
+    from rps_vehicle_emu.sim.fast import plant
+    from rps_vehicle_emu.sim.fast.pack import prepare
+
+    W0 = np.zeros((plant.N_ROWS, plant.LANES))
+    for j in range(plant.LANES):
+        P = prepare(load_sim_config(ROOT / "configs" / "case2.toml", [f"sim.seed={j}", "uncertainty.mode=random"])).P
+        W0[:L.N_PARAMS, j] = P
+        W0[plant.R_X:plant.R_X + 8, j] = P[L.X0:L.X0 + 8]
+        W0[plant.R_U, j] = P[L.N_YC0]
+        W0[plant.R_HALF:plant.R_HALF + 10, j] = plant.osc_at(P, 0.5 * P[L.DT])
+        W0[plant.R_OSC:plant.R_OSC + 10, j] = plant.osc_at(P, 0.0)
+    dt = float(W0[L.DT, 0])
+    _steps_loop()(W0.copy(), 10, dt)  # compiled outside the timing
+    best = float("inf")
+    for _ in range(reps):
+        W = W0.copy()
+        c0 = time.thread_time()
+        _steps_loop()(W, steps, dt)
+        best = min(best, time.thread_time() - c0)
+    emit("plant", lanes=plant.LANES, steps=steps, ns_per_step=round(1e9 * best / steps, 1),
+         ns_per_lane_step=round(1e9 * best / steps / plant.LANES, 1), host_probe_ms=host_probe_ms())
+
+
+@functools.lru_cache(maxsize=1)
+def _steps_loop():
+    """A numba loop of lanes_step calls (compiled once per process)."""
+    from numba import njit
+
+    from rps_vehicle_emu.sim.fast.plant import lanes_step
+
+    @njit
+    def steps_loop(W, steps, dt):
+        for k in range(steps):
+            lanes_step(W, k, dt)
+
+    return steps_loop
+
+
 def diffs() -> None:
     """Per case file: the largest absolute difference between the engines, per array kind."""
     import dataclasses
@@ -175,9 +224,10 @@ def main() -> None:
     ap.add_argument("--skip-compile", action="store_true")
     ap.add_argument("--split", action="store_true", help="only the split of a Case II run's time")
     ap.add_argument("--diff", action="store_true", help="only the engines' largest differences per case file")
+    ap.add_argument("--plant", action="store_true", help="only plant.lanes_step's time a (lane-)step")
     a = ap.parse_args()
-    if a.split or a.diff:
-        (split_speed if a.split else diffs)()
+    if a.split or a.diff or a.plant:
+        (split_speed if a.split else diffs if a.diff else plant_speed)()
         return
     if not a.batch_only:
         if not a.skip_compile:

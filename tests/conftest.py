@@ -25,7 +25,6 @@ LONG_FILES_FIRST = (
     "tests/newcomer/test_doc_commands.py",  # 130 s (its rps-sim blocks last: by then the engine is compiled)
     "tests/integration/test_ardupilot.py",  # 76 s
     "tests/reliability/test_reliability_link_and_faults.py",  # 68 s
-    "tests/integration/test_gcs_loop.py",  # 57 s
     "tests/newcomer/test_web_viewer.py",  # 52 s
     "tests/integration/test_ident.py",  # 48 s
     "tests/integration/test_jsbsim_loop.py",  # 30 s

@@ -19,6 +19,13 @@ from pymavlink import mavutil  # noqa: E402
 
 FAILSAFE_MODE = 2  # the emulator's HEARTBEAT.custom_mode in its failsafe (docs/protocol.md)
 
+# Alone (make test's second part): these flights measure the link they fly through (TIMESYNC, the
+# samples' ages) and time a restart. Beside the first files, the fast engine's background compile
+# and a second worker, two fresh clones' runs of 2026-12-15 each failed one of them: the measured
+# downlink 0.62 and 0.89 s against 0.25 s (RTT still 0.5 s), and a restarted emulator not heard
+# before the station's 16 s ended.
+pytestmark = pytest.mark.exclusive
+
 
 @pytest.mark.parametrize("flight", ["clean", "lossy"])
 def test_case2_spasm_history_settles_on_the_reference(case2_flights, flight):

@@ -4,27 +4,23 @@ and the envelope check; uplink deliveries; one plant step), the links read from 
 schedules. ``engine.run`` gives it one scenario, ``run_batch`` groups of LANES.
 
 The scenarios of a group share the plant and station rates and the run's length (their
-parameters, links and uncertainties differ), so their plants step at the same instants. With more
-than one scenario of the nonlinear plant, one RK4 step advances all of them in SIMD lanes: each
-line of plant.py's equations a loop over the lanes that the compiler turns into vector
-instructions (4 doubles an instruction here; the scalar RK4 is a chain of dependent operations
-whose latency, not the core's width, sets its speed). Alone, or with the first-order plant, each
-scenario steps on plant.py's scalar kernels (loop.advance). The rest of an instant runs lane by
-lane on loop.py's and station.py's functions. Lanes past the group's scenarios, and lanes whose
-run has stopped, keep integrating and are not read.
+parameters, links and uncertainties differ), so their plants step at the same instants: one RK4
+step advances all of them in SIMD lanes (plant.lanes_step; the first-order plant, cheap, steps
+lane by lane). The rest of an instant runs lane by lane on loop.py's and station.py's functions.
+A lone scenario pays for all LANES (the lanes past the group's scenarios, and those whose run has
+stopped, keep integrating and are not read): that keeps one implementation of the plant, and a
+scenario's numbers the same bits alone or in any group, in any lane (the vector code's
+multiply-adds fuse differently from scalar code's, so a scalar RK4 beside it differed in the last
+bit, and a campaign's table with its batch size).
 
 What makes numba's loop vectorizer take a lane loop (each tried: any one of them missing keeps it
-scalar): one local array ``W`` of constant shape for every lane quantity (rows, below; separate
-arrays or arguments need run-time alias checks the vectorizer refuses); conditional expressions,
-not min/max; ``error_model="numpy"`` (Python's division-by-zero check is an exit from the loop); a
-loop variable of its own in each loop; integer, not float, reductions.
+scalar): one array ``W`` of constant shape for every lane quantity (local, or a carray of constant
+shape: separate arrays or a runtime shape need alias checks the vectorizer refuses); conditional
+expressions, not min/max; ``error_model="numpy"`` (Python's division-by-zero check is an exit
+from the loop); a loop variable of its own in each loop; integer, not float, reductions.
 
-The lanes' numbers are plant.py's: the same formulas, the same libm resyncs (AIR_RESYNC,
-OSC_RESYNC), the stage values off the step's first point where the increments are small and from
-libm where a lane's are not (a scalar pass over that lane). The vector code fuses multiply-adds
-where the scalar code may not, so a lane's run differs from a lone run by round-off
-(tests/sim/test_fast_engine.py holds every lane and every lone run to the reference lockstep.run
-within 1e-9).
+tests/sim/test_fast_engine.py holds every lane of a group and every lone run to the reference
+lockstep.run within 1e-9.
 """
 
 from __future__ import annotations

@@ -101,7 +101,7 @@ def lift_coefficient(P, alpha, de, mach):
 NEAR_GAMMA, NEAR_EXP, NEAR_TEMP = 1e-3, 1e-4, 1e-4
 
 
-# The first stage's air() carried from step to step as well (stage_air off the last step's point,
+# The first stage's air() carried from step to step as well (off the last step's point,
 # whose increments are one step's: ~1e-3 rad at most in Case II), and from libm again every
 # AIR_RESYNC steps: the carried values drift by a few ulp a step, ~1e-15 at the resync.
 AIR_RESYNC = 8
@@ -109,7 +109,8 @@ AIR_RESYNC = 8
 
 @njit(cache=True, inline="always", error_model="numpy")
 def lanes_derivative(W, rx, rk, ra, ro):
-    """plant.derivative for every lane: x at rows rx, air() at ra, the oscillator at ro, into rk."""
+    """dx/dt of eqs. (1)-(3) with the CAS and the speed hold for every lane: x at rows rx, air() at
+    ra (rho, 1/sqrt(R T), sin gamma, cos gamma), the d_i oscillator at ro, into rows rk."""
     for l1 in range(LANES):
         v, alpha, q, z, thrust, ev = W[rx, l1], W[rx + 1, l1], W[rx + 3, l1], W[rx + 5, l1], W[rx + 6, l1], W[rx + 7, l1]
         rho, inv_a, sg, cg = W[ra, l1], W[ra + 1, l1], W[ra + 2, l1], W[ra + 3, l1]
@@ -158,9 +159,15 @@ def lanes_shift(W, rs, rx, rk, a):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def lanes_stage_air(W, rs, ra):
-    """plant.stage_air for every lane: air() at the point at rows rs off R_BASE (formed at R_PREV),
-    into rows ra; R_FLAG set where the increment is not small (those lanes need libm: lanes_fix).
-    Returns how many lanes need it."""
+    """air() at the point at rows rs for every lane, off R_BASE (air() at R_PREV, the step's first
+    point) by the addition theorems (sin(g0 + e) = sin g0 cos e + cos g0 sin e, exp(a + e) =
+    exp(a) exp(e), 1/sqrt(T + e) = (1/sqrt(T)) (1 + e/T)^(-1/2)) with the small increment's series
+    (Estrin's grouping: short chains; the first dropped terms, at the NEAR_ bounds: e^5/120 < 1e-17
+    beside sin g0 ~ 1, e^6/720 < 2e-21, x^4/24 < 5e-18, 35/128 eta^4 < 3e-17), into rows ra. R_FLAG
+    is set where the increment is not small or the temperature law switches branch: those lanes
+    take libm's values (lanes_fix). The values differ from libm's by round-off (a few ulp); with
+    the carried first stage, libm forms one exp/sqrt/sin/cos set in 32 of those a step evaluates.
+    Returns how many lanes need libm."""
     n_bad = 0
     for l3 in range(LANES):
         h0, g0, h = W[R_PREV, l3], W[R_PREV + 1, l3], W[rs + 4, l3]
@@ -191,7 +198,7 @@ def lanes_stage_air(W, rs, ra):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def lane_air(W, lane, h, gamma, ra):
-    """plant.air (libm) for one lane, into rows ra."""
+    """air() from libm for one lane at (h, gamma), into rows ra."""
     temp_k = W[T0K, lane] - W[LAPSE, lane] * (h if h < 11000.0 else 11000.0)
     W[ra, lane] = W[RHO0, lane] * math.exp(-(h - W[H0, lane]) / W[HS, lane])
     W[ra + 1, lane] = 1.0 / math.sqrt(W[GR, lane] * (temp_k if temp_k > 150.0 else 150.0))
@@ -210,7 +217,8 @@ def lanes_fix(W, n_bad, rs, ra):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def lanes_turn(W, ro, rn):
-    """plant.osc_turn for every lane: the oscillator at rows ro turned by R_HALF, into rows rn."""
+    """The d_i oscillator at rows ro (osc_at's layout) turned by the angles at R_HALF for every lane
+    (the addition theorem: two products and a sum a component), into rows rn."""
     for l5 in range(LANES):
         for i5 in range(5):
             s, c, rs_, rc = W[ro + i5, l5], W[ro + 5 + i5, l5], W[R_HALF + i5, l5], W[R_HALF + 5 + i5, l5]
@@ -226,7 +234,7 @@ def lanes_step(W_, k, h):
     made a carray of constant shape, so that the compiler tells its rows apart."""
     W = carray(_data(W_), (N_ROWS, LANES))
     hh, h6 = 0.5 * h, h / 6.0
-    if k % AIR_RESYNC == 0:  # plant.base_air
+    if k % AIR_RESYNC == 0:  # the first stage's air(): from libm, else carried off the last step
         for l6 in range(LANES):
             lane_air(W, l6, W[R_X + 4, l6], W[R_X + 2, l6], R_BASE)
     else:
