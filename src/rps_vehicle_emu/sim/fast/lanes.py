@@ -37,6 +37,7 @@ from rps_vehicle_emu.sim.fast.plant import (FMA, LANES, N_ROWS, OSC_RESYNC, R_HA
 from rps_vehicle_emu.sim.fast.raw import view
 from rps_vehicle_emu.sim.fast.station import N_STATE, ingest, tick
 
+
 @njit(cache=True, inline="always")
 def _x_of(W, lane):
     return (W[R_X, lane], W[R_X + 1, lane], W[R_X + 2, lane], W[R_X + 3, lane], W[R_X + 4, lane],
@@ -109,7 +110,7 @@ def _control_tick(p, j, t, t_veh, W, S, win, work, sent, ticks3, truth3, down_t,
 def lanes_kernel(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all, step_all, tab_off,
                  ticks, truth, n_rows, stops):
     """lockstep.run's loop for the group's scenarios i < P.shape[0] <= LANES (one PLANT_KIND, DT,
-    N_STEPS, SPT, SPTM), each on its slices of batch._stack's inputs, into ticks[i] and truth[i]
+    N_STEPS, SPT, SPTM), each on its slices of pack.stack's inputs, into ticks[i] and truth[i]
     ([>= n, rows, fields]; rows filled: n_rows[i], stop codes: stops[i])."""
     n, n_ticks = P.shape[0], ticks.shape[1]
     work, sent, row, win, S = (np.empty((n, 4 * n_ticks + 8)), np.empty((n, telemetry_sends(P[0]), 3)),
