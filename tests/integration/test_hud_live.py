@@ -12,6 +12,8 @@ from rerun.chunk import RrdReader
 from rps_gcs.config.gcs import DisplayConfig
 from rps_gcs.display.rerun_display import TIMELINE, read_strips2d
 
+pytestmark = pytest.mark.exclusive  # the flights of test_gcs_loop.py (exclusive: it says why), flown once for both
+
 
 def column(rrd, entity: str, name: str):
     chunks = list(RrdReader(str(rrd)).stream().filter(content=entity, is_static=False))

@@ -20,7 +20,10 @@ import numpy as np
 import pytest
 from scipy import stats
 
-pytestmark = [pytest.mark.slow, pytest.mark.timeout(60)]
+# Alone (make test's second part): the delays are held to +-2 ms of the spec; a fresh clone's run of
+# 2026-12-15 beside the first files and the background compile saw the first 4 of 300 packets 4-14 ms
+# late (a mean 2.2 ms over).
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(60), pytest.mark.exclusive]
 
 STAMP = struct.Struct("!Id")  # sequence number, send time (monotonic s)
 CLOCK_SLACK_S = 0.0002
