@@ -153,15 +153,13 @@ def plant_speed(steps: int = 20_000, reps: int = 9) -> None:
     from rps_vehicle_emu.sim.fast import plant
     from rps_vehicle_emu.sim.fast.pack import prepare
 
+    P = np.stack([prepare(load_sim_config(ROOT / "configs" / "case2.toml", [f"sim.seed={j}", "uncertainty.mode=random"])).P
+                  for j in range(plant.LANES)])
+    dt = float(P[0, L.DT])
     W0 = np.zeros((plant.N_ROWS, plant.LANES))
+    plant.init_lanes(P, W0, dt)  # as the kernel does, then its oscillator at t = 0
     for j in range(plant.LANES):
-        P = prepare(load_sim_config(ROOT / "configs" / "case2.toml", [f"sim.seed={j}", "uncertainty.mode=random"])).P
-        W0[:L.N_PARAMS, j] = P
-        W0[plant.R_X:plant.R_X + 8, j] = P[L.X0:L.X0 + 8]
-        W0[plant.R_U, j] = P[L.N_YC0]
-        W0[plant.R_HALF:plant.R_HALF + 10, j] = plant.osc_at(P, 0.5 * P[L.DT])
-        W0[plant.R_OSC:plant.R_OSC + 10, j] = plant.osc_at(P, 0.0)
-    dt = float(W0[L.DT, 0])
+        W0[plant.R_OSC:plant.R_OSC + 10, j] = plant.osc_at(P[j], 0.0)
     _steps_loop()(W0.copy(), 10, dt)  # compiled outside the timing
     best = float("inf")
     for _ in range(reps):

@@ -52,8 +52,8 @@ class _Columns:
 
 
 def _lane_key(sc: Scenario) -> tuple:
-    """What the scenarios of one lanes_kernel group share."""
-    return tuple(float(sc.P[k]) for k in (L.PLANT_KIND, L.DT, L.N_STEPS, L.SPT, L.SPTM)) + (sc.n_ticks,)
+    """What the scenarios of one lanes_kernel group share (their tick count follows)."""
+    return tuple(float(sc.P[k]) for k in (L.PLANT_KIND, L.DT, L.N_STEPS, L.SPT, L.SPTM))
 
 
 _buffers = threading.local()
@@ -75,7 +75,7 @@ def simulate_lanes(scs: list[Scenario]) -> list[tuple[np.ndarray, np.ndarray, in
     assert 0 < len(scs) <= LANES and len({_lane_key(s) for s in scs}) == 1
     ticks, truth = _lane_buffers(scs[0].n_ticks)
     n_rows, stops = np.zeros(LANES, dtype=np.int64), np.zeros(LANES, dtype=np.int64)
-    lanes_kernel(*stack(scs)[:-1], ticks, truth, n_rows, stops)
+    lanes_kernel(*stack(scs), ticks, truth, n_rows, stops)
     return [(ticks[j, :n_rows[j]], truth[j, :n_rows[j]], int(stops[j])) for j in range(len(scs))]
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -15,13 +16,13 @@ from rps_vehicle_emu.sim.fast.support import supports
 from rps_vehicle_emu.sim.schedule import LinkSchedule
 
 def _kernel(sc: Scenario, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int, float]:
-    """lanes_kernel on this one scenario (parameters P): (ticks, truth, rows, stop code, wall s)."""
+    """lanes_kernel on this one scenario with the parameters P: (ticks, truth, rows, stop code, wall s)."""
     ticks = np.zeros((1, sc.n_ticks, len(L.TICK_FIELDS)))
     truth = np.zeros((1, sc.n_ticks, len(L.TRUTH_FIELDS)))
     n_rows, stops = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
-    args = stack([sc])[:-1]
+    args = stack([dataclasses.replace(sc, P=P)])
     wall0 = time.perf_counter()
-    lanes_kernel(np.ascontiguousarray(P[None, :]), *args[1:], ticks, truth, n_rows, stops)
+    lanes_kernel(*args, ticks, truth, n_rows, stops)
     return ticks[0], truth[0], int(n_rows[0]), int(stops[0]), time.perf_counter() - wall0
 
 

@@ -28,12 +28,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from rps_vehicle_emu.sim.fast.layout import (DAA, DGA, DNA, DQA, DT, DVA, EPS, N_PARAMS, N_STEPS, N_YC0,
-                                             PLANT_FIRST_ORDER, PLANT_KIND, SPT, SPTM, T_U_G, USE_D, VEH_HI, VEH_LO)
+from rps_vehicle_emu.sim.fast.layout import (DT, EPS, N_STEPS, PLANT_FIRST_ORDER, PLANT_KIND, SPT, SPTM, T_U_G,
+                                             VEH_HI, VEH_LO)
 from rps_vehicle_emu.sim.fast.history import WIN_SIZE, window_init
-from rps_vehicle_emu.sim.fast.loop import initial_state, left_envelope, sample, telemetry_sends
-from rps_vehicle_emu.sim.fast.plant import (FMA, LANES, N_ROWS, OSC_RESYNC, R_HALF, R_OSC, R_U, R_X, first_order_step,
-                                            lanes_step, osc_at)
+from rps_vehicle_emu.sim.fast.loop import init_station, left_envelope, sample, telemetry_sends
+from rps_vehicle_emu.sim.fast.plant import (FMA, LANES, N_ROWS, OSC_RESYNC, R_OSC, R_U, R_X, first_order_step,
+                                            init_lanes, lanes_step, osc_at)
 from rps_vehicle_emu.sim.fast.raw import view
 from rps_vehicle_emu.sim.fast.station import N_STATE, ingest, tick
 
@@ -60,27 +60,14 @@ def first_order_lane(p, W, lane, t, h):
 
 @njit(cache=True, inline="always")
 def _init_lanes(P, W, S, win, live, dt):
-    """W's rows for every lane (the lanes past P's scenarios: copies of the first one's plant), the
-    station state and history window of each scenario, every scenario live."""
+    """W's rows (plant.init_lanes), the station state and history window of each scenario, every
+    scenario live."""
+    init_lanes(P, W, dt)
     n = P.shape[0]
     for j in range(LANES):
-        p = P[j if j < n else 0]
-        for r in range(N_PARAMS):
-            W[r, j] = p[r]
         if j < n:
-            x = initial_state(p, S[j])
+            init_station(P[j], S[j])
             window_init(win[j])
-            for i in range(8):
-                W[R_X + i, j] = x[i]
-        else:
-            for i in range(8):
-                W[R_X + i, j] = W[R_X + i, 0]
-        W[R_U, j] = p[N_YC0]
-        if p[USE_D] == 0.0:  # no d_i: zero amplitudes (x + 0.0 is x)
-            W[DVA, j], W[DAA, j], W[DGA, j], W[DQA, j], W[DNA, j] = 0.0, 0.0, 0.0, 0.0, 0.0
-        half = osc_at(p, 0.5 * dt)
-        for i in range(10):
-            W[R_HALF + i, j] = half[i]
         live[j] = 1 if j < n else 0
 
 

@@ -1,5 +1,5 @@
 """The pieces of lockstep.run's instant that lanes.lanes_kernel calls per scenario: the envelope
-check, the samples, the initial state and the telemetry count.
+check, the samples, the station's initial state and the telemetry count.
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from numba import njit
 
 from rps_vehicle_emu.sim.fast.layout import (DNA, ENV_ALPHA, ENV_GAMMA, ENV_NY, N_STEPS, PLANT_FIRST_ORDER, PLANT_KIND,
                                              SP_LINIT, SP_LMAX, SP_LMIN, SPTM, STOP_ENVELOPE, STOP_NAN, V_MAX,
-                                             V_MIN, X0)
+                                             V_MIN)
 from rps_vehicle_emu.sim.fast.plant import sample_first_order, sample_nonlinear
 from rps_vehicle_emu.sim.fast.station import ST_INSIDE, ST_LAM
 
@@ -37,12 +37,11 @@ def sample(P, x, n_yc, t, osc, out, r):
 
 
 @njit(cache=True, inline="always")
-def initial_state(P, S):
-    """Fill the station state S; returns the plant's initial state."""
+def init_station(P, S):
+    """The station state S at the run's start."""
     S[:] = 0.0
     S[ST_LAM] = P[SP_LINIT]
     S[ST_INSIDE] = 1.0 if P[SP_LMIN] <= P[SP_LINIT] <= P[SP_LMAX] else 0.0
-    return (P[X0], P[X0 + 1], P[X0 + 2], P[X0 + 3], P[X0 + 4], P[X0 + 5], P[X0 + 6], P[X0 + 7])
 
 
 @njit(cache=True, inline="always")

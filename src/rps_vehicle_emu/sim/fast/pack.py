@@ -225,8 +225,8 @@ def prepare(cfg: SimConfig, schedules: tuple[LinkSchedule, LinkSchedule] | None 
 
 
 def stack(scs: list[Scenario]):
-    """The scenarios' inputs as lanes_kernel takes them: flat arrays with offsets (tables shared by
-    identity), then the scenarios' tick counts."""
+    """The scenarios' inputs as lanes_kernel takes them (before its output arrays): flat arrays with
+    offsets, the tables shared by identity."""
     up_off = np.cumsum([0] + [len(s.up) for s in scs])
     down_off = np.cumsum([0] + [len(s.down) for s in scs])
     uniq: dict[int, int] = {}
@@ -242,4 +242,4 @@ def stack(scs: list[Scenario]):
     return (np.stack([s.P for s in scs]),
             np.concatenate([s.up.deliver_t_s for s in scs]), np.concatenate([s.up.packet for s in scs]), up_off,
             np.concatenate([s.down.deliver_t_s for s in scs]), np.concatenate([s.down.packet for s in scs]),
-            down_off, cat[0], cat[1], cat[2], tab_off, np.array([s.n_ticks for s in scs], dtype=np.int64))
+            down_off, cat[0], cat[1], cat[2], tab_off)

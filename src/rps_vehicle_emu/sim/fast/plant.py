@@ -26,7 +26,7 @@ from rps_vehicle_emu.sim.fast.layout import (CBAR_M, CD0, CD_A, CD_DE, CD_MA, CD
                                              CM_DE, CM_MAA, CM_MADE, DAA, DAW, DE_LIM, DGA, DGW, DNA, DNW, DQA, DQW,
                                              DVA, DVW, F_TRIM, FMAX, FO_AMP, FO_T, FO_V, FO_W, GR, H0, HOLD, HS,
                                              IYY, K_ALPHA, K_NY, K_Q, KI, KP, LAPSE, M_KG, MG, RHO0, S_M2, SIN_G_TRIM,
-                                             T0K, TAU_E, USE_D, V_REF, G, N_PARAMS)
+                                             T0K, TAU_E, USE_D, V_REF, G, N_PARAMS, N_YC0, X0)
 
 
 # Multiply-adds fused (FMA: one rounding instead of two, the only fastmath flag): the plant and the
@@ -74,6 +74,27 @@ R_U = R_HALF + 10       # the held command n_yc
 R_FLAG = R_U + 1        # 1 where a lane's stage values come from libm
 N_ROWS = R_FLAG + 1
 
+
+
+@njit(cache=True, inline="always")
+def init_lanes(P, W, dt):
+    """W's rows for a group of scenarios P ([n <= LANES, N_PARAMS]): each lane's parameters, the
+    initial state, the trim command and the oscillator's half-step turn (the lanes past n: copies of
+    the first scenario); the d_i amplitudes zeroed where a scenario has none (x + 0.0 is x). The
+    oscillator itself (R_OSC) is the caller's: osc_at at the run's first step."""
+    n = P.shape[0]
+    for j in range(LANES):
+        p = P[j if j < n else 0]
+        for r in range(N_PARAMS):
+            W[r, j] = p[r]
+        for i in range(8):
+            W[R_X + i, j] = p[X0 + i]
+        W[R_U, j] = p[N_YC0]
+        if p[USE_D] == 0.0:
+            W[DVA, j], W[DAA, j], W[DGA, j], W[DQA, j], W[DNA, j] = 0.0, 0.0, 0.0, 0.0, 0.0
+        half = osc_at(p, 0.5 * dt)
+        for i in range(10):
+            W[R_HALF + i, j] = half[i]
 
 
 @njit(cache=True, inline="always")
