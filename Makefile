@@ -11,20 +11,22 @@ EMU    ?= emu.toml
 # for `make demo EMU=emu_jsbsim.toml`), and that plus what only the tests use (the [test] and
 # [browser] extras and MAVProxy: pytest, real MAVLink peers, playwright; ~330 MB more), in one pip
 # run. make demo then make test adds the test tools; make test then make demo installs nothing.
+# --no-compile: pip byte-compiles every module it installs (half its 69 s here, for ~1.7 GB of
+# packages of which a run imports a small part); Python compiles what is imported, once, at first use.
 BASE_STAMP := $(VENV)/.rps-installed-base
 TEST_STAMP := $(VENV)/.rps-installed-test
 
 $(BASE_STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[jsbsim]'
+	$(BIN)/python -m pip install -q --no-compile -e '.[jsbsim]'
 	@touch $(BASE_STAMP)
 
 $(TEST_STAMP): pyproject.toml requirements-peers.txt
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[test,jsbsim,browser]'
-	$(BIN)/python -m pip install -q --no-deps -r requirements-peers.txt
+	$(BIN)/python -m pip install -q --no-compile -e '.[test,jsbsim,browser]'
+	$(BIN)/python -m pip install -q --no-compile --no-deps -r requirements-peers.txt
 	@touch $(BASE_STAMP) $(TEST_STAMP)
 
 # everything: the tools and what the tests need (make demo installs only the first)
@@ -50,8 +52,8 @@ browser:
 # Two workers (pytest-xdist), one test file per worker at a time: a file's live flights and its
 # module fixtures stay together, and two files run side by side, handed out in the order of
 # tests/conftest.py (the long files first; --no-loadscope-reorder: not xdist's most-tests-first).
-# Then, alone, what loads the machine itself or measures it (the 100 000-datagram flood, the soak;
-# marker "exclusive") and the SITL flights. WORKERS=1 runs the first part in turn too.
+# Then, alone, what loads the machine itself or measures its timing (the 100 000-datagram flood,
+# the live flights that measure delays; marker "exclusive") and the SITL flights. WORKERS=1 runs the first part in turn too.
 WORKERS ?= 2
 test: $(TEST_STAMP)
 	$(BIN)/python -m pytest -q -n $(WORKERS) --dist loadfile --no-loadscope-reorder -m "not exclusive and not sitl"

@@ -24,6 +24,7 @@ os.environ.setdefault("RERUN", "on")
 LONG_FILES_FIRST = (
     "tests/newcomer/test_doc_commands.py",  # 130 s (its rps-sim blocks last: by then the engine is compiled)
     "tests/integration/test_ardupilot.py",  # 76 s
+    "tests/reliability/test_reliability_soak_short.py",  # 63 s (memory, not time: beside the others)
     "tests/reliability/test_reliability_link_and_faults.py",  # 68 s
     # make test's second part: the flood first after the switching pair, as before 2026-12-15 (it
     # failed in 2 of 3 fresh clones' runs when the relay's tests, moved there, ran just before it)

@@ -20,7 +20,9 @@ import pytest
 
 from fleet import free_udp_port, start_station, start_vehicle, stop, summary
 
-pytestmark = [pytest.mark.slow, pytest.mark.exclusive]
+# Not "exclusive": it measures memory, not time, and its two processes take little CPU; run beside
+# the other files (make test's first part) it costs that part ~30 s of wall time instead of 63 s alone.
+pytestmark = [pytest.mark.slow]
 SOAK_S = 60.0
 SLOPE_LIMIT_BPS = 20 * 1024
 # rps-gcs with the HUD on grows, and where is not found (docs/reliability.md, "Soak"): a 12-minute
