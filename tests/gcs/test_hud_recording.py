@@ -2,13 +2,14 @@
 read back; the quickened marker leads the delayed one by the prediction horizon."""
 
 import numpy as np
+import pyarrow as pa
 import pytest
 from rerun.chunk import RrdReader
 
-from rps_gcs.display.rerun_display import blueprint, read_strips2d
+from rps_gcs.display.rerun_display import TIMELINE, Display, blueprint, read_strips2d
 from rps_vehicle_emu.sim.config import load_sim_config
 from rps_vehicle_emu.sim.lockstep import run
-from rps_vehicle_emu.sim.record import write_rrd
+from rps_vehicle_emu.sim.record import hud_frames, write_rrd
 
 HUD_RATE_HZ = 25.0
 
@@ -73,3 +74,33 @@ def test_blueprint_layouts(layout):
 def test_blueprint_rejects_unknown_layout():
     with pytest.raises(ValueError, match="layout"):
         blueprint(layout="cockpit")
+
+
+def _rows(path):
+    """{entity: [(time ns, {component: value})] in time order} of a recording's temporal rows."""
+    out = {}
+    for chunk in RrdReader(str(path)).stream().filter(is_static=False):
+        rb = chunk.to_record_batch()
+        comps = sorted(k for k in rb.schema.names if ":" in k)
+        tbl = rb.select(comps).to_pydict()
+        t_ns = rb.column(TIMELINE).cast(pa.int64()).to_pylist()
+        for i, t in enumerate(t_ns):
+            out.setdefault(chunk.entity_path, []).append((t, {c: tbl[c][i] for c in comps}))
+    return {e: sorted(rows, key=lambda row: row[0]) for e, rows in out.items()}
+
+
+def test_the_hud_as_columns_is_the_hud_frame_by_frame(flight, tmp_path):
+    """write_rrd logs the HUD with Display.log_hud_series (one send_columns an entity): the
+    recording holds the rows log_hud gives frame by frame: the 11 HUD and 6 3D-view entities, row by
+    row, value by value."""
+    r, _ = flight
+    frames = hud_frames(r, HUD_RATE_HZ)
+    with Display(tmp_path / "frames.rrd") as d:
+        for f in frames:
+            d.log_hud(f)
+    with Display(tmp_path / "columns.rrd") as d:
+        d.log_hud_series(frames)
+    by_frame, by_column = _rows(tmp_path / "frames.rrd"), _rows(tmp_path / "columns.rrd")
+    assert len(by_frame) == 17 and by_frame.keys() == by_column.keys()
+    for entity, rows in by_frame.items():
+        assert len(rows) > 1 and rows == by_column[entity], entity

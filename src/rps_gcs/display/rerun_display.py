@@ -224,6 +224,37 @@ class Display:
         for name, (p, q) in (("predicted", w.predicted_pose), ("delayed", w.delayed_pose)):
             rec.log(f"world/vehicle/{name}", rr.Transform3D(translation=p, quaternion=q))
 
+    def log_hud_series(self, frames: Sequence["hg.HudFrame"]) -> None:
+        """log_hud of every frame (in time order), as one send_columns call per entity: the same
+        rows in the recording, without an archetype and a log call per frame and entity (a
+        lockstep simulation's 500 frames took ~2 s of log calls)."""
+        rows: dict[str, tuple[list[float], list]] = {}
+
+        def add(entity: str, t_s: float, value) -> None:
+            ts, vs = rows.setdefault(entity, ([], []))
+            ts.append(t_s)
+            vs.append(value)
+
+        for f in frames:
+            sc = hg.hud_scene(f)
+            for name, segs in sc.strips.items():
+                add(f"hud/{name}", f.t_s, np.asarray(segs, dtype=float).reshape(-1, 2, 2))
+            add("hud/labels", f.t_s, (np.asarray(sc.label_positions, dtype=float).reshape(-1, 2), sc.label_texts))
+            add("hud/badge", f.t_s, (sc.badge.text, sc.badge.color))
+            add("hud/banner", f.t_s, sc.banner if sc.banner is not None else ("", hg.GREY))
+            w = hg.world_scene(f)
+            if w is None:
+                continue
+            if self._track.add(f.t_s, f.position_enu_m):
+                add("world/track", f.t_s, self._track.points())
+            add("world/predicted/path", f.t_s, np.asarray(w.predicted_path, dtype=float))
+            add("world/predicted/now", f.t_s, np.asarray(w.predicted_now, dtype=float))
+            add("world/reference", f.t_s, np.asarray(w.reference_path, dtype=float))
+            for name, pose in (("predicted", w.predicted_pose), ("delayed", w.delayed_pose)):
+                add(f"world/vehicle/{name}", f.t_s, pose)
+        for entity, (ts, vs) in rows.items():
+            self.rec.send_columns(entity, indexes=[_time_column(ts)], columns=_hud_columns(entity, vs))
+
     def log_event(self, t_s: float, text: str, level: str = "INFO") -> None:
         self.rec.set_time(TIMELINE, duration=t_s)
         self.rec.log("events", rr.TextLog(text, level=level))
@@ -235,8 +266,7 @@ class Display:
         keep = np.isfinite(v)
         if not keep.any():
             return
-        self.rec.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=t[keep])],
-                              columns=rr.Scalars.columns(scalars=v[keep]))
+        self.rec.send_columns(path, indexes=[_time_column(t[keep])], columns=rr.Scalars.columns(scalars=v[keep]))
 
     def flush(self) -> None:
         self.rec.flush(timeout_sec=5.0)
@@ -258,6 +288,32 @@ class Display:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _time_column(t_s) -> rr.TimeColumn:
+    """The station's timeline at times t_s [s], in nanoseconds rounded as set_time rounds them
+    (TimeColumn truncates float seconds: 8.2 s would sit 1 ns before the frame logged live at 8.2 s)."""
+    ns = np.round(np.asarray(t_s, dtype=float) * 1e9).astype(np.int64)
+    return rr.TimeColumn(TIMELINE, duration=ns.astype("timedelta64[ns]"))
+
+
+def _hud_columns(entity: str, values: list) -> rr.ComponentColumnList:
+    """The columns of ``values`` (one per row, as Display.log_hud_series collects them) for
+    ``entity``: the components log_hud logs there."""
+    if entity == "hud/labels":
+        pos = [p for p, _ in values]
+        return rr.Points2D.columns(positions=np.concatenate(pos), labels=[t for _, texts in values for t in texts]
+                                   ).partition([len(p) for p in pos])
+    if entity in ("hud/badge", "hud/banner"):
+        return rr.Points2D.columns(labels=[t for t, _ in values], colors=[c for _, c in values])
+    if entity.startswith("hud/"):
+        return rr.LineStrips2D.columns(strips=np.concatenate(values)).partition([len(v) for v in values])
+    if entity == "world/predicted/now":
+        return rr.Points3D.columns(positions=np.stack(values))
+    if entity.startswith("world/vehicle/"):
+        return rr.Transform3D.columns(translation=np.stack([np.asarray(p, dtype=float) for p, _ in values]),
+                                      quaternion=np.stack([np.asarray(q, dtype=float) for _, q in values]))
+    return rr.LineStrips3D.columns(strips=values)  # the track, the predicted path, the reference: a strip a row
 
 
 def read_series(rrd_path: str | Path, entity: str) -> tuple[np.ndarray, np.ndarray]:

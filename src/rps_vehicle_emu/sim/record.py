@@ -63,5 +63,4 @@ def write_rrd(r, path: Path, hud_rate_hz: float = 25.0) -> None:
                          f"{r.config.file.predictor.kind}, uplink {up} s, downlink {down} s")
         if r.stopped_early:
             d.log_event(float(t[-1]), f"simulation stopped: {r.stopped_early}", level="ERROR")
-        for frame in hud_frames(r, hud_rate_hz):
-            d.log_hud(frame)
+        d.log_hud_series(hud_frames(r, hud_rate_hz))
