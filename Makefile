@@ -11,22 +11,27 @@ EMU    ?= emu.toml
 # for `make demo EMU=emu_jsbsim.toml`), and that plus what only the tests use (the [test] and
 # [browser] extras and MAVProxy: pytest, real MAVLink peers, playwright; ~330 MB more), in one pip
 # run. make demo then make test adds the test tools; make test then make demo installs nothing.
-# --no-compile: pip byte-compiles every module it installs (half its 69 s here, for ~1.7 GB of
-# packages of which a run imports a small part); Python compiles what is imported, once, at first use.
+# pip byte-compiles what it installs (half of its 69 s here). Kept: where PYTHONDONTWRITEBYTECODE is
+# set (this machine) nothing is compiled later, so with --no-compile every process compiled every
+# module it imported from source (a fresh clone's make test: part one 341 -> 427 s). For the same
+# reason our own sources (an editable install: pip compiles none of them) are compiled once here:
+# importing all 151 modules took 1.65-1.87 s from source, 1.36-1.46 s compiled, in every process.
 BASE_STAMP := $(VENV)/.rps-installed-base
 TEST_STAMP := $(VENV)/.rps-installed-test
 
 $(BASE_STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q --no-compile -e '.[jsbsim]'
+	$(BIN)/python -m pip install -q -e '.[jsbsim]'
+	$(BIN)/python -m compileall -q -j 0 src
 	@touch $(BASE_STAMP)
 
 $(TEST_STAMP): pyproject.toml requirements-peers.txt
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q --no-compile -e '.[test,jsbsim,browser]'
-	$(BIN)/python -m pip install -q --no-compile --no-deps -r requirements-peers.txt
+	$(BIN)/python -m pip install -q -e '.[test,jsbsim,browser]'
+	$(BIN)/python -m pip install -q --no-deps -r requirements-peers.txt
+	$(BIN)/python -m compileall -q -j 0 src
 	@touch $(BASE_STAMP) $(TEST_STAMP)
 
 # everything: the tools and what the tests need (make demo installs only the first)

@@ -171,7 +171,12 @@ class Relay:
         self.client_changes_refused = 0  # datagrams from another address that did not move the client
         self.client_sysid: int | None = None
         self._client_heard_s = -math.inf
-        self._parser = None
+        # the frame parser of _from_followed, made now: importing pymavlink's dialect (40-55 ms, more
+        # on a loaded machine) on the first client datagram held that datagram and the ones behind it
+        from pymavlink.dialects.v20 import common as mavlink
+
+        self._parser = mavlink.MAVLink(None)
+        self._parser.robust_parsing = True
         self.listen_sock: socket.socket | None = None
         self.forward_sock: socket.socket | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -245,11 +250,6 @@ class Relay:
     def _from_followed(self, data: bytes) -> bool:
         """Whether ``data`` holds a valid MAVLink frame of the followed system (the first
         system heard becomes the followed one)."""
-        if self._parser is None:
-            from pymavlink.dialects.v20 import common as mavlink
-
-            self._parser = mavlink.MAVLink(None)
-            self._parser.robust_parsing = True
         p = self._parser
         try:
             msgs = p.parse_buffer(bytes(data)) or []
