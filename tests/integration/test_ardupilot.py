@@ -116,16 +116,26 @@ def test_station_stop_lets_the_guided_timeout_fall_back(tmp_path):
                 continue
             for m in mav.parse_buffer(data) or []:
                 if m.get_type() == "STATUSTEXT":
-                    texts.append((time.monotonic() - t_stop, m.text))
+                    texts.append((time.time(), m.text))
         sock.close()
     finally:
         stop(g, e)
     s = summary(tmp_path)
     assert s["mode"]["requests"] == 0 and s["ticks"] > 50  # it flew, and never asked for a mode
-    hits = [(dt, t) for dt, t in texts if "timeout" in t]
+    # GUID_TIMEOUT = 3 s after the last attitude target the station sent (the tlog's own time
+    # stamp of it), plus the 50 ms each way; not from the station's exit, which comes after its
+    # shutdown (1.5 s under load, measured: a bound of that form failed at 1.4998 s)
+    mlog = mavutil.mavlink_connection(str(tmp_path / "gcs.tlog"))
+    last_sent = None
+    for _ in range(200_000):
+        m = mlog.recv_match(type=["SET_ATTITUDE_TARGET"])
+        if m is None:
+            break
+        last_sent = m._timestamp
+    assert last_sent is not None
+    hits = [(t_unix - last_sent, t) for t_unix, t in texts if "timeout" in t]
     assert hits, texts
-    # GUID_TIMEOUT = 3 s after the last command, minus the station's shutdown time, plus downlink
-    assert 1.5 < hits[0][0] < 4.0, hits
+    assert 2.9 < hits[0][0] < 4.5, hits
 
 
 @pytest.mark.skipif(shutil.which("mavproxy.py") is None and not (Path(sys.executable).parent / "mavproxy.py").exists(),
