@@ -39,6 +39,11 @@ NEEDS_INPUT = {("rps-ident", "tlog"): "fits the tlog of a flown excitation (an i
 SERVER_WAIT_S = 6.0  # a server runs this long before the next command of its block starts
 FINITE_TIMEOUT_S = 180.0
 BLOCK_RUN_S = 12.0  # a block's servers run at least this long in all
+# what a block's servers must have printed before the block ends (bounded: at most the extra
+# seconds given): the two-terminal flight's station, started last, flies a few seconds after its
+# start, later on a loaded machine (a run beside a busy machine was interrupted 1.4 s into its flight)
+FLYING = r"status: t +\d+\.\d s \| REMOTE \(flying\) \| RTT 0\.\d\d s"
+BLOCK_UNTIL = {"README.md#2": ("rps-gcs", FLYING, 30.0)}
 
 
 def sh_blocks(path: Path) -> list[list[str]]:
@@ -136,6 +141,12 @@ def test_doc_commands_run_as_written_from_another_directory(request, tmp_path, w
                 p.wait(timeout=FINITE_TIMEOUT_S)
         if any(is_server(cmd) for cmd, _, _ in started):  # a block of finite commands is done
             time.sleep(max(0.0, BLOCK_RUN_S - (time.monotonic() - t0)))
+        if where in BLOCK_UNTIL:
+            tool, pattern, extra_s = BLOCK_UNTIL[where]
+            log = next(log for cmd, _, log in started if cmd.startswith(tool))
+            t_end = time.monotonic() + extra_s
+            while time.monotonic() < t_end and not re.search(pattern, log.read_text()):
+                time.sleep(0.5)
     finally:
         running = {id(p) for _, p, _ in started if p.poll() is None or p.returncode in (-2, 130)}
         for _, p, _ in started:
@@ -145,7 +156,7 @@ def test_doc_commands_run_as_written_from_another_directory(request, tmp_path, w
     assert not failures, "\n".join(failures)
     if where == "README.md#2":  # the two-terminal flight: the live console and the viewer URL
         gcs = next(log.read_text() for cmd, _, log in started if cmd.startswith("rps-gcs"))
-        assert re.search(r"status: t +\d+\.\d s \| REMOTE \(flying\) \| RTT 0\.\d\d s", gcs), gcs
+        assert re.search(FLYING, gcs), gcs
         assert "web viewer: http://127.0.0.1:9090/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A9876%2Fproxy" in gcs
         verify = subprocess.run([str(BIN / "rerun"), "rrd", "verify", str(tmp_path / "out/flight/run.rrd")],
                                 capture_output=True, text=True, timeout=120)
