@@ -103,6 +103,15 @@ def count(msgs, name: str) -> int:
     return sum(1 for _, m in msgs if m.get_type() == name)
 
 
+def stamped_rate_hz(msgs, name: str) -> float:
+    """The rate of ``name`` by its own time_boot_ms stamps: (n - 1) / span. Not a count over the
+    reader's window: a reader descheduled at the window's end (a loaded machine) reads what
+    arrived meanwhile after the window, and the count falls short."""
+    t_ms = [m.time_boot_ms for _, m in msgs if m.get_type() == name]
+    assert len(t_ms) >= 20, f"{len(t_ms)} {name} in the window"
+    return (len(t_ms) - 1) / ((t_ms[-1] - t_ms[0]) / 1000.0)
+
+
 @pytest.fixture(scope="module")
 def delayed_emu():
     """Emulator with 100 ms up / 150 ms down, and its ground station."""
@@ -127,19 +136,19 @@ def test_heartbeat_and_attitude_arrive(delayed_emu):
 def test_set_message_interval_changes_measured_rate(delayed_emu):
     _, gcs = delayed_emu
     gcs.read(0.2)
-    before = count(gcs.read(1.0), "ATTITUDE")
+    before = stamped_rate_hz(gcs.read(1.0), "ATTITUDE")
     gcs.send(gcs.mav.command_long_encode(1, 1, mv.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
                                          mv.MAVLINK_MSG_ID_ATTITUDE, 5000, 0, 0, 0, 0, 0))
     ack = gcs.wait_for("COMMAND_ACK", 2.0, lambda m: m.command == mv.MAV_CMD_SET_MESSAGE_INTERVAL)
     assert ack.result == mv.MAV_RESULT_ACCEPTED
     gcs.read(0.1)
-    after = count(gcs.read(1.0), "ATTITUDE")
+    after = stamped_rate_hz(gcs.read(1.0), "ATTITUDE")
     gcs.send(gcs.mav.command_long_encode(1, 1, mv.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
                                          mv.MAVLINK_MSG_ID_ATTITUDE, 0, 0, 0, 0, 0, 0))
     gcs.wait_for("COMMAND_ACK", 2.0)
-    print(f"\n[emu] measured ATTITUDE rate: default {before} Hz, after 5000 us interval {after} Hz")
-    assert 45 <= before <= 55
-    assert 185 <= after <= 210
+    print(f"\n[emu] measured ATTITUDE rate: default {before:.1f} Hz, after 5000 us interval {after:.1f} Hz")
+    assert 47.5 <= before <= 52.5
+    assert 190 <= after <= 210
 
 
 def test_timesync_round_trip_is_uplink_plus_downlink_delay(delayed_emu):
