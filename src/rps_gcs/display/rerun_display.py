@@ -201,58 +201,44 @@ class Display:
             rec.log(f"world/{name}", rr.LineStrips3D.from_fields(colors=[color], radii=[radius]), static=True)
         rec.log("world/predicted/now", rr.Points3D.from_fields(colors=[hg.QUICKENED_COLOR], radii=[12.0]), static=True)
 
-    def log_hud(self, f: "hg.HudFrame") -> None:
-        """One HUD frame and the 3D view at ``f.t_s``: geometry and text only (the styles are
-        static); 11 HUD entities, 5-6 in the 3D view."""
-        rec = self.rec
-        rec.set_time(TIMELINE, duration=f.t_s)
+    def _hud_rows(self, f: "hg.HudFrame") -> list[tuple[str, object]]:
+        """(entity, value) of every row one HUD frame logs: 11 HUD entities, and 5-6 in the 3D
+        view when the frame has a position (the track only when a point is due)."""
         sc = hg.hud_scene(f)
-        for name, segs in sc.strips.items():
-            rec.log(f"hud/{name}", rr.LineStrips2D.from_fields(strips=segs))
-        rec.log("hud/labels", rr.Points2D.from_fields(positions=sc.label_positions, labels=sc.label_texts))
-        rec.log("hud/badge", rr.Points2D.from_fields(labels=[sc.badge.text], colors=[sc.badge.color]))
-        text, color = sc.banner if sc.banner is not None else ("", hg.GREY)
-        rec.log("hud/banner", rr.Points2D.from_fields(labels=[text], colors=[color]))
+        rows: list[tuple[str, object]] = [(f"hud/{name}", np.asarray(segs, dtype=float).reshape(-1, 2, 2))
+                                          for name, segs in sc.strips.items()]
+        rows += [("hud/labels", (np.asarray(sc.label_positions, dtype=float).reshape(-1, 2), sc.label_texts)),
+                 ("hud/badge", (sc.badge.text, sc.badge.color)),
+                 ("hud/banner", sc.banner if sc.banner is not None else ("", hg.GREY))]
         w = hg.world_scene(f)
         if w is None:
-            return
+            return rows
         if self._track.add(f.t_s, f.position_enu_m):
-            rec.log("world/track", rr.LineStrips3D.from_fields(strips=[self._track.points()]))
-        rec.log("world/predicted/path", rr.LineStrips3D.from_fields(strips=[w.predicted_path]))
-        rec.log("world/predicted/now", rr.Points3D.from_fields(positions=[w.predicted_now]))
-        rec.log("world/reference", rr.LineStrips3D.from_fields(strips=[w.reference_path]))
-        for name, (p, q) in (("predicted", w.predicted_pose), ("delayed", w.delayed_pose)):
-            rec.log(f"world/vehicle/{name}", rr.Transform3D(translation=p, quaternion=q))
+            rows.append(("world/track", self._track.points()))
+        rows += [("world/predicted/path", np.asarray(w.predicted_path, dtype=float)),
+                 ("world/predicted/now", np.asarray(w.predicted_now, dtype=float)),
+                 ("world/reference", np.asarray(w.reference_path, dtype=float)),
+                 ("world/vehicle/predicted", w.predicted_pose), ("world/vehicle/delayed", w.delayed_pose)]
+        return rows
+
+    def log_hud(self, f: "hg.HudFrame") -> None:
+        """One HUD frame and the 3D view at ``f.t_s``: geometry and text only (the styles are
+        static)."""
+        self.rec.set_time(TIMELINE, duration=f.t_s)
+        for entity, value in self._hud_rows(f):
+            self.rec.log(entity, _hud_archetype(entity, value))
 
     def log_hud_series(self, frames: Sequence["hg.HudFrame"]) -> None:
         """log_hud of every frame (in time order), as one send_columns call per entity: the same
         rows in the recording, without an archetype and a log call per frame and entity (a
-        lockstep simulation's 500 frames took ~2 s of log calls)."""
-        rows: dict[str, tuple[list[float], list]] = {}
-
-        def add(entity: str, t_s: float, value) -> None:
-            ts, vs = rows.setdefault(entity, ([], []))
-            ts.append(t_s)
-            vs.append(value)
-
+        lockstep simulation's 500 frames took ~3.5 s of log calls)."""
+        series: dict[str, tuple[list[float], list]] = {}
         for f in frames:
-            sc = hg.hud_scene(f)
-            for name, segs in sc.strips.items():
-                add(f"hud/{name}", f.t_s, np.asarray(segs, dtype=float).reshape(-1, 2, 2))
-            add("hud/labels", f.t_s, (np.asarray(sc.label_positions, dtype=float).reshape(-1, 2), sc.label_texts))
-            add("hud/badge", f.t_s, (sc.badge.text, sc.badge.color))
-            add("hud/banner", f.t_s, sc.banner if sc.banner is not None else ("", hg.GREY))
-            w = hg.world_scene(f)
-            if w is None:
-                continue
-            if self._track.add(f.t_s, f.position_enu_m):
-                add("world/track", f.t_s, self._track.points())
-            add("world/predicted/path", f.t_s, np.asarray(w.predicted_path, dtype=float))
-            add("world/predicted/now", f.t_s, np.asarray(w.predicted_now, dtype=float))
-            add("world/reference", f.t_s, np.asarray(w.reference_path, dtype=float))
-            for name, pose in (("predicted", w.predicted_pose), ("delayed", w.delayed_pose)):
-                add(f"world/vehicle/{name}", f.t_s, pose)
-        for entity, (ts, vs) in rows.items():
+            for entity, value in self._hud_rows(f):
+                ts, vs = series.setdefault(entity, ([], []))
+                ts.append(f.t_s)
+                vs.append(value)
+        for entity, (ts, vs) in series.items():
             self.rec.send_columns(entity, indexes=[_time_column(ts)], columns=_hud_columns(entity, vs))
 
     def log_event(self, t_s: float, text: str, level: str = "INFO") -> None:
@@ -297,9 +283,24 @@ def _time_column(t_s) -> rr.TimeColumn:
     return rr.TimeColumn(TIMELINE, duration=ns.astype("timedelta64[ns]"))
 
 
+def _hud_archetype(entity: str, value):
+    """What log_hud logs at ``entity`` for one row of Display._hud_rows."""
+    if entity == "hud/labels":
+        return rr.Points2D.from_fields(positions=value[0], labels=value[1])
+    if entity in ("hud/badge", "hud/banner"):
+        return rr.Points2D.from_fields(labels=[value[0]], colors=[value[1]])
+    if entity.startswith("hud/"):
+        return rr.LineStrips2D.from_fields(strips=value)
+    if entity == "world/predicted/now":
+        return rr.Points3D.from_fields(positions=[value])
+    if entity.startswith("world/vehicle/"):
+        return rr.Transform3D(translation=value[0], quaternion=value[1])
+    return rr.LineStrips3D.from_fields(strips=[value])  # the track, the predicted path, the reference
+
+
 def _hud_columns(entity: str, values: list) -> rr.ComponentColumnList:
-    """The columns of ``values`` (one per row, as Display.log_hud_series collects them) for
-    ``entity``: the components log_hud logs there."""
+    """The columns of ``values`` (rows of Display._hud_rows, one a frame) for ``entity``: the
+    components _hud_archetype gives, row by row."""
     if entity == "hud/labels":
         pos = [p for p, _ in values]
         return rr.Points2D.columns(positions=np.concatenate(pos), labels=[t for _, texts in values for t in texts]
