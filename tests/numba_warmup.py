@@ -1,6 +1,6 @@
 """Fills numba's on-disk cache of the fast engine (src/rps_vehicle_emu/sim/fast/__pycache__) before
 the tests that run it: ``python tests/numba_warmup.py DONE_FILE`` runs a 2 s Case II through
-``run`` and ``run_batch``, compiling the loop and the batch's two kernels (30 s of CPU in a fresh clone),
+``run`` and ``run_batch``, compiling the one kernel both use (lanes.lanes_kernel: 30-47 s of CPU in a fresh clone),
 then writes DONE_FILE, also when it failed (the tests then compile what they need themselves).
 
 tests/conftest.py starts it in the background when a session starts and the cache is not warm,
@@ -24,9 +24,8 @@ def warm() -> None:
     from rps_vehicle_emu.sim.fast import run, run_batch
 
     cfg = load_sim_config(ROOT / "configs" / "case2.toml", ["sim.duration_s=2"])
-    first_order = load_sim_config(ROOT / "configs" / "case2.toml", ["sim.duration_s=2", "vehicle.model=first_order"])
     run(cfg)
-    run_batch([cfg, cfg, first_order], threads=1)  # the lane kernel and the one-by-one kernel
+    run_batch([cfg, cfg], threads=1)  # one compiled kernel: the first-order plant is a branch in it
 
 
 def main(done: Path) -> int:

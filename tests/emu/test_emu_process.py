@@ -99,10 +99,6 @@ class UdpGcs:
         return hits[-1]
 
 
-def count(msgs, name: str) -> int:
-    return sum(1 for _, m in msgs if m.get_type() == name)
-
-
 def stamped_rate_hz(msgs, name: str) -> float:
     """The rate of ``name`` by its own time_boot_ms stamps: (n - 1) / span. Not a count over the
     reader's window: a reader descheduled at the window's end (a loaded machine) reads what

@@ -15,6 +15,7 @@ from rps_vehicle_emu.sim.fast.result import FastResult
 from rps_vehicle_emu.sim.fast.support import supports
 from rps_vehicle_emu.sim.schedule import LinkSchedule
 
+
 def _kernel(sc: Scenario, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int, float]:
     """lanes_kernel on this one scenario with the parameters P: (ticks, truth, rows, stop code, wall s)."""
     ticks = np.zeros((1, sc.n_ticks, len(L.TICK_FIELDS)))
