@@ -16,18 +16,25 @@ EMU    ?= emu.toml
 # module it imported from source (a fresh clone's make test: part one 341 -> 427 s). For the same
 # reason our own sources (an editable install: pip compiles none of them) are compiled once here:
 # importing all 151 modules took 1.65-1.87 s from source, 1.36-1.46 s compiled, in every process.
+# The venv, when missing, with the two things a fresh machine may lack said plainly: Python >= 3.11,
+# and venv's ensurepip (Debian and Ubuntu ship it apart, in python3-venv); a half-made .venv is removed.
+MAKE_VENV = test -x $(BIN)/python || { \
+	$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' \
+	  || { echo "make: rps needs Python >= 3.11; $(PYTHON) is $$($(PYTHON) -V 2>&1) (make PYTHON=/path/to/python3.11 ...)"; exit 2; }; \
+	$(PYTHON) -m venv $(VENV) \
+	  || { rm -rf $(VENV); echo "make: '$(PYTHON) -m venv' failed; on Debian or Ubuntu: apt-get install python3-venv"; exit 2; }; }
 BASE_STAMP := $(VENV)/.rps-installed-base
 TEST_STAMP := $(VENV)/.rps-installed-test
 
 $(BASE_STAMP): pyproject.toml
-	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	@$(MAKE_VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[jsbsim]'
 	$(BIN)/python -m compileall -q -j 0 src
 	@touch $(BASE_STAMP)
 
 $(TEST_STAMP): pyproject.toml requirements-peers.txt
-	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	@$(MAKE_VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[test,jsbsim,browser]'
 	$(BIN)/python -m pip install -q --no-deps -r requirements-peers.txt
