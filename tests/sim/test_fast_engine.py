@@ -168,9 +168,10 @@ def test_batch_metrics_equal_metrics_compute_on_the_reference():
 def _lane_results(cfgs):
     """simulate_lanes on cfgs (one lane group) as FastResults, for assert_same_run."""
     scs = [prepare(c) for c in cfgs]
-    return [FastResult(sc.cfg, tk.copy(), tr.copy(), sc.unc, L.STOP_NAMES[stop], 0.0, sc.station.predictor,
-                       link_counters=sc.link_counters)
-            for sc, (tk, tr, stop) in zip(scs, simulate_lanes(scs), strict=True)]
+    ticks, truth, rows, stops = simulate_lanes(scs)
+    return [FastResult(sc.cfg, ticks[j, :rows[j]].copy(), truth[j, :rows[j]].copy(), sc.unc, L.STOP_NAMES[stops[j]],
+                       0.0, sc.station.predictor, link_counters=sc.link_counters)
+            for j, sc in enumerate(scs)]
 
 
 def test_a_lane_group_of_the_case_files_matches_the_reference_lane_by_lane():
@@ -308,8 +309,9 @@ def test_kept_run_sum_answers_like_propagating_every_segment():
     rng = np.random.default_rng(3)
     n_max = 3000
     rt, ru, seg_d, seg_u = np.empty(n_max), np.empty(n_max), np.empty(n_max + 3), np.empty(n_max + 3)
-    win = np.empty(fh.WIN_SIZE)
+    win, memo = np.empty(fh.WIN_SIZE), np.empty(fh.WIN_SIZE)
     fh.window_init(win)
+    fh.window_init(memo)
     base, n, kept, fallbacks, t = 0, 0, 0, 0, 0.0
     for k in range(n_max - 1):
         now = k * 0.005 + (0.0011 if 1500 <= k < 1520 and k % 5 == 0 else 0.0)  # a few irregular records
@@ -317,7 +319,7 @@ def test_kept_run_sum_answers_like_propagating_every_segment():
         t0 = now - age - 0.25
         x = (float(rng.normal()), float(rng.normal()))
         m = fh.segments(rt, ru, base, n, t0, now, seg_d, seg_u)
-        want = fh.propagate(P, run_pow, run_w, step_tab, seg_d, seg_u, m, *x)
+        want = fh.propagate(P, memo, run_pow, run_w, step_tab, seg_d, seg_u, m, *x)
         done, y0, y1 = fh.propagate_window(P, win, run_pow, run_w, step_tab, rt, ru, base, n, t0, now, *x)
         if done:
             kept += 1

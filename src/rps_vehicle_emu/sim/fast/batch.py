@@ -22,13 +22,13 @@ import numpy as np
 
 import rps_vehicle_emu.sim.fast.layout as L
 from rps_vehicle_emu.sim.config import SimConfig
-from rps_vehicle_emu.sim.fast.lanes import LANES, lanes_kernel
+from rps_vehicle_emu.sim.fast.lanes import LANES, keep_columns, lanes_kernel
 from rps_vehicle_emu.sim.fast.pack import Scenario, prepare, stack
 from rps_vehicle_emu.sim.fast.support import supports
 
-# what metrics.compute reads: (tick or truth, column)
-KEPT = (("tick", L.T_T_S), ("tick", L.T_THETA_REF_RAD), ("tick", L.T_U_G), ("tick", L.T_LAMBDA_HAT),
-        ("truth", L.S_GAMMA_RAD))
+# what metrics.compute reads: tick columns, then truth columns
+KEPT_TICK = np.array([L.T_T_S, L.T_THETA_REF_RAD, L.T_U_G, L.T_LAMBDA_HAT], dtype=np.int64)
+KEPT_TRUTH = np.array([L.S_GAMMA_RAD], dtype=np.int64)
 KEPT_NAMES = ("t_s", "theta_ref_rad", "u_g", "lambda_hat", "gamma_rad")
 
 
@@ -69,21 +69,21 @@ def _lane_buffers(n_ticks: int) -> tuple[np.ndarray, np.ndarray]:
     return held
 
 
-def simulate_lanes(scs: list[Scenario]) -> list[tuple[np.ndarray, np.ndarray, int]]:
-    """(tick rows, truth rows, stop code) of each scenario (<= LANES of them, one _lane_key), on
-    lanes_kernel; the rows are views of this thread's buffers, good until its next call."""
+def simulate_lanes(scs: list[Scenario]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(ticks, truth, rows filled, stop codes) of the scenarios (<= LANES of them, one _lane_key), on
+    lanes_kernel: lane j is scs[j]; ticks and truth are this thread's buffers, good until its next call."""
     assert 0 < len(scs) <= LANES and len({_lane_key(s) for s in scs}) == 1
     ticks, truth = _lane_buffers(scs[0].n_ticks)
     n_rows, stops = np.zeros(LANES, dtype=np.int64), np.zeros(LANES, dtype=np.int64)
     lanes_kernel(*stack(scs), ticks, truth, n_rows, stops)
-    return [(ticks[j, :n_rows[j]], truth[j, :n_rows[j]], int(stops[j])) for j in range(len(scs))]
+    return ticks, truth, n_rows, stops
 
 
 def simulate_batch(scs: list[Scenario]) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """(kept columns [n, 5, rows], rows filled, stop codes, kernel wall seconds), on this thread: the
-    scenarios in lane groups of one _lane_key."""
+    scenarios in lane groups of one _lane_key. A scenario's columns past its rows filled are not set."""
     n_max = max(s.n_ticks for s in scs)
-    kept = np.full((len(scs), len(KEPT), n_max), np.nan)  # a column contiguous: metrics read columns
+    kept = np.empty((len(scs), len(KEPT_NAMES), n_max))  # a column contiguous: metrics read columns
     n_rows, stops = np.zeros(len(scs), dtype=np.int64), np.zeros(len(scs), dtype=np.int64)
     groups: dict[tuple, list[int]] = {}
     for i, s in enumerate(scs):
@@ -91,12 +91,10 @@ def simulate_batch(scs: list[Scenario]) -> tuple[np.ndarray, np.ndarray, np.ndar
     wall0 = time.perf_counter()
     for members in groups.values():
         for g in range(0, len(members), LANES):
-            part = members[g:g + LANES]
-            for i, (tk, tr, stop) in zip(part, simulate_lanes([scs[i] for i in part]), strict=True):
-                m = tk.shape[0]
-                for c, (which, col) in enumerate(KEPT):
-                    kept[i, c, :m] = (tk if which == "tick" else tr)[:, col]
-                n_rows[i], stops[i] = m, stop
+            part = np.array(members[g:g + LANES], dtype=np.int64)
+            ticks, truth, rows, codes = simulate_lanes([scs[i] for i in part])
+            keep_columns(ticks, truth, rows, KEPT_TICK, KEPT_TRUTH, kept, part)
+            n_rows[part], stops[part] = rows[:len(part)], codes[:len(part)]
     return kept, n_rows, stops, time.perf_counter() - wall0
 
 

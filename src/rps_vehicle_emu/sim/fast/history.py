@@ -91,14 +91,28 @@ def transition(P, tau):
 
 
 @njit(cache=True, inline="always")
-def step_entry(P, step_tab, dt):
-    """StepCache.get(dt)."""
+def step_entry(P, step_tab, win, dt):
+    """StepCache.get(dt): the table's entry, else the closed form, remembered in ``win``'s last
+    MEMO_N keys (the partial first segment of a prediction repeats its duration from tick to tick:
+    the closed form's five exponentials would be most of a tick; the remembered values are its
+    own, the same bits)."""
     key = np.rint(dt / P[STEP_QUANTUM])  # rint: round() without its slow path (both half-even)
     for r in range(step_tab.shape[0]):
         if step_tab[r, 0] == key:
             return (step_tab[r, 1], step_tab[r, 2], step_tab[r, 3], step_tab[r, 4], step_tab[r, 5],
                     step_tab[r, 6])
-    return transition(P, key * P[STEP_QUANTUM])
+    for slot in range(MEMO_N):
+        m = W_MEMO + MEMO_ROW * slot
+        if win[m] == key:
+            return win[m + 1], win[m + 2], win[m + 3], win[m + 4], win[m + 5], win[m + 6]
+    v = transition(P, key * P[STEP_QUANTUM])
+    slot = int(win[W_MEMO_NEXT])
+    m = W_MEMO + MEMO_ROW * slot
+    win[m] = key
+    for i in range(6):
+        win[m + 1 + i] = v[i]
+    win[W_MEMO_NEXT] = (slot + 1) % MEMO_N
+    return v
 
 
 @njit(cache=True, inline="always")
@@ -134,8 +148,8 @@ def run_of(P, run_pow, run_w, seg_d, seg_u, i, n_run, x0, x1):
 
 
 @njit(cache=True, inline="always")
-def propagate(P, run_pow, run_w, step_tab, seg_d, seg_u, m, x0, x1):
-    """predictor.propagate over the m segments."""
+def propagate(P, win, run_pow, run_w, step_tab, seg_d, seg_u, m, x0, x1):
+    """predictor.propagate over the m segments (``win``: step_entry's memory)."""
     i = 0
     while i < m:
         key = np.rint(seg_d[i] * 1e6)
@@ -146,7 +160,7 @@ def propagate(P, run_pow, run_w, step_tab, seg_d, seg_u, m, x0, x1):
             x0, x1 = run_of(P, run_pow, run_w, seg_d, seg_u, i, j - i, x0, x1)
         else:
             for k in range(i, j):
-                p11, p12, p21, p22, g1, g2 = step_entry(P, step_tab, seg_d[k])
+                p11, p12, p21, p22, g1, g2 = step_entry(P, step_tab, win, seg_d[k])
                 u = seg_u[k]
                 x0, x1 = p11 * x0 + p12 * x1 + g1 * u, p21 * x0 + p22 * x1 + g2 * u
         i = j
@@ -169,13 +183,18 @@ def empty_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 # again in the reference's order (run_sum), so the round-off of the recursion (Phi's eigenvalues
 # are 1 and exp(-dt/T): it adds, it does not grow) stays bounded.
 W_A, W_S0, W_S1, W_COUNT, W_LASTBAD, W_HINT = range(6)
-WIN_SIZE = 6
+# then step_entry's memory: the next slot to fill, MEMO_N slots of (key, its six values)
+W_MEMO_NEXT, W_MEMO, MEMO_ROW, MEMO_N = 6, 7, 7, 4
+WIN_SIZE = W_MEMO + MEMO_ROW * MEMO_N
 RESYNC = 256
 
 
 @njit(cache=True, inline="always")
 def window_init(win):
     win[W_A], win[W_S0], win[W_S1], win[W_COUNT], win[W_LASTBAD], win[W_HINT] = 0.0, 0.0, 0.0, 0.0, -1.0, 0.0
+    win[W_MEMO_NEXT] = 0.0
+    for slot in range(MEMO_N):
+        win[W_MEMO + MEMO_ROW * slot] = -1.0  # no key: keys are durations in quanta, >= 0
 
 
 @njit(cache=True, inline="always")
@@ -243,7 +262,7 @@ def propagate_window(P, win, run_pow, run_w, step_tab, rt, ru, base, n, t0, t1, 
     if m < 4 or m >= run_pow.shape[0] or m > run_w.shape[0]:
         return False, x0, x1
     if not joins:  # a group of one: StepCache's entry
-        p11, p12, p21, p22, g1, g2 = step_entry(P, step_tab, first)
+        p11, p12, p21, p22, g1, g2 = step_entry(P, step_tab, win, first)
         u = ru[p]
         x0, x1 = p11 * x0 + p12 * x1 + g1 * u, p21 * x0 + p22 * x1 + g2 * u
     _window_move(win, run_w, ru, n, a_to)

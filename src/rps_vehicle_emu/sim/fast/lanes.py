@@ -72,10 +72,10 @@ def _init_lanes(P, W, S, win, live, dt):
 
 
 @njit(cache=True, inline="always")
-def _control_tick(p, j, t, t_veh, W, S, win, work, sent, ticks3, truth3, down_t, down_p, down_off, pow_all, w_all,
-                  step_all, tab_off, di, nt):
-    """Scenario j's control tick at t: its downlink deliveries, Station.tick, the truth sample;
-    returns the envelope check's stop code."""
+def _control_tick(p, j, t, S, win, work, sent, ticks3, truth3, down_t, down_p, down_off, pow_all, w_all, step_all,
+                  tab_off, di, nt):
+    """Scenario j's control tick at t, its truth sample already in truth3[j, nt[j]]: its downlink
+    deliveries, Station.tick; returns the envelope check's stop code."""
     a, b = down_off[j], down_off[j + 1]
     while a + di[j] < b and down_t[a + di[j]] <= t + p[EPS]:
         s = down_p[a + di[j]]
@@ -88,7 +88,6 @@ def _control_tick(p, j, t, t_veh, W, S, win, work, sent, ticks3, truth3, down_t,
     ta, tb, tc = tab_off[j, 0], tab_off[j, 1], tab_off[j, 2]
     tick(p, S[j], win[j], rt, ru, pow_all[ta:ta + tab_off[j, 3]], w_all[tb:tb + tab_off[j, 4]],
          step_all[tc:tc + tab_off[j, 5]], seg_d, seg_u, t, ticks3[j], nt[j])
-    sample(p, _x_of(W, j), W[R_U, j], t_veh, _osc_of(W, j), truth3[j], nt[j])
     nt[j] += 1
     return left_envelope(p, truth3[j], nt[j] - 1)
 
@@ -126,6 +125,11 @@ def lanes_body(P_, up_t_, up_p_, up_off_, down_t_, down_p_, down_off_, pow_all_,
     n_live = n
     n_sent, tm_in, tick_in = 0, 0, 0
     first_order = P[0, PLANT_KIND] == PLANT_FIRST_ORDER
+    # an instant with no sample and no tick can only deliver commands: skipped while the earliest
+    # next delivery of the live lanes (up_next, kept by the lane loop) is later than t + eps
+    eps_max, up_next = 0.0, -np.inf
+    for j in range(n):
+        eps_max = max(eps_max, P[j, EPS])
     for k in range(n_steps + 1):
         t = k * dt
         t_veh = 0.0 + k * dt  # Vehicle.t_s = t0 + steps * dt
@@ -135,17 +139,26 @@ def lanes_body(P_, up_t_, up_p_, up_off_, down_t_, down_p_, down_off_, pow_all_,
                 for i in range(10):
                     W[R_OSC + i, j] = o[i]
         send, control = tm_in == 0, tick_in == 0
-        for j in range(n):
+        busy = send or control or up_next <= t + eps_max
+        if busy:
+            up_next = np.inf
+        for j in range(n if busy else 0):
             if live[j] == 0:
                 continue
             p = P[j]
             x, u = _x_of(W, j), W[R_U, j]
-            if send:
+            if control:  # the truth sample; a telemetry sample of the same instant is the same numbers
+                sample(p, x, u, t_veh, _osc_of(W, j), truth3[j], nt[j])
+            if send and control:
+                tr = truth3[j]
+                r = nt[j]
+                sent[j, n_sent, 0], sent[j, n_sent, 1], sent[j, n_sent, 2] = tr[r, 0], tr[r, 3], tr[r, 7]
+            elif send:
                 sample(p, x, u, t_veh, _osc_of(W, j), row, 0)
                 sent[j, n_sent, 0], sent[j, n_sent, 1], sent[j, n_sent, 2] = row[0, 0], row[0, 3], row[0, 7]
             if control:
-                stop = _control_tick(p, j, t, t_veh, W, S, win, work, sent, ticks3, truth3, down_t, down_p, down_off,
-                                     pow_all, w_all, step_all, tab_off, di, nt)
+                stop = _control_tick(p, j, t, S, win, work, sent, ticks3, truth3, down_t, down_p, down_off, pow_all,
+                                     w_all, step_all, tab_off, di, nt)
                 if stop:
                     stops[j], live[j] = stop, 0
                     n_live -= 1
@@ -154,6 +167,8 @@ def lanes_body(P_, up_t_, up_p_, up_off_, down_t_, down_p_, down_off_, pow_all_,
             while a + ui[j] < b and up_t[a + ui[j]] <= t + p[EPS]:
                 W[R_U, j] = min(max(1.0 + ticks3[j, up_p[a + ui[j]], T_U_G], p[VEH_LO]), p[VEH_HI])
                 ui[j] += 1
+            if a + ui[j] < b:
+                up_next = min(up_next, up_t[a + ui[j]])
         if send:
             n_sent += 1
         if n_live == 0:
@@ -168,3 +183,17 @@ def lanes_body(P_, up_t_, up_p_, up_off_, down_t_, down_p_, down_off_, pow_all_,
         tick_in = spt - 1 if control else tick_in - 1
     for j in range(n):
         n_rows[j] = nt[j]
+
+
+@njit(cache=True, nogil=True)
+def keep_columns(ticks, truth, n_rows, tick_cols, truth_cols, out, dest):
+    """For each lane j < len(dest): its filled rows' tick columns tick_cols, then its truth columns
+    truth_cols, into out[dest[j], c, :n_rows[j]] (columns contiguous: what metrics read), a row read once."""
+    n_tc = tick_cols.shape[0]
+    for j in range(dest.shape[0]):
+        i = dest[j]
+        for r in range(n_rows[j]):
+            for c in range(n_tc):
+                out[i, c, r] = ticks[j, r, tick_cols[c]]
+            for c in range(truth_cols.shape[0]):
+                out[i, n_tc + c, r] = truth[j, r, truth_cols[c]]

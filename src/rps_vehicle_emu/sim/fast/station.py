@@ -82,8 +82,21 @@ def predict(P, S, win, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, theta, n_
     done, x0, x1 = propagate_window(P, win, run_pow, run_w, step_tab, rt, ru, base, n, t_meas - up, now, theta, n_y)
     if not done:
         m = segments(rt, ru, base, n, t_meas - up, now, seg_d, seg_u)
-        x0, x1 = propagate(P, run_pow, run_w, step_tab, seg_d, seg_u, m, theta, n_y)
+        x0, x1 = propagate(P, win, run_pow, run_w, step_tab, seg_d, seg_u, m, theta, n_y)
     return x0, x1, age + up
+
+
+@njit(cache=True, inline="always")
+def tanh(x):
+    """math.tanh within ~2e-16 absolute, off one exp: (e^2x - 1) / (e^2x + 1) (exactly +-1 beyond
+    |x| = 20, as tanh rounds; NaN stays NaN). glibc's tanh goes through expm1, twice exp's time: it
+    was ~5 % of a batch's CPU, one call a tick."""
+    if x > 20.0:
+        return 1.0
+    if x < -20.0:
+        return -1.0
+    e = math.exp(2.0 * x)
+    return (e - 1.0) / (e + 1.0)
 
 
 @njit(cache=True, inline="always")
@@ -98,7 +111,7 @@ def spasm(P, S, th, ny, tc, tcd, tcdd):
         s -= n_c
         regressor += P[SP_VG] * tcdd - math.sin(tc) * tcd
     lam = S[ST_LAM]
-    u = lam * regressor + ny - P[SP_ETA] * math.tanh(s / P[SP_EPS]) - P[SP_KS] * s
+    u = lam * regressor + ny - P[SP_ETA] * tanh(s / P[SP_EPS]) - P[SP_KS] * s
     rate = -P[SP_GAMMA] * s * regressor
     lo, hi = P[SP_LMIN], P[SP_LMAX]
     if (lam >= hi and rate > 0) or (lam <= lo and rate < 0):
