@@ -9,9 +9,10 @@ with the CAS and the speed hold, arranged for a short dependency chain: stages 2
 sqrt / sin / cos off the step's first point (``lanes_stage_air``), the first stage off the last
 step's (libm every AIR_RESYNC steps), the d_i are oscillators turned half a step at a time
 (``lanes_turn``), divisions by constants are products with reciprocals, the coefficient sums are
-trees with the Mach terms last. ``sample_nonlinear`` and the first-order plant repeat the
-reference's operations in its order. Only the round-off differs (tests/sim/test_fast_engine.py:
-every array within 1e-9 of the reference).
+trees with the Mach terms last. The first-order plant repeats the reference's operations in its
+order, ``sample_nonlinear`` too but for its divisions by constants (products with reciprocals).
+Only the round-off differs (tests/sim/test_fast_engine.py: every array within 1e-9 of the
+reference).
 """
 
 from __future__ import annotations
@@ -285,13 +286,14 @@ def lanes_step(W_, k, h):
 @njit(cache=True, inline="always")
 def sample_nonlinear(P, x, n_yc, t, d_ny, out, r):
     """Vehicle.sample() into row ``r`` of ``out`` (VehicleSample's field order); ``d_ny`` the n_y
-    disturbance at t."""
+    disturbance at t. The divisions by constants are products with their reciprocals, which are
+    formed beside the chain instead of at its end (a sample's chain: exp, sqrt and two divisions)."""
     v, alpha, gamma, q, h = x[0], x[1], x[2], x[3], x[4]
     de = elevator(P, alpha, q, x[5])
-    rho = P[RHO0] * math.exp(-(h - P[H0]) / P[HS])
+    rho = P[RHO0] * math.exp((h - P[H0]) * (-1.0 / P[HS]))
     mach = mach_of(P, v, h)
     cl = lift_coefficient(P, alpha, de, mach)
-    n_y = 0.5 * rho * (v * v) * P[S_M2] * cl / P[MG]  # outputs(): rho * V**2
+    n_y = (0.5 * rho * (v * v) * P[S_M2]) * (cl * (1.0 / P[MG]))  # outputs(): rho * V**2 ... / (m g)
     if P[USE_D] != 0.0:
         n_y += d_ny
     out[r, 0], out[r, 1], out[r, 2], out[r, 3], out[r, 4], out[r, 5] = t, v, alpha, gamma, q, h
