@@ -297,6 +297,38 @@ def test_rk4_stage_air_is_libm_to_round_off():
             assert np.all(np.abs(a - b) <= 1e-15 * np.maximum(np.abs(b), 1e-3)), (h0, g0, dh, dg)  # a few ulp
 
 
+def test_the_kernels_tanh_is_libms_to_round_off():
+    """station.tanh (one exp) against math.tanh: within 2 ulp of 1 everywhere, exactly +-1 where
+    tanh rounds to it, NaN for NaN."""
+    from rps_vehicle_emu.sim.fast.station import tanh
+
+    x = np.concatenate([np.linspace(-25.0, 25.0, 20001), np.geomspace(1e-300, 30.0, 2000),
+                        -np.geomspace(1e-300, 30.0, 2000), [0.0, -0.0, np.inf, -np.inf, 19.5, -19.5]])
+    err = np.array([abs(tanh(float(v)) - math.tanh(float(v))) for v in x])
+    assert err.max() <= 4.5e-16
+    assert tanh(21.0) == 1.0 == tanh(math.inf) and tanh(-21.0) == -1.0
+    assert math.isnan(tanh(math.nan))
+
+
+def test_step_entry_remembers_the_closed_form_bit_for_bit():
+    """history.step_entry's memory (MEMO_N keys a lane): each duration's values are the closed form's
+    own bits whether computed or remembered, through more keys than it holds (slots reused); the
+    control period's entry comes from the table."""
+    sc = prepare(_cfg("case2"))
+    step_tab = sc.tables[2]
+    P = tuple(sc.P)
+    q = P[L.STEP_QUANTUM]
+    win = np.empty(fh.WIN_SIZE)
+    fh.window_init(win)
+    keys = [1234, 777, 4321, 50, 999, 1234, 1234, 6]  # more distinct keys than MEMO_N, some repeated
+    assert len(set(keys)) > fh.MEMO_N
+    for _ in range(3):
+        for key in keys:
+            assert fh.step_entry(P, step_tab, win, key * q) == fh.transition(P, key * q), key
+    row = step_tab[0]
+    assert fh.step_entry(P, step_tab, win, row[0] * q) == tuple(row[1:])
+
+
 def test_kept_run_sum_answers_like_propagating_every_segment():
     """history.propagate_window (the run sum kept from tick to tick) against segments + propagate
     on the case II station's own tables: steady ticks, a telemetry sample that jumps back and forth
@@ -312,7 +344,7 @@ def test_kept_run_sum_answers_like_propagating_every_segment():
     win, memo = np.empty(fh.WIN_SIZE), np.empty(fh.WIN_SIZE)
     fh.window_init(win)
     fh.window_init(memo)
-    base, n, kept, fallbacks, t = 0, 0, 0, 0, 0.0
+    base, n, kept, fallbacks = 0, 0, 0, 0
     for k in range(n_max - 1):
         now = k * 0.005 + (0.0011 if 1500 <= k < 1520 and k % 5 == 0 else 0.0)  # a few irregular records
         age = 0.25 + (k % 2) * 0.005 + (0.02 * rng.integers(0, 4) if k % 7 == 0 else 0.0)
