@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from rps_vehicle_emu.sim.fast.layout import (DT, EPS, N_STEPS, PLANT_FIRST_ORDER, PLANT_KIND, SPT, SPTM, T_U_G,
+from rps_vehicle_emu.sim.fast.layout import (DT, EPS, N_STEPS, PLANT_FIRST_ORDER, PLANT_KIND, SPT, SPTM,
                                              VEH_HI, VEH_LO)
 from rps_vehicle_emu.sim.fast.history import WIN_SIZE, window_init
 from rps_vehicle_emu.sim.fast.loop import init_station, left_envelope, sample, telemetry_sends
@@ -120,6 +120,7 @@ def lanes_body(P_, up_t_, up_p_, up_off_, down_t_, down_p_, down_off_, pow_all_,
     di, ui, nt, live = counters[0], counters[1], counters[2], counters[3]
     W = np.zeros((N_ROWS, LANES))
     dt, n_steps, spt, sptm = P[0, DT], int(P[0, N_STEPS]), int(P[0, SPT]), int(P[0, SPTM])
+    n_ticks = ticks3.shape[1]
     _init_lanes(P, W, S, win, live, dt)
     stops[:n] = 0
     n_live = n
@@ -165,7 +166,9 @@ def lanes_body(P_, up_t_, up_p_, up_off_, down_t_, down_p_, down_off_, pow_all_,
                     continue
             a, b = up_off[j], up_off[j + 1]
             while a + ui[j] < b and up_t[a + ui[j]] <= t + p[EPS]:
-                W[R_U, j] = min(max(1.0 + ticks3[j, up_p[a + ui[j]], T_U_G], p[VEH_LO]), p[VEH_HI])
+                # the command of tick up_p: its u_lim (ticks3[j, up_p, T_U_G]) as the station's command
+                # history recorded it (ru, record r = tick r), a few hundred bytes behind the newest
+                W[R_U, j] = min(max(1.0 + work[j, n_ticks + 1 + up_p[a + ui[j]]], p[VEH_LO]), p[VEH_HI])
                 ui[j] += 1
             if a + ui[j] < b:
                 up_next = min(up_next, up_t[a + ui[j]])
