@@ -5,6 +5,7 @@
     .venv/bin/python bench/fast_engine.py --split   # where a Case II run's time goes (variants)
     .venv/bin/python bench/fast_engine.py --diff    # the largest |fast - reference| per case file
     .venv/bin/python bench/fast_engine.py --plant   # plant.lanes_step alone: ns a step and a lane-step
+    .venv/bin/python bench/fast_engine.py --scenario-cost   # a batch scenario's ms on one thread
 
 Prints one JSON line per measurement:
 - ``compile``: a fresh process's first fast run, with an empty numba cache (the JIT compile) and
@@ -19,6 +20,8 @@ Prints one JSON line per measurement:
 - ``split`` (--split only): the fast loop's best wall time of 15 runs on Case II variants that
   switch parts off (predictor, disturbances, the nonlinear plant), to see what costs what.
 - ``plant`` (--plant only): plant.lanes_step alone, 20 000 steps of LANES Case II scenarios.
+- ``scenario_cost`` (--scenario-cost only): one thread, ms a scenario: the kernel (simulate_batch on
+  64 Case II scenarios) per SPLIT variant, and prepare + kernel + metrics (batch._chunk) for the base.
 Each line carries os.getloadavg() and the UTC time at its end: the machine is shared, its speed wanders.
 """
 
@@ -143,6 +146,32 @@ def split_speed(reps: int = 15) -> None:
         emit("split", config="configs/case2.toml", overrides=sets, loop_ms_best=round(1e3 * best, 2), runs=reps)
 
 
+def scenario_cost(reps: int = 4) -> None:
+    """One thread, a scenario's cost in a batch: ``simulate_batch`` on 64 prepared Case II scenarios
+    (random uncertainty; the kernel, ms a scenario, best of ``reps``) for each SPLIT variant, and for
+    the base case ``batch._chunk`` on 32 (prepare + kernel + metrics). Runs of two checkouts
+    alternated, one process each, compare two versions of the engine on this wandering machine."""
+    from rps_vehicle_emu.sim.config import load_sim_config
+    from rps_vehicle_emu.sim.fast.batch import _chunk, simulate_batch
+    from rps_vehicle_emu.sim.fast.pack import prepare
+
+    for sets in SPLIT:
+        cfgs = [load_sim_config(ROOT / "configs" / "case2.toml", [f"sim.seed={i}", "uncertainty.mode=random", *sets])
+                for i in range(64)]
+        scs = [prepare(c) for c in cfgs]
+        simulate_batch(scs[:8])  # compiled (or loaded) outside the timing
+        kernel = min(simulate_batch(scs)[3] for _ in range(reps)) / len(scs)
+        row = {"overrides": sets, "kernel_ms": round(1e3 * kernel, 4)}
+        if not sets:
+            best = float("inf")
+            for _ in range(reps):
+                t0 = time.perf_counter()
+                _chunk(cfgs[:32])
+                best = min(best, time.perf_counter() - t0)
+            row["chunk_ms"] = round(1e3 * best / 32, 4)
+        emit("scenario_cost", threads=1, **row, host_probe_ms=host_probe_ms())
+
+
 def plant_speed(steps: int = 20_000, reps: int = 9) -> None:
     """plant.lanes_step alone on LANES Case II scenarios (random uncertainty), a fixed command:
     ns a step for all the lanes and a lane-step (best of ``reps``, thread CPU time)."""
@@ -223,9 +252,11 @@ def main() -> None:
     ap.add_argument("--split", action="store_true", help="only the split of a Case II run's time")
     ap.add_argument("--diff", action="store_true", help="only the engines' largest differences per case file")
     ap.add_argument("--plant", action="store_true", help="only plant.lanes_step's time a (lane-)step")
+    ap.add_argument("--scenario-cost", action="store_true",
+                    help="only a batch scenario's cost on one thread (kernel per variant; prepare + kernel + metrics)")
     a = ap.parse_args()
-    if a.split or a.diff or a.plant:
-        (split_speed if a.split else diffs if a.diff else plant_speed)()
+    if a.split or a.diff or a.plant or a.scenario_cost:
+        (split_speed if a.split else diffs if a.diff else plant_speed if a.plant else scenario_cost)()
         return
     if not a.batch_only:
         if not a.skip_compile:

@@ -6,7 +6,10 @@ schedules. ``engine.run`` gives it one scenario, ``run_batch`` groups of LANES.
 The scenarios of a group share the plant and station rates and the run's length (their
 parameters, links and uncertainties differ), so their plants step at the same instants: one RK4
 step advances all of them in SIMD lanes (plant.lanes_step; the first-order plant, cheap, steps
-lane by lane). The rest of an instant runs lane by lane on loop.py's and station.py's functions.
+lane by lane). The rest of an instant runs lane by lane on loop.py's and station.py's functions,
+and is skipped where it has nothing to do (no sample, no tick, no command due: 4 instants in 5 of
+Case II). A telemetry sample taken at a control tick is the truth sample of that instant (the same
+numbers, computed once).
 A lone scenario pays for all LANES (the lanes past the group's scenarios, and those whose run has
 stopped, keep integrating and are not read): that keeps one implementation of the plant, and a
 scenario's numbers the same bits alone or in any group, in any lane (the vector code's
