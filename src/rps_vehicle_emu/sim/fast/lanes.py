@@ -75,6 +75,44 @@ def _init_lanes(P, W, S, win, live, dt):
 
 
 @njit(cache=True, inline="always")
+def _resync_osc(P, W, n, t):
+    """Every lane's d_i oscillator formed afresh by libm at t (plant.OSC_RESYNC)."""
+    for j in range(LANES):
+        o = osc_at(P[j if j < n else 0], t)
+        for i in range(10):
+            W[R_OSC + i, j] = o[i]
+
+
+@njit(cache=True, inline="always")
+def _samples(p, j, W, t_veh, send, control, truth3, nt, row, sent, n_sent):
+    """Lane j's samples at this instant: the truth sample on a control tick, the telemetry sample
+    when one is sent (on a tick it is the truth sample: the same numbers, computed once)."""
+    x, u = _x_of(W, j), W[R_U, j]
+    if control:
+        sample(p, x, u, t_veh, _osc_of(W, j), truth3[j], nt[j])
+    if send and control:
+        tr = truth3[j]
+        r = nt[j]
+        sent[j, n_sent, 0], sent[j, n_sent, 1], sent[j, n_sent, 2] = tr[r, 0], tr[r, 3], tr[r, 7]
+    elif send:
+        sample(p, x, u, t_veh, _osc_of(W, j), row, 0)
+        sent[j, n_sent, 0], sent[j, n_sent, 1], sent[j, n_sent, 2] = row[0, 0], row[0, 3], row[0, 7]
+
+
+@njit(cache=True, inline="always")
+def _deliver_commands(p, j, t, W, work, n_ticks, up_t, up_p, up_off, ui):
+    """Lane j's uplink deliveries by t into its held command; returns its next delivery's time (inf:
+    none). The command of tick up_p is read as the station's command history recorded it (ru in
+    work: record r is tick r), the same number as its u_lim (ticks3[j, up_p, T_U_G]) a few hundred
+    bytes behind the newest record instead of 0.25 s back in the tick rows."""
+    a, b = up_off[j], up_off[j + 1]
+    while a + ui[j] < b and up_t[a + ui[j]] <= t + p[EPS]:
+        W[R_U, j] = min(max(1.0 + work[j, n_ticks + 1 + up_p[a + ui[j]]], p[VEH_LO]), p[VEH_HI])
+        ui[j] += 1
+    return up_t[a + ui[j]] if a + ui[j] < b else np.inf
+
+
+@njit(cache=True, inline="always")
 def _control_tick(p, j, t, S, win, work, sent, ticks3, truth3, down_t, down_p, down_off, pow_all, w_all, step_all,
                   tab_off, di, nt):
     """Scenario j's control tick at t, its truth sample already in truth3[j, nt[j]]: its downlink
@@ -131,17 +169,12 @@ def lanes_body(P_, up_t_, up_p_, up_off_, down_t_, down_p_, down_off_, pow_all_,
     first_order = P[0, PLANT_KIND] == PLANT_FIRST_ORDER
     # an instant with no sample and no tick can only deliver commands: skipped while the earliest
     # next delivery of the live lanes (up_next, kept by the lane loop) is later than t + eps
-    eps_max, up_next = 0.0, -np.inf
-    for j in range(n):
-        eps_max = max(eps_max, P[j, EPS])
+    eps_max, up_next = np.max(P[:n, EPS]), -np.inf
     for k in range(n_steps + 1):
         t = k * dt
         t_veh = 0.0 + k * dt  # Vehicle.t_s = t0 + steps * dt
         if k % OSC_RESYNC == 0:
-            for j in range(LANES):
-                o = osc_at(P[j if j < n else 0], t_veh)
-                for i in range(10):
-                    W[R_OSC + i, j] = o[i]
+            _resync_osc(P, W, n, t_veh)
         send, control = tm_in == 0, tick_in == 0
         busy = send or control or up_next <= t + eps_max
         if busy:
@@ -150,16 +183,7 @@ def lanes_body(P_, up_t_, up_p_, up_off_, down_t_, down_p_, down_off_, pow_all_,
             if live[j] == 0:
                 continue
             p = P[j]
-            x, u = _x_of(W, j), W[R_U, j]
-            if control:  # the truth sample; a telemetry sample of the same instant is the same numbers
-                sample(p, x, u, t_veh, _osc_of(W, j), truth3[j], nt[j])
-            if send and control:
-                tr = truth3[j]
-                r = nt[j]
-                sent[j, n_sent, 0], sent[j, n_sent, 1], sent[j, n_sent, 2] = tr[r, 0], tr[r, 3], tr[r, 7]
-            elif send:
-                sample(p, x, u, t_veh, _osc_of(W, j), row, 0)
-                sent[j, n_sent, 0], sent[j, n_sent, 1], sent[j, n_sent, 2] = row[0, 0], row[0, 3], row[0, 7]
+            _samples(p, j, W, t_veh, send, control, truth3, nt, row, sent, n_sent)
             if control:
                 stop = _control_tick(p, j, t, S, win, work, sent, ticks3, truth3, down_t, down_p, down_off, pow_all,
                                      w_all, step_all, tab_off, di, nt)
@@ -167,14 +191,7 @@ def lanes_body(P_, up_t_, up_p_, up_off_, down_t_, down_p_, down_off_, pow_all_,
                     stops[j], live[j] = stop, 0
                     n_live -= 1
                     continue
-            a, b = up_off[j], up_off[j + 1]
-            while a + ui[j] < b and up_t[a + ui[j]] <= t + p[EPS]:
-                # the command of tick up_p: its u_lim (ticks3[j, up_p, T_U_G]) as the station's command
-                # history recorded it (ru, record r = tick r), a few hundred bytes behind the newest
-                W[R_U, j] = min(max(1.0 + work[j, n_ticks + 1 + up_p[a + ui[j]]], p[VEH_LO]), p[VEH_HI])
-                ui[j] += 1
-            if a + ui[j] < b:
-                up_next = min(up_next, up_t[a + ui[j]])
+            up_next = min(up_next, _deliver_commands(p, j, t, W, work, n_ticks, up_t, up_p, up_off, ui))
         if send:
             n_sent += 1
         if n_live == 0:
