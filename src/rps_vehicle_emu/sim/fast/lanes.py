@@ -100,14 +100,23 @@ def _samples(p, j, W, t_veh, send, control, truth3, nt, row, sent, n_sent):
 
 
 @njit(cache=True, inline="always")
+def _work_arrays(wj, n_max):
+    """A lane's row of ``work`` as (rt, ru, seg_d, seg_u): the station's command history (record r
+    is tick r) and the history predictor's segment buffers, for a run of n_max ticks."""
+    return (wj[:n_max + 1], wj[n_max + 1:2 * n_max + 2], wj[2 * n_max + 2:3 * n_max + 5],
+            wj[3 * n_max + 5:4 * n_max + 8])
+
+
+@njit(cache=True, inline="always")
 def _deliver_commands(p, j, t, W, work, n_ticks, up_t, up_p, up_off, ui):
     """Lane j's uplink deliveries by t into its held command; returns its next delivery's time (inf:
-    none). The command of tick up_p is read as the station's command history recorded it (ru in
-    work: record r is tick r), the same number as its u_lim (ticks3[j, up_p, T_U_G]) a few hundred
-    bytes behind the newest record instead of 0.25 s back in the tick rows."""
+    none). The command of tick up_p is read as the station's command history recorded it (ru), the
+    same number as its u_lim (ticks3[j, up_p, T_U_G]) a few hundred bytes behind the newest record
+    instead of 0.25 s back in the tick rows."""
+    ru = _work_arrays(work[j], n_ticks)[1]
     a, b = up_off[j], up_off[j + 1]
     while a + ui[j] < b and up_t[a + ui[j]] <= t + p[EPS]:
-        W[R_U, j] = min(max(1.0 + work[j, n_ticks + 1 + up_p[a + ui[j]]], p[VEH_LO]), p[VEH_HI])
+        W[R_U, j] = min(max(1.0 + ru[up_p[a + ui[j]]], p[VEH_LO]), p[VEH_HI])
         ui[j] += 1
     return up_t[a + ui[j]] if a + ui[j] < b else np.inf
 
@@ -122,10 +131,7 @@ def _control_tick(p, j, t, S, win, work, sent, ticks3, truth3, down_t, down_p, d
         s = down_p[a + di[j]]
         ingest(S[j], sent[j, s, 0], down_t[a + di[j]], sent[j, s, 1], sent[j, s, 2])
         di[j] += 1
-    n_max = ticks3.shape[1]
-    wj = work[j]
-    rt, ru = wj[:n_max + 1], wj[n_max + 1:2 * n_max + 2]
-    seg_d, seg_u = wj[2 * n_max + 2:3 * n_max + 5], wj[3 * n_max + 5:4 * n_max + 8]
+    rt, ru, seg_d, seg_u = _work_arrays(work[j], ticks3.shape[1])
     ta, tb, tc = tab_off[j, 0], tab_off[j, 1], tab_off[j, 2]
     tick(p, S[j], win[j], rt, ru, pow_all[ta:ta + tab_off[j, 3]], w_all[tb:tb + tab_off[j, 4]],
          step_all[tc:tc + tab_off[j, 5]], seg_d, seg_u, t, ticks3[j], nt[j])

@@ -6,6 +6,7 @@ schedules. Nothing is re-derived: the live station's numbers are the numbers sim
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -25,7 +26,6 @@ from rps_vehicle_emu.vehicle.params import G_MPS2
 
 _TABLES: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # by model and control period
 _STATIONS: dict[tuple, tuple] = {}  # by the station's config (_station_part)
-_SCHEDULES: dict[tuple, tuple] = {}  # by run length, rates and delays (fixed_delay_schedules)
 FIXED_LINK_FIELDS = {"uplink_delay_s", "downlink_delay_s"}
 NETEM_FIELDS = {"uplink_netem", "downlink_netem"}  # netem specs (sim [link]): a fixed delay when both are None
 INERT_WHEN_FIXED = {"timesync_hz"}  # TIMESYNC packets share a FIFO fixed delay without moving the data's times
@@ -182,22 +182,22 @@ def fixed_delay_schedules(cfg: SimConfig, dt_s: float) -> tuple[LinkSchedule, Li
         return None
     if any(getattr(f.link, name) is not None for name in NETEM_FIELDS & fields):
         return None
-    n_steps = round(f.sim.duration_s * f.sim.plant_rate_hz)
-    spt = round(f.sim.plant_rate_hz / f.station.control_rate_hz)
-    sptm = f.sim.plant_rate_hz // f.sim.telemetry_rate_hz
-    key = (n_steps, spt, sptm, dt_s, float(f.link.uplink_delay_s), float(f.link.downlink_delay_s))
-    got = _SCHEDULES.get(key)  # as in tables(): one read, the value kept (the arrays are only read)
-    if got is None:
-        up = np.arange(0, n_steps + 1, spt, dtype=np.int64) * dt_s
-        down = np.arange(0, n_steps + 1, sptm, dtype=np.int64) * dt_s
-        if len(_SCHEDULES) >= 256:
-            _SCHEDULES.clear()
-        arrays = (up + float(f.link.uplink_delay_s), np.arange(len(up), dtype=np.int64),
-                  down + float(f.link.downlink_delay_s), np.arange(len(down), dtype=np.int64))
-        for a in arrays:
-            a.setflags(write=False)
-        got = _SCHEDULES[key] = (LinkSchedule(*arrays[:2]), LinkSchedule(*arrays[2:]))
-    return got
+    return _fixed_schedules(round(f.sim.duration_s * f.sim.plant_rate_hz),
+                            round(f.sim.plant_rate_hz / f.station.control_rate_hz),
+                            f.sim.plant_rate_hz // f.sim.telemetry_rate_hz, dt_s, float(f.link.uplink_delay_s),
+                            float(f.link.downlink_delay_s))
+
+
+@functools.lru_cache(maxsize=256)  # a batch's scenarios mostly share them; the arrays are read only
+def _fixed_schedules(n_steps: int, spt: int, sptm: int, dt_s: float, up_s: float,
+                     down_s: float) -> tuple[LinkSchedule, LinkSchedule]:
+    """A command sent every spt plant steps, a sample every sptm, each delivered a fixed delay later."""
+    up = np.arange(0, n_steps + 1, spt, dtype=np.int64) * dt_s
+    down = np.arange(0, n_steps + 1, sptm, dtype=np.int64) * dt_s
+    arrays = (up + up_s, np.arange(len(up), dtype=np.int64), down + down_s, np.arange(len(down), dtype=np.int64))
+    for a in arrays:
+        a.setflags(write=False)
+    return LinkSchedule(*arrays[:2]), LinkSchedule(*arrays[2:])
 
 
 def fixed_delay_counters(cfg: SimConfig) -> dict:
