@@ -14,6 +14,12 @@ n_yc looks like on the wire) → endpoint → transport → outputs. The parts:
 A real autopilot (adapter ``ardupilot`` or ``px4``) is never commanded 1 g by the station when
 telemetry stops: the station stops streaming so the autopilot's own timeout and failsafe act.
 Only the ``rps`` adapter keeps the ground-side 1 g hold.
+
+The station knows its own time (``session.health``): telemetry older than the age bound
+(``station.max_sample_age_s``) is treated as that silence, a measured link that does not add up
+is ``link suspect`` and not flown, and control ticks or datagram reads that run late make it say
+``station overloaded``. It engages only with a TIMESYNC clock offset, fresh telemetry and a
+consistent link.
 """
 
 from __future__ import annotations
@@ -26,14 +32,15 @@ import time
 from pathlib import Path
 
 from rps_gcs.adapters import VehicleView
-from rps_gcs.config.gcs import GcsFile
+from rps_gcs.config.gcs import GcsFile, sample_age_bound_s
 from rps_gcs.connection import Endpoint
-from rps_gcs.display.rerun_display import DEG
 from rps_gcs.mavlink import signing
 from rps_gcs.mavlink.endpoint import GcsEndpoint
 from rps_gcs.realtime import RealtimeMode, RealtimeRequest, enter_realtime
 from rps_gcs.session.checks import RunChecks, pilot_notices
+from rps_gcs.session import readiness
 from rps_gcs.session.handover import Handover
+from rps_gcs.session.health import Health
 from rps_gcs.shell.hud_feed import HudFeed
 from rps_gcs.session.intake import Intake
 from rps_gcs.session.link import LinkMonitor
@@ -42,8 +49,9 @@ from rps_gcs.session.record import FlightRecord
 from rps_gcs.shell.console import Console
 from rps_gcs.shell.loops import every
 from rps_gcs.shell.outputs import Outputs
+from rps_gcs.shell.tick_record import record_tick
 from rps_gcs.shell.transport import OpenError, make_transport, open_datagrams, opened
-from rps_gcs.station import Station, StationTick
+from rps_gcs.station import Station
 from rps_gcs.status import status_of
 from rps_gcs.summary import flight_summary
 
@@ -97,6 +105,13 @@ def report_status(proc: "GcsProcess") -> None:
     proc.outputs.status(st)
 
 
+class _Lateness:
+    """What ``every`` appends each call's lateness to, handed on to a function."""
+
+    def __init__(self, fn):
+        self.append = fn
+
+
 class GcsProcess:
     def __init__(self, cfg: GcsFile, endpoint: Endpoint, out_dir: Path, viewer: str | None = None,
                  clock=time.monotonic, pilot_endpoint: Endpoint | None = None, signing_key: bytes | None = None,
@@ -112,11 +127,13 @@ class GcsProcess:
         self.checks = RunChecks(cfg.link.uplink_delay_s, cfg.link.downlink_delay_s, cfg.predictor.horizon)
         self.ep = GcsEndpoint(st.sysid, st.compid, st.target_system or None, signing_key=signing_key,
                               unix_at_zero_s=time.time())
-        self.transport = make_transport(endpoint, self.on_datagram, self.event, self.stop)
+        self.transport = make_transport(endpoint, self.on_datagram, self.event, self.stop, self.on_datagrams)
+        self.age_bound_s = sample_age_bound_s(cfg)
         self.station = Station(cfg.controller, cfg.predictor, cfg.reference, st.control_rate_hz,
-                               cfg.link.uplink_delay_s, cfg.link.downlink_delay_s)
+                               cfg.link.uplink_delay_s, cfg.link.downlink_delay_s, self.age_bound_s)
         self.link = LinkMonitor(cfg.link.uplink_delay_s, cfg.link.downlink_delay_s, st.telemetry_rate_hz,
-                                st.failsafe_timeout_s)
+                                st.failsafe_timeout_s, cfg.predictor.max_horizon_s - cfg.predictor.vehicle_delay_s)
+        self.health = Health()
         self.handover = Handover(cfg.adapter, self.ep, self.event)
         self.record = FlightRecord(st.control_rate_hz, st.telemetry_rate_hz, st.profile_duration_s)
         self.intake = Intake(cfg, self.ep, self.station, self.link, self.handover, self.record, self.outputs)
@@ -142,6 +159,16 @@ class GcsProcess:
 
     def on_datagram(self, data: bytes, addr, stream: bool = False) -> None:
         self.intake.receive(self.now(), data, addr, stream, self.transport)
+        self._send()  # timesync answers
+
+    def on_datagrams(self, batch: list) -> None:
+        """One wake-up's datagrams (data, addr, seconds each waited in the kernel)."""
+        now = self.now()
+        self.health.late(now, max(late for _, _, late in batch), "datagram reads")
+        try:
+            self.intake.receive_batch(now, batch, False, self.transport)
+        except Exception as exc:  # noqa: BLE001 - a bug must be visible and must not stop the reads
+            self._loop_error(self.on_datagrams, exc)
         self._send()  # timesync answers
 
     def _view(self, gamma_rad: float) -> VehicleView:
@@ -176,6 +203,7 @@ class GcsProcess:
         # matrix product in the predictor) instead of one per scheduler-jittered interval
         period = 1.0 / self.cfg.station.control_rate_hz
         now = round(self.now() / period) * period
+        readiness.watch(self, now)
         if not self._engaged(now) or self.ep.target_system is None:
             return
         self._check_failsafe(now)
@@ -183,27 +211,28 @@ class GcsProcess:
         raw, u_pilot = self.seat.inputs(tau, self.hud.last_tick)
         tick = self.station.tick(now, raw, self.link.estimate, hold=self.link.failsafe, u_pilot_g=u_pilot)
         n_yc = 1.0 + tick.u_g
-        if self.command_override is not None and not self.link.failsafe:  # rps-ident's open-loop excitation
+        failsafe = self.link.failsafe or tick.stale  # a stale sample is telemetry loss
+        if self.command_override is not None and not failsafe:  # rps-ident's open-loop excitation
             n_yc = self.command_override(tau, tick)
         view = self._view(tick.theta_pred_rad)
-        self._command(now, n_yc, view)
+        self._command(now, n_yc, view, failsafe)
         self.handover.request_mode(now, view)
         self._send()
-        self._record(t_in, now, tau, tick, n_yc)
+        record_tick(self, t_in, now, tau, tick, n_yc)
 
     def _engaged(self, now: float) -> bool:
-        """Engage once telemetry flows at the requested rate, the measured horizon (if used) is
-        known and the adapter has what it needs (the autopilot's limits, bounded)."""
+        """Engage once telemetry flows at the requested rate, the vehicle's clock is known
+        (TIMESYNC), the newest sample is fresh, the measured link adds up, the measured horizon
+        (if used) is known and the adapter has what it needs (the autopilot's limits, bounded)."""
         e = self.handover.engagement
         if e.engaged:
             return True
-        if self.station.latest is None or not self.link.flowing(now) or not self.handover.ready():
-            return False
-        if self.cfg.predictor.horizon == "measured" and not self.link.estimate.valid:
+        if readiness.waiting_for(self, now):
             return False
         e.engage(now)
         self.event(f"engaged: {self.cfg.controller.kind} / {self.cfg.predictor.kind} "
-                   f"({self.cfg.predictor.horizon} horizon) at {self.cfg.station.control_rate_hz:g} Hz")
+                   f"({self.cfg.predictor.horizon} horizon) at {self.cfg.station.control_rate_hz:g} Hz; samples "
+                   f"older than {self.age_bound_s:.2f} s are not flown (station.max_sample_age_s)")
         return True
 
     def _check_failsafe(self, now: float) -> None:
@@ -216,9 +245,9 @@ class GcsProcess:
             self.event(f"failsafe: telemetry silent for > {timeout} s, stopped streaming "
                        f"commands: the autopilot's own timeout and failsafe take over", "ERROR")
 
-    def _command(self, now: float, n_yc: float, view: VehicleView) -> None:
+    def _command(self, now: float, n_yc: float, view: VehicleView, failsafe: bool) -> None:
         ad = self.handover.adapter
-        if self.link.failsafe and not ad.holds_on_silence:
+        if failsafe and not ad.holds_on_silence:
             if self.streaming:
                 ad.reset()
                 self.streaming = False
@@ -232,26 +261,6 @@ class GcsProcess:
         theta_cmd = getattr(ad, "theta_cmd_rad", None)
         if msgs and theta_cmd is not None:
             self.record.commanded_pitch(theta_cmd)
-
-    def _record(self, t_in: float, now: float, tau: float, tick: StationTick, n_yc: float) -> None:
-        t_out = self.clock()
-        rec = self.record
-        rec.compute_s.append(t_out - t_in)
-        latest = self.station.latest
-        if latest is not None and latest.t_arrival_s != self._used_arrival:  # first use of this sample
-            self._used_arrival = latest.t_arrival_s
-            rec.sample_to_command_s.append(t_out - self.t0 - latest.t_arrival_s)
-        rec.tick(tau, now, tick.theta_ref_rad, n_yc, tick.lambda_hat, tick.s)
-        self.hud.tick(tick, n_yc)
-        est = self.link.estimate
-        self.outputs.scalars(now, {
-            "fpa/ref": tick.theta_ref_rad * DEG, "fpa/predicted": tick.theta_pred_rad * DEG,
-            "ny/predicted": tick.n_y_pred_g, "ctrl/s": tick.s, "ctrl/lambda_hat": tick.lambda_hat,
-            "ctrl/n_yc": n_yc, "link/telemetry_age_s": tick.telemetry_age_s,
-            "link/uplink_s": est.uplink_s if est.valid else float("nan"),
-            "link/downlink_s": est.downlink_s if est.valid else float("nan"),
-            "link/loss": self.link.loss(now),
-        })
 
     def _hand_back(self) -> None:
         self.handover.hand_back(self.now(), self._view(0.0))
@@ -282,6 +291,10 @@ class GcsProcess:
     def _overrun(self, late_s: float) -> None:
         self.record.overruns += 1
 
+    def _tick_late(self, late_s: float) -> None:
+        self.record.jitter_s.append(late_s)
+        self.health.late(self.now(), late_s, "control ticks")
+
     # ---- the run ----------------------------------------------------------------------
     def _tasks(self, stop_after_engaged_s: float | None, engage_timeout_s: float) -> list[asyncio.Task]:
         st = self.cfg.station
@@ -290,7 +303,8 @@ class GcsProcess:
             return asyncio.create_task(every(period_s, fn, self.stop, self.clock, self._loop_error, lateness,
                                              on_overrun))
 
-        tasks = [periodic(1.0 / st.control_rate_hz, self.control_tick_guarded, self.record.jitter_s, self._overrun),
+        tasks = [periodic(1.0 / st.control_rate_hz, self.control_tick_guarded, _Lateness(self._tick_late),
+                          self._overrun),
                  periodic(1.0 / st.heartbeat_hz, self._housekeeping),
                  periodic(1.0 / st.timesync_hz, self._timesync),
                  periodic(1.0, self.outputs.flush),

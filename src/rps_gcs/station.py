@@ -2,6 +2,13 @@
 
 Both the lockstep simulation and the rps-gcs process drive this one object, so what is
 measured in simulation is what flies.
+
+The station knows how old its information is. A sample's age is station-now minus its
+measurement time (the vehicle's stamp moved onto the station clock by TIMESYNC), whichever horizon
+the predictor uses; a sample older than ``max_sample_age_s`` never drives a command (the tick holds
+level 1 g, ``stale`` set), and a measured horizon longer than the predictor's ``max_horizon_s`` is
+never flown. The simulators leave the age bound off (``None``): their telemetry is never late by
+the station's own fault, and a delay-margin sweep must see the loop, not the bound.
 """
 
 from __future__ import annotations
@@ -40,6 +47,7 @@ class LinkEstimate:
     uplink_s: float
     downlink_s: float
     rtt_s: float
+    suspect: str = ""  # why the estimate is not to be trusted (inconsistent, over its bound); "" when it is
 
 
 @dataclass(frozen=True)
@@ -60,12 +68,17 @@ class StationTick:
     u_unlimited_g: float
     u_g: float  # incremental, limited; the vehicle gets 1 + u_g
     non_finite: bool = False  # an input or the prediction was NaN/inf this tick: level 1 g commanded
+    sample_age_s: float = math.nan  # the newest sample's age on the vehicle's clock (now - t_meas)
+    stale: bool = False  # that sample was older than the bound, or the horizon over its bound: level 1 g
 
 
 class Station:
     def __init__(self, controller: ControllerConfig, predictor: PredictorConfig, reference: ReferenceConfig,
-                 control_rate_hz: float, assumed_uplink_s: float, assumed_downlink_s: float):
+                 control_rate_hz: float, assumed_uplink_s: float, assumed_downlink_s: float,
+                 max_sample_age_s: float | None = None):
         self.dt_s = 1.0 / control_rate_hz
+        self.max_sample_age_s = max_sample_age_s  # None: no bound (the simulators)
+        self.max_horizon_s = predictor.max_horizon_s  # a measured horizon above it is not flown
         self.ctrl_cfg = controller
         self.ref_cfg = reference
         self.model = LinearModel.paper(predictor.V_mps, predictor.T_bar_s, predictor.theta0_rad)
@@ -85,6 +98,7 @@ class Station:
         self.measured_horizon = predictor.horizon == "measured"
         self.last_raw_rad = 0.0  # the last finite pilot command (a NaN stick keeps it)
         self.non_finite_ticks = 0  # ticks where a NaN/inf was kept out of the loop
+        self.stale_ticks = 0  # ticks held level because the newest sample was too old
 
     def ingest(self, tm: Telemetry) -> bool:
         """Keep the newest sample by vehicle timestamp; older, duplicate or non-finite ones
@@ -114,14 +128,17 @@ class Station:
         self.last_raw_rad = raw
         pf = self.prefilter
         theta_ref, theta_ref_dot = pf.x_c, pf.x_c_dot
-        use_measured = (self.measured_horizon and measured is not None and measured.valid
-                        and math.isfinite(measured.uplink_s))
+        use_measured = self.measured_horizon and self._trusted(measured)
         uplink = (measured.uplink_s if use_measured else self.uplink_s) + self.vehicle_delay_s
         if self.ref_cfg.preview == "hold":
             theta_c, theta_c_dot = pf.preview(raw, uplink)
         else:
             theta_c, theta_c_dot = theta_ref, theta_ref_dot
         theta_m, ny_m, age = self._telemetry(now_s, use_measured)
+        sample_age = now_s - self.latest.t_meas_s if self.latest is not None else math.inf
+        stale = self.max_sample_age_s is not None and not sample_age <= self.max_sample_age_s
+        stale = stale or (use_measured and not age + uplink <= self.max_horizon_s)
+        hold = hold or stale
         pred = self.predictor.predict(theta_m, ny_m, age, now_s, self.history, uplink)
         s, lam = float("nan"), float("nan")
         pred_ok = math.isfinite(pred.theta_rad) and math.isfinite(pred.n_y_g)
@@ -140,9 +157,16 @@ class Station:
         self.history.record(now_s, u_lim)
         pf.step(raw)
         self.non_finite_ticks += bad
+        self.stale_ticks += stale
         theta_p, ny_p = (pred.theta_rad, pred.n_y_g) if pred_ok else (theta_m, ny_m)
         return StationTick(now_s, theta_ref, theta_c, theta_c_dot, raw, theta_m, ny_m, age, theta_p,
-                           ny_p, pred.horizon_s, s, lam, u, u_lim, bad)
+                           ny_p, pred.horizon_s, s, lam, u, u_lim, bad, sample_age, stale)
+
+    def _trusted(self, measured: "LinkEstimate | None") -> bool:
+        """A measured link the horizon may follow: measured, consistent, finite, within the bound."""
+        return (measured is not None and measured.valid and not measured.suspect
+                and math.isfinite(measured.uplink_s) and math.isfinite(measured.downlink_s)
+                and measured.uplink_s + measured.downlink_s + self.vehicle_delay_s <= self.max_horizon_s)
 
     def _telemetry(self, now_s: float, use_measured: bool) -> tuple[float, float, float]:
         """(theta, incremental n_y, age) of the latest sample; before any: level flight, one downlink old."""

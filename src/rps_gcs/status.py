@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from rps_gcs.mavlink.modes import mode_name
+from rps_gcs.session import readiness
 
 if TYPE_CHECKING:
     from rps_gcs.process import GcsProcess
@@ -26,6 +27,9 @@ class Status:
     n_yc_g: float  # the last command, total g
     lambda_hat: float
     failsafe: bool
+    alerts: tuple[str, ...] = ()  # rps_gcs.session.health: stale telemetry, link suspect, station overloaded ...
+    waiting_for: str = ""  # what engagement waits for, while it waits
+    sample_age_s: float = math.nan  # the newest sample's age on the vehicle's clock
 
 
 def status_of(proc: GcsProcess) -> Status:
@@ -38,4 +42,7 @@ def status_of(proc: GcsProcess) -> Status:
         rtt_s=est.rtt_s if est.valid else nan, loss=proc.link.loss(now) if latest is not None else nan,
         gamma_rad=latest.theta_rad if latest is not None else nan,
         gamma_ref_rad=last[2] if last else nan, n_yc_g=last[3] if last else nan,
-        lambda_hat=last[4] if last else nan, failsafe=proc.link.failsafe and latest is not None)
+        lambda_hat=last[4] if last else nan, failsafe=proc.link.failsafe and latest is not None,
+        alerts=proc.health.alerts(),
+        waiting_for="" if proc.handover.engagement.engaged else readiness.waiting_for(proc, now),
+        sample_age_s=readiness.sample_age_s(proc.station, now) if latest is not None else nan)

@@ -32,6 +32,10 @@ def _link(proc: GcsProcess) -> dict:
         "measured_uplink_s": est.uplink_s if est.valid else None,
         "measured_downlink_s": est.downlink_s if est.valid else None,
         "clock_offset_s": best.offset_s if best else None,
+        "suspect_at_end": proc.link.suspect or None,
+        "spread": proc.link.spread(),  # the trusted estimate once a second over the flight
+        "clock_offset_leaps_refused": proc.ep.sync.jumps_refused,
+        "max_horizon_s": proc.cfg.predictor.max_horizon_s,
         "peer_changes_refused": getattr(proc.transport, "peer_changes_refused", 0),
         "counters": asdict(proc.ep.counters),
         "signing": ({"enabled": True, **proc.ep.signing_counters.as_dict()} if proc.ep.signing_key
@@ -62,8 +66,13 @@ def flight_summary(proc: GcsProcess) -> dict:
     summary = {
         **_configuration(proc), **_link(proc), **_autopilot(proc),
         "lambda_hat_final": proc.station.spasm.lambda_hat if proc.station.spasm else None,
+        "unix_at_zero_s": proc.ep.unix_at_zero_s,  # the wall clock at station time 0 (events' t_s)
         "ticks": rec.tick_count, "telemetry_samples": rec.sample_count, "stale_samples": rec.stale_samples,
         "non_finite_ticks": proc.station.non_finite_ticks,
+        "sample_age_bound_s": proc.age_bound_s,
+        "samples_over_age": rec.samples_over_age, "backlog_dropped": rec.backlog_dropped,
+        "stale_ticks": proc.station.stale_ticks,
+        "health": proc.health.as_dict(),
         "events": out.events, "events_coalesced": out.event_log.coalesced, "events_dropped": out.event_log.dropped,
         "output_errors": dict(out.errors), "tlog_frames_dropped": out.tlog.dropped,
         "control_tick_overruns": rec.overruns,
@@ -72,5 +81,5 @@ def flight_summary(proc: GcsProcess) -> dict:
         "timing": rec.timing(),
         "realtime": proc.realtime.as_dict() if getattr(proc, "realtime", None) is not None else None,
     }
-    summary.update(rec.tracking(proc.handover.engagement.engaged_at_s))
+    summary.update(rec.whole_flight(proc.handover.engagement.engaged_at_s))
     return summary

@@ -97,7 +97,7 @@ def _process(tmp_path):
 
     cfg = load_gcs_config(GCS, [])
     proc = GcsProcess(cfg, parse_connection("udpout:127.0.0.1:9"), tmp_path, viewer="none")
-    proc.transport.dgram = _Transport()
+    proc.transport.sock = _Transport()  # the socket UdpTransport sends through
     return proc
 
 
@@ -128,7 +128,7 @@ def test_a_full_disk_does_not_stop_commanding(tmp_path):
         for k in range(5):
             proc.ep.heartbeat(float(k))
             proc._send()
-        assert len(proc.transport.dgram.sent) >= 5  # sent although the tlog write failed
+        assert len(proc.transport.sock.sent) >= 5  # sent although the tlog write failed
         assert proc.outputs.errors == {"gcs.tlog": 1}
         failed = [e for e in proc.outputs.events if "gcs.tlog" in e["text"]]
         assert len(failed) == 1 and failed[0]["level"] == "ERROR"

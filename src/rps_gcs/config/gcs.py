@@ -25,8 +25,28 @@ class GcsStation(ConfigModel):
     heartbeat_hz: float = Field(1.0, ge=0.1, le=50.0)
     timesync_hz: float = Field(2.0, ge=0.1, le=50.0)
     failsafe_timeout_s: float = Field(0.5, ge=0.05, le=30.0, description="no fresh telemetry for this long: failsafe")
+    max_sample_age_s: float | None = Field(
+        None, gt=0, le=60.0,
+        description="a sample older than this never drives a command (treated as telemetry loss); unset: the "
+                    "expected downlink plus failsafe_timeout_s (sample_age_bound_s)")
     profile_duration_s: float = Field(30.0, gt=0, le=86400.0,
                                       description="after this the pilot's profile ends (metrics window)")
+
+
+def sample_age_bound_s(cfg: "GcsFile") -> float:
+    """The oldest sample the station flies (station.max_sample_age_s, or its default).
+
+    The default is the expected downlink plus the failsafe timeout: a sample older than that
+    carries no newer information than silence for the failsafe timeout would, so it is treated as
+    that silence. The expected downlink is link.downlink_delay_s with the known horizon; with the
+    measured one the configured delays are only a fallback, and the bound is half the longest
+    horizon the predictor may fly (predictor.max_horizon_s)."""
+    st = cfg.station
+    if st.max_sample_age_s is not None:
+        return st.max_sample_age_s
+    expected = (cfg.link.downlink_delay_s if cfg.predictor.horizon == "known"
+                else 0.5 * cfg.predictor.max_horizon_s)
+    return expected + st.failsafe_timeout_s
 
 
 class PilotConfig(ConfigModel):

@@ -40,6 +40,10 @@ class PredictorConfig(ConfigModel):
     # the vehicle's own dead time beyond the uplink (an identified airframe profile): the
     # prediction and the reference preview reach this much further ahead
     vehicle_delay_s: float = Field(0.0, ge=0, le=2.0, description="the vehicle's own dead time beyond the uplink")
+    # the measured horizon's bound: 2 s round trips (the longest flown on ArduPlane and PX4) with
+    # 1 s to spare; a measurement beyond it is a broken clock or a backlog, not a link to predict over
+    max_horizon_s: float = Field(3.0, gt=0, le=2 * DELAY_MAX_S + 2.0,
+                                 description="measured horizon: a measured link longer than this is not flown")
 
 
 class ControllerConfig(ConfigModel):

@@ -5,12 +5,19 @@ responder's time. RTT = now - ts1; offset (station - vehicle) = (ts1 + now)/2 - 
 assumes a symmetric link: an asymmetry (d_up - d_down) biases the offset by half of it.
 The estimate keeps the lowest-RTT sample of a sliding window: queueing only ever adds delay,
 so the fastest exchange is the least disturbed.
+
+An offset that jumps from the last one taken by more than the two exchanges' delays can explain
+(half of each round trip, plus ``JUMP_MARGIN_S``) is refused and counted: the vehicle's clock does
+not leap (a reboot sends it back to zero, which the station handles as a restart), so a leap is
+a forged or broken reply, and the last good offset stays.
 """
 
 from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+
+JUMP_MARGIN_S = 0.1  # ms stamps, clock drift over a window, the responder's own processing
 
 
 @dataclass(frozen=True)
@@ -27,6 +34,8 @@ class TimesyncEstimator:
         self.max_age_s = max_age_s
         self.replies = 0
         self.rejected = 0
+        self.jumps_refused = 0
+        self.last_jump: tuple[float, float] | None = None  # (when, by how much [s]) the last refused leap
 
     def on_request(self, ts1_ns: int) -> None:
         """Record a request we sent, so that only its reply is taken (anyone on the link can
@@ -45,6 +54,11 @@ class TimesyncEstimator:
             self.rejected += 1
             return None
         s = SyncSample(now_s, rtt, 0.5 * (sent_s + now_s) - tc1_ns * 1e-9)
+        ref = self._samples[-1] if self._samples else None
+        if ref is not None and abs(s.offset_s - ref.offset_s) > JUMP_MARGIN_S + 0.5 * (s.rtt_s + ref.rtt_s):
+            self.jumps_refused += 1
+            self.last_jump = (now_s, s.offset_s - ref.offset_s)
+            return None
         self._samples.append(s)
         self.replies += 1
         return s

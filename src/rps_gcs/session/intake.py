@@ -1,7 +1,14 @@
 """Everything the vehicle sends, turned into the station's view of it: MAVLink events from the
 endpoint, the two halves of each sample paired, the vehicle clock moved onto the station's by
 TIMESYNC, a vehicle restart recognised, the autopilot's heartbeats and parameters passed to the
-hand-over. No I/O of its own: the bytes come from a transport, notices go to the outputs."""
+hand-over. No I/O of its own: the bytes come from a transport, notices go to the outputs.
+
+It never works through a backlog as if it were fresh: a wake-up hands over everything the
+socket held (``receive_batch``), each datagram with how long it waited in the kernel, so every
+arrival is timed when it came, not when it was read. Every message is taken (TIMESYNC, modes,
+parameters), every sample counts toward the link's rate and delays, but a sample that waited in
+the kernel longer than ``BACKLOG_WAIT_S`` behind a newer one (a backlog) is neither flown nor
+recorded, only counted (``backlog_dropped``): the newest of the batch is."""
 
 from __future__ import annotations
 
@@ -9,12 +16,17 @@ import math
 
 from rps_gcs.mavlink.endpoint import (Assembler, GcsEndpoint, Kinematics, Load, ParamValue, StatusText, Synced,
                                       VehicleHeartbeat)
+from rps_gcs.config.gcs import sample_age_bound_s
 from rps_gcs.mavlink.modes import mode_name
 from rps_gcs.session.handover import Handover
+from rps_gcs.session.health import LATE_BOUND_S
 from rps_gcs.session.link import LinkMonitor
 from rps_gcs.session.record import FlightRecord
 from rps_gcs.station import Station, Telemetry
 
+# a datagram that waited in the kernel longer than this was read behind: the station's
+# overload bound (rps_gcs.session.health.LATE_BOUND_S)
+BACKLOG_WAIT_S = LATE_BOUND_S
 RESTART_JUMP_S = 1.0  # the vehicle clock going back by more than this: the vehicle rebooted
 REFUSED = (("rx_non_finite", "non-finite telemetry values dropped"),
            ("rx_future_stamped", "telemetry stamped in the future (by TIMESYNC) refused"))
@@ -31,21 +43,54 @@ class Intake:
         self.telemetry_requested = False
         self.engaged_at_s = lambda: handover.engagement.engaged_at_s
         self._reported: dict[str, int] = {}  # refused-input counts already announced
+        self.age_bound_s = sample_age_bound_s(cfg)
+        self._future_seen = 0
 
-    def receive(self, now_s: float, data: bytes, addr, stream: bool, transport) -> None:
-        events = self.ep.receive(now_s, data, stream=stream)
-        if self.ep.from_target:
-            transport.heard_target(now_s, addr)  # only the vehicle we follow may become the peer
-        if self.ep.rx_raw:
-            raw, self.ep.rx_raw = self.ep.rx_raw, []
-            self.outputs.frames(raw)
-        for ev in events:
-            self.handle(now_s, ev)
-        self._report_refused()
+    def receive(self, now_s: float, data: bytes, addr, stream: bool, transport, late_s: float = 0.0) -> None:
+        self.receive_batch(now_s, [(data, addr, late_s)], stream, transport)
+
+    def receive_batch(self, now_s: float, batch, stream: bool, transport) -> None:
+        """What one wake-up read: ``batch`` of (bytes, address, seconds it waited in the kernel)."""
+        pending = []  # the samples paired in this batch: (arrival, t_vehicle, gamma, n_y, speed)
+        for data, addr, late_s in batch:
+            t_arr = now_s - late_s
+            self.record.read_late_s.append(late_s)
+            events = self.ep.receive(t_arr, data, stream=stream)
+            if self.ep.from_target:
+                transport.heard_target(t_arr, addr)  # only the vehicle we follow may become the peer
+            if self.ep.rx_raw:
+                raw, self.ep.rx_raw = self.ep.rx_raw, []
+                self.outputs.frames(raw)
+            for ev in events:
+                if isinstance(ev, (Kinematics, Load)):
+                    pair = self._half_sample(ev)
+                    if pair is not None:
+                        pending.append((t_arr, *pair, late_s))
+                else:
+                    self.handle(t_arr, ev)
+        self._samples(now_s, pending)
+        self._report_refused(now_s)
+
+    def _samples(self, now_s: float, pending: list) -> None:
+        """Every sample of a batch times the link; of a backlog only the newest is flown.
+        ``pending``: (arrival, t_vehicle, gamma, n_y, speed, seconds waited in the kernel)."""
+        if not pending:
+            return
+        newest = max(pending, key=lambda p: p[1])
+        for p in pending:
+            if p is newest or p[5] <= BACKLOG_WAIT_S:
+                self.sample(*p[:5], read_s=now_s)
+            else:
+                if self.link.arrived(p[0]):
+                    self.outputs.event("telemetry regained: normal control resumes")
+                self.link.stamp(self.ep.sync, p[0], p[1])
+                self.record.backlog_dropped += 1
 
     def handle(self, now_s: float, ev) -> None:
         if isinstance(ev, (Kinematics, Load)):
-            self._half_sample(now_s, ev)
+            pair = self._half_sample(ev)
+            if pair is not None:
+                self._samples(now_s, [(now_s, *pair, 0.0)])
         elif isinstance(ev, Synced):
             self.link.synced(self.ep.sync, now_s)
         elif isinstance(ev, StatusText):
@@ -55,7 +100,7 @@ class Intake:
         elif isinstance(ev, ParamValue):
             self.handover.param(ev)
 
-    def _half_sample(self, now_s: float, ev) -> None:
+    def _half_sample(self, ev) -> tuple | None:
         if self.last_vehicle_t is not None and ev.t_vehicle_s < self.last_vehicle_t - RESTART_JUMP_S:
             self.outputs.event(f"vehicle clock went back {self.last_vehicle_t:.1f} s -> {ev.t_vehicle_s:.1f} s: "
                                "vehicle restarted", "WARN")
@@ -65,14 +110,16 @@ class Intake:
             self.last_vehicle_t = None
             self.link.reset()
         self.last_vehicle_t = max(self.last_vehicle_t or ev.t_vehicle_s, ev.t_vehicle_s)
-        pair = self.asm.add(ev)
-        if pair is not None:
-            self.sample(now_s, *pair)
+        return self.asm.add(ev)
 
-    def sample(self, now_s: float, t_vehicle_s: float, gamma_rad: float, n_y_g: float, speed_mps: float) -> None:
+    def sample(self, now_s: float, t_vehicle_s: float, gamma_rad: float, n_y_g: float, speed_mps: float,
+               read_s: float | None = None) -> None:
+        """One sample that arrived at ``now_s`` (read at ``read_s``, later when it waited)."""
         t_meas = self.link.stamp(self.ep.sync, now_s, t_vehicle_s)
         if self.link.arrived(now_s):  # the link is alive whatever order samples come in
             self.outputs.event("telemetry regained: normal control resumes")
+        if (read_s if read_s is not None else now_s) - t_meas > self.age_bound_s:
+            self.record.samples_over_age += 1  # ingested (it is the newest) but never flown: the tick holds
         # the longitudinal model's load is the body load's vertical-plane part, V gamma_dot =
         # g (n cos(phi) - cos(gamma)): in a banked turn (an autopilot's loiter before engaging)
         # n_z ~ 1/cos(phi) is not a climb
@@ -82,7 +129,7 @@ class Intake:
             return  # duplicate or older than what we have: recognised by its timestamp
         self.speed_mps = speed_mps
         engaged = self.engaged_at_s()
-        self.record.sample(None if engaged is None else now_s - engaged, t_meas, gamma_rad, n_y_g)
+        self.record.sample(None if engaged is None else now_s - engaged, t_meas, gamma_rad, n_y_g, engaged)
         self.outputs.scalars(now_s, {"fpa/delayed": math.degrees(gamma_rad), "ny/delayed": n_y_g - 1.0})
 
     def _heartbeat(self, now_s: float, ev: VehicleHeartbeat) -> None:
@@ -102,10 +149,18 @@ class Intake:
                                f"heard; adapter {ad.name}; requesting telemetry")
             self.ep.request_intervals(rate_hz, ad.wanted, now_s)
 
-    def _report_refused(self) -> None:
+    def _report_refused(self, now_s: float) -> None:
         """One (coalesced) event for telemetry the endpoint refused: non-finite or stamped in
-        the future. The counts are in the summary's counters."""
+        the future (which also tells the link estimate). The counts are in the summary's counters."""
         c = self.ep.counters
+        for _ in range(min(c.rx_future_stamped - self._future_seen, 8)):
+            self.link.future_stamped(now_s)
+        self._future_seen = c.rx_future_stamped
+        n = self.record.backlog_dropped
+        if n and n != self._reported.get("backlog_dropped"):
+            self._reported["backlog_dropped"] = n
+            self.outputs.event(f"backlog: samples read more than {BACKLOG_WAIT_S * 1e3:.0f} ms after they came "
+                               f"were not flown (the newest of each read is): {n} so far", "WARN", key="backlog")
         for name, what in REFUSED:
             n = getattr(c, name)
             if n and n != self._reported.get(name):

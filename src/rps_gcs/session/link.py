@@ -5,7 +5,13 @@ One formula for the delays: the downlink is the samples' age when they arrived (
 timestamps moved onto the station clock by TIMESYNC), the uplink is the round trip minus that
 downlink. Both are medians of the recent measurements (the last ``AGE_WINDOW`` ages, the last
 ``RTT_WINDOW`` round trips): one sample read late by a busy station, or one slow TIMESYNC reply,
-moves neither. Before the first TIMESYNC round trip the configured delays stand (``valid`` False)."""
+moves neither. Before the first TIMESYNC round trip the configured delays stand (``valid`` False).
+
+The estimate is checked, not only computed (``assess``): the downlink lies within [0, RTT] (up
+and down each >= 0 and adding up to the round trip) within ``SPLIT_TOLERANCE``, the round trip
+within the longest the predictor may fly, no TIMESYNC offset leap was refused and no real samples
+were stamped in the future lately. Otherwise the estimate is ``suspect`` (with the reason) for as
+long as that lasts: the station then flies the configured delays and does not engage."""
 
 from __future__ import annotations
 
@@ -13,11 +19,21 @@ import math
 import statistics
 from collections import deque
 
+import numpy as np
+
+from rps_gcs.metrics import Ring
 from rps_gcs.station import LinkEstimate
 
 
 AGE_WINDOW = 25  # a quarter to half a second of samples at the usual 50-100 Hz
 RTT_WINDOW = 5  # TIMESYNC round trips (about 5 s at 1 Hz)
+# the downlink may exceed the round trip, or fall below zero, by this much before the split is
+# called inconsistent: the medians of two different streams (telemetry ages, TIMESYNC round trips)
+# differ by the vehicle's own send latency and by jitter, tens of ms on every link measured here
+SPLIT_TOLERANCE_S, SPLIT_TOLERANCE_REL = 0.05, 0.25
+RECENT_S = 2.0  # a refused offset leap or future-stamped samples keep the estimate suspect this long
+FUTURE_SUSPECT_COUNT = 3  # future-stamped samples within RECENT_S that make it suspect
+SPREAD_SAMPLES = 7200  # the estimate once a second: two hours for the summary's spread
 
 
 class ArrivalWindow:
@@ -51,8 +67,9 @@ class LinkMonitor:
     """Telemetry arrivals, the telemetry failsafe and the measured link delays."""
 
     def __init__(self, known_uplink_s: float, known_downlink_s: float, telemetry_rate_hz: float,
-                 failsafe_timeout_s: float):
+                 failsafe_timeout_s: float, max_rtt_s: float = math.inf):
         self.known_uplink_s, self.known_downlink_s = known_uplink_s, known_downlink_s
+        self.max_rtt_s = max_rtt_s  # the longest measured round trip the predictor may fly
         self.telemetry_rate_hz = telemetry_rate_hz
         self.failsafe_timeout_s = failsafe_timeout_s
         self.arrivals = ArrivalWindow(1.0)
@@ -60,6 +77,10 @@ class LinkMonitor:
         self.failsafe = False
         self._rtts: deque[float] = deque(maxlen=RTT_WINDOW)
         self._ages: deque[float] = deque(maxlen=AGE_WINDOW)
+        self.suspect = ""  # why the estimate is not trusted now ("" when it is); set by assess
+        self._future: deque[float] = deque(maxlen=FUTURE_SUSPECT_COUNT)  # when future stamps were refused
+        self._spread = {k: Ring(SPREAD_SAMPLES) for k in ("rtt_s", "uplink_s", "downlink_s")}
+        self._spread_next_s = 0.0
 
     # ---- arrivals and the failsafe ------------------------------------------------------
     def arrived(self, now_s: float) -> bool:
@@ -118,15 +139,68 @@ class LinkMonitor:
         self.sample_age(now_s - t_meas)
         return t_meas
 
+    def future_stamped(self, now_s: float) -> None:
+        """A sample was refused as stamped in the future by the clock offset."""
+        self._future.append(now_s)
+
     def reset(self) -> None:
         """The vehicle restarted: its clock and everything measured against it are gone."""
         self._rtts.clear()
         self._ages.clear()
+        self._future.clear()
+        self.suspect = ""
+
+    def _raw(self) -> tuple[float, float] | None:
+        """(round trip, downlink) as measured, unchecked; None before a round trip."""
+        if not self._rtts:
+            return None
+        return statistics.median(self._rtts), (statistics.median(self._ages) if self._ages else self.known_downlink_s)
+
+    def why_suspect(self, now_s: float, sync) -> str:
+        """Why the measured link is not to be trusted at ``now_s`` ("" when it is; pure)."""
+        last_jump = getattr(sync, "last_jump", None)
+        if last_jump is not None and now_s - last_jump[0] <= RECENT_S:
+            return f"TIMESYNC clock offset leapt {last_jump[1]:+.2f} s (refused; the last good offset kept)"
+        if len(self._future) == FUTURE_SUSPECT_COUNT and now_s - self._future[0] <= RECENT_S:
+            return "samples stamped in the future by the TIMESYNC clock offset"
+        raw = self._raw()
+        if raw is None:
+            return ""
+        rtt, down = raw
+        if rtt > self.max_rtt_s:
+            return f"measured round trip {rtt:.2f} s over the {self.max_rtt_s:.2f} s bound (predictor.max_horizon_s)"
+        tol = SPLIT_TOLERANCE_S + SPLIT_TOLERANCE_REL * rtt
+        if not -tol <= down <= rtt + tol:
+            return f"downlink {down:.2f} s does not fit in the round trip {rtt:.2f} s (a forged or broken clock offset)"
+        return ""
+
+    def assess(self, now_s: float, sync) -> tuple[str, str] | None:
+        """Check the estimate at ``now_s`` (every control tick); returns (was, now) when the verdict
+        changed, for the caller to say. Once a second the estimate joins the summary's spread."""
+        was, self.suspect = self.suspect, self.why_suspect(now_s, sync)
+        est = self.estimate
+        if est.valid and not self.suspect and now_s >= self._spread_next_s:
+            self._spread_next_s = now_s + 1.0
+            for k, ring in self._spread.items():
+                ring.append(getattr(est, k))
+        return (was, self.suspect) if bool(was) != bool(self.suspect) else None
+
+    def spread(self) -> dict | None:
+        """The trusted estimate's spread over the flight (once a second): p5, p50, p95, min, max, n."""
+        out = {}
+        for k, ring in self._spread.items():
+            a = ring.values()
+            if not a.size:
+                return None
+            p5, p50, p95 = (float(v) for v in np.percentile(a, [5, 50, 95]))
+            out[k] = {"p5": p5, "p50": p50, "p95": p95, "min": float(a.min()), "max": float(a.max()), "n": int(a.size)}
+        return out
 
     @property
     def estimate(self) -> LinkEstimate:
-        if not self._rtts:
-            return LinkEstimate(False, self.known_uplink_s, self.known_downlink_s, float("nan"))
-        rtt = statistics.median(self._rtts)
-        down = statistics.median(self._ages) if self._ages else self.known_downlink_s
-        return LinkEstimate(True, max(rtt - down, 0.0), down, rtt)
+        raw = self._raw()
+        if raw is None:
+            return LinkEstimate(False, self.known_uplink_s, self.known_downlink_s, float("nan"), self.suspect)
+        rtt, down = raw
+        down = min(max(down, 0.0), rtt)  # inside the round trip (when it is not, ``suspect`` says so)
+        return LinkEstimate(True, rtt - down, down, rtt, self.suspect)

@@ -25,7 +25,9 @@ def status_line(st: Status, waiting_on: str = "") -> str:
             f"loss {_num(st.loss * 100 if math.isfinite(st.loss) else math.nan, '.0f', '%')} | "
             f"γ {_num(st.gamma_rad * DEG, '+.2f', '°')} γ_ref {_num(st.gamma_ref_rad * DEG, '+.2f', '°')} | "
             f"n_yc {_num(st.n_yc_g, '.2f', ' g')} | λ̂ {_num(st.lambda_hat, '.3f')} | "
-            f"failsafe {'YES' if st.failsafe else 'no'}")
+            f"age {_num(st.sample_age_s, '.2f', ' s')} | failsafe {'YES' if st.failsafe else 'no'}"
+            + "".join(f" | {a.upper()}" for a in st.alerts)
+            + (f" | waiting for {st.waiting_for}" if st.waiting_for else ""))
 
 
 class Console:

@@ -1,13 +1,22 @@
 """The byte pipes to the vehicle: UDP (udpin: bind and reply to the followed vehicle; udpout:
 send to a fixed address), TCP (tcp: connect and retry; tcpin: listen, the newest client wins) and
 a serial device. Each hands received bytes to ``on_bytes(data, addr, stream)`` and takes whole
-frames to send; none of them parses MAVLink (the endpoint does)."""
+frames to send; none of them parses MAVLink (the endpoint does).
+
+UDP reads everything the socket holds at each wake-up and hands it over at once
+(``on_batch([(data, addr, late_s), ...])``), each datagram with how long it waited in the kernel
+(its SO_TIMESTAMPNS receive stamp against the wall clock now; 0 where the kernel gives none): a
+station that fell behind sees its backlog as one batch of old datagrams, not as fresh ones one
+at a time."""
 
 from __future__ import annotations
 
 import asyncio
 import errno
 import socket
+import struct
+import sys
+import time
 from typing import Callable
 
 from rps_gcs.connection import Endpoint
@@ -18,6 +27,11 @@ TCP_WRITE_BUFFER_LIMIT = 1 << 20  # a stream peer that stops reading: frames are
 # udpin: another address is adopted only after the current peer has been silent this long (on
 # an unsigned link a spoofed HEARTBEAT of our vehicle's sysid is a valid frame; signing closes it)
 PEER_HOLD_S = 1.0
+# one wake-up reads at most this many datagrams (~20 ms of parsing), so a deep backlog is drained
+# in slices with control ticks between them
+MAX_DATAGRAMS_PER_WAKE = 512
+SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if sys.platform.startswith("linux") else None)
+_TIMESPEC = struct.Struct("@qq")
 
 OnBytes = Callable[[bytes, object, bool], None]
 EventFn = Callable[..., None]  # (text, level="INFO", key=None)
@@ -68,8 +82,10 @@ async def opened(option: str, endpoint: Endpoint, pending):
 class Transport:
     """What the process needs of every transport."""
 
-    def __init__(self, endpoint: Endpoint, on_bytes: OnBytes, event: EventFn, stop: asyncio.Event):
+    def __init__(self, endpoint: Endpoint, on_bytes: OnBytes, event: EventFn, stop: asyncio.Event,
+                 on_batch: Callable[[list], None] | None = None):
         self.endpoint, self.on_bytes, self.event, self.stop = endpoint, on_bytes, event, stop
+        self.on_batch = on_batch or (lambda batch: [on_bytes(d, a, False) for d, a, _ in batch])
         self.errors = 0  # writes/reads the OS refused
 
     async def open(self, loop) -> None:
@@ -90,9 +106,11 @@ class Transport:
 
 
 class UdpTransport(Transport):
-    def __init__(self, *a):
-        super().__init__(*a)
-        self.dgram = None  # the asyncio datagram transport
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.sock: socket.socket | None = None
+        self._loop = None
+        self.stamped = False  # the kernel stamps each datagram's arrival (SO_TIMESTAMPNS)
         self.peer: tuple[str, int] | None = None  # udpin: where the followed vehicle talks from
         self._peer_heard_s = float("-inf")
         self.peer_changes_refused = 0
@@ -103,24 +121,57 @@ class UdpTransport(Transport):
         # a deep receive buffer: a burst (or a flood of garbage to parse) must not cost
         # telemetry to socket-buffer overflow while the loop is busy
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RCVBUF_BYTES)
-        if c.kind == "udpin":
-            sock.bind((c.host, c.port))
-        else:
-            sock.bind(("127.0.0.1" if c.host.startswith("127.") else "0.0.0.0", 0))
-        self.dgram, _ = await loop.create_datagram_endpoint(
-            lambda: _Datagrams(lambda data, addr: self.on_bytes(data, addr, False)), sock=sock)
+        if SO_TIMESTAMPNS is not None:
+            try:
+                sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
+                self.stamped = True
+            except OSError:
+                pass
+        try:
+            if c.kind == "udpin":
+                sock.bind((c.host, c.port))
+            else:
+                sock.bind(("127.0.0.1" if c.host.startswith("127.") else "0.0.0.0", 0))
+        except OSError:
+            sock.close()
+            raise
+        sock.setblocking(False)
+        self.sock, self._loop = sock, loop
+        loop.add_reader(sock.fileno(), self._readable)
+
+    def _readable(self) -> None:
+        batch = []
+        anc = socket.CMSG_SPACE(_TIMESPEC.size) if self.stamped else 0
+        for _ in range(MAX_DATAGRAMS_PER_WAKE):
+            try:
+                data, ancdata, _flags, addr = self.sock.recvmsg(65535, anc)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:  # ICMP port unreachable while the vehicle is down: harmless
+                continue
+            batch.append((data, addr, _waited_s(ancdata)))
+        if batch:
+            self.on_batch(batch)
 
     def send(self, frames: list[bytes]) -> int:
         dest = self.peer if self.endpoint.kind == "udpin" else (self.endpoint.host, self.endpoint.port)
-        if self.dgram is None or dest is None:
+        if self.sock is None or dest is None:
             return 0  # udpin: nobody to talk to until the vehicle speaks
+        dropped = 0
         for fr in frames:
-            self.dgram.sendto(fr, dest)
-        return 0
+            try:
+                self.sock.sendto(fr, dest)
+            except (BlockingIOError, InterruptedError):  # the send buffer is full: a datagram lost
+                dropped += 1
+            except OSError:  # no route, refused by ICMP: the vehicle may be down
+                self.errors += 1
+        return dropped
 
     def close(self) -> None:
-        if self.dgram is not None:
-            self.dgram.close()
+        if self.sock is not None:
+            self._loop.remove_reader(self.sock.fileno())
+            self.sock.close()
+            self.sock = None
 
     def heard_target(self, now_s: float, addr) -> None:
         if self.endpoint.kind != "udpin":
@@ -247,9 +298,19 @@ class SerialTransport(Transport):
             self.serial.close()
 
 
-def make_transport(endpoint: Endpoint, on_bytes: OnBytes, event: EventFn, stop: asyncio.Event) -> Transport:
+def _waited_s(ancdata) -> float:
+    """How long a datagram waited in the kernel: now minus its SO_TIMESTAMPNS stamp (wall clock)."""
+    for level, kind, data in ancdata:
+        if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(data) >= _TIMESPEC.size:
+            sec, nsec = _TIMESPEC.unpack_from(data)
+            return max(time.time() - (sec + nsec * 1e-9), 0.0)
+    return 0.0
+
+
+def make_transport(endpoint: Endpoint, on_bytes: OnBytes, event: EventFn, stop: asyncio.Event,
+                   on_batch: Callable[[list], None] | None = None) -> Transport:
     kinds = {"udpin": UdpTransport, "udpout": UdpTransport, "tcp": TcpTransport, "tcpin": TcpTransport,
              "serial": SerialTransport}
     if endpoint.kind not in kinds:
         raise ValueError(f"rps-gcs does not speak {endpoint.kind}")
-    return kinds[endpoint.kind](endpoint, on_bytes, event, stop)
+    return kinds[endpoint.kind](endpoint, on_bytes, event, stop, on_batch)

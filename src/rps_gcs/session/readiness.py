@@ -1,0 +1,50 @@
+"""Whether the station may fly now, read from the process's parts (as rps_gcs.status reads them):
+the newest sample's age, the link's verdict and the station's health each control tick, and what
+engagement still waits for, in words."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from rps_gcs.process import GcsProcess
+    from rps_gcs.station import Station
+
+
+def sample_age_s(station: Station, now_s: float) -> float:
+    """The newest sample's age on the vehicle's clock (inf before any)."""
+    latest = station.latest
+    return now_s - latest.t_meas_s if latest is not None else math.inf
+
+
+def watch(proc: GcsProcess, now_s: float) -> None:
+    """Each control tick, engaged or not: the link checked, the station's health said."""
+    proc.link.assess(now_s, proc.ep.sync)
+    age = sample_age_s(proc.station, now_s)
+    stale = proc.station.latest is not None and not age <= proc.age_bound_s
+    for text, level, key in proc.health.update(now_s, proc.handover.engagement.engaged, proc.link.failsafe,
+                                               stale, proc.link.suspect, age, proc.age_bound_s):
+        proc.event(text, level, key)
+
+
+def waiting_for(proc: GcsProcess, now_s: float) -> str:
+    """What engagement still waits for ("" once it may engage): telemetry at the requested rate,
+    the vehicle's clock (TIMESYNC), a consistent link, a fresh newest sample, the autopilot's
+    limits and, with the measured horizon, a measured round trip."""
+    age = sample_age_s(proc.station, now_s)
+    if proc.ep.target_system is None or proc.station.latest is None:
+        return "a vehicle's telemetry"
+    if not proc.link.flowing(now_s):
+        return "telemetry at the requested rate"
+    if proc.ep.sync.best(now_s) is None:
+        return "a TIMESYNC clock offset (the age of every sample is measured against it)"
+    if proc.link.suspect:
+        return f"a consistent link ({proc.link.suspect})"
+    if not age <= proc.age_bound_s:
+        return f"fresh telemetry (the newest sample is {age:.2f} s old)"
+    if not proc.handover.ready():
+        return "the autopilot's limits"
+    if proc.cfg.predictor.horizon == "measured" and not proc.link.estimate.valid:
+        return "a measured round trip"
+    return ""
