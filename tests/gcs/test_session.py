@@ -84,14 +84,14 @@ def test_link_estimate_is_one_formula_downlink_age_uplink_the_rest():
     m = LinkMonitor(known_uplink_s=0.25, known_downlink_s=0.25, telemetry_rate_hz=50.0, failsafe_timeout_s=0.5)
     est = m.estimate
     assert not est.valid and (est.uplink_s, est.downlink_s) == (0.25, 0.25) and math.isnan(est.rtt_s)
-    m.round_trip(0.8)
-    assert m.estimate.valid and m.estimate.downlink_s == 0.25 and m.estimate.uplink_s == pytest.approx(0.55)
+    m.round_trip(0.8)  # a round trip alone splits nothing: no sample aged by the clock offset yet
+    assert not m.estimate.valid and (m.estimate.uplink_s, m.estimate.downlink_s) == (0.25, 0.25)
     m.sample_age(0.3)
     est = m.estimate
     assert (est.downlink_s, est.rtt_s) == (0.3, 0.8) and est.uplink_s == pytest.approx(0.5)
     for _ in range(3):
         m.round_trip(0.2)  # shorter round trips than the downlink: the uplink cannot go negative
-    assert m.estimate.rtt_s == 0.2 and m.estimate.uplink_s == 0.0
+    assert m.estimate.rtt_s == 0.2 and m.estimate.uplink_s == 0.0 and m.estimate.downlink_s == 0.2
     m.reset()
     assert not m.estimate.valid
 

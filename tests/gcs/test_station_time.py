@@ -129,8 +129,8 @@ def test_a_timesync_forged_from_the_start_is_suspect(forged_s):
             link.future_stamped(1.0 + k * 0.02)
     assert link.assess(1.1, sync) == ("", link.suspect) and link.suspect
     assert link.estimate.suspect  # and the station does not fly it (test_a_suspect_estimate_is_not_flown)
-    est = link.estimate
-    assert 0.0 <= est.downlink_s <= est.rtt_s and 0.0 <= est.uplink_s <= est.rtt_s
+    est = link.estimate  # the -3 s case has no aged sample to split the round trip with
+    assert not est.valid or (0.0 <= est.downlink_s <= est.rtt_s and 0.0 <= est.uplink_s <= est.rtt_s)
 
 
 @pytest.mark.parametrize("forged_s", [3.0, -3.0])

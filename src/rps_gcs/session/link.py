@@ -5,7 +5,8 @@ One formula for the delays: the downlink is the samples' age when they arrived (
 timestamps moved onto the station clock by TIMESYNC), the uplink is the round trip minus that
 downlink. Both are medians of the recent measurements (the last ``AGE_WINDOW`` ages, the last
 ``RTT_WINDOW`` round trips): one sample read late by a busy station, or one slow TIMESYNC reply,
-moves neither. Before the first TIMESYNC round trip the configured delays stand (``valid`` False).
+moves neither. Before the first TIMESYNC round trip, and the first sample aged with its clock
+offset, the configured delays stand (``valid`` False).
 
 The estimate is checked, not only computed (``assess``): the downlink lies within [0, RTT] (up
 and down each >= 0 and adding up to the round trip) within ``SPLIT_TOLERANCE``, the round trip
@@ -151,10 +152,12 @@ class LinkMonitor:
         self.suspect = ""
 
     def _raw(self) -> tuple[float, float] | None:
-        """(round trip, downlink) as measured, unchecked; None before a round trip."""
-        if not self._rtts:
+        """(round trip, downlink) as measured, unchecked; None before a round trip and a sample
+        aged by its offset (a configured downlink beside a measured round trip would be a split
+        nobody measured)."""
+        if not self._rtts or not self._ages:
             return None
-        return statistics.median(self._rtts), (statistics.median(self._ages) if self._ages else self.known_downlink_s)
+        return statistics.median(self._rtts), statistics.median(self._ages)
 
     def why_suspect(self, now_s: float, sync) -> str:
         """Why the measured link is not to be trusted at ``now_s`` ("" when it is; pure)."""
