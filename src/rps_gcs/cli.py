@@ -114,6 +114,10 @@ def _report(summary: dict, out: Path, proc) -> int:
     late = summary["timing"]["tick_late_ms"]
     print(f"rps-gcs timing: control tick late p50 {late['p50']} p99 {late['p99']} max {late['max']} ms, "
           f"{proc.realtime.line()}")
+    times = summary["health"]["time_in_status_s"]
+    print("rps-gcs time in status: " + ", ".join(f"{k} {v:.1f} s" for k, v in times.items() if v > 0)
+          + f"; the flight's status {summary['status']} (profile {summary['status_profile']}, "
+          f"worst 5 s window after it: {(summary['flight_windows']['worst'] or {}).get('status')})")
     heard = proc.ep.target_system is not None
     print(f"outputs: {out / 'summary.json'}, {out / 'gcs.tlog'}, {out / 'run.rrd'} "
           f"(open with: {rerun_executable() or 'rerun'} {out / 'run.rrd'})")

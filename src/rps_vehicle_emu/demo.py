@@ -72,6 +72,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"link: configured up {s['uplink_delay_s']} s / down {s['downlink_delay_s']} s; measured "
           + (f"RTT {rtt:.3f} s, up {s['measured_uplink_s']:.3f} s, down {s['measured_downlink_s']:.3f} s"
              if rtt else "nothing (no TIMESYNC reply)"))
+    sp = s.get("spread")
+    if sp:
+        print("link over the flight (p5-p95): " + ", ".join(
+            f"{k[:-2]} {sp[k]['p5']:.3f}-{sp[k]['p95']:.3f} s" for k in ("rtt_s", "uplink_s", "downlink_s")))
+    times = s["health"]["time_in_status_s"]
+    print("station: " + ", ".join(f"{k} {v:.1f} s" for k, v in times.items() if v > 0)
+          + f"; samples not flown: {s['samples_over_age']} over the {s['sample_age_bound_s']:.2f} s age bound, "
+          f"{s['backlog_dropped']} read as a backlog")
     if s.get("status"):
         print(f"status {s['status']}: IAE {s['iae_theta_rad_s']:.3f} rad·s, final |γ_ref − γ| "
               f"{s['final_abs_error_rad']:.4f} rad, n_yc p-p over the last 5 s {s['n_yc_peak_to_peak_last_5s_g']:.3f} g, "
