@@ -225,6 +225,9 @@ def test_a_forged_timesync_is_link_suspect_within_2_s(tmp_path, shift_s):
     suspect = [e for e in summary["events"] if e["text"].startswith("link suspect")]
     assert suspect, [e["text"] for e in summary["events"]]
     said_wall_s = summary["unix_at_zero_s"] + suspect[0]["t_s"]
+    print(f"forged {shift_s:+.0f} s: link suspect {said_wall_s - relay.first_forged_wall_s:.3f} s after the "
+          f"relay sent the first forged reply; {summary['clock_offset_leaps_refused']} leaps refused of "
+          f"{relay.forged} forged; status {summary['status']}, IAE {summary['iae_theta_rad_s']}")
     assert said_wall_s - relay.first_forged_wall_s <= 2.0, said_wall_s - relay.first_forged_wall_s
     assert "leapt" in suspect[0]["text"]
     # every forged reply that reached the station before it stopped is refused (the last few may not)
