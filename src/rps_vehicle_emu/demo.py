@@ -65,6 +65,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"rps-demo: the ground station failed (exit {rc}); see {out}", file=sys.stderr)
         return 1
     s = json.loads(summary_path.read_text())
+    print_summary(s, out)
+    return 0 if s.get("status") else 1
+
+
+def print_summary(s: dict, out: Path) -> None:
+    """What the demo flight did, from its summary.json."""
+    summary_path = out / "summary.json"
     print("\n=== rps demo: paper Case II over MAVLink/UDP on 127.0.0.1 ===")
     print(f"controller {s['controller']} / predictor {s['predictor']} ({s['predictor_horizon_mode']} horizon), "
           f"{s['control_rate_hz']:g} Hz")
@@ -86,7 +93,6 @@ def main(argv: list[str] | None = None) -> int:
               f"λ̂ {s['lambda_hat_final']}")
     print(f"files: {summary_path}, {out / 'gcs.tlog'}, {out / 'run.rrd'}, {out / 'emu.log'}")
     print(f"open the quickened display: {rerun_executable() or 'rerun'} {out / 'run.rrd'}")
-    return 0 if s.get("status") else 1
 
 
 if __name__ == "__main__":

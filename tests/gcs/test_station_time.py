@@ -242,3 +242,42 @@ def test_a_backlog_is_counted_and_only_its_newest_sample_flown(tmp_path):
         assert proc.link.arrivals.count(8.0, 1.0) == 50  # the link's rate counts the dropped ones too
     finally:
         proc.outputs.display.close()
+
+
+# ---- which vehicle: first-heard capture (issue 28, item 1) -------------------------------
+def _heartbeat(v, autopilot=None):
+    from test_spoofed_time import mavlink
+
+    return v.frame(v.mav.heartbeat_encode(mavlink.MAV_TYPE_FIXED_WING, autopilot or mavlink.MAV_AUTOPILOT_GENERIC,
+                                          0, 0, 4))
+
+
+def test_a_strangers_heartbeats_before_the_vehicle_do_not_capture_the_station():
+    from test_spoofed_time import Vehicle
+
+    from rps_gcs.mavlink.endpoint import GcsEndpoint
+
+    ep, stranger, vehicle = GcsEndpoint(), Vehicle(sysid=9), Vehicle(sysid=1)
+    for k in range(3):  # three heartbeats, then silence
+        ep.receive(float(k), _heartbeat(stranger))
+    assert ep.target_system == 9 and not ep.target_locked  # followed provisionally
+    ep.receive(2.5, _heartbeat(vehicle))
+    assert ep.target_system == 9 and ep.others_heard(2.5) == [1]  # two on the link: said, no engagement
+    ep.receive(5.5, _heartbeat(vehicle))  # the stranger silent for 3.5 s, it never streamed
+    assert ep.target_system == 1 and ep.retargeted == (9, 1) and ep.others_heard(5.5) == []
+    ep.receive(5.6, vehicle.pair(100.0)[0])  # the vehicle streams: kept for the run
+    assert ep.target_locked
+    ep.receive(20.0, _heartbeat(stranger))
+    ep.receive(30.0, _heartbeat(stranger))
+    assert ep.target_system == 1 and ep.others_heard(30.0) == [9]
+
+
+def test_a_configured_target_is_never_replaced():
+    from test_spoofed_time import Vehicle
+
+    from rps_gcs.mavlink.endpoint import GcsEndpoint
+
+    ep, stranger = GcsEndpoint(target_system=1), Vehicle(sysid=9)
+    for k in range(10):
+        ep.receive(float(k), _heartbeat(stranger))
+    assert ep.target_system == 1 and ep.retargeted is None and ep.others_heard(9.0) == [9]

@@ -2,8 +2,12 @@
 
 One receive path dispatches every message by type (pymavlink's ``recv_match(type=...)``
 would throw the others away). Malformed input is counted and dropped, never raised. The
-station follows exactly one target system: the first autopilot heartbeat it hears (or the
-configured sysid); traffic from other systems is counted and ignored.
+station follows exactly one target system: the configured sysid, or (target_system = 0) the
+first autopilot heard, provisionally: it is kept for the run once it streams telemetry, and
+dropped for the one autopilot still on the link if it falls silent before that (a stranger's
+heartbeats sent before the vehicle starts do not capture the station). Every autopilot heard is
+remembered (``others_heard``): the process says so and does not engage while another one is on
+the link. Traffic from other systems is counted and ignored.
 
 Telemetry mapping (docs/protocol.md): flight-path angle gamma = atan2(-vz, |v_horizontal|)
 from LOCAL_POSITION_NED (m/s; GLOBAL_POSITION_INT cm/s as fallback); normal load
@@ -40,6 +44,10 @@ WANTED = (mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mavlink.MAVLINK_MSG_ID_HIGH
 # link asymmetry) is covered because a real sample's estimated age is about RTT/2 whatever the
 # asymmetry; the margin is for jitter of the offset's sample, clock drift and ms stamps.
 FUTURE_MARGIN_S = 0.1
+# an autopilot not heard for this long is gone (HEARTBEAT is 1 Hz): it no longer blocks a choice
+AUTOPILOT_TTL_S = 3.0
+TELEMETRY = frozenset({"ATTITUDE", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT", "HIGHRES_IMU", "SCALED_IMU",
+                       "RAW_IMU", "VFR_HUD"})  # what shows the followed system is a vehicle that streams
 
 
 @dataclass(frozen=True)
@@ -121,26 +129,24 @@ class GcsEndpoint:
         self.rx = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.rx.robust_parsing = True
         self.sysid, self.compid = sysid, compid
-        self.target_system = target_system
-        self.target_component = 1
+        self.target_system, self.target_component = target_system, 1
+        self.autopilots: dict[int, tuple[float, int]] = {}  # sysid -> last HEARTBEAT's time, component
+        self.target_locked = target_system is not None  # a configured target never changes
+        self.retargeted: tuple[int, int] | None = None  # (was, now): a provisional target replaced
         self.sync = TimesyncEstimator()
         self.counters = Counters()
-        self.airspeed_mps: float | None = None
-        self.pitch_rad: float | None = None
-        self.roll_rad = 0.0
-        self.yaw_rad = 0.0
+        self.airspeed_mps = self.pitch_rad = None  # float | None until VFR_HUD / ATTITUDE
+        self.roll_rad = self.yaw_rad = 0.0
         self.altitude_m: float | None = None  # VFR_HUD.alt (MSL for ArduPilot and PX4)
         self.position_ned_m: tuple[float, float, float] | None = None  # LOCAL_POSITION_NED
         self.rx_raw: list[bytes] = []  # every received frame's bytes, for the tlog
         self.from_target = False  # the last receive() held a valid frame from the target system
-        self.vehicle_autopilot: int | None = None
-        self.vehicle_custom_mode: int | None = None
+        self.vehicle_autopilot = self.vehicle_custom_mode = None  # int | None: the target's HEARTBEAT
         self.signing_key = signing_key
         self.unix_at_zero_s = unix_at_zero_s  # wall clock at now_s = 0, for signing timestamps
         self.signing_counters = signing.SigningCounters()
         # the message each sample is built from, when the adapter says (None: by preference order)
-        self.kinematics_source: str | None = None
-        self.load_source: str | None = None
+        self.kinematics_source = self.load_source = None  # str | None: the message names
         if signing_key is not None:
             signing.enable(self.tx, signing_key, unix_at_zero_s, sign_outgoing=True)
             signing.enable(self.rx, signing_key, unix_at_zero_s, sign_outgoing=False)
@@ -154,14 +160,12 @@ class GcsEndpoint:
         self.from_target = False
         if not stream and len(self.rx.buf) - self.rx.buf_index > 0:
             self.counters.rx_bad += 1
-            self.rx.buf = bytearray()
-            self.rx.buf_index = 0
+            self.rx.buf, self.rx.buf_index = bytearray(), 0
         try:
             msgs = self.rx.parse_buffer(data) or []
         except Exception:  # pymavlink raises on some malformed input despite robust_parsing
             self.counters.rx_bad += 1
-            self.rx.buf = bytearray()
-            self.rx.buf_index = 0
+            self.rx.buf, self.rx.buf_index = bytearray(), 0
             return []
         events = []
         for m in msgs:
@@ -195,17 +199,33 @@ class GcsEndpoint:
         if kind == "HEARTBEAT":
             if m.type == mavlink.MAV_TYPE_GCS or m.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
                 return None
-            if self.target_system is None:
-                self.target_system = src
-                self.target_component = m.get_srcComponent()
+            self.autopilots[src] = (now_s, m.get_srcComponent())
+            self._choose(now_s)
             if src == self.target_system:
                 self.vehicle_autopilot, self.vehicle_custom_mode = m.autopilot, m.custom_mode
+        if kind in TELEMETRY and src == self.target_system:
+            self.target_locked = True  # it streams: the vehicle we fly, for the whole run
         if src != self.target_system:
             self.counters.rx_other_system += 1
             return None
         self.from_target = True
         handler = getattr(self, "_on_" + kind.lower(), None)
         return handler(now_s, m) if handler else None
+
+    def _choose(self, now_s: float) -> None:
+        """target_system = 0: the first autopilot heard, provisionally (``live_autopilots``)."""
+        was = self.target_system
+        new = None if self.target_locked else choose_target(self.autopilots, was, now_s)
+        if new is not None and new != was:
+            self.target_system, self.target_component = new, self.autopilots[new][1]
+            if was is not None:
+                self.retargeted = (was, new)
+                self.sync = TimesyncEstimator()
+                self.vehicle_autopilot = self.vehicle_custom_mode = None
+
+    def others_heard(self, now_s: float) -> list[int]:
+        """The autopilots other than the followed one heard within ``AUTOPILOT_TTL_S``."""
+        return [a for a in live_autopilots(self.autopilots, now_s) if a != self.target_system]
 
     def _on_heartbeat(self, now_s, m):
         return VehicleHeartbeat(now_s, m.get_srcSystem(), m.autopilot, m.custom_mode, m.base_mode)
@@ -351,6 +371,20 @@ class GcsEndpoint:
             self.send(now_s, self.tx.command_long_encode(self.target_system, self.target_component,
                                                          mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id,
                                                          1e6 / rate_hz, 0, 0, 0, 0, 0))
+
+
+def live_autopilots(autopilots: dict[int, tuple[float, int]], now_s: float) -> list[int]:
+    """The sysids whose last HEARTBEAT (``autopilots[sysid] = (time, component)``) is recent."""
+    return sorted(a for a, (t, _) in autopilots.items() if now_s - t <= AUTOPILOT_TTL_S)
+
+
+def choose_target(autopilots: dict[int, tuple[float, int]], target: int | None, now_s: float) -> int | None:
+    """The system to follow while none streams yet: the current one while it is heard, else the
+    only autopilot on the link (None while there is none, or more than one)."""
+    live = live_autopilots(autopilots, now_s)
+    if target is not None and target in live:
+        return target
+    return live[0] if len(live) == 1 else target
 
 
 class Assembler:

@@ -45,6 +45,7 @@ class Intake:
         self._reported: dict[str, int] = {}  # refused-input counts already announced
         self.age_bound_s = sample_age_bound_s(cfg)
         self._future_seen = 0
+        self._others_said: tuple[int, ...] = ()
 
     def receive(self, now_s: float, data: bytes, addr, stream: bool, transport, late_s: float = 0.0) -> None:
         self.receive_batch(now_s, [(data, addr, late_s)], stream, transport)
@@ -70,6 +71,30 @@ class Intake:
                     self.handle(t_arr, ev)
         self._samples(now_s, pending)
         self._report_refused(now_s)
+        self._systems(now_s)
+
+    def _systems(self, now_s: float) -> None:
+        """A provisional target replaced, and other autopilots on the link, said (once per set)."""
+        if self.ep.retargeted is not None:
+            was, now = self.ep.retargeted
+            self.ep.retargeted = None
+            self.outputs.event(f"vehicle sysid {was} fell silent before it streamed telemetry: now following "
+                               f"sysid {now} (station.target_system fixes the choice)", "WARN")
+            self._restart_session()
+            if self.handover.cfg.kind == "auto":
+                self.handover.adapter = None  # chosen again from the new vehicle's HEARTBEAT
+            self.handover.vehicle_mode = None
+            self.ep.kinematics_source = self.ep.load_source = None
+            self.telemetry_requested = False
+        others = tuple(self.ep.others_heard(now_s))
+        if others and others != self._others_said:
+            level = "WARN" if self.engaged_at_s() is not None else "ERROR"
+            then = ("ignored: the station keeps flying its vehicle" if level == "WARN" else
+                    "the station does not engage while another autopilot is on the link: set "
+                    "station.target_system to the vehicle's sysid (or sign the link)")
+            self.outputs.event(f"another autopilot on the link: sysid {', '.join(map(str, others))} besides the "
+                               f"followed {self.ep.target_system}; {then}", level, key="others")
+        self._others_said = others
 
     def _samples(self, now_s: float, pending: list) -> None:
         """Every sample of a batch times the link; of a backlog only the newest is flown.
@@ -104,11 +129,7 @@ class Intake:
         if self.last_vehicle_t is not None and ev.t_vehicle_s < self.last_vehicle_t - RESTART_JUMP_S:
             self.outputs.event(f"vehicle clock went back {self.last_vehicle_t:.1f} s -> {ev.t_vehicle_s:.1f} s: "
                                "vehicle restarted", "WARN")
-            self.station.latest = None
-            self.ep.sync = type(self.ep.sync)()
-            self.asm = Assembler(self.asm.tol_s)
-            self.last_vehicle_t = None
-            self.link.reset()
+            self._restart_session()
         self.last_vehicle_t = max(self.last_vehicle_t or ev.t_vehicle_s, ev.t_vehicle_s)
         return self.asm.add(ev)
 
@@ -148,6 +169,14 @@ class Intake:
             self.outputs.event(f"vehicle sysid {ev.sysid} (autopilot {ev.autopilot}, mode {mode_name(ev.autopilot, ev.custom_mode)}) "
                                f"heard; adapter {ad.name}; requesting telemetry")
             self.ep.request_intervals(rate_hz, ad.wanted, now_s)
+
+    def _restart_session(self) -> None:
+        """Everything measured against the vehicle's clock is gone (a restart, another vehicle)."""
+        self.station.latest = None
+        self.ep.sync = type(self.ep.sync)()
+        self.asm = Assembler(self.asm.tol_s)
+        self.last_vehicle_t = None
+        self.link.reset()
 
     def _report_refused(self, now_s: float) -> None:
         """One (coalesced) event for telemetry the endpoint refused: non-finite or stamped in

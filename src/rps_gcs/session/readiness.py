@@ -33,6 +33,10 @@ def waiting_for(proc: GcsProcess, now_s: float) -> str:
     the vehicle's clock (TIMESYNC), a consistent link, a fresh newest sample, the autopilot's
     limits and, with the measured horizon, a measured round trip."""
     age = sample_age_s(proc.station, now_s)
+    others = proc.ep.others_heard(now_s)
+    if proc.ep.target_system is not None and others:
+        return (f"one autopilot on the link (following sysid {proc.ep.target_system}, also heard: sysid "
+                f"{', '.join(map(str, others))}; set station.target_system)")
     if proc.ep.target_system is None or proc.station.latest is None:
         return "a vehicle's telemetry"
     if not proc.link.flowing(now_s):
