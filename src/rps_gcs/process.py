@@ -37,7 +37,7 @@ from rps_gcs.connection import Endpoint
 from rps_gcs.mavlink import signing
 from rps_gcs.mavlink.endpoint import GcsEndpoint
 from rps_gcs.realtime import RealtimeMode, RealtimeRequest, enter_realtime
-from rps_gcs.session.checks import RunChecks, pilot_notices
+from rps_gcs.session.checks import RunChecks, pilot_notices, signing_notices
 from rps_gcs.session import readiness
 from rps_gcs.session.handover import Handover
 from rps_gcs.session.health import Health
@@ -92,7 +92,9 @@ async def open_pipes(proc: "GcsProcess", loop):
     if pe is not None:
         proc.event(f"pilot stick: MANUAL_CONTROL on {pe}")
     proc.event(f"listening on {proc.conn}; writing {proc.outputs.out}")
-    for text, level, key in pilot_notices(proc.cfg.pilot.source, str(pe) if pe else None):
+    c = proc.conn
+    for text, level, key in (signing_notices(c.kind, c.host, str(c), proc.ep.signing_key is not None)
+                             + pilot_notices(proc.cfg.pilot.source, str(pe) if pe else None)):
         proc.event(text, level, key)
     return pilot
 

@@ -281,3 +281,13 @@ def test_a_configured_target_is_never_replaced():
     for k in range(10):
         ep.receive(float(k), _heartbeat(stranger))
     assert ep.target_system == 1 and ep.retargeted is None and ep.others_heard(9.0) == [9]
+
+
+def test_unsigned_beyond_loopback_is_said_at_the_start():
+    from rps_gcs.session.checks import signing_notices
+
+    assert signing_notices("udpin", "127.0.0.1", "udpin:127.0.0.1:14550", signed=False) == []
+    assert signing_notices("udpin", "0.0.0.0", "udpin:0.0.0.0:14550", signed=True) == []
+    for kind, host in (("udpin", "0.0.0.0"), ("udpout", "192.168.1.20"), ("tcp", "10.0.0.2"), ("serial", "/dev/ttyUSB0")):
+        (text, level, _), = signing_notices(kind, host, f"{kind}:{host}", signed=False)
+        assert level == "WARN" and "UNSIGNED" in text and "signing" in text

@@ -3,6 +3,7 @@ process turns a notice into an event, which the console, the display and summary
 
 from __future__ import annotations
 
+import ipaddress
 import math
 
 from rps_gcs.station import LinkEstimate
@@ -62,3 +63,20 @@ def pilot_notices(pilot_source: str, pilot_endpoint: str | None) -> list[Notice]
         return [("pilot.source = 'manual_control' without --pilot udpin:HOST:PORT: no stick can arrive, the "
                  "station holds level", "WARN", "pilot")]
     return []
+
+
+def _loopback(host: str) -> bool:
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return host == "localhost"
+
+
+def signing_notices(kind: str, host: str, endpoint: str, signed: bool) -> list[Notice]:
+    """Unsigned MAVLink beyond this machine: anyone who reaches the link can command the vehicle
+    (the documented limit of MAVLink without signing), so the operator is told at the start."""
+    if signed or (kind != "serial" and _loopback(host)):
+        return []
+    return [(f"flying UNSIGNED over {endpoint}: whoever can send to that link can command the vehicle and "
+             "change its streams; sign it (signing.key_file or --signing-key-file, docs/real-autopilot.md)",
+             "WARN", "unsigned")]
