@@ -232,9 +232,11 @@ class GcsProcess:
         if readiness.waiting_for(self, now):
             return False
         e.engage(now)
+        found, in_failsafe = readiness.take_over(self, now)
         self.event(f"engaged: {self.cfg.controller.kind} / {self.cfg.predictor.kind} "
                    f"({self.cfg.predictor.horizon} horizon) at {self.cfg.station.control_rate_hz:g} Hz; samples "
-                   f"older than {self.age_bound_s:.2f} s are not flown (station.max_sample_age_s)")
+                   f"older than {self.age_bound_s:.2f} s are not flown (station.max_sample_age_s); {found}",
+                   "WARN" if in_failsafe else "INFO")
         return True
 
     def _check_failsafe(self, now: float) -> None:

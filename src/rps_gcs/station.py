@@ -100,6 +100,14 @@ class Station:
         self.non_finite_ticks = 0  # ticks where a NaN/inf was kept out of the loop
         self.stale_ticks = 0  # ticks held level because the newest sample was too old
 
+    def take_over(self, gamma_rad: float) -> None:
+        """Engaging a vehicle found flying at ``gamma_rad``: the reference starts there (the
+        prefilter at rest on it), so the first commands hold the vehicle where it is instead of
+        pushing it to level (a bumpless take-over)."""
+        if math.isfinite(gamma_rad):
+            self.prefilter.state[:] = (gamma_rad, 0.0)
+            self.last_raw_rad = gamma_rad
+
     def ingest(self, tm: Telemetry) -> bool:
         """Keep the newest sample by vehicle timestamp; older, duplicate or non-finite ones
         are ignored (one NaN kept as 'latest' would poison every later prediction)."""

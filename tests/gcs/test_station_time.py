@@ -291,3 +291,27 @@ def test_unsigned_beyond_loopback_is_said_at_the_start():
     for kind, host in (("udpin", "0.0.0.0"), ("udpout", "192.168.1.20"), ("tcp", "10.0.0.2"), ("serial", "/dev/ttyUSB0")):
         (text, level, _), = signing_notices(kind, host, f"{kind}:{host}", signed=False)
         assert level == "WARN" and "UNSIGNED" in text and "signing" in text
+
+
+# ---- a bumpless take-over (issue 28, item 5) ---------------------------------------------
+def test_a_take_over_starts_the_reference_where_the_vehicle_is():
+    """A vehicle found climbing at 0.35 rad (a restarted station): the reference and the pilot's
+    command hold it there; before, the prefilter started at 0 and the station pushed it over."""
+    from rps_gcs.config.gcs import GcsFile
+    from rps_gcs.session.pilot_seat import PilotSeat
+
+    gamma = 0.35
+    seat = PilotSeat(GcsFile.model_validate({"reference": {"profile": {"kind": "step", "start_s": 1.0,
+                                                                        "amplitude_rad": gamma}}}))
+    st = station()
+    seat.take_over(gamma)
+    st.take_over(gamma)
+    for k in range(int((UP + DOWN) * RATE)):  # before any command can show in the telemetry
+        t = k / RATE
+        st.ingest(Telemetry(t - DOWN, t, gamma, 1.0))  # climbing steadily at 0.35 rad
+        tick = st.tick(t, seat.command(t))
+        assert tick.theta_ref_rad == pytest.approx(gamma, abs=1e-9)
+        assert abs(tick.u_g) < 0.06, (t, tick.u_g)  # no pushover
+    cold = station()  # not taken over: the reference starts at 0, the first commands push down
+    cold.ingest(Telemetry(-DOWN, 0.0, gamma, 1.0))
+    assert min(cold.tick(k / RATE, 0.0).u_g for k in range(25)) < -0.3

@@ -198,8 +198,13 @@ def test_station_killed_and_restarted_rejoins(tmp_path):
     assert n > 100
     s = summary(second)
     texts = [e["text"] for e in s["events"]]
-    assert any(t.startswith("engaged") for t in texts), texts
-    # the new station starts its step again from 0 with the vehicle already climbing
+    engaged = [t for t in texts if t.startswith("engaged")]
+    assert engaged and "found the vehicle in FAILSAFE (in its own failsafe) at γ +" in engaged[0], texts
+    # the new station takes over where the climbing vehicle is: no pushover (it was 0.30 g), and
+    # its profile's step to 0.35 rad is then a step to where the vehicle already is
+    t_cmd, n_yc = read_series(second / "run.rrd", "/ctrl/n_yc")
+    first = n_yc[t_cmd <= t_cmd[0] + 2.0]
+    assert first.size > 20 and first.min() > 0.9, first.min()
     assert s["status"] in ("settled", "limit_cycle") and s["final_abs_error_rad"] < 0.05
     core = emu_stats(tmp_path / "emu.log")["core"]
     assert core["failsafe_entries"] >= 1 and core["failsafe_exits"] >= 1

@@ -141,7 +141,7 @@ class GcsEndpoint:
         self.position_ned_m: tuple[float, float, float] | None = None  # LOCAL_POSITION_NED
         self.rx_raw: list[bytes] = []  # every received frame's bytes, for the tlog
         self.from_target = False  # the last receive() held a valid frame from the target system
-        self.vehicle_autopilot = self.vehicle_custom_mode = None  # int | None: the target's HEARTBEAT
+        self.vehicle_autopilot = self.vehicle_custom_mode = self.vehicle_state = None  # the target's HEARTBEAT
         self.signing_key = signing_key
         self.unix_at_zero_s = unix_at_zero_s  # wall clock at now_s = 0, for signing timestamps
         self.signing_counters = signing.SigningCounters()
@@ -202,7 +202,8 @@ class GcsEndpoint:
             self.autopilots[src] = (now_s, m.get_srcComponent())
             self._choose(now_s)
             if src == self.target_system:
-                self.vehicle_autopilot, self.vehicle_custom_mode = m.autopilot, m.custom_mode
+                self.vehicle_autopilot, self.vehicle_custom_mode, self.vehicle_state = m.autopilot, m.custom_mode, \
+                    m.system_status
         if kind in TELEMETRY and src == self.target_system:
             self.target_locked = True  # it streams: the vehicle we fly, for the whole run
         if src != self.target_system:
@@ -220,8 +221,7 @@ class GcsEndpoint:
             self.target_system, self.target_component = new, self.autopilots[new][1]
             if was is not None:
                 self.retargeted = (was, new)
-                self.sync = TimesyncEstimator()
-                self.vehicle_autopilot = self.vehicle_custom_mode = None
+                self.sync, self.vehicle_autopilot, self.vehicle_custom_mode = TimesyncEstimator(), None, None
 
     def others_heard(self, now_s: float) -> list[int]:
         """The autopilots other than the followed one heard within ``AUTOPILOT_TTL_S``."""

@@ -28,12 +28,22 @@ class PilotSeat:
         self.cfg = cfg
         self.manual = ManualControlInput(cfg.pilot.stick_full_scale_rad)
         self.model = model_pilot(cfg)
+        self.found_rad = 0.0  # the flight-path angle found at engagement (``take_over``)
+
+    def take_over(self, gamma_rad: float) -> None:
+        """Engaging a vehicle found at ``gamma_rad``: until the profile starts (and for a "hold"
+        profile, or before the first stick input) the command is to hold it, not level."""
+        self.found_rad = gamma_rad
 
     def command(self, tau_s: float) -> float:
         """The gamma command of the profile or the stick ``tau_s`` after engaging."""
         if self.cfg.pilot.source == "manual_control":
-            return self.manual.theta_c_rad or 0.0  # no stick yet: hold level
-        return raw_command(self.cfg.reference.profile, min(tau_s, self.cfg.station.profile_duration_s))
+            t = self.manual.theta_c_rad
+            return self.found_rad if t is None else t  # no stick yet: hold what was found
+        p = self.cfg.reference.profile
+        if p.kind == "hold" or tau_s < p.start_s:
+            return self.found_rad
+        return raw_command(p, min(tau_s, self.cfg.station.profile_duration_s))
 
     def inputs(self, tau_s: float, shown: StationTick | None) -> tuple[float, float | None]:
         """(the gamma command, the pilot's own n_yc - 1 or None). The pilot model flies the

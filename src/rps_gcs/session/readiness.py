@@ -5,7 +5,16 @@ engagement still waits for, in words."""
 from __future__ import annotations
 
 import math
+import os
 from typing import TYPE_CHECKING
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+
+from rps_gcs.mavlink.modes import mode_name  # noqa: E402
+
+# HEARTBEAT.system_status of a vehicle in its own failsafe (ArduPilot and PX4 report CRITICAL)
+IN_FAILSAFE = (mavlink.MAV_STATE_CRITICAL, mavlink.MAV_STATE_EMERGENCY)
 
 if TYPE_CHECKING:
     from rps_gcs.process import GcsProcess
@@ -52,3 +61,18 @@ def waiting_for(proc: GcsProcess, now_s: float) -> str:
     if proc.cfg.predictor.horizon == "measured" and not proc.link.estimate.valid:
         return "a measured round trip"
     return ""
+
+
+def take_over(proc: GcsProcess, now_s: float) -> tuple[str, bool]:
+    """At engagement: the reference and the pilot's command start at the flight-path angle the
+    vehicle is found at (a bumpless take-over: a restarted station must not push a climbing
+    vehicle to level), and the words saying what state it was found in."""
+    latest, ep = proc.station.latest, proc.ep
+    gamma = latest.theta_rad if latest is not None else 0.0
+    proc.station.take_over(gamma)
+    proc.seat.take_over(gamma)
+    mode = mode_name(ep.vehicle_autopilot, ep.vehicle_custom_mode)
+    failsafe = ep.vehicle_state in IN_FAILSAFE or "FAILSAFE" in mode.upper()
+    return (f"found the vehicle in {mode}{' (in its own failsafe)' if failsafe else ''} at γ "
+            f"{math.degrees(gamma):+.1f}°, n_y {latest.n_y_g if latest else float('nan'):.2f} g, sample "
+            f"{sample_age_s(proc.station, now_s):.2f} s old: the reference starts there"), failsafe
