@@ -39,11 +39,12 @@ def _cfg(case: str, *sets: str):
 def assert_same_run(ref, fast) -> None:
     assert fast.stopped_early == ref.stopped_early
     assert len(fast.tick_rows) == len(ref.ticks)
-    for f in dataclasses.fields(StationTick):
-        a, b = ref.array(f.name).astype(float), fast.array(f.name).astype(float)
-        assert np.array_equal(np.isnan(a), np.isnan(b)), f.name
+    assert not ref.array("stale").any()  # the simulators run without the station's age bound
+    for name in L.TICK_FIELDS:
+        a, b = ref.array(name).astype(float), fast.array(name).astype(float)
+        assert np.array_equal(np.isnan(a), np.isnan(b)), name
         ok = ~np.isnan(a)
-        assert np.max(np.abs(a[ok] - b[ok]), initial=0.0) <= TOL, f.name
+        assert np.max(np.abs(a[ok] - b[ok]), initial=0.0) <= TOL, name
     for f in dataclasses.fields(VehicleSample):
         assert np.max(np.abs(ref.truth_array(f.name) - fast.truth_array(f.name))) <= TOL, f.name
 
@@ -426,5 +427,7 @@ def test_the_d_i_oscillator_gives_the_sines_the_reference_evaluates():
 
 
 def test_the_output_rows_follow_the_reference_records_field_order():
-    assert L.TICK_FIELDS == tuple(f.name for f in dataclasses.fields(StationTick))
+    # the control law's fields; the own-time checks after them are not computed by the kernel
+    names = tuple(f.name for f in dataclasses.fields(StationTick))
+    assert L.TICK_FIELDS == names[:len(L.TICK_FIELDS)] and names[len(L.TICK_FIELDS):] == ("sample_age_s", "stale")
     assert L.TRUTH_FIELDS == tuple(f.name for f in dataclasses.fields(VehicleSample))

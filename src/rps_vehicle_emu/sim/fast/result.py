@@ -16,6 +16,9 @@ from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
 from rps_vehicle_emu.vehicle.vehicle import VehicleSample
 
 _TICK_COL = {name: i for i, name in enumerate(TICK_FIELDS)}
+# StationTick's fields the kernel does not compute: the station's own-time checks, off in
+# simulation (no age bound; the fast engine flies no measured horizon), as StationTick's defaults
+_UNCOMPUTED = {"sample_age_s": float("nan"), "stale": False}
 _TRUTH_COL = {name: i for i, name in enumerate(TRUTH_FIELDS)}
 
 
@@ -32,6 +35,8 @@ class FastResult:
     measured_link: object = None  # the measured horizon falls back to the reference loop
 
     def array(self, name: str) -> np.ndarray:
+        if name in _UNCOMPUTED:
+            return np.full(len(self.tick_rows), _UNCOMPUTED[name])
         col = self.tick_rows[:, _TICK_COL[name]]
         return col.astype(bool) if _TICK_COL[name] == T_NON_FINITE else col.copy()
 
