@@ -57,3 +57,33 @@ def test_web_viewer_serves_on_loopback_only(tmp_path):
     finally:
         d.close()
     assert d._server.poll() is not None  # the server went with the display
+
+
+def test_a_minute_of_the_stations_logging_fits_100_mb_an_hour(tmp_path):
+    """What rps-gcs logs in a minute with the shipped display config (10 scalars at the 50 Hz
+    control rate, the HUD drawn at 25 Hz and kept at display.record_hud_rate_hz, a few events):
+    every scalar row is kept, and the file stays under 100 MB per hour of flight."""
+    import sys
+    from pathlib import Path
+
+    from rps_gcs.config.gcs import DisplayConfig
+    from rps_gcs.display.rerun_display import read_strips2d
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+    from hud_cost import synthetic_frame
+
+    cfg, path, names = DisplayConfig(), tmp_path / "m.rrd", [f"ctrl/x{i}" for i in range(10)]
+    with Display(path, write_footer=False, record_hud_rate_hz=cfg.record_hud_rate_hz) as d:
+        for k in range(50 * 60):
+            t = k / 50.0
+            d.log_scalars(t, {n: np.sin(t + i) for i, n in enumerate(names)})
+            if k % 2 == 0:
+                d.log_hud(synthetic_frame(k // 2, 25.0))
+            if k % 500 == 0:
+                d.log_event(t, "link: a note")
+    mb_per_hour = path.stat().st_size / 1e6 * 60.0
+    assert mb_per_hour < 100.0
+    t, v = read_series(path, "/ctrl/x3")
+    assert len(v) == 50 * 60 and np.allclose(v, np.sin(t + 3))
+    t_hud, _ = read_strips2d(path, "/hud/horizon")
+    assert len(t_hud) == pytest.approx(60 * cfg.record_hud_rate_hz, abs=2)

@@ -166,3 +166,43 @@ def test_markers_out_of_view_are_caged_at_the_window_edge():
     sc = hg.hud_scene(f)
     tip = sc.strips["command"][0][1]
     assert -hg.PITCH_WINDOW <= tip[1] < -hg.PITCH_WINDOW + 2.0  # pinned at the top of the window
+
+
+# ---- alerts and the link badge's colour (issue 26) -------------------------------------------
+
+@pytest.mark.parametrize("alerts, loss, age, level", [
+    ((), 0.02, 0.3, "ok"),
+    (("station overloaded",), 0.02, 0.3, "stale"),  # any alert: never green
+    ((), 0.25, 0.3, "stale"),  # a fifth of the samples lost in the last second
+    ((), 0.19, 0.3, "ok"),
+    ((), 0.02, 0.6, "stale"),  # samples older than the failsafe timeout (0.5 s), though arriving
+    ((), None, 0.3, "ok"),  # no full loss window yet
+])
+def test_the_link_badge_is_never_green_while_the_picture_is_doubtful(alerts, loss, age, level):
+    b = hg.link_badge(0.5, 0.5, loss, age, 0.01, 0.5, False, alerts)
+    assert b.level == level
+    assert (b.color == hg.GREEN) == (level == "ok")
+
+
+def test_loss_is_shown_only_once_its_window_is_full():
+    assert "loss — " in hg.link_badge(0.5, 0.5, None, 0.3, 0.01, 0.5).text
+    assert "loss 25 %" in hg.link_badge(0.5, 0.5, 0.25, 0.3, 0.01, 0.5).text
+
+
+def test_alerts_are_drawn_large_and_red_and_the_frame_clock_with_a_wall_time():
+    f = hg.HudFrame(1.0, 0.05, pitch_rad=0.05, engaged=True, silence_s=0.01, age_s=0.3,
+                    alerts=("station overloaded", "link suspect"), wall_s=3600.0 * 14 + 60 * 35 + 21.47)
+    sc = hg.hud_scene(f)
+    assert sc.alerts == ["STATION OVERLOADED", "LINK SUSPECT"]
+    assert sc.badge.level != "ok"
+    assert "made 14:35:21.4 UTC" in sc.label_texts
+    assert hg.alert_positions(2).shape == (2, 2)
+    assert "made" not in " ".join(hg.hud_scene(hg.HudFrame(1.0, 0.05)).label_texts)  # a simulation's frame: no clock
+
+
+def test_timecode_round_trips_every_value_it_can_hold():
+    for v in (0, 1, 12345, (1 << hg.TIMECODE_BITS) - 1):
+        assert hg.timecode_from_bits(hg.timecode_bits(v)) == v
+    cols = hg.timecode_colors(12.345)
+    assert len(cols) == len(hg.timecode_positions()) == hg.TIMECODE_BITS + hg.TIMECODE_CHECK_BITS + 2
+    assert tuple(cols[0]) == tuple(cols[-1]) == hg.TIMECODE_END

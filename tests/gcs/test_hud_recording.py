@@ -91,7 +91,7 @@ def _rows(path):
 
 def test_the_hud_as_columns_is_the_hud_frame_by_frame(flight, tmp_path):
     """write_rrd logs the HUD with Display.log_hud_series (one send_columns an entity): the
-    recording holds the rows log_hud gives frame by frame: the 11 HUD and 6 3D-view entities, row by
+    recording holds the rows log_hud gives frame by frame: the 12 HUD and 6 3D-view entities, row by
     row, value by value."""
     r, _ = flight
     frames = hud_frames(r, HUD_RATE_HZ)
@@ -101,6 +101,6 @@ def test_the_hud_as_columns_is_the_hud_frame_by_frame(flight, tmp_path):
     with Display(tmp_path / "columns.rrd") as d:
         d.log_hud_series(frames)
     by_frame, by_column = _rows(tmp_path / "frames.rrd"), _rows(tmp_path / "columns.rrd")
-    assert len(by_frame) == 17 and by_frame.keys() == by_column.keys()
+    assert len(by_frame) == 18 and by_frame.keys() == by_column.keys()
     for entity, rows in by_frame.items():
         assert len(rows) > 1 and rows == by_column[entity], entity

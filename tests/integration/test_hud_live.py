@@ -1,5 +1,6 @@
 """The HUD and 3D view of a real flight (rps-gcs against rps-emu through the Case II link, the
-session's shared flight): drawn at display.hud_rate_hz from before engagement to the end, the
+session's shared flight): kept in run.rrd at display.record_hud_rate_hz (drawn live at
+display.hud_rate_hz) from before engagement to the end, the
 banner and the link badge saying what the station knows."""
 
 from __future__ import annotations
@@ -24,10 +25,10 @@ def column(rrd, entity: str, name: str):
     return t[order], [values[i] for i in order]
 
 
-def test_live_hud_at_its_rate_with_banner_and_badge(case2_flights):
+def test_recorded_hud_at_its_rate_with_banner_and_badge(case2_flights):
     out, s = case2_flights["clean"]
     rrd = out / "run.rrd"
-    rate = DisplayConfig().hud_rate_hz
+    rate = DisplayConfig().record_hud_rate_hz
     t, delayed = read_strips2d(rrd, "/hud/fpm/delayed")
     assert len(t) > 10
     period = np.median(np.diff(t))

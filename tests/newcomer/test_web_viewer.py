@@ -1,5 +1,8 @@
-"""A live flight's printed viewer URL opens a working Rerun web viewer in headless Chromium
-(bench/web_viewer_shot.py; skipped without the playwright package or a Chromium)."""
+"""A live flight's printed viewer URL opens a working Rerun web viewer in headless Chromium, and
+the HUD it shows is a recent picture: every live frame carries its wall-clock time as a strip of
+dots (the timecode), read here off the browser's own screenshots (bench/hud_lag.py) and compared
+with the wall clock. Skipped without the playwright package or a Chromium. The bound is generous
+(a shared, loaded 2-core machine); bench/hud_lag.py measures the real lag."""
 
 from __future__ import annotations
 
@@ -7,24 +10,58 @@ import importlib.util
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-spec = importlib.util.spec_from_file_location("web_viewer_shot", ROOT / "bench" / "web_viewer_shot.py")
-shot = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(shot)
 
 
-@pytest.mark.slow
-def test_the_printed_url_opens_the_viewer_in_headless_chromium(tmp_path):
+def _bench(name: str):
+    sys.path.insert(0, str(ROOT / "bench"))
+    spec = importlib.util.spec_from_file_location(name, ROOT / "bench" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+shot, lag = _bench("web_viewer_shot"), _bench("hud_lag")
+RECENT_S = 5.0  # the median picture at most this old: the goal is 0.5 s idle, 1 s loaded
+
+
+def _needs_a_browser():
     pytest.importorskip("playwright.sync_api", reason="no playwright: make install installs it (the [browser] extra)")
     if shot.chromium() is None and not list(Path.home().glob(".cache/ms-playwright/chromium*")):
         pytest.skip("no Chromium on PATH: make browser installs Debian's (or set CHROMIUM=/path)")
-    png = tmp_path / "viewer.png"
-    url = shot.shoot(png, fly_s=6.0)
-    assert "?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A" in url
-    assert png.stat().st_size > 20_000  # a rendered viewer, not a blank page
-    from PIL import Image  # matplotlib's dependency
 
-    colours = Image.open(png).convert("RGB").resize((200, 130)).getcolors(maxcolors=100_000)
-    assert colours is not None and len(colours) > 50, "the page is (nearly) one colour"
+
+def test_the_timecode_reads_back_from_a_drawn_strip():
+    """The decoder on a strip drawn as the HUD draws it (dots on the dark background, blurred a
+    little as a renderer does), and its check rejecting a misread dot."""
+    from scipy import ndimage
+
+    from rps_gcs.display import hud_geometry as hg
+
+    wall_s = 1_766_412_345.678
+    img = np.full((120, 900, 3), (8, 12, 16), dtype=np.uint8)
+    xy = hg.timecode_positions()
+    px = (xy[:, 0] - xy[0, 0]) / (xy[-1, 0] - xy[0, 0]) * 800 + 50
+    yy, xx = np.mgrid[0:120, 0:900]
+    for x, colour in zip(px, hg.timecode_colors(wall_s)):
+        img[(xx - x) ** 2 + (yy - 60) ** 2 <= 7 ** 2] = colour
+    img = ndimage.uniform_filter(img, size=(3, 3, 1))
+    assert lag.read_timecode(img) == hg.timecode_value(wall_s)
+    assert lag.lag_s(hg.timecode_value(wall_s), wall_s + 0.25) == pytest.approx(0.25, abs=0.002)
+    bits = hg.timecode_bits(hg.timecode_value(wall_s))
+    bits[5] ^= 1
+    assert hg.timecode_from_bits(bits) is None
+    assert lag.read_timecode(np.zeros((50, 50, 3), dtype=np.uint8)) is None  # no strip: no value
+
+
+@pytest.mark.slow
+def test_the_printed_url_shows_a_recent_hud_in_headless_chromium():
+    _needs_a_browser()
+    out = lag.run(measure_s=6.0, every_s=1.0, warmup_s=2.0, load=False, display="pilot", sets=[])
+    assert out["viewer_up_s"] is not None, f"no HUD timecode was ever read off the page: {out}"
+    assert out["decoded"] >= 2, out  # the picture moves on: its timecode read in most shots
+    assert out["lag_lo_s"]["p50"] < RECENT_S, out
+    assert not out["gcs_error_lines"], out  # a normal web flight logs no ERROR (the flush timeout was one)

@@ -46,6 +46,9 @@ class DisplayConfig(ConfigModel):
     layout: Literal["pilot", "engineer", "both"] = Field("both", description="the blueprint (--display)")
     hud_rate_hz: float = Field(25.0, ge=0.0, le=500.0,
                                description="HUD and 3D-view redraws per second, 0: none (docs/performance.md)")
+    record_hud_rate_hz: float = Field(2.0, ge=0.0, le=500.0,
+                                      description="HUD and 3D-view frames kept in run.rrd per second (the scalars "
+                                                  "are kept at the control rate), 0: none")
 
 
 class AdapterConfig(ConfigModel):

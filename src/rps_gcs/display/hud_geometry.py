@@ -33,6 +33,7 @@ G_METER_X = -30.0
 TAPE_HALF_HEIGHT = 14.0
 
 GREEN, AMBER, RED = (80, 220, 100), (255, 190, 0), (255, 60, 60)
+LOSS_AMBER = 0.20  # a fifth of the samples lost in the last second: the badge is not green
 
 
 def rotation2(roll_rad: float) -> np.ndarray:
@@ -231,16 +232,21 @@ class Badge:
     color: tuple[int, int, int]
 
 
-def link_badge(rtt_s: float | None, horizon_s: float, loss: float, age_s: float, silence_s: float | None,
-               failsafe_timeout_s: float, failsafe: bool = False) -> Badge:
-    """The link badge: measured RTT, the prediction horizon used, loss and telemetry age, in
-    green while samples keep coming, amber once the newest arrived more than a quarter of the
-    failsafe timeout ago (several samples missing), red at the timeout or in failsafe."""
+def link_badge(rtt_s: float | None, horizon_s: float, loss: float | None, age_s: float, silence_s: float | None,
+               failsafe_timeout_s: float, failsafe: bool = False, alerts: tuple[str, ...] = ()) -> Badge:
+    """The link badge: measured RTT, the prediction horizon used, loss and telemetry age. Red at
+    the failsafe timeout of silence or in failsafe; amber once the newest sample arrived more than
+    a quarter of the timeout ago (several samples missing), and never green while the picture
+    itself is doubtful: any alert, loss of LOSS_AMBER or more, or a sample older than the failsafe
+    timeout (a late link the silence alone does not show). ``loss`` None: no full 1 s window yet,
+    so no loss figure (a first-second 'loss 50 %' from two samples would be noise)."""
     rtt = "—" if rtt_s is None or not math.isfinite(rtt_s) else f"{rtt_s:.2f} s"
-    text = f"RTT {rtt}  horizon {horizon_s:.2f} s  loss {100.0 * loss:.0f} %  age {age_s:.2f} s"
+    lost = "—" if loss is None or not math.isfinite(loss) else f"{100.0 * loss:.0f} %"
+    text = f"RTT {rtt}  horizon {horizon_s:.2f} s  loss {lost}  age {age_s:.2f} s"
     if failsafe or silence_s is None or silence_s > failsafe_timeout_s:
         return Badge(text, "lost", RED)
-    if silence_s > 0.25 * failsafe_timeout_s:
+    doubtful = alerts or (loss is not None and loss >= LOSS_AMBER) or not age_s <= failsafe_timeout_s
+    if silence_s > 0.25 * failsafe_timeout_s or doubtful:
         return Badge(text, "stale", AMBER)
     return Badge(text, "ok", GREEN)
 
@@ -355,7 +361,7 @@ class HudFrame:
     altitude_m: float | None = None
     rtt_s: float | None = None
     horizon_s: float = 0.0
-    loss: float = 0.0
+    loss: float | None = 0.0  # None: no full 1 s window yet (no figure shown)
     age_s: float = 0.0
     silence_s: float | None = None
     failsafe_timeout_s: float = 0.5
@@ -365,6 +371,13 @@ class HudFrame:
     position_enu_m: tuple[float, float, float] | None = None
     heading_rad: float = 0.0
     speed_mps: float | None = None
+    # plain-word conditions the pilot must see ("station overloaded", "link suspect", "stale
+    # telemetry", "display lagging"): drawn large, and the link badge is never green with any
+    alerts: tuple[str, ...] = ()
+    # the wall-clock time [s since the epoch] the frame was handed to the viewer (live only):
+    # drawn as a clock and as a machine-readable timecode, so the picture's age can be read off
+    # the screen (bench/hud_lag.py); None (a lockstep simulation's frames): neither is drawn
+    wall_s: float | None = None
 
 
 def as_segments(strips: list[np.ndarray]) -> np.ndarray:
@@ -395,6 +408,7 @@ class HudScene:
     label_texts: list[str]
     badge: Badge
     banner: tuple[str, tuple[int, int, int]] | None
+    alerts: list[str]  # upper case, one label each (hud/alerts), red
     quickened_center: np.ndarray | None
     delayed_center: np.ndarray
 
@@ -445,10 +459,74 @@ def hud_scene(f: HudFrame) -> HudScene:
     if _finite(f.n_yc_g):
         strips["g/n_yc"] = [g_pointer(f.n_yc_g, side=-1.0)]
 
-    badge = link_badge(f.rtt_s, f.horizon_s, f.loss, f.age_s, f.silence_s, f.failsafe_timeout_s, f.failsafe)
+    if f.wall_s is not None:  # the frame's clock beside its timecode: how old the picture is
+        lab_p.append([TIMECODE_X[0] - 6.0, TIMECODE_Y])
+        lab_t.append(frame_clock(f.wall_s))
+    badge = link_badge(f.rtt_s, f.horizon_s, f.loss, f.age_s, f.silence_s, f.failsafe_timeout_s, f.failsafe,
+                       f.alerts)
     return HudScene({k: as_segments(v) for k, v in strips.items()},
                     np.array(lab_p) if lab_p else np.zeros((0, 2)), lab_t, badge, banner(f.engaged, f.failsafe),
-                    q_c, d_c)
+                    [a.upper() for a in f.alerts], q_c, d_c)
+
+
+# ---- alerts and the frame's own clock ----------------------------------------------------------
+
+ALERT_X, ALERT_Y0, ALERT_DY = 0.0, -12.5, 1.8  # stacked down from above the boresight, in the pitch window
+
+
+def alert_positions(n: int) -> np.ndarray:
+    """Where ``n`` alert labels are drawn: (n, 2), one under the other."""
+    return np.column_stack([np.full(n, ALERT_X), ALERT_Y0 + ALERT_DY * np.arange(n)]) if n else np.zeros((0, 2))
+
+
+def frame_clock(wall_s: float) -> str:
+    """The frame's wall-clock time as the pilot reads it against a clock: 'made 14:35:21.4 UTC'."""
+    t = math.floor(wall_s * 10.0) / 10.0
+    h, m, sec = int(t // 3600) % 24, int(t // 60) % 60, t % 60.0
+    return f"made {h:02d}:{m:02d}:{sec:04.1f} UTC"
+
+
+# A machine-readable copy of the frame's wall clock along the bottom edge: two magenta end
+# dots and TIMECODE_BITS + TIMECODE_CHECK_BITS dots between them, lit for a 1, dark for a 0 (the
+# milliseconds mod 2**24, 4.66 h before it wraps, then that value mod 15: every one-dot misread
+# changes it by a power of two, which 15 never divides). bench/hud_lag.py reads it off a
+# browser's screenshot and compares it with the wall clock: the lag of the picture itself.
+TIMECODE_BITS, TIMECODE_CHECK_BITS = 24, 4
+TIMECODE_X, TIMECODE_Y = (-20.0, 20.0), 19.7
+TIMECODE_RADIUS = 0.55
+TIMECODE_END, TIMECODE_ONE, TIMECODE_ZERO = (200, 0, 200), (170, 170, 170), (26, 30, 36)
+
+
+def timecode_value(wall_s: float) -> int:
+    return int(math.floor(wall_s * 1000.0)) % (1 << TIMECODE_BITS)
+
+
+def timecode_bits(value: int) -> list[int]:
+    """The dots between the end markers, most significant first: the value, then its check."""
+    n = TIMECODE_BITS + TIMECODE_CHECK_BITS
+    word = (value << TIMECODE_CHECK_BITS) | (value % 15)
+    return [(word >> (n - 1 - i)) & 1 for i in range(n)]
+
+
+def timecode_from_bits(bits: list[int]) -> int | None:
+    """The value of ``timecode_bits``' output, or None when its check fails."""
+    word = 0
+    for b in bits:
+        word = (word << 1) | int(b)
+    value, check = word >> TIMECODE_CHECK_BITS, word & ((1 << TIMECODE_CHECK_BITS) - 1)
+    return value if len(bits) == TIMECODE_BITS + TIMECODE_CHECK_BITS and value % 15 == check else None
+
+
+def timecode_positions() -> np.ndarray:
+    """Every dot's place, the end markers first and last: (bits + 2, 2)."""
+    n = TIMECODE_BITS + TIMECODE_CHECK_BITS + 2
+    return np.column_stack([np.linspace(TIMECODE_X[0], TIMECODE_X[1], n), np.full(n, TIMECODE_Y)])
+
+
+def timecode_colors(wall_s: float) -> np.ndarray:
+    """Every dot's colour for a frame handed over at ``wall_s``: (bits + 2, 3) uint8."""
+    dots = [TIMECODE_ONE if b else TIMECODE_ZERO for b in timecode_bits(timecode_value(wall_s))]
+    return np.array([TIMECODE_END, *dots, TIMECODE_END], dtype=np.uint8)
 
 
 def hud_static() -> tuple[list[np.ndarray], list[tuple[int, int, int]], np.ndarray, list[str]]:

@@ -22,10 +22,14 @@ pilot sees.
 
 from __future__ import annotations
 
+import atexit
+import dataclasses
 import math
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -34,6 +38,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from rps_gcs.display import hud_geometry as hg
+from rps_gcs.display.pace import LivePace
 
 TIMELINE = "gcs_time"
 DEG = 180.0 / math.pi
@@ -117,74 +122,193 @@ def _engineering(window_s: float) -> rrb.Vertical:
     )
 
 
+# How the bytes and the chunks are spent (docs/performance.md, "The pilot's picture"): every
+# chunk carries ~1 KB of schema per entity, so the recording's scalars (10 entities at the
+# control rate) and its HUD frames are held and written as one column per entity every
+# FILE_COLUMNS_S of station time (what a SIGKILL can lose); the live stream's scalars every
+# LIVE_COLUMNS_S (the plots stay current, the viewer takes a chunk per entity, not a row).
+FILE_COLUMNS_S = 5.0
+LIVE_COLUMNS_S = 0.25
+FILE_FLUSH_S = 1.0  # the batcher of what is still logged row by row (events, static data)
+LIVE_FLUSH_S = 0.05  # the live stream: a frame reaches the server within this
+LIVE_WORLD_EVERY_S = 0.5  # the 3D view live: 2 Hz shows where the vehicle goes
+LIVE_DRAIN_TIMEOUT_S = 2.0  # the once-a-second drain of the live stream, timed (LivePace)
+
+
+class _Columns:
+    """Rows held per entity, handed out as columns once ``every_s`` of station time has passed
+    since the first one held: (entity, times, values) in the order they came."""
+
+    def __init__(self, every_s: float):
+        self.every_s = every_s
+        self.rows: dict[str, tuple[list[float], list]] = {}
+        self.first_s: float | None = None
+
+    def add(self, t_s: float, entity: str, value) -> None:
+        ts, vs = self.rows.setdefault(entity, ([], []))
+        ts.append(t_s)
+        vs.append(value)
+        if self.first_s is None:
+            self.first_s = t_s
+
+    def due(self, t_s: float) -> bool:
+        return self.first_s is not None and t_s - self.first_s >= self.every_s
+
+    def take(self) -> dict[str, tuple[list[float], list]]:
+        rows, self.rows, self.first_s = self.rows, {}, None
+        return rows
+
+
+class ViewerServer:
+    """``rerun --serve-web`` on 127.0.0.1 as a child that never outlives the station: stopped by
+    close() (every orderly exit: Ctrl-C, SIGTERM, the end of the run, an error the run unwinds
+    through), by an atexit hook (an exception out of the process before close), and killed by the
+    kernel when the station dies unannounced (SIGKILL, a crash: Linux's parent-death signal).
+    The SDK's serve_grpc/serve_web_viewer bind 0.0.0.0; the CLI takes --bind."""
+
+    def __init__(self, web_port: int, grpc_port: int, memory_limit: str):
+        self.proc = subprocess.Popen(
+            [_rerun_binary(), "--serve-web", "--bind", "127.0.0.1", "--port", str(grpc_port),
+             "--web-viewer-port", str(web_port), "--server-memory-limit", memory_limit],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            start_new_session=True,  # a terminal's Ctrl-C stops the station, which closes the viewer last
+            preexec_fn=_die_with_parent(os.getpid()))
+        atexit.register(self.stop)
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def poll(self):
+        return self.proc.poll()
+
+    def stop(self, timeout_s: float = 5.0) -> None:
+        """Terminate, then kill after ``timeout_s`` (a stopped or wedged server takes no SIGTERM)."""
+        atexit.unregister(self.stop)
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=timeout_s)
+
+
+def _die_with_parent(parent_pid: int):
+    """The child's pre-exec step: ask Linux for SIGKILL when the station dies (PR_SET_PDEATHSIG,
+    kept across exec), then check that it is not dead already (the race between fork and prctl).
+    Elsewhere (no prctl) close() and atexit are what stop the server."""
+    def arm() -> None:
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # 1: PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            return
+        if os.getppid() != parent_pid:
+            os._exit(1)
+    return arm if sys.platform.startswith("linux") else None
+
+
 class Display:
-    """One recording per run, always teed to ``rrd_path``; optionally a live viewer."""
+    """One recording per run, written to ``rrd_path``; optionally a live viewer, fed by a stream
+    of its own: what the viewer needs to draw now (the HUD at the pace the station keeps up with,
+    LivePace; no plots in the pilot layout) is not what the flight-test engineer keeps (every
+    scalar at the control rate, the HUD at ``record_hud_rate_hz``)."""
 
     def __init__(self, rrd_path: str | Path, application_id: str = "rps", recording_id: str | None = None,
                  viewer: str = "none", memory_limit: str = "1GB", web_port: int = 9090, grpc_port: int = 9876,
-                 write_footer: bool = True, layout: str = "both"):
+                 write_footer: bool = True, layout: str = "both", live_hud_rate_hz: float = 25.0,
+                 record_hud_rate_hz: float | None = None):
         """``write_footer=False`` for long live sessions: the footer's chunk manifest is held in
-        memory until close and grows with every chunk (≈ 50 KiB/s at our logging rate,
-        measured); without it readers scan the file, which a SIGKILL leaves that way anyway.
-        ``layout``: the blueprint (pilot, engineer or both)."""
+        memory until close and grows with every chunk; without it readers scan the file, which a
+        SIGKILL leaves that way anyway. ``layout``: the blueprint (pilot, engineer or both).
+        ``record_hud_rate_hz``: HUD frames kept in the file per second (None: every one logged)."""
         if viewer not in ("none", "spawn", "web"):
             raise ValueError(f"viewer must be none, spawn or web, got {viewer!r}")
         self.rrd_path = Path(rrd_path)
         self.rrd_path.parent.mkdir(parents=True, exist_ok=True)
-        # chunk batching: 50 ms keeps a live viewer current; a file alone takes 250 ms chunks
-        # (each chunk carries ~1 KB of schema: at 50 ms the file grew ~1 GB/h, measured). 1 s
-        # chunks would halve the file with the HUD on, but raised rps-gcs's memory slope in the
-        # one-minute soak from 14 to 52 KiB/s (docs/performance.md); RPS_RRD_FLUSH_S is for benches
-        flush_s = 0.05 if viewer != "none" else float(os.environ.get("RPS_RRD_FLUSH_S", "0.25"))
         self.rec = rr.RecordingStream(application_id, recording_id=recording_id,
-                                      batcher_config=rr.ChunkBatcherConfig(flush_tick=flush_s))
+                                      batcher_config=rr.ChunkBatcherConfig(flush_tick=FILE_FLUSH_S))
+        self.rec.set_sinks(rr.FileSink(str(self.rrd_path), write_footer=write_footer))
+        self.live, self._server = self._live_stream(application_id, viewer, memory_limit, web_port, grpc_port)
+        self.pace = LivePace(live_hud_rate_hz if self.live is not None else 0.0)
+        self.record_every_s = 0.0 if record_hud_rate_hz is None else (
+            1.0 / record_hud_rate_hz if record_hud_rate_hz > 0 else math.inf)
+        self._next_record_s = 0.0
+        self._next_world_s = 0.0
+        self._live_scalars = self.live is not None and layout != "pilot"  # the pilot layout draws no plots
+        self._scalars, self._scalars_live = _Columns(FILE_COLUMNS_S), _Columns(LIVE_COLUMNS_S)
+        self._hud_held = _Columns(FILE_COLUMNS_S)
+        self._last_t_s = 0.0
         bp = blueprint(layout=layout)
-        sinks: list = [rr.FileSink(str(self.rrd_path), write_footer=write_footer)]
-        self._server = None
-        if viewer == "spawn":  # the native viewer, with a memory limit so a long flight cannot eat the host
-            self.rec.spawn(port=grpc_port, memory_limit=memory_limit, connect=False)
-            sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{grpc_port}/proxy"))
-        elif viewer == "web":
-            # The SDK's serve_grpc/serve_web_viewer bind 0.0.0.0; the CLI takes --bind, so the
-            # web viewer and its gRPC server are a child process on 127.0.0.1 only.
-            self._server = subprocess.Popen(
-                [_rerun_binary(), "--serve-web", "--bind", "127.0.0.1",
-                 "--port", str(grpc_port), "--web-viewer-port", str(web_port),
-                 "--server-memory-limit", memory_limit], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                start_new_session=True)  # a terminal's Ctrl-C stops the station, which closes the viewer last
-            sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{grpc_port}/proxy"))
-            self.web_url = (f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}"
-                            "%2Fproxy")
-        self.rec.set_sinks(*sinks)
-        self.rec.send_blueprint(bp)
-        self._log_styles()
-        self._log_hud_static()
+        for rec in self._streams():
+            rec.send_blueprint(bp)
+            self._log_styles(rec)
+            self._log_hud_static(rec)
         self._track = hg.Track()
         self.closed = False
 
-    def _log_styles(self) -> None:
+    def _live_stream(self, application_id: str, viewer: str, memory_limit: str, web_port: int, grpc_port: int):
+        """The viewer's own stream (same recording id as the file), and the web server if any."""
+        if viewer == "none":
+            return None, None
+        live = rr.RecordingStream(application_id, recording_id=self.rec.get_recording_id(),
+                                  batcher_config=rr.ChunkBatcherConfig(flush_tick=LIVE_FLUSH_S))
+        server = None
+        if viewer == "spawn":  # the native viewer, with a memory limit so a long flight cannot eat the host
+            live.spawn(port=grpc_port, memory_limit=memory_limit, connect=False)
+        else:
+            server = ViewerServer(web_port, grpc_port, memory_limit)
+            self.web_url = (f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}"
+                            "%2Fproxy")
+        live.set_sinks(rr.GrpcSink(f"rerun+http://127.0.0.1:{grpc_port}/proxy"))
+        return live, server
+
+    def _streams(self) -> list:
+        return [self.rec] if self.live is None else [self.rec, self.live]
+
+    @staticmethod
+    def _log_styles(rec) -> None:
         for path, st in STYLES.items():
             if st["kind"] == "points":
                 arch = rr.SeriesPoints(colors=[st["color"]], markers="circle", marker_sizes=[st["width"]],
                                        names=st["name"])
             else:
                 arch = rr.SeriesLines(colors=[st["color"]], widths=[st["width"]], names=st["name"])
-            self.rec.log(path, arch, static=True)
+            rec.log(path, arch, static=True)
 
     def log_scalars(self, t_s: float, values: Mapping[str, float]) -> None:
-        """Live logging: one instant, several entities (NaN values are skipped)."""
-        self.rec.set_time(TIMELINE, duration=t_s)
+        """Live logging: one instant, several entities (NaN values are skipped). Held, and
+        written as columns (FILE_COLUMNS_S, LIVE_COLUMNS_S)."""
         for path, v in values.items():
             if v is not None and math.isfinite(v):
-                self.rec.log(path, rr.Scalars(v))
+                self._scalars.add(t_s, path, float(v))
+                if self._live_scalars:
+                    self._scalars_live.add(t_s, path, float(v))
+        if self._scalars.due(t_s):
+            self._send_scalars(self.rec, self._scalars.take())
+        if self._scalars_live.due(t_s):
+            self._send_scalars(self.live, self._scalars_live.take())
+
+    @staticmethod
+    def _send_scalars(rec, rows: dict[str, tuple[list[float], list]]) -> None:
+        for path, (ts, vs) in rows.items():
+            rec.send_columns(path, indexes=[_time_column(ts)], columns=rr.Scalars.columns(scalars=np.asarray(vs)))
 
     # ---- the pilot's HUD and the 3D view ------------------------------------------------
-    def _log_hud_static(self) -> None:
+    @staticmethod
+    def _log_hud_static(rec) -> None:
         strips, colors, pos, txt = hg.hud_static()
-        rec = self.rec
         rec.log("hud/frame", rr.LineStrips2D(strips, colors=colors, radii=0.08, draw_order=1.0), static=True)
         rec.log("hud/frame/labels", rr.Points2D(pos, labels=txt, radii=0.0, colors=[hg.GREY], show_labels=True),
                 static=True)
+        rec.log("hud/timecode", rr.Points2D(hg.timecode_positions(), radii=hg.TIMECODE_RADIUS, draw_order=12.0),
+                static=True)
+        rec.log("hud/alerts", rr.Points2D.from_fields(colors=[hg.RED], radii=[0.0], show_labels=True), static=True)
+        rec.log("hud/live/lines", rr.LineStrips2D.from_fields(draw_order=6.0), static=True)
+        rec.log("hud/live/text", rr.Points2D.from_fields(radii=[0.0], show_labels=True, draw_order=13.0), static=True)
         for name, (color, radius, order) in hg.HUD_STYLES.items():
             rec.log(f"hud/{name}", rr.LineStrips2D.from_fields(colors=[color], radii=[radius], draw_order=order),
                     static=True)
@@ -202,14 +326,15 @@ class Display:
         rec.log("world/predicted/now", rr.Points3D.from_fields(colors=[hg.QUICKENED_COLOR], radii=[12.0]), static=True)
 
     def _hud_rows(self, f: "hg.HudFrame") -> list[tuple[str, object]]:
-        """(entity, value) of every row one HUD frame logs: 11 HUD entities, and 5-6 in the 3D
+        """(entity, value) of every row one HUD frame logs: 12 HUD entities, and 5-6 in the 3D
         view when the frame has a position (the track only when a point is due)."""
         sc = hg.hud_scene(f)
         rows: list[tuple[str, object]] = [(f"hud/{name}", np.asarray(segs, dtype=float).reshape(-1, 2, 2))
                                           for name, segs in sc.strips.items()]
         rows += [("hud/labels", (np.asarray(sc.label_positions, dtype=float).reshape(-1, 2), sc.label_texts)),
                  ("hud/badge", (sc.badge.text, sc.badge.color)),
-                 ("hud/banner", sc.banner if sc.banner is not None else ("", hg.GREY))]
+                 ("hud/banner", sc.banner if sc.banner is not None else ("", hg.GREY)),
+                 ("hud/alerts", (hg.alert_positions(len(sc.alerts)), sc.alerts))]
         w = hg.world_scene(f)
         if w is None:
             return rows
@@ -222,28 +347,67 @@ class Display:
         return rows
 
     def log_hud(self, f: "hg.HudFrame") -> None:
-        """One HUD frame and the 3D view at ``f.t_s``: geometry and text only (the styles are
-        static)."""
-        self.rec.set_time(TIMELINE, duration=f.t_s)
-        for entity, value in self._hud_rows(f):
-            self.rec.log(entity, _hud_archetype(entity, value))
+        """One HUD frame and the 3D view at ``f.t_s``, to the live viewer if one is due (LivePace:
+        a frame not due is dropped, never queued) and to the file if one is due there."""
+        t0 = time.perf_counter()
+        self._last_t_s = f.t_s
+        live = self.live is not None and self.pace.due(f.t_s)
+        record = f.t_s >= self._next_record_s
+        if not (live or record):
+            return
+        if live:  # the wall clock the picture's age is read against, and what the station knows of its lag
+            f = dataclasses.replace(f, wall_s=time.time() if f.wall_s is None else f.wall_s,
+                                    alerts=f.alerts + (("display lagging",) if self.pace.lagging else ()))
+        rows = self._hud_rows(f)
+        if record:
+            self._next_record_s = max(self._next_record_s + self.record_every_s, f.t_s) \
+                if self.record_every_s > 0 else f.t_s
+            for entity, value in rows:
+                self._hud_held.add(f.t_s, entity, value)
+            if self._hud_held.due(f.t_s):
+                self._send_hud(self.rec, self._hud_held.take())
+        if live:
+            self._log_live(f, rows)
+            self.pace.frame_cost(f.t_s, time.perf_counter() - t0)
+
+    def _log_live(self, f: "hg.HudFrame", rows: list[tuple[str, object]]) -> None:
+        """The live frame as three HUD entities (every line, every text, the timecode) instead of
+        the recording's twelve: the viewer takes a chunk per entity and frame, and a browser's
+        viewer spent its time on chunks, not pixels (docs/performance.md); the 3D view every
+        LIVE_WORLD_EVERY_S."""
+        world = f.t_s >= self._next_world_s
+        if world:
+            self._next_world_s = f.t_s + LIVE_WORLD_EVERY_S
+        live = self.live
+        live.set_time(TIMELINE, duration=f.t_s)
+        strips, colors, radii, pos, texts, text_colors = _live_hud(rows)
+        live.log("hud/live/lines", rr.LineStrips2D.from_fields(strips=strips, colors=colors, radii=radii))
+        live.log("hud/live/text", rr.Points2D.from_fields(positions=pos, labels=texts, colors=text_colors))
+        live.log("hud/timecode", rr.Points2D.from_fields(colors=hg.timecode_colors(f.wall_s)))
+        if world:
+            for entity, value in rows:
+                if entity.startswith("world/"):
+                    live.log(entity, _hud_archetype(entity, value))
+
+    @staticmethod
+    def _send_hud(rec, series: dict[str, tuple[list[float], list]]) -> None:
+        for entity, (ts, vs) in series.items():
+            rec.send_columns(entity, indexes=[_time_column(ts)], columns=_hud_columns(entity, vs))
 
     def log_hud_series(self, frames: Sequence["hg.HudFrame"]) -> None:
         """log_hud of every frame (in time order), as one send_columns call per entity: the same
         rows in the recording, without an archetype and a log call per frame and entity (a
         lockstep simulation's 500 frames took ~3.5 s of log calls)."""
-        series: dict[str, tuple[list[float], list]] = {}
+        held = _Columns(math.inf)
         for f in frames:
             for entity, value in self._hud_rows(f):
-                ts, vs = series.setdefault(entity, ([], []))
-                ts.append(f.t_s)
-                vs.append(value)
-        for entity, (ts, vs) in series.items():
-            self.rec.send_columns(entity, indexes=[_time_column(ts)], columns=_hud_columns(entity, vs))
+                held.add(f.t_s, entity, value)
+        self._send_hud(self.rec, held.take())
 
     def log_event(self, t_s: float, text: str, level: str = "INFO") -> None:
-        self.rec.set_time(TIMELINE, duration=t_s)
-        self.rec.log("events", rr.TextLog(text, level=level))
+        for rec in self._streams():
+            rec.set_time(TIMELINE, duration=t_s)
+            rec.log("events", rr.TextLog(text, level=level))
 
     def log_columns(self, path: str, t_s: Sequence[float] | np.ndarray, values: Sequence[float] | np.ndarray) -> None:
         """Bulk logging of a whole series (the lockstep simulation): one send_columns call."""
@@ -255,25 +419,70 @@ class Display:
         self.rec.send_columns(path, indexes=[_time_column(t[keep])], columns=rr.Scalars.columns(scalars=v[keep]))
 
     def flush(self) -> None:
+        """The file to disk (an error here is the recording's), then the live stream into the
+        viewer's server, timed for LivePace: a slow or timed-out drain is a late picture, not a
+        failed write."""
         self.rec.flush(timeout_sec=5.0)
+        if self.live is not None:
+            t0 = time.monotonic()
+            try:
+                self.live.flush(timeout_sec=LIVE_DRAIN_TIMEOUT_S)
+            except RuntimeError:  # "Flush timed out": the server is behind (or gone)
+                pass
+            self.pace.drained(self._last_t_s, time.monotonic() - t0)
 
     def close(self) -> None:
-        if not self.closed:
+        """What is held written, the file flushed and closed, the live stream given a moment to
+        drain, the viewer's server stopped (last, and whatever went wrong before)."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self._send_scalars(self.rec, self._scalars.take())
+            self._send_hud(self.rec, self._hud_held.take())
             self.rec.flush(timeout_sec=10.0)
             self.rec.disconnect()
-            self.closed = True
-            if self._server is not None:
-                self._server.terminate()
+            if self.live is not None:
+                self._send_scalars(self.live, self._scalars_live.take())
                 try:
-                    self._server.wait(timeout=5)
-                except subprocess.TimeoutExpired:
-                    self._server.kill()
+                    self.live.flush(timeout_sec=LIVE_DRAIN_TIMEOUT_S)
+                except RuntimeError:  # the viewer misses the last frames; the file has them
+                    pass
+                self.live.disconnect()
+        finally:
+            if self._server is not None:
+                self._server.stop()
 
     def __enter__(self) -> "Display":
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+LIVE_TEXT_AT = {"hud/badge": (0.0, hg.CANVAS_Y[0] + 1.8), "hud/banner": (0.0, 9.0)}
+
+
+def _live_hud(rows: list[tuple[str, object]]):
+    """The HUD rows of one frame (Display._hud_rows) as one set of two-point strips with their
+    colours and radii, in draw order, and one set of texts with their places and colours."""
+    seg_rows = sorted(((hg.HUD_STYLES[e[4:]], v) for e, v in rows if e[4:] in hg.HUD_STYLES), key=lambda r: r[0][2])
+    segs = [v for _, v in seg_rows if len(v)]
+    strips = np.concatenate(segs) if segs else np.zeros((0, 2, 2))
+    colors = np.array([style[0] for style, v in seg_rows for _ in range(len(v))], dtype=np.uint8).reshape(-1, 3)
+    radii = np.array([style[1] for style, v in seg_rows for _ in range(len(v))], dtype=np.float32)
+    pos, texts, text_colors = [], [], []
+    for entity, value in rows:
+        if entity in ("hud/labels", "hud/alerts"):
+            pos += list(np.asarray(value[0], dtype=float).reshape(-1, 2))
+            texts += list(value[1])
+            text_colors += [hg.WHITE if entity == "hud/labels" else hg.RED] * len(value[1])
+        elif entity in LIVE_TEXT_AT and value[0]:
+            pos.append(LIVE_TEXT_AT[entity])
+            texts.append(value[0])
+            text_colors.append(value[1])
+    return (strips, colors, radii, np.asarray(pos, dtype=float).reshape(-1, 2), texts,
+            np.asarray(text_colors, dtype=np.uint8).reshape(-1, 3))
 
 
 def _time_column(t_s) -> rr.TimeColumn:
@@ -285,7 +494,7 @@ def _time_column(t_s) -> rr.TimeColumn:
 
 def _hud_archetype(entity: str, value):
     """What log_hud logs at ``entity`` for one row of Display._hud_rows."""
-    if entity == "hud/labels":
+    if entity in ("hud/labels", "hud/alerts"):
         return rr.Points2D.from_fields(positions=value[0], labels=value[1])
     if entity in ("hud/badge", "hud/banner"):
         return rr.Points2D.from_fields(labels=[value[0]], colors=[value[1]])
@@ -301,7 +510,7 @@ def _hud_archetype(entity: str, value):
 def _hud_columns(entity: str, values: list) -> rr.ComponentColumnList:
     """The columns of ``values`` (rows of Display._hud_rows, one a frame) for ``entity``: the
     components _hud_archetype gives, row by row."""
-    if entity == "hud/labels":
+    if entity in ("hud/labels", "hud/alerts"):
         pos = [p for p, _ in values]
         return rr.Points2D.columns(positions=np.concatenate(pos), labels=[t for _, texts in values for t in texts]
                                    ).partition([len(p) for p in pos])

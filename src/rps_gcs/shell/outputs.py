@@ -80,7 +80,8 @@ class Outputs:
         d = display_cfg
         self.display = Display(self.out / "run.rrd", application_id=name, viewer=viewer or d.viewer,
                                memory_limit=d.memory_limit, web_port=d.web_port, grpc_port=d.grpc_port,
-                               write_footer=False, layout=d.layout)
+                               write_footer=False, layout=d.layout, live_hud_rate_hz=d.hud_rate_hz,
+                               record_hud_rate_hz=d.record_hud_rate_hz)
         reserve_space(self.out / "summary.json.tmp")
         self._flusher = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"{name}-flush")
         self._flush_job: Future | None = None

@@ -1,0 +1,227 @@
+"""How far the live HUD in a real browser lags real time, read off the browser's own pixels.
+
+    .venv/bin/python bench/hud_lag.py [--measure-s 30] [--load] [--display pilot] [--set display.hud_rate_hz=10]
+
+rps-emu and rps-gcs --viewer web on 127.0.0.1 (free ports), the printed URL in headless Chromium
+(bench/web_viewer_shot.py's launch), then a screenshot every ``--every-s``: each HUD frame carries
+its wall-clock time as a strip of dots (rps_gcs.display.hud_geometry: the timecode), decoded
+here from the screenshot and compared with the wall clock. A screenshot's frame was drawn
+between the call and its return, so each shot gives a lag interval: ``lag_lo`` (the call's
+start) and ``lag_hi`` (its end, reported as *the* lag: the honest upper bound). ``--load`` runs
+``stress-ng --cpu 2`` beside it. Also reported: the station's control ticks made vs due (its
+summary.json), its output errors, run.rrd's size, the load average.
+
+A decoding that fails (no timecode in view: the viewer not up yet, or a frame the check
+rejects) is counted, not guessed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "bench"))
+sys.path.insert(0, str(ROOT / "src"))
+
+import web_viewer_shot as shot  # noqa: E402
+
+from rps_gcs.display import hud_geometry as hg  # noqa: E402
+
+
+# ---- reading the timecode off a screenshot (pure) ---------------------------------------------
+
+def _end_markers(rgb: np.ndarray) -> list[tuple[float, float, int]]:
+    """Centroids (x, y) and sizes of the magenta end dots (TIMECODE_END, dimmed or not by the
+    renderer's blending): blobs of pixels with red and blue high, green low."""
+    from scipy import ndimage
+
+    r, g, b = (rgb[..., i].astype(int) for i in range(3))
+    mask = (r > 110) & (b > 110) & (g < 70) & (np.abs(r - b) < 70)
+    lab, n = ndimage.label(mask)
+    if n == 0:
+        return []
+    idx = np.arange(1, n + 1)
+    sizes = ndimage.sum(mask, lab, idx)
+    ys, xs = zip(*ndimage.center_of_mass(mask, lab, idx))
+    return [(x, y, int(s)) for x, y, s in zip(xs, ys, sizes) if s >= 6]
+
+
+def read_timecode(rgb: np.ndarray) -> int | None:
+    """The timecode value (ms mod 2**24) of the HUD in a screenshot (H, W, 3), or None when no
+    strip is found or its check fails. The strip: the two magenta end dots furthest apart on one
+    row, the data dots equally spaced between them, a dot lit when its centre is bright."""
+    ends = _end_markers(rgb)
+    if len(ends) < 2:
+        return None
+    best = None
+    for i, a in enumerate(ends):
+        for c in ends[i + 1:]:
+            left, right = (a, c) if a[0] < c[0] else (c, a)
+            dx, dy = right[0] - left[0], abs(right[1] - left[1])
+            if dx > 30 and dy < 0.05 * dx and (best is None or dx > best[1][0] - best[0][0]):
+                best = (left, right)
+    if best is None:
+        return None
+    (x0, y0, _), (x1, y1, _) = best
+    n = hg.TIMECODE_BITS + hg.TIMECODE_CHECK_BITS
+    bits = []
+    for k in range(1, n + 1):
+        f = k / (n + 1)
+        x, y = int(round(x0 + f * (x1 - x0))), int(round(y0 + f * (y1 - y0)))
+        patch = rgb[max(y - 1, 0):y + 2, max(x - 1, 0):x + 2].astype(float)
+        bits.append(int(patch.mean() > 85.0))  # ONE ~170 grey, ZERO ~30, the background ~12
+    return hg.timecode_from_bits(bits)
+
+
+def lag_s(value: int, wall_s: float) -> float:
+    """How long before ``wall_s`` the frame with timecode ``value`` was handed over (mod the wrap)."""
+    wrap = 1 << hg.TIMECODE_BITS
+    return ((hg.timecode_value(wall_s) - value) % wrap) / 1000.0
+
+
+# ---- the flight and the browser --------------------------------------------------------------
+
+def start_flight(work: Path, fly_s: float, display: str, sets: list[str]) -> tuple[subprocess.Popen,
+                                                                                  subprocess.Popen, Path]:
+    udp, web, grpc = shot._free_port(socket.SOCK_DGRAM), shot._free_port(), shot._free_port()
+    log = work / "gcs.log"
+    extra = [x for s in sets for x in ("--set", s)]
+    gcs = subprocess.Popen([str(shot.BIN / "rps-gcs"), "--connect", f"udpin:127.0.0.1:{udp}", "--out",
+                            str(work / "out"), "--viewer", "web", "--display", display,
+                            "--set", f"display.web_port={web}", "--set", f"display.grpc_port={grpc}",
+                            *extra, "--duration", str(fly_s)],
+                           stdout=log.open("w"), stderr=subprocess.STDOUT, start_new_session=True)
+    emu = subprocess.Popen([str(shot.BIN / "rps-emu"), "--gcs", f"udp:127.0.0.1:{udp}", "--duration",
+                            str(fly_s + 10)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                           start_new_session=True)
+    return gcs, emu, log
+
+
+def measure_lag(url: str, measure_s: float, every_s: float, warmup_s: float, first_timeout_s: float = 240.0) -> dict:
+    """Screenshots until the first timecode is read (the viewer is up: at most ``first_timeout_s``),
+    then ``warmup_s`` later, one every ``every_s`` for ``measure_s``."""
+    from playwright.sync_api import sync_playwright
+
+    shots = []
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=shot.chromium(), args=shot.GL_FLAGS, headless=True)
+        page = browser.new_page(viewport={"width": 1400, "height": 900})
+        page.set_default_timeout(120_000)  # a screenshot on a loaded 2-core machine can take seconds
+        t_page = time.monotonic()
+        page.goto(url, wait_until="load", timeout=180_000)
+        first = None
+        while first is None and time.monotonic() - t_page < first_timeout_s:
+            first = _shoot(page)["value"]
+            if first is None:
+                time.sleep(0.5)
+        up_s = time.monotonic() - t_page
+        if first is not None:
+            time.sleep(warmup_s)
+            t_end = time.monotonic() + measure_s
+            while time.monotonic() < t_end:
+                t0 = time.time()
+                shots.append(_shoot(page))
+                time.sleep(max(0.0, every_s - (time.time() - t0)))
+        browser.close()
+    return {"shots": shots, "viewer_up_s": round(up_s, 1) if first is not None else None}
+
+
+def _shoot(page) -> dict:
+    from PIL import Image
+
+    t0 = time.time()
+    png = page.screenshot()
+    t1 = time.time()
+    value = read_timecode(np.asarray(Image.open(io.BytesIO(png)).convert("RGB")))
+    return {"t_unix": t0, "shot_s": t1 - t0, "value": value,
+            "lag_lo_s": None if value is None else lag_s(value, t0),
+            "lag_hi_s": None if value is None else lag_s(value, t1)}
+
+
+def percentiles(x: list[float]) -> dict:
+    if not x:
+        return {}
+    a = np.asarray(x)
+    return {f"p{q}": round(float(np.percentile(a, q)), 3) for q in (50, 90, 99)} | {"max": round(float(a.max()), 3)}
+
+
+def run(measure_s: float, every_s: float, warmup_s: float, load: bool, display: str, sets: list[str]) -> dict:
+    """Fly until ``measure_s`` of screenshots are taken (after the browser is up), then Ctrl-C."""
+    work = Path(tempfile.mkdtemp(prefix="rps-lag-"))
+    hog = None
+    if load:
+        hog = subprocess.Popen([shutil.which("stress-ng") or "stress-ng", "--cpu", "2", "--timeout",
+                                str(int(measure_s + 200))], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                               start_new_session=True)
+    gcs, emu, log = start_flight(work, measure_s + 180.0, display, sets)
+    t_start = time.monotonic()
+    try:
+        url = shot._wait_for_url(log, 60.0)
+        m = measure_lag(url, measure_s, every_s, warmup_s)
+    finally:
+        flown_s = time.monotonic() - t_start
+        for p in (gcs, emu):
+            shot.interrupt(p)
+        if hog is not None:
+            os.killpg(hog.pid, signal.SIGTERM)
+            hog.wait(timeout=10)
+    return summarise(m, work, flown_s, load, display, sets)
+
+
+def summarise(m: dict, work: Path, fly_s: float, load: bool, display: str, sets: list[str]) -> dict:
+    shots = m["shots"]
+    hi = [s["lag_hi_s"] for s in shots if s["lag_hi_s"] is not None]
+    lo = [s["lag_lo_s"] for s in shots if s["lag_lo_s"] is not None]
+    out = {"load": "stress-ng --cpu 2" if load else "idle", "display": display, "sets": sets,
+           "flown_s": round(fly_s, 1),
+           "viewer_up_s": m["viewer_up_s"], "shots": len(shots), "decoded": len(hi), "lag_s": percentiles(hi), "lag_lo_s": percentiles(lo),
+           "screenshot_s": percentiles([s["shot_s"] for s in shots]),
+           "loadavg": [round(x, 2) for x in os.getloadavg()]}
+    summary = work / "out" / "summary.json"
+    if summary.exists():
+        s = json.loads(summary.read_text())
+        rate, engaged = s["control_rate_hz"], s.get("engaged_at_s")
+        out["ticks"] = s["ticks"]
+        out["ticks_due"] = int((fly_s - engaged) * rate) if engaged is not None else None
+        out["output_errors"] = s["output_errors"]
+        out["overruns"] = s["control_tick_overruns"]
+    rrd = work / "out" / "run.rrd"
+    if rrd.exists():
+        out["rrd_mb"] = round(rrd.stat().st_size / 1e6, 2)
+        out["rrd_mb_per_h"] = round(rrd.stat().st_size / 1e6 * 3600.0 / fly_s, 1)
+    errors = [line for line in (work / "gcs.log").read_text().splitlines() if "ERROR" in line]
+    out["gcs_error_lines"] = errors[:5]
+    out["work"] = str(work)
+    (work / "shots.json").write_text(json.dumps(shots))  # every shot, for a closer look
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--measure-s", type=float, default=30.0, help="screenshots for this long, then Ctrl-C")
+    ap.add_argument("--every-s", type=float, default=0.5, help="a screenshot this often")
+    ap.add_argument("--warmup-s", type=float, default=4.0, help="after the canvas appears, before measuring")
+    ap.add_argument("--load", action="store_true", help="stress-ng --cpu 2 beside the flight")
+    ap.add_argument("--display", default="pilot", choices=["pilot", "engineer", "both"])
+    ap.add_argument("--set", action="append", default=[], help="rps-gcs --set, repeatable")
+    a = ap.parse_args()
+    out = run(a.measure_s, a.every_s, a.warmup_s, a.load, a.display, a.set)
+    print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
