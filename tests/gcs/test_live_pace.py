@@ -21,10 +21,12 @@ def test_frames_not_due_are_dropped_at_the_set_rate():
 
 
 def test_a_costly_frame_halves_the_rate_down_to_the_floor_then_calm_brings_it_back():
+    """Frames too costly even at the floor: 'lagging'; cheap ones raise the rate step by step."""
     pace = LivePace(20.0, min_rate_hz=2.0)
     for k in range(10):  # a frame costing 200 ms, over a quarter of its interval even at 2 Hz
         pace.frame_cost(0.5 * k, 0.2)
     assert pace.rate_hz == 2.0 and pace.slowed >= 3
+    assert pace.lagging  # over budget even at the slowest rate: the picture says so
     t = 5.0
     while t < 60.0 and pace.rate_hz < 20.0:
         pace.frame_cost(t, 0.001)  # cheap frames

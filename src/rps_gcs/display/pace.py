@@ -8,8 +8,10 @@ behind, and creeps back when it is not. What the station can see of "behind":
 - the time a live frame takes to hand over (its geometry and the SDK's conversion): a frame
   costing more than ``cost_share`` of its own interval is CPU the control loop needs;
 - the time the live stream takes to drain into the viewer's server (a flush of the live
-  stream, timed off the control loop): a server that does not take the frames as fast as they
-  are made shows here.
+  stream, timed off the control loop). Measured, it says little: rerun-sdk 0.41's gRPC sink
+  returned from a flush in ~1 ms even against a frozen (SIGSTOPped) server, so only a sink
+  that has stopped taking data at all shows here. Kept: it costs nothing, and it is the only
+  look the station has at the server.
 
 What it cannot see: how far the browser itself is behind the server (the Rerun web viewer
 reports nothing back). That lag is measured from outside, off the browser's own pixels
@@ -42,6 +44,7 @@ class LivePace:
         self.last_trouble_s = -1e9
         self.last_raise_s = -1e9
         self.drain_s = 0.0  # the last measured flush of the live stream
+        self.over_budget = False  # the last live frame cost more than its share of the interval
         self.dropped = 0  # frames not sent live (not due at the current rate)
         self.slowed = 0  # times the rate was halved
 
@@ -59,7 +62,8 @@ class LivePace:
 
     def frame_cost(self, now_s: float, cost_s: float) -> None:
         """A live frame took ``cost_s`` to hand over."""
-        if cost_s > self.cost_share / self.rate_hz:
+        self.over_budget = cost_s > self.cost_share / self.rate_hz
+        if self.over_budget:
             self._trouble(now_s)
         else:
             self._calm(now_s)
@@ -72,8 +76,9 @@ class LivePace:
 
     @property
     def lagging(self) -> bool:
-        """The station knows its live picture is late: say it on the picture."""
-        return self.drain_s > self.lagging_s
+        """The station knows its live picture is late or thin: the drain into the server is slow,
+        or the frames cost more than their budget even at the slowest rate. Say it on the picture."""
+        return self.drain_s > self.lagging_s or (self.rate_hz <= self.min_rate_hz and self.over_budget)
 
     def _trouble(self, now_s: float) -> None:
         if now_s - self.last_trouble_s >= 0.5:  # one halving per half second: a burst counts once

@@ -29,6 +29,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -169,7 +170,8 @@ class ViewerServer:
     def __init__(self, web_port: int, grpc_port: int, memory_limit: str):
         self.proc = subprocess.Popen(
             [_rerun_binary(), "--serve-web", "--bind", "127.0.0.1", "--port", str(grpc_port),
-             "--web-viewer-port", str(web_port), "--server-memory-limit", memory_limit],
+             "--web-viewer-port", str(web_port), "--server-memory-limit", memory_limit,
+             "--newest-first"],  # a browser opened late draws the picture of now first, not the take-off
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
             start_new_session=True,  # a terminal's Ctrl-C stops the station, which closes the viewer last
             preexec_fn=_die_with_parent(os.getpid()))
@@ -444,14 +446,28 @@ class Display:
             self.rec.disconnect()
             if self.live is not None:
                 self._send_scalars(self.live, self._scalars_live.take())
-                try:
-                    self.live.flush(timeout_sec=LIVE_DRAIN_TIMEOUT_S)
-                except RuntimeError:  # the viewer misses the last frames; the file has them
-                    pass
-                self.live.disconnect()
+                self._disconnect_live()
         finally:
             if self._server is not None:
                 self._server.stop()
+
+    def _disconnect_live(self) -> None:
+        """The live stream's last frames to the server, bounded: the SDK's disconnect waits for a
+        server that takes nothing (a frozen one: measured, it never returned), so it runs aside,
+        and the server is stopped under it after LIVE_DRAIN_TIMEOUT_S (the file has every frame)."""
+        def drain() -> None:
+            try:
+                self.live.flush(timeout_sec=LIVE_DRAIN_TIMEOUT_S)
+            except RuntimeError:
+                pass
+            self.live.disconnect()
+
+        worker = threading.Thread(target=drain, name="rps-live-disconnect", daemon=True)
+        worker.start()
+        worker.join(LIVE_DRAIN_TIMEOUT_S + 1.0)
+        if worker.is_alive() and self._server is not None:
+            self._server.stop()
+            worker.join(LIVE_DRAIN_TIMEOUT_S)
 
     def __enter__(self) -> "Display":
         return self
