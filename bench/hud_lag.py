@@ -94,13 +94,13 @@ def lag_s(value: int, wall_s: float) -> float:
 
 # ---- the flight and the browser --------------------------------------------------------------
 
-def start_flight(work: Path, fly_s: float, display: str, sets: list[str]) -> tuple[subprocess.Popen,
-                                                                                  subprocess.Popen, Path]:
+def start_flight(work: Path, fly_s: float, display: str, sets: list[str], viewer: str = "web"
+                 ) -> tuple[subprocess.Popen, subprocess.Popen, Path]:
     udp, web, grpc = shot._free_port(socket.SOCK_DGRAM), shot._free_port(), shot._free_port()
     log = work / "gcs.log"
     extra = [x for s in sets for x in ("--set", s)]
     gcs = subprocess.Popen([str(shot.BIN / "rps-gcs"), "--connect", f"udpin:127.0.0.1:{udp}", "--out",
-                            str(work / "out"), "--viewer", "web", "--display", display,
+                            str(work / "out"), "--viewer", viewer, "--display", display,
                             "--set", f"display.web_port={web}", "--set", f"display.grpc_port={grpc}",
                             *extra, "--duration", str(fly_s)],
                            stdout=log.open("w"), stderr=subprocess.STDOUT, start_new_session=True)
@@ -158,19 +158,25 @@ def percentiles(x: list[float]) -> dict:
     return {f"p{q}": round(float(np.percentile(a, q)), 3) for q in (50, 90, 99)} | {"max": round(float(a.max()), 3)}
 
 
-def run(measure_s: float, every_s: float, warmup_s: float, load: bool, display: str, sets: list[str]) -> dict:
-    """Fly until ``measure_s`` of screenshots are taken (after the browser is up), then Ctrl-C."""
+def run(measure_s: float, every_s: float, warmup_s: float, load: bool, display: str, sets: list[str],
+        viewer: str = "web") -> dict:
+    """Fly until ``measure_s`` of screenshots are taken (after the browser is up), then Ctrl-C;
+    ``viewer`` none: no browser, the station flown for ``measure_s`` (its ticks without a viewer)."""
     work = Path(tempfile.mkdtemp(prefix="rps-lag-"))
     hog = None
     if load:
         hog = subprocess.Popen([shutil.which("stress-ng") or "stress-ng", "--cpu", "2", "--timeout",
                                 str(int(measure_s + 200))], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                start_new_session=True)
-    gcs, emu, log = start_flight(work, measure_s + 180.0, display, sets)
+    gcs, emu, log = start_flight(work, measure_s + 180.0, display, sets, viewer)
     t_start = time.monotonic()
     try:
-        url = shot._wait_for_url(log, 60.0)
-        m = measure_lag(url, measure_s, every_s, warmup_s)
+        if viewer == "none":
+            time.sleep(measure_s)
+            m = {"shots": [], "viewer_up_s": None}
+        else:
+            url = shot._wait_for_url(log, 60.0)
+            m = measure_lag(url, measure_s, every_s, warmup_s)
     finally:
         flown_s = time.monotonic() - t_start
         for p in (gcs, emu):
@@ -185,7 +191,7 @@ def summarise(m: dict, work: Path, fly_s: float, load: bool, display: str, sets:
     shots = m["shots"]
     hi = [s["lag_hi_s"] for s in shots if s["lag_hi_s"] is not None]
     lo = [s["lag_lo_s"] for s in shots if s["lag_lo_s"] is not None]
-    out = {"load": "stress-ng --cpu 2" if load else "idle", "display": display, "sets": sets,
+    out = {"load": "stress-ng --cpu 2" if load else "no hogs of ours", "display": display, "sets": sets,
            "flown_s": round(fly_s, 1),
            "viewer_up_s": m["viewer_up_s"], "shots": len(shots), "decoded": len(hi), "lag_s": percentiles(hi), "lag_lo_s": percentiles(lo),
            "screenshot_s": percentiles([s["shot_s"] for s in shots]),
@@ -217,8 +223,9 @@ def main() -> int:
     ap.add_argument("--load", action="store_true", help="stress-ng --cpu 2 beside the flight")
     ap.add_argument("--display", default="pilot", choices=["pilot", "engineer", "both"])
     ap.add_argument("--set", action="append", default=[], help="rps-gcs --set, repeatable")
+    ap.add_argument("--viewer", default="web", choices=["web", "none"], help="none: no viewer, no browser (ticks)")
     a = ap.parse_args()
-    out = run(a.measure_s, a.every_s, a.warmup_s, a.load, a.display, a.set)
+    out = run(a.measure_s, a.every_s, a.warmup_s, a.load, a.display, a.set, a.viewer)
     print(json.dumps(out))
     return 0
 

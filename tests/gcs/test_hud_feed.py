@@ -59,3 +59,50 @@ def test_non_finite_altitude_and_position_keep_the_last_good_ones():
                      ("local_position_ned_encode", (1100, math.nan, 0.0, 0.0, 20.0, 0.0, 0.0))):
         ep.receive(0.2, f)
     assert ep.altitude_m == 612.5 and ep.position_ned_m == pytest.approx((120.0, -40.0, -95.0))
+
+
+class _Stub:
+    def __init__(self, **kw):
+        self.__dict__.update(kw)
+
+
+def _feed(alerts=None):
+    """A HudFeed over stand-ins for the process's parts, its frames collected."""
+    from rps_gcs.shell.hud_feed import HudFeed
+
+    frames = []
+    link = _Stub(estimate=LinkEstimate(True, 0.26, 0.25, 0.51), loss=lambda now: 0.3, last_arrival_s=None,
+                 failsafe=False)
+    station = _Stub(latest=None)
+    kw = {} if alerts is None else {"alerts": alerts}
+    feed = HudFeed(25.0, 0.5, station, endpoint_with_telemetry(), link, _Stub(engaged=False), _Stub(speed_mps=25.0),
+                   _Stub(hud=frames.append), **kw)
+    return feed, station, link, frames
+
+
+def test_the_feed_shows_loss_only_once_a_full_second_of_arrivals_exists():
+    feed, station, link, frames = _feed()
+    station.latest = Telemetry(0.75, 0.95, 0.04, 1.1)
+    for k in range(60):  # 50 Hz ticks for 1.2 s from the first sample
+        t = 0.95 + 0.02 * k
+        link.last_arrival_s = t
+        feed.after_tick(t)
+    early = [f for f in frames if f.t_s < 1.9]
+    late = [f for f in frames if f.t_s >= 1.96]
+    assert early and all(f.loss is None for f in early)
+    assert late and all(f.loss == 0.3 for f in late)
+    assert all(f.alerts == () for f in frames)  # no alerts callable: none
+
+
+def test_the_feed_draws_the_alerts_the_station_gives_and_the_badge_is_not_green():
+    from rps_gcs.display.hud_geometry import hud_scene
+
+    asked = []
+    feed, station, link, frames = _feed(alerts=lambda now: asked.append(now) or ("station overloaded",))
+    station.latest = Telemetry(0.75, 0.95, 0.04, 1.1)
+    link.loss = lambda now: 0.0
+    link.last_arrival_s = 1.0
+    feed.after_tick(1.0)
+    assert asked == [1.0] and frames[-1].alerts == ("station overloaded",)
+    sc = hud_scene(frames[-1])
+    assert sc.alerts == ["STATION OVERLOADED"] and sc.badge.level != "ok"
