@@ -104,3 +104,10 @@ def test_the_hud_as_columns_is_the_hud_frame_by_frame(flight, tmp_path):
     assert len(by_frame) == 18 and by_frame.keys() == by_column.keys()
     for entity, rows in by_frame.items():
         assert len(rows) > 1 and rows == by_column[entity], entity
+
+
+@pytest.mark.parametrize("layout", ["pilot", "engineer", "both"])
+def test_the_viewer_follows_the_newest_data(layout):
+    """A browser that comes up late shows the picture of now, not the flight from take-off at 1x
+    (it did: docs/performance.md, the pilot's picture)."""
+    assert blueprint(layout=layout).time_panel.play_state == "following"

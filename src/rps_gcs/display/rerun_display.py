@@ -99,7 +99,11 @@ def blueprint(window_s: float = 20.0, layout: str = "both") -> rrb.Blueprint:
         root = panels
     else:
         root = rrb.Horizontal(rrb.Vertical(hud, world, row_shares=[3, 2]), panels, column_shares=[3, 2])
-    return rrb.Blueprint(root, rrb.TimePanel(timeline=TIMELINE, state="collapsed"), collapse_panels=True)
+    # "following": the time cursor stays on the newest data. Without it a browser that came up
+    # late (minutes, on a loaded machine) played the flight from take-off at 1x: its picture was
+    # as old as the browser was late, for good (bench/hud_lag.py, docs/performance.md)
+    return rrb.Blueprint(root, rrb.TimePanel(timeline=TIMELINE, state="collapsed", play_state="following"),
+                         collapse_panels=True)
 
 
 def _engineering(window_s: float) -> rrb.Vertical:
@@ -126,9 +130,10 @@ def _engineering(window_s: float) -> rrb.Vertical:
 # How the bytes and the chunks are spent (docs/performance.md, "The pilot's picture"): every
 # chunk carries ~1 KB of schema per entity, so the recording's scalars (10 entities at the
 # control rate) and its HUD frames are held and written as one column per entity every
-# FILE_COLUMNS_S of station time (what a SIGKILL can lose); the live stream's scalars every
+# FILE_COLUMNS_S of station time (what a SIGKILL can lose; gcs.tlog keeps every frame anyway:
+# 10 s instead of 5 s took a synthetic hour from 78 to 67 MB); the live stream's scalars every
 # LIVE_COLUMNS_S (the plots stay current, the viewer takes a chunk per entity, not a row).
-FILE_COLUMNS_S = 5.0
+FILE_COLUMNS_S = 10.0
 LIVE_COLUMNS_S = 0.25
 FILE_FLUSH_S = 1.0  # the batcher of what is still logged row by row (events, static data)
 LIVE_FLUSH_S = 0.05  # the live stream: a frame reaches the server within this
@@ -247,8 +252,8 @@ class Display:
         bp = blueprint(layout=layout)
         for rec in self._streams():
             rec.send_blueprint(bp)
-            self._log_styles(rec)
-            self._log_hud_static(rec)
+            _log_styles(rec)
+            _log_hud_static(rec)
         self._track = hg.Track()
         self.closed = False
 
@@ -271,16 +276,6 @@ class Display:
     def _streams(self) -> list:
         return [self.rec] if self.live is None else [self.rec, self.live]
 
-    @staticmethod
-    def _log_styles(rec) -> None:
-        for path, st in STYLES.items():
-            if st["kind"] == "points":
-                arch = rr.SeriesPoints(colors=[st["color"]], markers="circle", marker_sizes=[st["width"]],
-                                       names=st["name"])
-            else:
-                arch = rr.SeriesLines(colors=[st["color"]], widths=[st["width"]], names=st["name"])
-            rec.log(path, arch, static=True)
-
     def log_scalars(self, t_s: float, values: Mapping[str, float]) -> None:
         """Live logging: one instant, several entities (NaN values are skipped). Held, and
         written as columns (FILE_COLUMNS_S, LIVE_COLUMNS_S)."""
@@ -300,33 +295,6 @@ class Display:
             rec.send_columns(path, indexes=[_time_column(ts)], columns=rr.Scalars.columns(scalars=np.asarray(vs)))
 
     # ---- the pilot's HUD and the 3D view ------------------------------------------------
-    @staticmethod
-    def _log_hud_static(rec) -> None:
-        strips, colors, pos, txt = hg.hud_static()
-        rec.log("hud/frame", rr.LineStrips2D(strips, colors=colors, radii=0.08, draw_order=1.0), static=True)
-        rec.log("hud/frame/labels", rr.Points2D(pos, labels=txt, radii=0.0, colors=[hg.GREY], show_labels=True),
-                static=True)
-        rec.log("hud/timecode", rr.Points2D(hg.timecode_positions(), radii=hg.TIMECODE_RADIUS, draw_order=12.0),
-                static=True)
-        rec.log("hud/alerts", rr.Points2D.from_fields(colors=[hg.RED], radii=[0.0], show_labels=True), static=True)
-        rec.log("hud/live/lines", rr.LineStrips2D.from_fields(draw_order=6.0), static=True)
-        rec.log("hud/live/text", rr.Points2D.from_fields(radii=[0.0], show_labels=True, draw_order=13.0), static=True)
-        for name, (color, radius, order) in hg.HUD_STYLES.items():
-            rec.log(f"hud/{name}", rr.LineStrips2D.from_fields(colors=[color], radii=[radius], draw_order=order),
-                    static=True)
-        rec.log("hud/labels", rr.Points2D.from_fields(colors=[hg.WHITE], radii=[0.0], show_labels=True), static=True)
-        for name, y in (("badge", hg.CANVAS_Y[0] + 1.8), ("banner", 9.0)):
-            rec.log(f"hud/{name}", rr.Points2D.from_fields(positions=[[0.0, y]], radii=[0.0], show_labels=True),
-                    static=True)
-        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        for name, color in (("predicted", hg.QUICKENED_COLOR), ("delayed", (140, 140, 140))):
-            rec.log(f"world/vehicle/{name}/shape", rr.LineStrips3D(hg.aircraft_outline(), colors=[color], radii=3.0),
-                    static=True)
-        for name, color, radius in (("track", hg.DELAYED_COLOR, 3.0), ("predicted/path", hg.QUICKENED_COLOR, 4.0),
-                                    ("reference", hg.COMMAND_COLOR, 2.0)):
-            rec.log(f"world/{name}", rr.LineStrips3D.from_fields(colors=[color], radii=[radius]), static=True)
-        rec.log("world/predicted/now", rr.Points3D.from_fields(colors=[hg.QUICKENED_COLOR], radii=[12.0]), static=True)
-
     def _hud_rows(self, f: "hg.HudFrame") -> list[tuple[str, object]]:
         """(entity, value) of every row one HUD frame logs: 12 HUD entities, and 5-6 in the 3D
         view when the frame has a position (the track only when a point is due)."""
@@ -474,6 +442,45 @@ class Display:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _log_styles(rec) -> None:
+    """The series' names and styles, static."""
+    for path, st in STYLES.items():
+        if st["kind"] == "points":
+            arch = rr.SeriesPoints(colors=[st["color"]], markers="circle", marker_sizes=[st["width"]],
+                                   names=st["name"])
+        else:
+            arch = rr.SeriesLines(colors=[st["color"]], widths=[st["width"]], names=st["name"])
+        rec.log(path, arch, static=True)
+
+
+def _log_hud_static(rec) -> None:
+    """What never moves in the HUD and the 3D view, and every moving entity's style, static."""
+    strips, colors, pos, txt = hg.hud_static()
+    rec.log("hud/frame", rr.LineStrips2D(strips, colors=colors, radii=0.08, draw_order=1.0), static=True)
+    rec.log("hud/frame/labels", rr.Points2D(pos, labels=txt, radii=0.0, colors=[hg.GREY], show_labels=True),
+            static=True)
+    rec.log("hud/timecode", rr.Points2D(hg.timecode_positions(), radii=hg.TIMECODE_RADIUS, draw_order=12.0),
+            static=True)
+    rec.log("hud/alerts", rr.Points2D.from_fields(colors=[hg.RED], radii=[0.0], show_labels=True), static=True)
+    rec.log("hud/live/lines", rr.LineStrips2D.from_fields(draw_order=6.0), static=True)
+    rec.log("hud/live/text", rr.Points2D.from_fields(radii=[0.0], show_labels=True, draw_order=13.0), static=True)
+    for name, (color, radius, order) in hg.HUD_STYLES.items():
+        rec.log(f"hud/{name}", rr.LineStrips2D.from_fields(colors=[color], radii=[radius], draw_order=order),
+                static=True)
+    rec.log("hud/labels", rr.Points2D.from_fields(colors=[hg.WHITE], radii=[0.0], show_labels=True), static=True)
+    for name, y in (("badge", hg.CANVAS_Y[0] + 1.8), ("banner", 9.0)):
+        rec.log(f"hud/{name}", rr.Points2D.from_fields(positions=[[0.0, y]], radii=[0.0], show_labels=True),
+                static=True)
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    for name, color in (("predicted", hg.QUICKENED_COLOR), ("delayed", (140, 140, 140))):
+        rec.log(f"world/vehicle/{name}/shape", rr.LineStrips3D(hg.aircraft_outline(), colors=[color], radii=3.0),
+                static=True)
+    for name, color, radius in (("track", hg.DELAYED_COLOR, 3.0), ("predicted/path", hg.QUICKENED_COLOR, 4.0),
+                                ("reference", hg.COMMAND_COLOR, 2.0)):
+        rec.log(f"world/{name}", rr.LineStrips3D.from_fields(colors=[color], radii=[radius]), static=True)
+    rec.log("world/predicted/now", rr.Points3D.from_fields(colors=[hg.QUICKENED_COLOR], radii=[12.0]), static=True)
 
 
 LIVE_TEXT_AT = {"hud/badge": (0.0, hg.CANVAS_Y[0] + 1.8), "hud/banner": (0.0, 9.0)}
