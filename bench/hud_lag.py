@@ -110,7 +110,8 @@ def start_flight(work: Path, fly_s: float, display: str, sets: list[str], viewer
     return gcs, emu, log
 
 
-def measure_lag(url: str, measure_s: float, every_s: float, warmup_s: float, first_timeout_s: float = 240.0) -> dict:
+def measure_lag(url: str, measure_s: float, every_s: float, warmup_s: float, first_timeout_s: float = 240.0,
+                viewport: tuple[int, int] = (1400, 900)) -> dict:
     """Screenshots until the first timecode is read (the viewer is up: at most ``first_timeout_s``),
     then ``warmup_s`` later, one every ``every_s`` for ``measure_s``."""
     from playwright.sync_api import sync_playwright
@@ -118,13 +119,14 @@ def measure_lag(url: str, measure_s: float, every_s: float, warmup_s: float, fir
     shots = []
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=shot.chromium(), args=shot.GL_FLAGS, headless=True)
-        page = browser.new_page(viewport={"width": 1400, "height": 900})
+        page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]})
         page.set_default_timeout(120_000)  # a screenshot on a loaded 2-core machine can take seconds
         t_page = time.monotonic()
         page.goto(url, wait_until="load", timeout=180_000)
-        first = None
+        first, waits = None, []
         while first is None and time.monotonic() - t_page < first_timeout_s:
-            first = _shoot(page)["value"]
+            r = _shoot(page)
+            first, _ = r["value"], waits.append(r["shot_s"])
             if first is None:
                 time.sleep(0.5)
         up_s = time.monotonic() - t_page
@@ -136,7 +138,8 @@ def measure_lag(url: str, measure_s: float, every_s: float, warmup_s: float, fir
                 shots.append(_shoot(page))
                 time.sleep(max(0.0, every_s - (time.time() - t0)))
         browser.close()
-    return {"shots": shots, "viewer_up_s": round(up_s, 1) if first is not None else None}
+    return {"shots": shots, "viewer_up_s": round(up_s, 1) if first is not None else None,
+            "waiting_shot_s": percentiles(waits)}
 
 
 def _shoot(page) -> dict:
@@ -159,7 +162,7 @@ def percentiles(x: list[float]) -> dict:
 
 
 def run(measure_s: float, every_s: float, warmup_s: float, load: bool, display: str, sets: list[str],
-        viewer: str = "web") -> dict:
+        viewer: str = "web", viewport: tuple[int, int] = (1400, 900)) -> dict:
     """Fly until ``measure_s`` of screenshots are taken (after the browser is up), then Ctrl-C;
     ``viewer`` none: no browser, the station flown for ``measure_s`` (its ticks without a viewer)."""
     work = Path(tempfile.mkdtemp(prefix="rps-lag-"))
@@ -173,10 +176,10 @@ def run(measure_s: float, every_s: float, warmup_s: float, load: bool, display: 
     try:
         if viewer == "none":
             time.sleep(measure_s)
-            m = {"shots": [], "viewer_up_s": None}
+            m = {"shots": [], "viewer_up_s": None, "waiting_shot_s": {}}
         else:
             url = shot._wait_for_url(log, 60.0)
-            m = measure_lag(url, measure_s, every_s, warmup_s)
+            m = measure_lag(url, measure_s, every_s, warmup_s, viewport=viewport)
     finally:
         flown_s = time.monotonic() - t_start
         for p in (gcs, emu):
@@ -184,7 +187,9 @@ def run(measure_s: float, every_s: float, warmup_s: float, load: bool, display: 
         if hog is not None:
             os.killpg(hog.pid, signal.SIGTERM)
             hog.wait(timeout=10)
-    return summarise(m, work, flown_s, load, display, sets)
+    out = summarise(m, work, flown_s, load, display, sets)
+    out["viewport"] = f"{viewport[0]}x{viewport[1]}"
+    return out
 
 
 def summarise(m: dict, work: Path, fly_s: float, load: bool, display: str, sets: list[str]) -> dict:
@@ -194,7 +199,7 @@ def summarise(m: dict, work: Path, fly_s: float, load: bool, display: str, sets:
     out = {"load": "stress-ng --cpu 2" if load else "no hogs of ours", "display": display, "sets": sets,
            "flown_s": round(fly_s, 1),
            "viewer_up_s": m["viewer_up_s"], "shots": len(shots), "decoded": len(hi), "lag_s": percentiles(hi), "lag_lo_s": percentiles(lo),
-           "screenshot_s": percentiles([s["shot_s"] for s in shots]),
+           "screenshot_s": percentiles([s["shot_s"] for s in shots]), "waiting_shot_s": m["waiting_shot_s"],
            "loadavg": [round(x, 2) for x in os.getloadavg()]}
     summary = work / "out" / "summary.json"
     if summary.exists():
@@ -223,9 +228,11 @@ def main() -> int:
     ap.add_argument("--load", action="store_true", help="stress-ng --cpu 2 beside the flight")
     ap.add_argument("--display", default="pilot", choices=["pilot", "engineer", "both"])
     ap.add_argument("--set", action="append", default=[], help="rps-gcs --set, repeatable")
+    ap.add_argument("--viewport", default="1400x900", help="the browser's page, WxH")
     ap.add_argument("--viewer", default="web", choices=["web", "none"], help="none: no viewer, no browser (ticks)")
     a = ap.parse_args()
-    out = run(a.measure_s, a.every_s, a.warmup_s, a.load, a.display, a.set, a.viewer)
+    out = run(a.measure_s, a.every_s, a.warmup_s, a.load, a.display, a.set, a.viewer,
+              tuple(int(x) for x in a.viewport.split("x")))
     print(json.dumps(out))
     return 0
 

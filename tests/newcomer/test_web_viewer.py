@@ -65,9 +65,12 @@ def test_the_timecode_reads_back_from_a_drawn_strip():
 def test_the_printed_url_shows_a_recent_hud_in_headless_chromium():
     _needs_a_browser()
     out = lag.run(measure_s=6.0, every_s=1.0, warmup_s=2.0, load=False, display="pilot", sets=[])
+    assert not out["gcs_error_lines"], out  # a normal web flight logs no ERROR (the flush timeout was one)
+    if out["viewer_up_s"] is None and out["waiting_shot_s"].get("p50", 0.0) > SLOW_BROWSER_S:
+        pytest.skip(f"the browser never showed the HUD in 240 s, {out['waiting_shot_s']['p50']:.0f} s a frame "
+                    f"(load average {out['loadavg'][0]}): too starved to judge")
     assert out["viewer_up_s"] is not None, f"no HUD timecode was ever read off the page: {out}"
     assert out["decoded"] >= 2, out  # the timecode is read in the shots taken
-    assert not out["gcs_error_lines"], out  # a normal web flight logs no ERROR (the flush timeout was one)
     if out["screenshot_s"]["p50"] > SLOW_BROWSER_S:
         pytest.skip(f"the browser itself renders a frame in {out['screenshot_s']['p50']:.0f} s (load average "
                     f"{out['loadavg'][0]}): too starved to judge the picture's age; measured {out['lag_lo_s']}")

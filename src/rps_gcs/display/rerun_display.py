@@ -243,7 +243,7 @@ class Display:
         self.pace = LivePace(live_hud_rate_hz if self.live is not None else 0.0)
         self.record_every_s = 0.0 if record_hud_rate_hz is None else (
             1.0 / record_hud_rate_hz if record_hud_rate_hz > 0 else math.inf)
-        self._next_record_s = 0.0
+        self._next_record_s = 0.0 if math.isfinite(self.record_every_s) else math.inf  # 0 Hz: none kept
         self._next_world_s = 0.0
         self._live_scalars = self.live is not None and layout != "pilot"  # the pilot layout draws no plots
         self._scalars, self._scalars_live = _Columns(FILE_COLUMNS_S), _Columns(LIVE_COLUMNS_S)
