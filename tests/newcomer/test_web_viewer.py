@@ -70,7 +70,7 @@ def test_the_printed_url_shows_a_recent_hud_in_headless_chromium():
         pytest.skip(f"the browser never showed the HUD in 240 s, {out['waiting_shot_s']['p50']:.0f} s a frame "
                     f"(load average {out['loadavg'][0]}): too starved to judge")
     assert out["viewer_up_s"] is not None, f"no HUD timecode was ever read off the page: {out}"
-    assert out["decoded"] >= 2, out  # the timecode is read in the shots taken
+    assert out["decoded"] >= 1 and out["decoded"] == out["shots"], out  # every shot taken is read
     if out["screenshot_s"]["p50"] > SLOW_BROWSER_S:
         pytest.skip(f"the browser itself renders a frame in {out['screenshot_s']['p50']:.0f} s (load average "
                     f"{out['loadavg'][0]}): too starved to judge the picture's age; measured {out['lag_lo_s']}")

@@ -129,11 +129,13 @@ def _engineering(window_s: float) -> rrb.Vertical:
 
 # How the bytes and the chunks are spent (docs/performance.md, "The pilot's picture"): every
 # chunk carries ~1 KB of schema per entity, so the recording's scalars (10 entities at the
-# control rate) and its HUD frames are held and written as one column per entity every
-# FILE_COLUMNS_S of station time (what a SIGKILL can lose; gcs.tlog keeps every frame anyway:
-# 10 s instead of 5 s took a synthetic hour from 78 to 67 MB); the live stream's scalars every
-# LIVE_COLUMNS_S (the plots stay current, the viewer takes a chunk per entity, not a row).
-FILE_COLUMNS_S = 10.0
+# control rate) are held and written as one column per entity every FILE_SCALARS_S of station
+# time (what a SIGKILL can lose of them: a killed station's last seconds are the ones wanted,
+# so 2 s, not the 10 s that would save another ~15 MB/h), its HUD frames every FILE_HUD_S; the
+# live stream's scalars every LIVE_COLUMNS_S (the plots stay current, the viewer takes a chunk
+# per entity, not a row).
+FILE_SCALARS_S = 2.0
+FILE_HUD_S = 10.0
 LIVE_COLUMNS_S = 0.25
 FILE_FLUSH_S = 1.0  # the batcher of what is still logged row by row (events, static data)
 LIVE_FLUSH_S = 0.05  # the live stream: a frame reaches the server within this
@@ -246,8 +248,8 @@ class Display:
         self._next_record_s = 0.0 if math.isfinite(self.record_every_s) else math.inf  # 0 Hz: none kept
         self._next_world_s = 0.0
         self._live_scalars = self.live is not None and layout != "pilot"  # the pilot layout draws no plots
-        self._scalars, self._scalars_live = _Columns(FILE_COLUMNS_S), _Columns(LIVE_COLUMNS_S)
-        self._hud_held = _Columns(FILE_COLUMNS_S)
+        self._scalars, self._scalars_live = _Columns(FILE_SCALARS_S), _Columns(LIVE_COLUMNS_S)
+        self._hud_held = _Columns(FILE_HUD_S)
         self._last_t_s = 0.0
         bp = blueprint(layout=layout)
         for rec in self._streams():
@@ -278,7 +280,7 @@ class Display:
 
     def log_scalars(self, t_s: float, values: Mapping[str, float]) -> None:
         """Live logging: one instant, several entities (NaN values are skipped). Held, and
-        written as columns (FILE_COLUMNS_S, LIVE_COLUMNS_S)."""
+        written as columns (FILE_SCALARS_S, LIVE_COLUMNS_S)."""
         for path, v in values.items():
             if v is not None and math.isfinite(v):
                 self._scalars.add(t_s, path, float(v))
