@@ -397,6 +397,7 @@ def case_replay(base: Path) -> dict:
     key = base / "key.txt"
     key.parent.mkdir(parents=True, exist_ok=True)
     key.write_text("hostile live replay key\n")
+    key.chmod(0o600)  # a key others can read is refused (issue 28)
     state = base / "key.streams.json"
     sign = ("--signing-key-file", str(key))
     res: dict = {}

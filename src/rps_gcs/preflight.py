@@ -10,6 +10,9 @@ import sys
 import tempfile
 from pathlib import Path
 
+# what rps-gcs and rps-sim write into --out; none may be a symlink (issue 28)
+OUTPUT_FILES = ("gcs.tlog", "run.rrd", "run.backup.rrd", "summary.json", "summary.json.tmp", "metrics.json")
+
 
 def positive_seconds(value: float | None, option: str = "--duration") -> float | None:
     """``value`` when None or > 0; ValueError naming ``option`` otherwise (0 or -3 used to be taken)."""
@@ -68,4 +71,8 @@ def check_out_dir(text: str) -> Path:
             pass
     except OSError as exc:
         raise ValueError(f"--out {text}: not writable: {exc.strerror or exc}") from None
+    for name in OUTPUT_FILES:  # rerun's FileSink opens run.rrd through a planted link; refuse first
+        if (out / name).is_symlink():
+            raise ValueError(f"--out {text}: {out / name}: is a symbolic link; refusing to write through it "
+                             f"(remove the link or choose another --out)")
     return out

@@ -2,7 +2,7 @@
 followed by the raw frame (what pymavlink's mavlogdump.py and MAVExplorer read).
 
 One file per run: an existing gcs.tlog is replaced (it used to be appended to, so a reused
---out mixed two runs in one log). Written unbuffered, one batch per write, so a crash leaves
+--out mixed two runs in one log), never through a symlink. Written unbuffered, one batch per write, so a crash leaves
 everything written so far readable. A write that fails (a full disk) raises OSError to the
 caller once; after it the log is closed and later batches are counted in ``dropped``, never
 retried: a half-written record would misalign every record after it."""
@@ -12,6 +12,8 @@ from __future__ import annotations
 import struct
 from pathlib import Path
 
+from rps_gcs.safe_files import open_binary
+
 _TS = struct.Struct(">Q")
 
 
@@ -19,7 +21,7 @@ class TlogWriter:
     def __init__(self, path: str | Path):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._f = self.path.open("wb", buffering=0)
+        self._f = open_binary(self.path)  # never through a planted symlink (issue 28)
         self.records = 0
         self.dropped = 0  # frames not written after a write failed
         self.failed: OSError | None = None

@@ -95,9 +95,12 @@ def test_key_file_raw_or_passphrase(tmp_path):
     raw = bytes(range(32))
     (tmp_path / "raw.key").write_bytes(raw)
     (tmp_path / "phrase.key").write_text("correct horse battery staple\n")
+    for name in ("raw.key", "phrase.key"):
+        (tmp_path / name).chmod(0o600)  # ssh's rule: a key others can read is refused
     assert signing.load_key(tmp_path / "raw.key") == raw
     assert signing.load_key(tmp_path / "phrase.key") == hashlib.sha256(b"correct horse battery staple").digest()
     (tmp_path / "empty.key").write_text("")
+    (tmp_path / "empty.key").chmod(0o600)
     with pytest.raises(signing.KeyError_):
         signing.load_key(tmp_path / "empty.key")
     assert signing.timestamp_10us(signing.EPOCH_2015_UNIX_S + 1.0) == 100_000

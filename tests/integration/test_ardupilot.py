@@ -167,6 +167,7 @@ def test_station_flies_the_emulator_through_mavproxy(tmp_path):
 def test_signed_session_over_tcp_flies(tmp_path):
     key_file = tmp_path / "key.txt"
     key_file.write_text("rps integration passphrase\n")
+    key_file.chmod(0o600)  # a key others can read is refused
     port = free_tcp_port()
     e = emu(tmp_path / "emu.log", f"tcpin:127.0.0.1:{port}", 16.0, "--personality", "ardupilot",
             "--signing-key-file", str(key_file))
@@ -190,6 +191,7 @@ def test_signed_session_over_tcp_flies(tmp_path):
 def test_forged_unsigned_and_replayed_commands_are_rejected_and_counted(tmp_path):
     key_file = tmp_path / "key.txt"
     key_file.write_text("the vehicle's key\n")
+    key_file.chmod(0o600)
     key = signing.load_key(key_file)
     port = free_udp_port()
     e = emu(tmp_path / "emu.log", f"udpin:127.0.0.1:{port}", 4.0, "--personality", "ardupilot",
@@ -198,6 +200,7 @@ def test_forged_unsigned_and_replayed_commands_are_rejected_and_counted(tmp_path
     p2 = free_udp_port()
     wrong = tmp_path / "wrong.txt"
     wrong.write_text("not the key\n")
+    wrong.chmod(0o600)
     e2 = emu(tmp_path / "emu2.log", f"udpout:127.0.0.1:{p2}", 4.0, "--personality", "ardupilot",
              "--signing-key-file", str(key_file), link="delay 10ms")
     g = gcs(tmp_path / "gcs", f"udpin:127.0.0.1:{p2}", 3.0, "--signing-key-file", str(wrong))

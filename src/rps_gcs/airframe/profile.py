@@ -8,6 +8,7 @@ from pydantic import Field
 
 from rps_gcs.config.loader import build, load_toml
 from rps_gcs.config.model import ConfigModel
+from rps_gcs.safe_files import write_atomic
 
 
 class AirframeProfile(ConfigModel):
@@ -55,7 +56,4 @@ def write_profile(path: str | Path, profile: AirframeProfile, header: str = "") 
     profile = AirframeProfile.model_validate(profile.model_dump())  # model_copy(update=...) skips validation
     lines = [f"# {ln}" if ln else "#" for ln in header.splitlines()]
     lines += ["[airframe]"] + [f"{k} = {_toml_value(v)}" for k, v in profile.model_dump().items()]
-    p = Path(path)
-    tmp = p.with_name(p.name + ".tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    tmp.replace(p)
+    write_atomic(Path(path), "\n".join(lines) + "\n")  # refuses a symlink (issue 28)

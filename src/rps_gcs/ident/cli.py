@@ -26,6 +26,7 @@ import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from rps_gcs.config import ConfigError  # noqa: E402
+from rps_gcs.safe_files import write_atomic  # noqa: E402
 
 # (duration [s], sign): three doublets of different widths, rests between them
 PATTERN = ((1.5, 1), (3.0, -1), (1.5, 1), (4.0, 0), (0.75, -1), (1.5, 1), (0.75, -1), (4.0, 0),
@@ -108,7 +109,7 @@ def _fit_and_write(tlog: Path, profile_out: Path, name: str, source: str, statio
               "the station's gains follow from this by rps_gcs/airframe/rules.py (docs/real-autopilot.md)")
     profile_out.parent.mkdir(parents=True, exist_ok=True)
     write_profile(profile_out, prof, header)
-    (profile_out.with_suffix(".fit.json")).write_text(json.dumps(report, indent=1) + "\n")
+    write_atomic(profile_out.with_suffix(".fit.json"), json.dumps(report, indent=1) + "\n")
     print(f"rps-ident: wrote {profile_out} (and {profile_out.with_suffix('.fit.json').name})")
     return 0
 
@@ -131,6 +132,11 @@ def main(argv: list[str] | None = None) -> int:
         p.add_argument("--profile-out", required=True)
         p.add_argument("--name", default="airframe")
     a = ap.parse_args(argv)
+    profile_out = Path(a.profile_out)
+    for p in (profile_out, profile_out.with_suffix(".fit.json")):
+        if p.is_symlink():  # said before the flight, not after it (issue 28)
+            print(f"rps-ident: --profile-out: {p}: is a symbolic link; refusing to write through it", file=sys.stderr)
+            return 2
     if a.mode == "tlog":
         if not Path(a.tlog).is_file():
             print(f"rps-ident: {a.tlog}: no such file", file=sys.stderr)

@@ -41,14 +41,45 @@ class KeyError_(ValueError):
     """The key file is missing, empty or not usable."""
 
 
+# a raw key with fewer distinct bytes than this is a pattern, not a secret (all zeros, one byte
+# repeated, "abab..."); 32 random bytes have about 31 distinct values, fewer than 8 has odds < 1e-20
+MIN_DISTINCT_KEY_BYTES = 8
+
+
+def key_file_problem(mode: int) -> str | None:
+    """Why a key file with permission bits ``mode`` must not be used (ssh's rule), or None."""
+    if mode & 0o077:
+        return (f"permissions {mode & 0o777:04o} let group or others read or write the signing key; "
+                f"run: chmod 600 FILE")
+    return None
+
+
+def weak_key_problem(key: bytes) -> str | None:
+    """Why 32 raw key bytes are no secret, or None."""
+    if not any(key):
+        return "all-zero key: that is no key at all; make one with: head -c 32 /dev/urandom > FILE"
+    if len(set(key)) < MIN_DISTINCT_KEY_BYTES:
+        return (f"trivially low-entropy key ({len(set(key))} distinct byte values in {len(key)}); "
+                f"make one with: head -c 32 /dev/urandom > FILE")
+    return None
+
+
 def load_key(path: str | Path) -> bytes:
-    """32 raw bytes as they are, otherwise the first line as a passphrase -> sha256."""
+    """32 raw bytes as they are, otherwise the first line as a passphrase -> sha256. Refuses a
+    file group or others may read or write, and a raw key that is a pattern (issue 28)."""
     p = Path(path)
     try:
         data = p.read_bytes()
+        mode = p.stat().st_mode
     except OSError as exc:
         raise KeyError_(f"{p}: cannot read the signing key: {exc.strerror or exc}") from None
+    why = key_file_problem(mode)
+    if why:
+        raise KeyError_(f"{p}: {why.replace('FILE', str(p))}")
     if len(data) == KEY_LEN:
+        why = weak_key_problem(data)
+        if why:
+            raise KeyError_(f"{p}: {why.replace('FILE', str(p))}")
         return data
     lines = data.decode("utf-8", "strict").splitlines() if data else []
     phrase = lines[0].strip() if lines else ""
@@ -149,10 +180,9 @@ def save_streams(path: str | Path, streams: dict[tuple[int, int, int], int]) -> 
     """Write the replay table ((link_id, sysid, compid) -> last timestamp) atomically, so a
     restarted process refuses what it accepted before (MAVLink's signing spec: keep the
     timestamp across restarts). Raises OSError."""
-    p = Path(path)
-    tmp = p.with_name(p.name + ".tmp")
-    tmp.write_text(json.dumps({"streams": [[*k, v] for k, v in sorted(streams.items())]}) + "\n")
-    os.replace(tmp, p)
+    from rps_gcs.safe_files import write_atomic  # a fresh temporary, never a planted symlink
+
+    write_atomic(path, json.dumps({"streams": [[*k, v] for k, v in sorted(streams.items())]}) + "\n")
 
 
 def load_streams(path: str | Path) -> dict[tuple[int, int, int], int]:

@@ -24,9 +24,12 @@ SUMMARY_RESERVE_BYTES = 512 << 10
 
 def reserve_space(path: Path, size_bytes: int = SUMMARY_RESERVE_BYTES) -> bool:
     """Allocate ``size_bytes`` for ``path`` now, so that writing it at the end of a flight
-    does not need free space (the disk may be full by then). False when that is not possible."""
+    does not need free space (the disk may be full by then). False when that is not possible.
+    Whatever is at ``path`` (last run's file, a planted symlink) is removed first and the file
+    made afresh (O_EXCL | O_NOFOLLOW): the reservation never writes through a link (issue 28)."""
     try:
-        fd = os.open(path, os.O_WRONLY | os.O_CREAT, 0o644)
+        path.unlink(missing_ok=True)  # unlinking a symlink removes the link, not its target
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o644)
         try:
             os.posix_fallocate(fd, 0, size_bytes)
         finally:
@@ -43,11 +46,14 @@ def reserve_space(path: Path, size_bytes: int = SUMMARY_RESERVE_BYTES) -> bool:
 def write_json_atomic(path: Path, obj) -> None:
     """Write ``obj`` as JSON to a temporary file beside ``path`` (into the space
     ``reserve_space`` set aside for it, if it did), then rename it over ``path``: a reader
-    never sees a half-written file, and a full disk costs no summary that fits. Raises OSError."""
+    never sees a half-written file, and a full disk costs no summary that fits. Raises OSError
+    (``UnsafePath`` when the temporary file is a symlink: it is never written through)."""
+    from rps_gcs.safe_files import open_for_write
+
     tmp = path.with_name(path.name + ".tmp")
     data = (json.dumps(obj, indent=2) + "\n").encode()
     try:
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT, 0o644)  # no O_TRUNC: keep the reserved blocks
+        fd = open_for_write(tmp, truncate=False)  # no O_TRUNC: keep the reserved blocks; O_NOFOLLOW
         try:
             view = memoryview(data)
             while view:

@@ -30,7 +30,7 @@ import math
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from rps_vehicle_emu.emu.command_intake import Intake, addressing_refusal, clamp
+from rps_vehicle_emu.emu.command_intake import Intake, addressing_refusal, clamp, whole_param
 from rps_vehicle_emu.emu.mavlink_vehicle import MavlinkVehicle
 from rps_vehicle_emu.emu.modes import FIXED_WING_MODES, GUIDED, PLANE_MODES, Mode, plane_base_mode
 from rps_vehicle_emu.emu.param_protocol import Param
@@ -127,9 +127,14 @@ class ArduPlaneVehicle(MavlinkVehicle):
         if m.get_srcSystem() != self.gcs_sysid:
             self.counters.reject("wrong_source")
             return mavlink.MAV_RESULT_DENIED
-        if not int(m.param1) & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+        base_mode = whole_param(m.param1, 0, 0xFF)  # MAV_MODE_FLAG bits
+        custom_mode = whole_param(m.param2, 0, 0xFFFFFFFF)  # uint32, as SET_MODE.custom_mode
+        if base_mode is None or custom_mode is None:  # NaN, inf, 1e30, 2.5: invalid parameters
+            self.counters.reject("bad_param")
+            return mavlink.MAV_RESULT_DENIED
+        if not base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             return mavlink.MAV_RESULT_UNSUPPORTED
-        return self._set_plane_mode(int(m.param2))
+        return self._set_plane_mode(custom_mode)
 
     def _on_set_mode(self, now_s: float, m) -> None:
         if m.target_system != self.sysid:

@@ -18,6 +18,7 @@ single_threaded_blas()  # before numpy is imported (docs/performance.md)
 import argparse
 import sys
 import time
+from pathlib import Path
 
 from rps_gcs.config import ConfigError
 
@@ -96,6 +97,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     rt = realtime_request(args)
     state = args.signing_state or (f"{key_file}.streams.json" if key else None)
+    if state not in (None, "none") and Path(state).is_symlink():  # saved through write_atomic; said at start
+        print(f"rps-emu: --signing-state: {state}: is a symbolic link; refusing to write through it", file=sys.stderr)
+        return 2
 
     def log(record: str) -> None:
         print(record if args.json else human_line(record), file=sys.stderr, flush=True)

@@ -54,3 +54,11 @@ def rate_target(m, x, limits: CommandLimits) -> Intake:
     if not (math.isfinite(x[V]) and x[V] > 1.0 and math.isfinite(x[GAMMA])):
         return Intake(reject="vehicle_state")
     return clamp(pitch_rate_to_n_yc(q, x[V], x[GAMMA]), limits.n_yc_min_g, limits.n_yc_max_g)
+
+
+def whole_param(value: float, lo: int, hi: int) -> int | None:
+    """A COMMAND_LONG/INT float parameter that must hold a whole number in [lo, hi] (a mode, a
+    flag set), or None: NaN, inf, 1e30 or 2.5 from the wire is a refusal, never int()'s error."""
+    if not math.isfinite(value) or not lo <= value <= hi or value != int(value):
+        return None
+    return int(value)

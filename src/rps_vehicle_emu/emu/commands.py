@@ -1,6 +1,7 @@
 """COMMAND_LONG / COMMAND_INT: the message services every personality shares (set/get a
 stream's interval, request one message or AUTOPILOT_VERSION); any other command goes to the
-personality. Every command is answered with COMMAND_ACK. The dispatcher has already checked
+personality. Every command is answered with COMMAND_ACK, also one whose parameters are NaN, inf
+or out of range (DENIED by the handler that checks them, FAILED if a handler raised). The dispatcher has already checked
 that the command is addressed to us.
 """
 
@@ -43,8 +44,17 @@ class CommandProtocol:
         elif cmd == mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             result = self._request_message(mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
         else:
-            result = self.personality(now_s, m)
+            result = self._personality(now_s, m)
         self.wire.send(self.wire.tx.command_ack_encode(cmd, result, 0, 0, m.get_srcSystem(), m.get_srcComponent()))
+
+    def _personality(self, now_s: float, m) -> int:
+        """The personality's answer; FAILED if it raised on a parameter it did not foresee: every
+        command gets its COMMAND_ACK (issue 28: a NaN DO_SET_MODE used to get none, the
+        dispatcher swallowed the ValueError, and a station waiting for the ACK learns nothing)."""
+        try:
+            return self.personality(now_s, m)
+        except (ValueError, OverflowError, TypeError):
+            return mavlink.MAV_RESULT_FAILED
 
     def _get_interval(self, msg_id: int) -> int:
         if msg_id not in STREAMS:

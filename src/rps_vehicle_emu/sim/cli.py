@@ -20,6 +20,7 @@ from pathlib import Path
 
 from rps_gcs.config import ConfigError
 from rps_gcs.config.packaged import VEHICLE_PACKAGE, resolve_config
+from rps_gcs.safe_files import UnsafePath, write_atomic
 from rps_gcs.preflight import check_out_dir, positive_seconds, rerun_executable
 
 
@@ -51,7 +52,7 @@ def _run(argv: list[str]) -> int:
     cfg = load_sim_config(_config(a.config), a.sets, a.seed)
     result, engine = simulate(cfg, a.engine)
     metrics = compute(result) | {"engine": engine}
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    write_atomic(out / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     if not a.no_figures:
         from rps_vehicle_emu.sim.figures import run_figures
 
@@ -162,6 +163,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except ValueError as exc:  # --out, --max-delay, --step, another spec's --out, --engine fast it does not cover
         print(f"rps-sim: {exc}", file=sys.stderr)
+        return 2
+    except UnsafePath as exc:  # a planted symlink among the outputs (issue 28)
+        print(f"rps-sim: {exc.strerror}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("rps-sim: interrupted (a campaign resumes with the same command)", file=sys.stderr)

@@ -20,6 +20,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, Iterator
 
+from rps_gcs.safe_files import write_atomic
 from rps_vehicle_emu.sim.campaign import engine
 from rps_vehicle_emu.sim.campaign.progress import CampaignProgress
 from rps_vehicle_emu.sim.campaign.scenarios import Scenario, build_scenarios
@@ -50,7 +51,7 @@ def claim_dir(out: Path, loaded: LoadedSpec) -> None:
         return
     if (out / "parts").is_dir() and any((out / "parts").iterdir()):
         raise CampaignDirError(f"--out {out}: has parts/ but no spec.json; give another --out or remove it")
-    pin.write_text(json.dumps({"spec_hash": loaded.spec_hash, "spec_file": str(loaded.path),
+    write_atomic(pin, json.dumps({"spec_hash": loaded.spec_hash, "spec_file": str(loaded.path),
                                "spec": loaded.normalised()}, indent=2) + "\n")
 
 
@@ -163,7 +164,7 @@ def run_campaign(spec_path: str | Path, out: str | Path, workers: int = 2, sched
     write_results(table, out / "results.parquet", table_meta(loaded))
     summary = _summary(loaded, len(scenarios), len(scenarios) - len(todo), ran, table, where, n_workers, batch_size)
     summary |= {"startup_s": started - t0, "wall_s": time.perf_counter() - t0}
-    (out / "campaign.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_atomic(out / "campaign.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
 

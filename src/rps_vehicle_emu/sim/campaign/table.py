@@ -17,6 +17,7 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from rps_gcs.safe_files import exclusive_temp
 from rps_vehicle_emu.sim.campaign.scenarios import Scenario
 
 META_KEY = b"rps.campaign"
@@ -45,9 +46,14 @@ def row(scenario: Scenario, outcome: dict[str, Any]) -> dict[str, Any]:
 
 
 def _atomic_write(table: pa.Table, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    pq.write_table(table, tmp)
-    os.replace(tmp, path)
+    fd, tmp = exclusive_temp(path)  # O_EXCL: never a planted file or symlink (issue 28)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            pq.write_table(table, f)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def write_part(parts_dir: Path, rows: list[dict[str, Any]]) -> Path:
