@@ -204,6 +204,49 @@ def test_a_killed_campaign_resumes_with_only_the_missing_scenarios(tmp_path, cli
         run_campaign(write(tmp_path, GRID, "other.toml"), out, client=client)
 
 
+@pytest.mark.parametrize("damage", ["truncated", "random", "empty"])
+def test_a_damaged_part_is_moved_aside_and_its_scenarios_run_again(tmp_path, client, capsys, damage):
+    """Issue 28: a part cut short by a full disk, overwritten or emptied used to stop every
+    resume at "magic bytes not found" (exit 2) until someone deleted it by hand."""
+    spec = write(tmp_path, GRID)
+    out = tmp_path / "out"
+    run_campaign(spec, out, client=client, batch_size=2)
+    full = pq.read_table(out / "results.parquet")
+    part = out / "parts" / "part-0000002.parquet"
+    data = part.read_bytes()
+    part.write_bytes({"truncated": data[: len(data) // 2], "random": os.urandom(len(data)), "empty": b""}[damage])
+    again = run_campaign(spec, out, client=client, batch_size=2)
+    assert (again["scenarios_run"], again["scenarios_resumed"]) == (2, 2)
+    assert (out / "parts" / "part-0000002.parquet.damaged").is_file() and part.is_file()
+    assert without_wall(pq.read_table(out / "results.parquet")).equals(without_wall(full))
+    err = capsys.readouterr().err
+    assert f"{part}: damaged" in err and "part-0000002.parquet.damaged" in err
+
+
+def test_a_part_is_never_written_through_a_planted_symlink(tmp_path):
+    from rps_vehicle_emu.sim.campaign.table import write_part
+
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious\n")
+    (tmp_path / "parts").mkdir()
+    (tmp_path / "parts" / "part-0000000.parquet").symlink_to(victim)
+    with pytest.raises(OSError, match="symbolic link"):
+        write_part(tmp_path / "parts", [{"scenario": 0, "status": "settled"}])
+    assert victim.read_text() == "precious\n"
+
+
+def test_the_spec_pin_is_never_written_through_a_planted_symlink(tmp_path, capsys):
+    from rps_vehicle_emu.sim.cli import main
+
+    spec = write(tmp_path, GRID)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "spec.json").symlink_to(tmp_path / "nothing-yet")  # dangling: exists() is False
+    assert main(["campaign", str(spec), "--out", str(out)]) == 2
+    assert "spec.json: is a symbolic link" in capsys.readouterr().err
+    assert not (tmp_path / "nothing-yet").exists()
+
+
 @pytest.mark.slow
 def test_ctrl_c_keeps_the_finished_chunks_and_the_same_command_runs_the_rest(tmp_path, client):
     import signal

@@ -44,6 +44,9 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         raise ConfigError(p, "<file>", f"cannot read: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(p, "<file>", f"not valid TOML: {exc}") from None
+    except ValueError as exc:  # tomllib's int(): a literal of more than 4 300 digits (issue 28)
+        raise ConfigError(p, "<file>", f"a number too long to read ({exc}); "
+                                       "no config value needs more than a few digits") from None
 
 
 def build(cls: type[BaseModel], table: dict[str, Any], file: str | Path | None = None, prefix: str = "") -> Any:

@@ -22,6 +22,13 @@ from typing import Any
 
 _TOKEN = re.compile(r"\s*(?:(?P<num>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)|(?P<name>[A-Za-z_][A-Za-z0-9_.]*)"
                     r"|(?P<op>[-+*/()]))")
+# Bounds checked before any work (issue 28: 900 nested parentheses raised RecursionError, a
+# 5 000-digit literal a bare ValueError, a {huge int} template an OverflowError, a 10 MB tie took
+# 27 s and 720 MiB): a tie is a line of arithmetic over a few axis keys, these are generous.
+MAX_TIE_CHARS = 500  # also bounds the tree's depth (a+a+...: one level per operator)
+MAX_DEPTH = 32  # nested parentheses and unary signs
+MAX_LITERAL_CHARS = 24  # a number's text: 17 significant digits, a point, an exponent
+MAX_ABS_VALUE = 1e15  # every literal and every result: beyond it no config value makes sense
 _OPS = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv}
 
 
@@ -29,21 +36,44 @@ class ExprError(ValueError):
     """An expression that does not parse (the message says where)."""
 
 
+def _short(text: str) -> str:
+    return repr(text) if len(text) <= 60 else f"{text[:40]!r}... ({len(text)} characters)"
+
+
 def _tokens(text: str) -> list[tuple[str, str]]:
     out, pos, text = [], 0, text.rstrip()
     while pos < len(text):
         m = _TOKEN.match(text, pos)
         if not m:
-            raise ExprError(f"unexpected {text[pos:].lstrip()[:1]!r} at character {pos + 1} of {text!r}")
+            raise ExprError(f"unexpected {text[pos:].lstrip()[:1]!r} at character {pos + 1} of {_short(text)}")
         kind = m.lastgroup
+        if kind == "num" and len(m.group(kind)) > MAX_LITERAL_CHARS:
+            raise ExprError(f"a number of {len(m.group(kind))} characters at character {pos + 1}: "
+                            f"at most {MAX_LITERAL_CHARS}")
         out.append((kind, m.group(kind)))
         pos = m.end()
     return out
 
 
+def checked_value(v, where: str):
+    """``v`` when it is a finite number within +-MAX_ABS_VALUE, else ExprError."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return v
+    if not (-MAX_ABS_VALUE <= v <= MAX_ABS_VALUE):  # also NaN (every comparison is False)
+        shown = f"{v:.3g}" if isinstance(v, float) else f"an integer of {len(str(abs(v)))} digits" \
+            if abs(v) < 10 ** 4000 else "an integer of more than 4000 digits"
+        raise ExprError(f"{where}: {shown} is out of range (at most {MAX_ABS_VALUE:g} in magnitude)")
+    return v
+
+
 class _Parser:
     def __init__(self, text: str):
-        self.text, self.toks, self.i = text, _tokens(text), 0
+        self.text, self.toks, self.i, self.depth = text, _tokens(text), 0, 0
+
+    def deeper(self) -> None:
+        self.depth += 1
+        if self.depth > MAX_DEPTH:
+            raise ExprError(f"{_short(self.text)}: nested more than {MAX_DEPTH} deep (parentheses or signs)")
 
     def peek(self) -> str | None:
         return self.toks[self.i][1] if self.i < len(self.toks) else None
@@ -69,19 +99,25 @@ class _Parser:
     def unary(self):
         if self.peek() in ("-", "+"):
             sign = self.take()[1]
-            return ("neg", self.unary()) if sign == "-" else self.unary()
+            self.deeper()
+            node = ("neg", self.unary()) if sign == "-" else self.unary()
+            self.depth -= 1
+            return node
         return self.atom()
 
     def atom(self):
         kind, text = self.take()
         if kind == "num":
-            return ("num", float(text) if any(c in text for c in ".eE") else int(text))
+            value = float(text) if any(c in text for c in ".eE") else int(text)
+            return ("num", checked_value(value, f"{_short(self.text)}: the number {text}"))
         if kind == "name":
             return ("name", text)
         if text == "(":
+            self.deeper()
             node = self.expr()
             if self.take()[1] != ")":
-                raise ExprError(f"{self.text!r}: missing ')'")
+                raise ExprError(f"{_short(self.text)}: missing ')'")
+            self.depth -= 1
             return node
         raise ExprError(f"{self.text!r}: unexpected {text!r}")
 
@@ -133,7 +169,12 @@ class Expr:
         for n in self.names:
             if not isinstance(env[n], (int, float)) or isinstance(env[n], bool):
                 raise ExprError(f"{self.text!r}: {n} is {env[n]!r}, not a number")
-        return _eval(self.tree, env)
+            checked_value(env[n], f"{_short(self.text)}: {n}")
+        try:
+            return checked_value(_eval(self.tree, env), f"{_short(self.text)}: the result")
+        except OverflowError:  # a huge integer divided, or mixed with a float
+            raise ExprError(f"{_short(self.text)}: the result is out of range "
+                            f"(at most {MAX_ABS_VALUE:g} in magnitude)") from None
 
 
 def format_number(v: float | int) -> str:
@@ -151,6 +192,8 @@ class Tie:
 
     @classmethod
     def parse(cls, text: str) -> "Tie":
+        if len(text) > MAX_TIE_CHARS:  # before any parsing: the work must not grow with the text
+            raise ExprError(f"{len(text)} characters: at most {MAX_TIE_CHARS}")
         if "{" not in text and "}" not in text:
             return cls(text, (Expr.parse(text),), False)
         pieces, pos = [], 0

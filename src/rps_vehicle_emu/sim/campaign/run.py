@@ -12,6 +12,7 @@ import contextlib
 import json
 import logging
 import platform
+import sys
 import time
 import uuid
 from collections import Counter
@@ -25,7 +26,7 @@ from rps_vehicle_emu.sim.campaign import engine
 from rps_vehicle_emu.sim.campaign.progress import CampaignProgress
 from rps_vehicle_emu.sim.campaign.scenarios import Scenario, build_scenarios
 from rps_vehicle_emu.sim.campaign.spec import LoadedSpec, load_spec
-from rps_vehicle_emu.sim.campaign.table import combine, finished, row, write_part, write_results
+from rps_vehicle_emu.sim.campaign.table import combine, finished, row, set_aside_damaged, write_part, write_results
 
 VERSIONED = ("rps", "numpy", "scipy", "dask", "distributed", "pyarrow")
 WORKER_WAIT_S = 60.0
@@ -149,6 +150,9 @@ def run_campaign(spec_path: str | Path, out: str | Path, workers: int = 2, sched
     out.mkdir(parents=True, exist_ok=True)
     claim_dir(out, loaded)
     scenarios = build_scenarios(loaded)
+    for aside in set_aside_damaged(out / "parts"):  # its scenarios run again below
+        print(f"rps-sim campaign: {aside.with_suffix('')}: damaged (not a readable Parquet file); "
+              f"moved aside to {aside.name}, its scenarios run again", file=sys.stderr)
     done = finished(out / "parts")
     todo = [s for s in scenarios if s.index not in done]
     ran, where, n_workers, started = {"ran": 0, "sim_s": 0.0, "run_wall_s": 0.0, "failed_chunks": []}, None, 0, t0

@@ -38,16 +38,21 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from rps_gcs.config import ConfigError, build, load_toml
 from rps_gcs.config.model import ConfigModel
 from rps_gcs.config.packaged import VEHICLE_PACKAGE, resolve_config
-from rps_vehicle_emu.sim.campaign.expr import ExprError, Tie
+from rps_vehicle_emu.sim.campaign.expr import MAX_ABS_VALUE, ExprError, Tie
 
 KEY_PATTERN = r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$"
 RESERVED = ("scenario", "seed", "status", "error")  # the table's own columns
 MAX_SCENARIOS = 1_000_000
+# Read before the TOML is parsed (issue 28: a 10 MB tie took 27 s and 720 MiB); the largest
+# packaged spec is about 2 KiB, so this leaves a hundred times that.
+MAX_SPEC_BYTES = 256 << 10
+MAX_GRID_VALUES = 10_000  # values = [...] of one axis (each is checked against the base case)
+FINITE = {"allow_inf_nan": False}  # TOML has inf and nan; no axis bound may be one
 Value = bool | int | float | str
 
 
@@ -55,16 +60,30 @@ class Axis(ConfigModel):
     """One axis: a grid (``values`` or ``start``/``stop``/``num``) or a Monte Carlo distribution."""
 
     key: str = Field(pattern=KEY_PATTERN, description="a dotted config key (section.key) or a helper name")
-    values: list[Value] | None = Field(None, description="grid values; with distribution = 'choice': the choices")
-    start: float | None = None
-    stop: float | None = None
+    values: list[Value] | None = Field(None, max_length=MAX_GRID_VALUES,
+                                       description="grid values; with distribution = 'choice': the choices")
+    start: float | None = Field(None, **FINITE)
+    stop: float | None = Field(None, **FINITE)
     num: int | None = Field(None, ge=1, le=100_000, description="grid points from start to stop, both included")
     distribution: Literal["uniform", "normal", "choice"] | None = Field(
         None, description="Monte Carlo: drawn per scenario from the scenario's seed")
-    low: float | None = None
-    high: float | None = None
-    mean: float | None = None
-    std: float | None = Field(None, ge=0)
+    low: float | None = Field(None, **FINITE)
+    high: float | None = Field(None, **FINITE)
+    mean: float | None = Field(None, **FINITE)
+    std: float | None = Field(None, ge=0, **FINITE)
+
+    @field_validator("values")
+    @classmethod
+    def _values_in_range(cls, values):
+        """A grid value or choice: a number within +-MAX_ABS_VALUE (not inf, nan or a 4 000-digit
+        integer, which broke the ties' arithmetic and formatting), a string of one line's length."""
+        for j, v in enumerate(values or ()):
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and not -MAX_ABS_VALUE <= v <= MAX_ABS_VALUE:
+                raise ValueError(f"values[{j}]: out of range (a finite number of at most {MAX_ABS_VALUE:g} "
+                                 "in magnitude)")
+            if isinstance(v, str) and len(v) > 500:
+                raise ValueError(f"values[{j}]: a string of {len(v)} characters (at most 500)")
+        return values
 
     @property
     def is_grid(self) -> bool:
@@ -186,6 +205,7 @@ def load_spec(path: str | Path, extra_set: list[str] = ()) -> LoadedSpec:
     ``extra_set`` (rps-sim campaign --set) is appended to the spec's ``set``: part of the spec,
     so of its hash too."""
     path = Path(path)
+    _check_size(path)
     table = load_toml(path)
     if extra_set:
         table["set"] = [*table.get("set", []), *extra_set] if isinstance(table.get("set", []), list) else table["set"]
@@ -201,6 +221,16 @@ def load_spec(path: str | Path, extra_set: list[str] = ()) -> LoadedSpec:
                                         "base_sha256": hashlib.sha256(base.read_bytes()).hexdigest()},
                                        sort_keys=True).encode()).hexdigest()
     return LoadedSpec(path, spec, base, ties, digest)
+
+
+def _check_size(path: Path) -> None:
+    try:
+        size = path.stat().st_size
+    except OSError:
+        return  # load_toml says what is wrong with it
+    if size > MAX_SPEC_BYTES:
+        raise ConfigError(path, "<file>", f"{size} bytes: a campaign spec may have at most {MAX_SPEC_BYTES} "
+                                          "(a grid axis takes start/stop/num, not a long list)")
 
 
 def _check_axis_form(path: Path, spec: CampaignSpec, i: int, axis: Axis) -> None:

@@ -68,6 +68,22 @@ def part_files(parts_dir: Path) -> list[Path]:
     return sorted(parts_dir.glob("part-*.parquet")) if parts_dir.is_dir() else []
 
 
+def set_aside_damaged(parts_dir: Path) -> list[Path]:
+    """Rename every part Parquet cannot read (truncated, random bytes, empty: a disk that filled
+    or a copy that broke) to ``part-x.parquet.damaged``, so the resume re-runs its scenarios
+    instead of stopping at "magic bytes not found" until someone deletes it by hand (issue 28).
+    Returns the new names; the bytes are kept for whoever wants to look."""
+    moved = []
+    for p in part_files(parts_dir):
+        try:
+            pq.read_table(p, columns=["scenario"])
+        except (pa.ArrowException, OSError, KeyError):  # ArrowInvalid, no "scenario" column
+            aside = p.with_name(p.name + ".damaged")
+            os.replace(p, aside)
+            moved.append(aside)
+    return moved
+
+
 def finished(parts_dir: Path) -> set[int]:
     """The scenarios the parts hold (a half-written temporary file is not a part)."""
     done: set[int] = set()
