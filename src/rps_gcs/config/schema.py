@@ -48,8 +48,14 @@ class PredictorConfig(ConfigModel):
 
 class ControllerConfig(ConfigModel):
     kind: Literal["spasm", "lqr", "dsmc", "direct"] = "spasm"
-    n_yc_min_g: float = Field(-3.0, ge=-20.0, lt=0, description="incremental command limit the station applies")
-    n_yc_max_g: float = Field(7.0, gt=0, le=20.0, description="incremental command limit the station applies")
+    # The names stay (many files and the fast engine read them); the text says what they bound:
+    # n_yc_max_g = 7 let commands reach 8.0 g total, which the old wording did not say (issue 28).
+    n_yc_min_g: float = Field(-3.0, ge=-20.0, lt=0,
+                              description="lowest command the station sends, as an increment over 1 g (n_yc - 1) "
+                                          "[g]: -3 is a total load command of -2 g")
+    n_yc_max_g: float = Field(7.0, gt=0, le=20.0,
+                              description="highest command the station sends, as an increment over 1 g (n_yc - 1) "
+                                          "[g]: 7 is a total load command of 8 g")
     # ``direct``: a proportional pilot model on the displayed angle error (g per rad).
     direct_gain_g_per_rad: float = Field(8.0, ge=0, le=1000.0,
                                          description="direct: a proportional pilot on the displayed angle error")

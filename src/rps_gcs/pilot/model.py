@@ -48,7 +48,8 @@ class PilotModelParams(ConfigModel):
     lag_s: float = Field(0.0, ge=0.0, le=5.0, description="T_I, an extra first-order (neuromuscular) lag; 0: none")
     looks_at: Literal["delayed", "quickened"] = Field("quickened", description="the flight-path marker flown")
     output_limit: float = Field(10.0, gt=0.0, le=100.0,
-                                description="|stick|: g for n_yc, rad for a gamma command; the integrator stops there")
+                                description="|stick| limit: for an n_yc command g as an increment over 1 g "
+                                            "(n_yc - 1), for a gamma command rad; the integrator stops there")
 
 
 @dataclass(frozen=True)

@@ -87,8 +87,12 @@ class InitialCondition(ConfigModel):
 class CommandLimits(ConfigModel):
     """What the vehicle accepts as a total normal-load command (structural limits)."""
 
-    n_yc_min_g: float = Field(-2.0, ge=-20.0, lt=1.0, description="total (not incremental) load command limit")
-    n_yc_max_g: float = Field(8.0, gt=1.0, le=20.0, description="total (not incremental) load command limit")
+    n_yc_min_g: float = Field(-2.0, ge=-20.0, lt=1.0,
+                              description="lowest load command the vehicle flies, total (not an increment over "
+                                          "1 g) [g]: -2 is -2 g")
+    n_yc_max_g: float = Field(8.0, gt=1.0, le=20.0,
+                              description="highest load command the vehicle flies, total (not an increment over "
+                                          "1 g) [g]: 8 is 8 g")
 
 
 class VehicleParams(ConfigModel):
