@@ -235,6 +235,23 @@ def test_a_part_is_never_written_through_a_planted_symlink(tmp_path):
     assert victim.read_text() == "precious\n"
 
 
+def test_a_figure_is_never_written_through_a_planted_symlink(tmp_path):
+    import matplotlib.pyplot as plt
+
+    from rps_vehicle_emu.sim.figures import save_png
+
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious\n")
+    (tmp_path / "status_counts.png").symlink_to(victim)
+    fig = plt.figure()
+    with pytest.raises(OSError, match="symbolic link"):
+        save_png(fig, tmp_path / "status_counts.png")
+    plt.close(fig)
+    assert victim.read_text() == "precious\n"
+    save_png(plt.figure(), tmp_path / "fresh.png")
+    assert (tmp_path / "fresh.png").read_bytes()[:4] == b"\x89PNG"
+
+
 def test_the_spec_pin_is_never_written_through_a_planted_symlink(tmp_path, capsys):
     from rps_vehicle_emu.sim.cli import main
 

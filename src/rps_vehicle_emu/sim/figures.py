@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import matplotlib
@@ -9,6 +10,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from rps_gcs.safe_files import write_atomic  # noqa: E402
 
 DEG = 180.0 / np.pi
 
@@ -32,7 +35,7 @@ def tracking(results, title: str, path: Path) -> None:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_png(fig, path)
     plt.close(fig)
 
 
@@ -55,7 +58,7 @@ def prediction(r, title: str, path: Path) -> None:
     axes[0].set_title(title)
     axes[1].set_xlabel("station time [s]")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_png(fig, path)
     plt.close(fig)
 
 
@@ -68,7 +71,7 @@ def series(results, attr: str, ylabel: str, title: str, path: Path, offset: floa
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_png(fig, path)
     plt.close(fig)
 
 
@@ -89,3 +92,11 @@ def run_figures(r, out_dir: Path) -> list[Path]:
            offset=1.0)
     series([r], "lambda_hat", "λ̂ [s]", f"{name}: estimated CAS lag (cf. Fig. 9)", paths["lambda_hat"])
     return list(paths.values())
+
+
+def save_png(fig, path: Path) -> None:
+    """The figure as PNG, rendered in memory and written atomically: never through a symlink
+    planted at ``path`` (issue 28)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    write_atomic(path, buf.getvalue())

@@ -19,6 +19,7 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 
 from rps_vehicle_emu.sim.campaign.table import read_results  # noqa: E402
+from rps_vehicle_emu.sim.figures import save_png  # noqa: E402
 
 STATUSES = ("settled", "limit_cycle", "diverged", "nan", "error")
 COLOURS = ("#2ca02c", "#ff7f0e", "#d62728", "#9467bd", "#222222")
@@ -126,7 +127,7 @@ def distribution(rows, title: str, figs: Path) -> list[Path]:
 
 def _save(fig, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    save_png(fig, path)  # never through a planted symlink
     plt.close(fig)
     return path
 
