@@ -90,3 +90,13 @@ def test_a_tie_longer_than_a_line_is_refused(tmp_path, capsys):
 def test_a_reasonable_tie_still_works(tmp_path):
     loaded = load_spec(spec_with(tmp_path, "values = [0.2, 0.4]", "((x / 2) + -(-0.001)) * 1.0"))
     assert loaded.ties["link.uplink_delay_s"].evaluate({"x": 0.4}) == 0.201
+
+
+def test_a_grid_of_more_than_1000_listed_values_is_refused_before_checking_each(tmp_path):
+    """Each listed value is checked against the base case (milliseconds each): a long list is
+    refused first; more points come from start/stop/num."""
+    t0 = time.perf_counter()
+    with pytest.raises(ConfigError) as err:
+        load_spec(spec_with(tmp_path, "values = [" + ", ".join(["0.1"] * 1001) + "]", "x"))
+    assert err.value.key.startswith("axis") and "1000" in err.value.reason, err.value
+    assert time.perf_counter() - t0 < 10.0

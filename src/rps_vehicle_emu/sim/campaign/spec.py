@@ -51,7 +51,7 @@ MAX_SCENARIOS = 1_000_000
 # Read before the TOML is parsed (issue 28: a 10 MB tie took 27 s and 720 MiB); the largest
 # packaged spec is about 2 KiB, so this leaves a hundred times that.
 MAX_SPEC_BYTES = 256 << 10
-MAX_GRID_VALUES = 10_000  # values = [...] of one axis (each is checked against the base case)
+MAX_GRID_VALUES = 1_000  # values = [...] of one axis: each is checked against the base case (~8 ms each)
 FINITE = {"allow_inf_nan": False}  # TOML has inf and nan; no axis bound may be one
 Value = bool | int | float | str
 
