@@ -17,6 +17,7 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from rps_gcs.safe_files import exclusive_temp
 from rps_vehicle_emu.sim.campaign.scenarios import Scenario
 
 META_KEY = b"rps.campaign"
@@ -45,9 +46,14 @@ def row(scenario: Scenario, outcome: dict[str, Any]) -> dict[str, Any]:
 
 
 def _atomic_write(table: pa.Table, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    pq.write_table(table, tmp)
-    os.replace(tmp, path)
+    fd, tmp = exclusive_temp(path)  # O_EXCL: never a planted file or symlink (issue 28)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            pq.write_table(table, f)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def write_part(parts_dir: Path, rows: list[dict[str, Any]]) -> Path:
@@ -60,6 +66,22 @@ def write_part(parts_dir: Path, rows: list[dict[str, Any]]) -> Path:
 
 def part_files(parts_dir: Path) -> list[Path]:
     return sorted(parts_dir.glob("part-*.parquet")) if parts_dir.is_dir() else []
+
+
+def set_aside_damaged(parts_dir: Path) -> list[Path]:
+    """Rename every part Parquet cannot read (truncated, random bytes, empty: a disk that filled
+    or a copy that broke) to ``part-x.parquet.damaged``, so the resume re-runs its scenarios
+    instead of stopping at "magic bytes not found" until someone deletes it by hand (issue 28).
+    Returns the new names; the bytes are kept for whoever wants to look."""
+    moved = []
+    for p in part_files(parts_dir):
+        try:
+            pq.read_table(p, columns=["scenario"])
+        except (pa.ArrowException, OSError, KeyError):  # ArrowInvalid, no "scenario" column
+            aside = p.with_name(p.name + ".damaged")
+            os.replace(p, aside)
+            moved.append(aside)
+    return moved
 
 
 def finished(parts_dir: Path) -> set[int]:
