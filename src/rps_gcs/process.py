@@ -141,7 +141,7 @@ class GcsProcess:
         self.intake = Intake(cfg, self.ep, self.station, self.link, self.handover, self.record, self.outputs)
         self.seat = PilotSeat(cfg)  # the profile, a MANUAL_CONTROL stick or the pilot model
         self.hud = HudFeed(cfg.display.hud_rate_hz, st.failsafe_timeout_s, self.station, self.ep, self.link,
-                           self.handover.engagement, self.intake, self.outputs)
+                           self.handover.engagement, self.intake, self.outputs, alerts=lambda now: self.health.alerts())
         self.command_override = None  # (tau_s, StationTick) -> n_yc: rps-ident flies its excitation
         self.streaming = False  # command frames are going out (a real autopilot: stopped on failsafe)
         self.errors = 0  # internal errors caught by the loops

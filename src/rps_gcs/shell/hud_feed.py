@@ -27,7 +27,7 @@ def hud_frame(now_s: float, latest: Telemetry | None, tick: StationTick | None, 
     if latest is None:
         return None
     silence = None if last_arrival_s is None else max(now_s - last_arrival_s, 0.0)
-    age = tick.telemetry_age_s if tick is not None else max(now_s - latest.t_meas_s, 0.0)
+    age = max(now_s - latest.t_meas_s, 0.0)  # on the vehicle's clock, now: what the pilot's picture is worth
     pos = ep.position_ned_m
     return HudFrame(
         t_s=now_s,
