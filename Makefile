@@ -66,10 +66,22 @@ browser:
 # tests/conftest.py (the long files first; --no-loadscope-reorder: not xdist's most-tests-first).
 # Then, alone, what loads the machine itself or measures its timing (the 100 000-datagram flood,
 # the live flights that measure delays; marker "exclusive") and the SITL flights. WORKERS=1 runs the first part in turn too.
+# The second part runs even when the first failed (its tests are others: a user should see them),
+# and the last line counts both parts (each pytest writes its summary words to RPS_TEST_COUNTS,
+# tests/conftest.py); make's status is non-zero when either part failed.
 WORKERS ?= 2
+PART1 = $(BIN)/python -m pytest -q -n $(WORKERS) --dist loadfile --no-loadscope-reorder -m "not exclusive and not sitl"
+PART2 = $(BIN)/python -m pytest -q -m "exclusive or sitl"
+COUNTS = out/make-test
 test: $(TEST_STAMP)
-	$(BIN)/python -m pytest -q -n $(WORKERS) --dist loadfile --no-loadscope-reorder -m "not exclusive and not sitl"
-	$(BIN)/python -m pytest -q -m "exclusive or sitl"
+	@mkdir -p $(COUNTS); rm -f $(COUNTS)/part1 $(COUNTS)/part2; \
+	echo '$(PART1)'; RPS_TEST_COUNTS=$(COUNTS)/part1 $(PART1); s1=$$?; \
+	echo '$(PART2)'; RPS_TEST_COUNTS=$(COUNTS)/part2 $(PART2); s2=$$?; \
+	c1=$$(cat $(COUNTS)/part1 2>/dev/null || echo "no summary, pytest exit $$s1"); \
+	c2=$$(cat $(COUNTS)/part2 2>/dev/null || echo "no summary, pytest exit $$s2"); \
+	if [ $$s1 -eq 0 ] && [ $$s2 -eq 0 ]; then verdict=passed; else verdict=FAILED; fi; \
+	echo "make test: part 1: $$c1; part 2: $$c2 — $$verdict"; \
+	[ $$verdict = passed ]
 
 # Only the ArduPlane SITL flights (needs ARDUPLANE_BIN, ARDUPLANE_DEFAULTS and root for unshare -n)
 test-sitl: $(TEST_STAMP)

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from busy_host import host_delay, register as register_busy_host  # noqa: F401  (host_delay: a fixture)
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
 FAST = ROOT / "src" / "rps_vehicle_emu" / "sim" / "fast"
@@ -36,6 +38,25 @@ LONG_FILES_FIRST = (
 
 WARM_DONE_ENV, WARM_PID_ENV = "RPS_TEST_NUMBA_WARM_DONE", "RPS_TEST_NUMBA_WARM_PID"
 WARM_WAIT_S = 150.0  # then a test compiles what it needs itself, as without the warm-up
+
+
+def pytest_configure(config):
+    # a failing live test's report says how busy the host was (tests/busy_host.py)
+    register_busy_host(config)
+    config._rps_t0 = time.monotonic()
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    """make test runs pytest twice and says both parts' counts on its last line: each run
+    writes its own (pytest's summary words, e.g. "843 passed, 2 failed, 3 skipped in 512.3s")
+    to the file RPS_TEST_COUNTS names. The controller only (an xdist worker has no summary)."""
+    path = os.environ.get("RPS_TEST_COUNTS")
+    if not path or hasattr(config, "workerinput"):
+        return
+    parts, _ = terminalreporter.build_summary_stats_line()
+    words = ", ".join(text for text, _ in parts if not text.endswith("deselected")) or "no tests ran"
+    elapsed = time.monotonic() - config._rps_t0
+    Path(path).write_text(f"{words} in {int(elapsed // 60)}:{int(elapsed % 60):02d}\n")
 
 
 def pytest_collection_modifyitems(config, items):
