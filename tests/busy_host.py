@@ -19,9 +19,14 @@ from __future__ import annotations
 
 import json
 import os
+import socket
+import struct
+import subprocess
+import sys
 import threading
 import time
 from collections import deque
+from functools import cache
 from pathlib import Path
 
 import pytest
@@ -33,6 +38,47 @@ LIVE_DIRS = ("tests/integration/", "tests/reliability/", "tests/newcomer/", "tes
 BUSY_P99_MS = 5.0
 BUSY_PSI_SHARE = 0.25  # of the test's wall time with some task waiting for a CPU
 MAX_FILES = 12  # process reports listed at most (a file can fly dozens of processes)
+
+
+@cache
+def can_realtime() -> bool:
+    """Whether a child may take SCHED_FIFO here (probed once, not guessed from the uid)."""
+    probe = "import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))"
+    return subprocess.run([sys.executable, "-c", probe], capture_output=True).returncode == 0
+
+
+def realtime() -> tuple[str, ...]:
+    """``--realtime`` where it takes effect, else nothing: for the live flights whose checks
+    depend on timing (engaging in time, tick and telemetry counts, measured delays). In the
+    real-time mode (SCHED_FIFO 20 after start-up, src/rps_gcs/realtime.py) rps-gcs, rps-emu and
+    rps-netem take the CPU from a busy host's normal-priority tasks when a tick is due, as a
+    deployment that must hold its timing on a shared host runs them (docs/performance.md: p99
+    lateness 0.1-1 ms beside two CPU hogs, against 8-115 ms at normal priority); on an idle host
+    it changes none of what is checked. Without the privilege (no root or CAP_SYS_NICE) the
+    flights run at normal priority, as before."""
+    return ("--realtime",) if can_realtime() else ()
+
+
+SO_TIMESTAMPNS = 35  # Linux (asm-generic/socket.h); Python's socket module does not name it
+
+
+def stamp_arrivals(sock: socket.socket) -> None:
+    """Ask the kernel to stamp each datagram's arrival on ``sock`` (Linux; elsewhere nothing)."""
+    if sys.platform == "linux":
+        sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
+
+
+def arrival_s(ancillary) -> float:
+    """When a datagram read with ``recvmsg(n, 64)`` reached the socket (monotonic s), from the
+    kernel's stamp, not when this process read it: a test that times a process's replies is at
+    normal priority, and on a busy host it wakes tens of ms late (that is not the process's
+    delay). Without a stamp (not Linux, or not asked for), the read time."""
+    now_mono, now_real = time.monotonic(), time.time()
+    for level, kind, payload in ancillary:
+        if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(payload) >= 16:
+            sec, ns = struct.unpack("qq", payload[:16])
+            return now_mono - (now_real - (sec + ns * 1e-9))
+    return now_mono
 
 
 class HostDelaySampler(threading.Thread):
@@ -143,6 +189,7 @@ class BusyHost:
         self.file_wall = time.time()
         self.test_t0 = time.monotonic()
         self.test_psi0: int | None = None
+        self.file_t0 = time.monotonic()
 
     def _ensure_sampler(self) -> HostDelaySampler:
         if self.sampler is None:
@@ -155,7 +202,7 @@ class BusyHost:
         self._ensure_sampler()
         path = item.nodeid.split("::")[0]
         if path != self.file:  # module fixtures fly in the first test's setup: count from there
-            self.file, self.file_wall = path, time.time() - 1.0
+            self.file, self.file_wall, self.file_t0 = path, time.time() - 1.0, time.monotonic()
         self.test_t0, self.test_psi0 = time.monotonic(), psi_cpu_some_us()
 
     @pytest.hookimpl(wrapper=True)
@@ -180,8 +227,11 @@ class BusyHost:
                f"load average (1, 5, 15 min) {loadavg()} on {os.cpu_count()} CPUs",
                f"a 10 ms sleep in this pytest process over the test's {wall:.1f} s woke late: {_fmt(late)}"
                + (f", {late['over_5ms']:.1%} of wake-ups > 5 ms late" if late["n"] else ""),
+               # a module fixture's flights ran in the file's first setup, before this test began
+               f"... and since this test file began ({now - self.file_t0:.1f} s ago): "
+               f"{_fmt(self._ensure_sampler().late_ms(self.file_t0, now))}",
                "CPU pressure (/proc/pressure/cpu some): "
-               + ("not available" if share is None else f"some task waited for a CPU {share:.0%} of the test's time")]
+               + ("not available" if share is None else f"some task waited for a CPU {min(share, 1.0):.0%} of the test's time")]
         tmp = getattr(self.config, "_tmp_path_factory", None)
         if tmp is not None:
             try:

@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import common as mv
 
+from busy_host import arrival_s, realtime, stamp_arrivals
 from rps_gcs.mavlink.carrier import TYPE_MASK_PITCH_RATE_ONLY
 
 pytestmark = pytest.mark.slow
@@ -32,8 +33,11 @@ def free_udp_port() -> int:
 
 
 def start_emu(gcs: str, *args: str) -> subprocess.Popen:
+    """In the real-time mode where permitted (busy_host.realtime): these tests count its messages'
+    rates and time its replies; beside two CPU hogs at normal priority it ran 4 139 of 10 000 plant
+    ticks in 20 s and sent ATTITUDE at 44 Hz instead of 50."""
     cmd = [sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--json", "--config", str(CONFIG), "--gcs", gcs,
-           "--set", "stats.interval_s=0", *args]
+           "--set", "stats.interval_s=0", *realtime(), *args]
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
@@ -56,7 +60,9 @@ class UdpGcs:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(("127.0.0.1", 0))
         self.sock.settimeout(0.01)
+        stamp_arrivals(self.sock)  # replies timed at their arrival, not at this reader's wake-up
         self.port = self.sock.getsockname()[1]
+        self.hit_t: float | None = None  # the arrival (monotonic s) of what wait_for returned
         self.mav = mv.MAVLink(None, sysid, compid)
         self.rx = mv.MAVLink(None, 0, 0)
         self.rx.robust_parsing = True
@@ -81,11 +87,11 @@ class UdpGcs:
             if time.monotonic() >= t_end:
                 break
             try:
-                data, addr = self.sock.recvfrom(65536)
+                data, anc, _, addr = self.sock.recvmsg(65536, 64)
             except socket.timeout:
                 continue
             self.peer = addr
-            t = time.monotonic()
+            t = arrival_s(anc)
             for m in self.rx.parse_buffer(data) or []:
                 out.append((t, m))
                 if until is not None and until(m):
@@ -94,9 +100,10 @@ class UdpGcs:
 
     def wait_for(self, name: str, timeout_s: float, pred=lambda m: True):
         msgs = self.read(timeout_s, until=lambda m: m.get_type() == name and pred(m))
-        hits = [m for _, m in msgs if m.get_type() == name and pred(m)]
+        hits = [(t, m) for t, m in msgs if m.get_type() == name and pred(m)]
         assert hits, f"no {name} within {timeout_s} s"
-        return hits[-1]
+        self.hit_t = hits[-1][0]
+        return hits[-1][1]
 
 
 def stamped_rate_hz(msgs, name: str) -> float:
@@ -154,7 +161,7 @@ def test_timesync_round_trip_is_uplink_plus_downlink_delay(delayed_emu):
         ts1 = time.monotonic_ns()
         gcs.send(gcs.mav.timesync_encode(0, ts1))
         reply = gcs.wait_for("TIMESYNC", 2.0, lambda m: m.ts1 == ts1)
-        rtts_ms.append((time.monotonic_ns() - reply.ts1) / 1e6)
+        rtts_ms.append((gcs.hit_t * 1e9 - reply.ts1) / 1e6)  # to the reply's arrival, not its read
     print(f"\n[emu] TIMESYNC RTT through 100 ms + 150 ms: median {statistics.median(rtts_ms):.1f} ms, "
           f"range {min(rtts_ms):.1f}..{max(rtts_ms):.1f} ms")
     assert all(230.0 <= r <= 270.0 for r in rtts_ms)

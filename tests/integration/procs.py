@@ -13,6 +13,9 @@ from pathlib import Path
 
 import pytest
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from busy_host import can_realtime, realtime  # noqa: E402,F401  (the real-time flag, where it takes effect)
+
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ROOT / "configs"
 
@@ -92,11 +95,13 @@ def stop(*procs: subprocess.Popen | None, timeout_s: float = 10.0) -> None:
 def fly(out: Path, duration_s: float, uplink: str = "delay 250ms", downlink: str = "delay 250ms",
         sets: tuple[str, ...] = (), emu_config: str = "emu.toml", gcs_config: str = "gcs.toml") -> subprocess.Popen:
     """Start a station and an emulator; returns the station process (the emulator is stopped
-    by the caller via the returned object's ``emu`` attribute)."""
+    by the caller via the returned object's ``emu`` attribute). Both in the real-time mode where
+    permitted: the callers check settling, measured delays and sample counts (busy_host.realtime)."""
     port = free_udp_port()
-    gcs = start_gcs(out, port, duration_s, *sets, config=gcs_config)
+    gcs = start_gcs(out, port, duration_s, *sets, config=gcs_config, extra=realtime())
     time.sleep(0.3)
-    gcs.emu = start_emu(out / "emu.log", port, duration_s + 5, uplink, downlink, config=emu_config)
+    gcs.emu = start_emu(out / "emu.log", port, duration_s + 5, uplink, downlink, config=emu_config,
+                        extra=realtime())
     return gcs
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from procs import CONFIGS, free_udp_port, stop, wait_udp_bound
+from procs import CONFIGS, free_udp_port, realtime, stop, wait_udp_bound
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
@@ -26,17 +26,20 @@ from rps_gcs.mavlink import signing  # noqa: E402
 STEP = ("--set", "reference.profile.amplitude_rad=0.15")  # 8.6 deg: pitch stays inside PTCH_LIM_MAX_DEG
 
 
+# Station and vehicle in the real-time mode where permitted (busy_host.realtime): these flights
+# count ticks and commands and time the GUIDED timeout; beside two CPU hogs at normal priority
+# a 16 s flight through MAVProxy made 359 ticks (bound 400) and a 4 s one 46 (bound 50).
 def gcs(out: Path, connect: str, duration_s: float, *args: str) -> subprocess.Popen:
     out.mkdir(parents=True, exist_ok=True)
     cmd = [sys.executable, "-m", "rps_gcs.cli", "--config", str(CONFIGS / "gcs.toml"), "--connect", connect,
-           "--out", str(out), "--duration", str(duration_s), *args]
+           "--out", str(out), "--duration", str(duration_s), *realtime(), *args]
     return subprocess.Popen(cmd, stdout=(out / "gcs.out").open("w"), stderr=subprocess.STDOUT)
 
 
 def emu(log: Path, to: str, duration_s: float, *args: str, link: str = "delay 250ms") -> subprocess.Popen:
     cmd = [sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--json", "--config", str(CONFIGS / "emu.toml"), "--gcs", to,
            "--duration", str(duration_s), "--uplink", link, "--downlink", link, "--set", "stats.interval_s=0",
-           *args]
+           *realtime(), *args]
     return subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT)
 
 
@@ -143,16 +146,20 @@ def test_station_stop_lets_the_guided_timeout_fall_back(tmp_path):
 def test_station_flies_the_emulator_through_mavproxy(tmp_path):
     mavproxy = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mavproxy.py")
     p_master, p_out = free_udp_port(), free_udp_port()
-    g = gcs(tmp_path, f"udpin:127.0.0.1:{p_out}", 16.0, "--set", "station.profile_duration_s=14")
     router = subprocess.Popen([sys.executable, mavproxy, f"--master=udpin:127.0.0.1:{p_master}",
                                f"--out=udpout:127.0.0.1:{p_out}", "--daemon", "--non-interactive",
                                "--streamrate=-1", f"--state-basedir={tmp_path}", "--default-modules=",
                                f"--logfile={tmp_path / 'mavproxy.tlog'}"],
                               cwd=tmp_path, stdout=(tmp_path / "mavproxy.out").open("w"),
                               stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-    time.sleep(1.0)
-    e = emu(tmp_path / "emu.log", f"udpout:127.0.0.1:{p_master}", 20.0)
+    g = e = None
     try:
+        # the station's 16 s count from its own start: it starts once the router listens, so the
+        # router's start-up on a busy host (MAVProxy runs at normal priority) is not taken from them
+        wait_udp_bound(router, p_master, 30.0)
+        g = gcs(tmp_path, f"udpin:127.0.0.1:{p_out}", 16.0, "--set", "station.profile_duration_s=14")
+        time.sleep(0.3)
+        e = emu(tmp_path / "emu.log", f"udpout:127.0.0.1:{p_master}", 20.0)
         g.wait(timeout=40)
     finally:
         stop(g, e, router)

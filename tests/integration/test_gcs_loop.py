@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 
-from procs import free_udp_port, start_emu, start_gcs, stop, wait_for_line
+from procs import free_udp_port, realtime, start_emu, start_gcs, stop, wait_for_line
 from rps_gcs.display.rerun_display import DEG, read_series
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -76,16 +76,23 @@ def test_recording_tlog_and_summary_agree(case2_flights):
 
 def test_emulator_restart_is_flagged_and_flight_resumes(tmp_path):
     port = free_udp_port()
-    gcs = start_gcs(tmp_path, port, 16.0)
+    # Paced by what the station says, not by fixed sleeps from the Popen: on a busy host the
+    # processes' start-up took longer than the 6 s this once waited before the kill (the station
+    # had never heard the first vehicle, so no failsafe). Real-time where permitted (realtime()).
+    # The station's 60 s are an upper bound; it is stopped (SIGINT: summary written) 6 s after
+    # it flagged the restart, the time the new vehicle needs to climb back.
+    gcs = start_gcs(tmp_path, port, 60.0, extra=realtime())
     time.sleep(0.3)
-    emu = start_emu(tmp_path / "emu1.log", port, 30)
+    emu = start_emu(tmp_path / "emu1.log", port, 60, extra=realtime())
     try:
-        time.sleep(6.0)
+        assert wait_for_line(tmp_path / "gcs.out", "remote n_yc control active", 30.0)
+        time.sleep(3.0)
         emu.send_signal(signal.SIGKILL)
         emu.wait(timeout=5)
         time.sleep(1.5)  # silent link: the ground-side failsafe engages
-        emu = start_emu(tmp_path / "emu2.log", port, 30)
-        gcs.wait(timeout=40)
+        emu = start_emu(tmp_path / "emu2.log", port, 60, extra=realtime())
+        assert wait_for_line(tmp_path / "gcs.out", "vehicle restarted", 30.0)
+        time.sleep(6.0)
     finally:
         stop(gcs, emu)
     s = json.loads((tmp_path / "summary.json").read_text())

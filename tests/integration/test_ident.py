@@ -13,7 +13,7 @@ import time
 
 import pytest
 
-from procs import CONFIGS, free_udp_port, stop
+from procs import CONFIGS, free_udp_port, realtime, stop
 
 from rps_gcs.airframe import load_profile
 from rps_gcs.ident.tlog import read_tlog, timing
@@ -31,7 +31,10 @@ def test_ident_flies_the_emulator_through_the_link_and_writes_a_profile(tmp_path
     time.sleep(0.3)
     emu = subprocess.Popen([sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--json", "--config", str(CONFIGS / "emu.toml"),
                             "--gcs", f"udpout:127.0.0.1:{port}", "--duration", "60", "--uplink", "delay 250ms",
-                            "--downlink", "delay 250ms", "--personality", "ardupilot", "--set", "stats.interval_s=0"],
+                            "--downlink", "delay 250ms", "--personality", "ardupilot", "--set", "stats.interval_s=0",
+                            # the vehicle holds its 500 Hz plant and telemetry on a busy host (rps-ident
+                            # fly has no --realtime of its own: it stays at normal priority)
+                            *realtime()],
                            stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     try:
         text, _ = ident.communicate(timeout=90)

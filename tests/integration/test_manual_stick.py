@@ -7,7 +7,7 @@ import subprocess
 import sys
 import time
 
-from procs import CONFIGS, free_udp_port, start_emu, stop
+from procs import CONFIGS, free_udp_port, realtime, start_emu, stop, wait_udp_bound
 from rps_gcs.display.rerun_display import DEG, read_series
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -26,14 +26,18 @@ def test_stick_back_climbs(tmp_path):
     port, pilot_port = free_udp_port(), free_udp_port()
     gcs = subprocess.Popen([sys.executable, "-m", "rps_gcs.cli", "--config", str(CONFIGS / "gcs.toml"),
                             "--connect", f"udpin:127.0.0.1:{port}", "--out", str(tmp_path), "--duration", "12",
-                            "--pilot", f"udpin:127.0.0.1:{pilot_port}", "--set", "pilot.source=manual_control"],
+                            "--pilot", f"udpin:127.0.0.1:{pilot_port}", "--set", "pilot.source=manual_control",
+                            *realtime()],  # real-time where permitted (busy_host.realtime): it counts and climbs
                            stdout=(tmp_path / "gcs.out").open("w"), stderr=subprocess.STDOUT)
     time.sleep(0.3)
-    emu = start_emu(tmp_path / "emu.log", port, 20, "delay 100ms", "delay 100ms")
+    emu = start_emu(tmp_path / "emu.log", port, 20, "delay 100ms", "delay 100ms", extra=realtime())
     cap = _Cap()
     joystick = mavlink.MAVLink(cap, srcSystem=255, srcComponent=190)  # as QGroundControl's joystick
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
+        # the 10 s of stick begin once the station listens for it: its start-up on a busy host
+        # takes seconds that its --duration does not count (a loaded run received 0 of ~100)
+        wait_udp_bound(gcs, pilot_port, 30.0)
         t_end = time.monotonic() + 10.0
         for _ in range(200):  # 10 Hz for at most 10 s
             if time.monotonic() > t_end:

@@ -20,6 +20,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from busy_host import arrival_s, realtime, stamp_arrivals
+
 # Alone (make test's second part): the delays are held to +-2 ms of the spec; a fresh clone's run of
 # 2026-12-15 beside the first files and the background compile saw the first 4 of 300 packets 4-14 ms
 # late (a mean 2.2 ms over).
@@ -90,7 +92,9 @@ class Relay:
         self.client = _udp()
         cmd = [sys.executable, "-m", "rps_vehicle_emu.link.cli", "--listen", "udp:127.0.0.1:0",
                "--forward", f"udp:127.0.0.1:{self.sink.getsockname()[1]}", "--uplink", uplink,
-               "--downlink", downlink, "--seed", str(seed), "--stats-interval", "0"]
+               "--downlink", downlink, "--seed", str(seed), "--stats-interval", "0",
+               # real-time where permitted: these tests hold its delays to 1-2 ms (busy_host.realtime)
+               *realtime()]
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         ready = _read_json_line(self.proc, 15.0)
         assert ready["event"] == "ready"
@@ -134,6 +138,7 @@ def relay_factory():
 def send_and_measure(tx: socket.socket, dest, rx: socket.socket, n: int, rate_hz: float, expect_s: float) -> tuple[np.ndarray, set]:
     """Send n stamped datagrams at rate_hz; collect until all arrive or expect_s after the last."""
     rx.setblocking(False)
+    stamp_arrivals(rx)  # each datagram timed at its arrival, not at this (normal-priority) reader's wake-up
     sel = selectors.DefaultSelector()
     sel.register(rx, selectors.EVENT_READ)
     delays, seen = [], set()
@@ -150,10 +155,10 @@ def send_and_measure(tx: socket.socket, dest, rx: socket.socket, n: int, rate_hz
         for _ in sel.select(max(0.0, min(next_tx, deadline) - time.monotonic())):
             while True:
                 try:
-                    data = rx.recv(65535)
+                    data, anc, _, _ = rx.recvmsg(65535, 64)
                 except BlockingIOError:
                     break
-                t_rx = time.monotonic()
+                t_rx = arrival_s(anc)
                 seq, t_tx = STAMP.unpack(data[: STAMP.size])
                 seen.add(seq)
                 delays.append(t_rx - t_tx)

@@ -23,12 +23,14 @@ import psutil
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ROOT / "configs"
 sys.path.insert(0, str(ROOT / "tests" / "integration"))
-from procs import free_udp_port, stop, wait_for_line  # noqa: E402,F401  (one copy of the process helpers)
+from procs import free_udp_port, realtime, stop, wait_for_line  # noqa: E402,F401  (one copy of the process helpers)
 
 
-def start_station(out: Path, connect: str, duration_s: float, *sets: str) -> subprocess.Popen:
+def start_station(out: Path, connect: str, duration_s: float, *sets: str,
+                  extra: tuple[str, ...] = ()) -> subprocess.Popen:
+    """``extra``: more rps-gcs arguments (``realtime()``: the real-time mode where permitted)."""
     args = [sys.executable, "-m", "rps_gcs.cli", "--config", str(CONFIGS / "gcs.toml"), "--connect", connect,
-            "--out", str(out), "--duration", str(duration_s)]
+            "--out", str(out), "--duration", str(duration_s), *extra]
     for s in sets:
         args += ["--set", s]
     out.mkdir(parents=True, exist_ok=True)
@@ -36,9 +38,10 @@ def start_station(out: Path, connect: str, duration_s: float, *sets: str) -> sub
 
 
 def start_vehicle(log: Path, gcs: str, duration_s: float, uplink: str = "delay 250ms",
-                  downlink: str = "delay 250ms", seed: int = 1, *sets: str) -> subprocess.Popen:
+                  downlink: str = "delay 250ms", seed: int = 1, *sets: str,
+                  extra: tuple[str, ...] = ()) -> subprocess.Popen:
     args = [sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--json", "--config", str(CONFIGS / "emu.toml"), "--gcs", gcs,
-            "--duration", str(duration_s), "--uplink", uplink, "--downlink", downlink, "--seed", str(seed)]
+            "--duration", str(duration_s), "--uplink", uplink, "--downlink", downlink, "--seed", str(seed), *extra]
     for s in sets:
         args += ["--set", s]
     log.parent.mkdir(parents=True, exist_ok=True)

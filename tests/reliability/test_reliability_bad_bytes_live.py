@@ -14,7 +14,7 @@ import time
 import pytest
 
 from badbytes import bad_datagrams
-from fleet import Sender, emu_stats, free_udp_port, start_station, start_vehicle, stop, summary, udp_port_of
+from fleet import Sender, emu_stats, free_udp_port, realtime, start_station, start_vehicle, stop, summary, udp_port_of
 
 pytestmark = [pytest.mark.slow, pytest.mark.exclusive]
 
@@ -28,21 +28,28 @@ N_EACH = 50_000  # into each process: 100 000 in all
 # the first autopilot heartbeat it hears, and the flood holds valid heartbeats of other
 # systems that can arrive first (docs/reliability.md; signing is the cure for that race)
 KNOWN_TARGET = ("station.target_system=1",)
+# The three flights in the real-time mode (where permitted): the fuzzed station parses ~3 500 bad
+# datagrams/s on top of its flight, and beside two CPU hogs at normal priority it got a share of
+# a core too small for both: 379 telemetry samples against the clean flight's 754 (a user's run,
+# 2026-12-22), the receive buffer overflowing with good and bad datagrams alike. What this file
+# checks is that bad bytes cost nothing but themselves, not how a starved process degrades; a
+# deployed station that must hold its timing on a shared host runs with --realtime.
+RT = realtime()
 
 
 def _flight_std(out, duration):
     port = free_udp_port()
-    gcs = start_station(out, f"udpin:127.0.0.1:{port}", duration, *KNOWN_TARGET)
+    gcs = start_station(out, f"udpin:127.0.0.1:{port}", duration, *KNOWN_TARGET, extra=RT)
     time.sleep(0.3)
-    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{port}", duration + 5, LINK, LINK)
+    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{port}", duration + 5, LINK, LINK, extra=RT)
     return gcs, emu
 
 
 def _flight_reversed(out, duration):
     port = free_udp_port()
-    emu = start_vehicle(out / "emu.log", f"udpin:127.0.0.1:{port}", duration + 5, LINK, LINK)
+    emu = start_vehicle(out / "emu.log", f"udpin:127.0.0.1:{port}", duration + 5, LINK, LINK, extra=RT)
     time.sleep(0.3)
-    gcs = start_station(out, f"udpout:127.0.0.1:{port}", duration, *KNOWN_TARGET)
+    gcs = start_station(out, f"udpout:127.0.0.1:{port}", duration, *KNOWN_TARGET, extra=RT)
     return gcs, emu
 
 
@@ -56,8 +63,10 @@ def fuzzed_flights(tmp_path_factory):
     fz_gcs = _flight_reversed(base / "fuzz_gcs", FLIGHT_S)
     procs = [*clean, *fz_emu, *fz_gcs]
     try:
-        emu_port = udp_port_of(fz_emu[1])
-        gcs_port = udp_port_of(fz_gcs[0])
+        # bound at the start of each process's run: six processes starting at once on a busy host
+        # took more than the default 10 s (the fixture failed with all six still importing)
+        emu_port = udp_port_of(fz_emu[1], 40.0)
+        gcs_port = udp_port_of(fz_gcs[0], 40.0)
         time.sleep(1.0)
         deadline = time.monotonic() + FLIGHT_S - 2.5
         senders = [Sender(("127.0.0.1", emu_port), to_emu, N_EACH / (FLIGHT_S - 3.5), deadline),

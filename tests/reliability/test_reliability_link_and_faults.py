@@ -15,7 +15,7 @@ import time
 import numpy as np
 import pytest
 
-from fleet import (SwitchingRelay, emu_stats, free_udp_port, start_station, start_vehicle, stop, summary,
+from fleet import (SwitchingRelay, emu_stats, free_udp_port, realtime, start_station, start_vehicle, stop, summary,
                    wait_for_line)
 from rps_gcs.display.rerun_display import read_series
 from rps_gcs.tlog import TlogWriter  # noqa: F401  (the tlog format the station writes)
@@ -26,9 +26,17 @@ pytestmark = pytest.mark.slow
 # also reorder almost every packet; without it the station never engages (finding 6)
 HOSTILE = "delay 250ms 200ms loss gemodel 6% 14% 100% 0% duplicate 5% reorder 10% rate 1mbit"
 OUTAGE_AFTER_ENGAGED_S, OUTAGE_S = 3.0, 2.0  # in the manoeuvre: the step begins 1 s after engaging
+# Every flight here in the real-time mode where permitted (busy_host.realtime): they time failsafes,
+# an outage and a delay change; beside two CPU hogs at normal priority they did not hold.
+RT = realtime()
+# From Popen to engaged: the processes' start-up (imports, at normal priority) and the engagement.
+# A loaded run (load 12 on 2 cores) saw a station start listening ~7 s after its Popen and the
+# 12 s this wait allowed ran out while it still waited for its vehicle; the flight's timing is bounded by
+# its --duration, which counts from the station's start, not by this.
+ENGAGE_LIMIT_S = 30.0
 
 
-def wait_engaged(out, limit_s: float = 12.0) -> bool:
+def wait_engaged(out, limit_s: float = ENGAGE_LIMIT_S) -> bool:
     """Bounded wait for the station's "engaged" event in its log."""
     deadline = time.monotonic() + limit_s
     while time.monotonic() < deadline:
@@ -41,9 +49,9 @@ def wait_engaged(out, limit_s: float = 12.0) -> bool:
 
 def fly_hostile(out, duration_s: float = 18.0) -> dict:
     port = free_udp_port()
-    gcs = start_station(out, f"udpin:127.0.0.1:{port}", duration_s)
+    gcs = start_station(out, f"udpin:127.0.0.1:{port}", duration_s, extra=RT)
     time.sleep(0.3)
-    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{port}", duration_s + 5, HOSTILE, HOSTILE, 3)
+    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{port}", duration_s + 5, HOSTILE, HOSTILE, 3, extra=RT)
     t_start = time.monotonic()
     try:
         assert wait_engaged(out), "the station never engaged on the hostile link"
@@ -103,11 +111,11 @@ def fly_switching(out, horizon: str, duration_s: float = 20.0, switch=(5.0, 11.0
     sets = ["link.uplink_delay_s=0.15", "link.downlink_delay_s=0.15", f"predictor.horizon={horizon}",
             "reference.profile.kind=doublet", "reference.profile.amplitude_rad=0.2",
             "reference.profile.width_s=5.0"]
-    gcs = start_station(out, f"udpin:127.0.0.1:{port}", duration_s, *sets)
+    gcs = start_station(out, f"udpin:127.0.0.1:{port}", duration_s, *sets, extra=RT)
     time.sleep(0.3)
     relay.start()
     emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{relay.vehicle_port}", duration_s + 5,
-                        "delay 0ms", "delay 0ms", 1)
+                        "delay 0ms", "delay 0ms", 1, extra=RT)
     return gcs, emu, relay
 
 
@@ -175,18 +183,18 @@ def test_station_killed_and_restarted_rejoins(tmp_path):
 
     port = free_udp_port()
     first, second = tmp_path / "first", tmp_path / "second"
-    gcs = start_station(first, f"udpin:127.0.0.1:{port}", 30.0)
+    gcs = start_station(first, f"udpin:127.0.0.1:{port}", 30.0, extra=RT)
     time.sleep(0.3)
-    emu = start_vehicle(tmp_path / "emu.log", f"udpout:127.0.0.1:{port}", 40.0)
+    emu = start_vehicle(tmp_path / "emu.log", f"udpout:127.0.0.1:{port}", 40.0, extra=RT)
     gcs2 = None
     try:
         # fly ~3 s of the manoeuvre (a loaded machine takes seconds just to start the processes)
-        assert wait_for_line(first / "gcs.out", "remote n_yc control active", 20.0)
+        assert wait_for_line(first / "gcs.out", "remote n_yc control active", ENGAGE_LIMIT_S)
         time.sleep(3.0)
         gcs.send_signal(signal.SIGKILL)
         gcs.wait(timeout=5)
         time.sleep(1.5)  # > the vehicle's 1 s failsafe timeout
-        gcs2 = start_station(second, f"udpin:127.0.0.1:{port}", 12.0)
+        gcs2 = start_station(second, f"udpin:127.0.0.1:{port}", 12.0, extra=RT)
         gcs2.wait(timeout=40)
     finally:
         stop(gcs, gcs2, emu)

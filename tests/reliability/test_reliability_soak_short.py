@@ -18,7 +18,7 @@ import numpy as np
 import psutil
 import pytest
 
-from fleet import free_udp_port, start_station, start_vehicle, stop, summary
+from fleet import free_udp_port, realtime, start_station, start_vehicle, stop, summary
 
 # Not "exclusive": it measures memory, not time, and its two processes take little CPU; run beside
 # the other files (make test's first part) it costs that part ~30 s of wall time instead of 63 s alone.
@@ -52,9 +52,11 @@ def soak(out, duration_s: float, telemetry_hz: float = 100.0):
     # the atmosphere (126 km); the metrics window is the default 30 s profile
     gcs = start_station(out, f"udpin:127.0.0.1:{port}", duration_s, f"station.telemetry_rate_hz={telemetry_hz}",
                         "reference.profile.kind=doublet", "reference.profile.amplitude_rad=0.2",
-                        "reference.profile.width_s=5.0")
+                        "reference.profile.width_s=5.0", extra=realtime())
     time.sleep(0.3)
-    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{port}", duration_s + 5)
+    # both real-time where permitted: the soak counts telemetry samples (> 80 % of 100 Hz); beside
+    # two CPU hogs at normal priority a station got 2 672 in 57 s, its share of a core too small
+    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{port}", duration_s + 5, extra=realtime())
     pg, pe = psutil.Process(gcs.pid), psutil.Process(emu.pid)
     t0 = time.monotonic()
     rows = []
