@@ -100,7 +100,10 @@ def fly(out: Path, duration_s: float, uplink: str = "delay 250ms", downlink: str
     port = free_udp_port()
     gcs = start_gcs(out, port, duration_s, *sets, config=gcs_config, extra=realtime())
     time.sleep(0.3)
-    gcs.emu = start_emu(out / "emu.log", port, duration_s + 5, uplink, downlink, config=emu_config,
+    # the vehicle's duration is an upper bound (finish() stops it after the station): counted from
+    # its own start, it ran out first where the station's start-up took seconds longer (a loaded
+    # run's clean Case II flight ended in a station failsafe, the HUD banner said FAILSAFE)
+    gcs.emu = start_emu(out / "emu.log", port, duration_s + 60, uplink, downlink, config=emu_config,
                         extra=realtime())
     return gcs
 

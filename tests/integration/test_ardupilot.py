@@ -205,10 +205,15 @@ def test_forged_unsigned_and_replayed_commands_are_rejected_and_counted(tmp_path
     p2 = free_udp_port()
     wrong = tmp_path / "wrong.txt"
     wrong.write_text("not the key\n")
-    e2 = emu(tmp_path / "emu2.log", f"udpout:127.0.0.1:{p2}", 4.0, "--personality", "ardupilot",
-             "--signing-key-file", str(key_file), link="delay 10ms")
-    g = gcs(tmp_path / "gcs", f"udpin:127.0.0.1:{p2}", 3.0, "--signing-key-file", str(wrong))
+    # The wrong-key station listens first and is stopped (SIGINT: its summary is written) once the
+    # vehicle has sent its 4 s: on a busy host the two start-ups took seconds and a station with a
+    # fixed 3 s beside a vehicle with 4 s heard none of it (0 bad signatures). 30 s: a bound only.
+    g = gcs(tmp_path / "gcs", f"udpin:127.0.0.1:{p2}", 30.0, "--signing-key-file", str(wrong))
+    e2 = None
     try:
+        wait_udp_bound(g, p2, 30.0)
+        e2 = emu(tmp_path / "emu2.log", f"udpout:127.0.0.1:{p2}", 4.0, "--personality", "ardupilot",
+                 "--signing-key-file", str(key_file), link="delay 10ms")
         wait_udp_bound(e, port)  # a condition, not a fixed sleep: the frames below must not be lost
         from rps_gcs.adapters import VehicleView
         from rps_gcs.adapters.ardupilot import ArduPilotAdapter
@@ -233,9 +238,8 @@ def test_forged_unsigned_and_replayed_commands_are_rejected_and_counted(tmp_path
         for fr in captured:  # replay everything the genuine station sent
             sock.sendto(fr, ("127.0.0.1", port))
         sock.close()
-        e.wait(timeout=10)
-        g.wait(timeout=10)
-        e2.wait(timeout=10)
+        e.wait(timeout=30)
+        e2.wait(timeout=30)
     finally:
         stop(e, e2, g)
     core = emu_exit_stats(tmp_path / "emu.log")["core"]

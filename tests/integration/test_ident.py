@@ -27,13 +27,14 @@ def test_ident_flies_the_emulator_through_the_link_and_writes_a_profile(tmp_path
         [sys.executable, "-m", "rps_gcs.ident", "fly", "--config", str(CONFIGS / "gcs.toml"), "--connect",
          f"udpin:127.0.0.1:{port}", "--out", str(tmp_path / "ident"), "--profile-out", str(tmp_path / "p.toml"),
          "--engage", "--start-s", "2", "--set", "adapter.kind=ardupilot", "--set", "predictor.horizon=measured",
-         "--name", "emulated-arduplane"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+         "--name", "emulated-arduplane", *realtime()], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     time.sleep(0.3)
     emu = subprocess.Popen([sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--json", "--config", str(CONFIGS / "emu.toml"),
                             "--gcs", f"udpout:127.0.0.1:{port}", "--duration", "60", "--uplink", "delay 250ms",
                             "--downlink", "delay 250ms", "--personality", "ardupilot", "--set", "stats.interval_s=0",
-                            # the vehicle holds its 500 Hz plant and telemetry on a busy host (rps-ident
-                            # fly has no --realtime of its own: it stays at normal priority)
+                            # both real-time where permitted: at normal priority beside two CPU hogs
+                            # the station's ticks were 59 ms late (p99) and the fit found too little
+                            # overlap of commands and samples
                             *realtime()],
                            stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     try:

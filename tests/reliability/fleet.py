@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import heapq
 import json
+import os
 import selectors
 import socket
 import subprocess
@@ -23,7 +24,7 @@ import psutil
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ROOT / "configs"
 sys.path.insert(0, str(ROOT / "tests" / "integration"))
-from procs import free_udp_port, realtime, stop, wait_for_line  # noqa: E402,F401  (one copy of the process helpers)
+from procs import can_realtime, free_udp_port, realtime, stop, wait_for_line  # noqa: E402,F401  (one copy of the process helpers)
 
 
 def start_station(out: Path, connect: str, duration_s: float, *sets: str,
@@ -89,6 +90,15 @@ class Sender(threading.Thread):
         self.sock.bind(("127.0.0.1", 0))
 
     def run(self) -> None:
+        # This thread only (Linux policies are per thread) at SCHED_FIFO 10 where permitted: at
+        # normal priority beside two CPU hogs it sent 19 620 of 50 000 in its window. 10 is below
+        # the processes under test (20, --realtime), so the flood never preempts what it floods;
+        # the loop sleeps between batches and ends at the deadline.
+        if can_realtime():
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
+            except OSError:
+                pass
         t0 = time.monotonic()
         batch = max(1, int(self.rate_hz / 200))
         for i in range(0, len(self.datagrams), batch):

@@ -34,6 +34,8 @@ RT = realtime()
 # 12 s this wait allowed ran out while it still waited for its vehicle; the flight's timing is bounded by
 # its --duration, which counts from the station's start, not by this.
 ENGAGE_LIMIT_S = 30.0
+# the vehicles' runs are bounds (stopped after their stations, whose start-up can take longer)
+VEHICLE_MORE_S = 60.0
 
 
 def wait_engaged(out, limit_s: float = ENGAGE_LIMIT_S) -> bool:
@@ -51,7 +53,7 @@ def fly_hostile(out, duration_s: float = 18.0) -> dict:
     port = free_udp_port()
     gcs = start_station(out, f"udpin:127.0.0.1:{port}", duration_s, extra=RT)
     time.sleep(0.3)
-    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{port}", duration_s + 5, HOSTILE, HOSTILE, 3, extra=RT)
+    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{port}", duration_s + VEHICLE_MORE_S, HOSTILE, HOSTILE, 3, extra=RT)
     t_start = time.monotonic()
     try:
         assert wait_engaged(out), "the station never engaged on the hostile link"
@@ -114,12 +116,12 @@ def fly_switching(out, horizon: str, duration_s: float = 20.0, switch=(5.0, 11.0
     gcs = start_station(out, f"udpin:127.0.0.1:{port}", duration_s, *sets, extra=RT)
     time.sleep(0.3)
     relay.start()
-    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{relay.vehicle_port}", duration_s + 5,
+    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{relay.vehicle_port}", duration_s + VEHICLE_MORE_S,
                         "delay 0ms", "delay 0ms", 1, extra=RT)
     return gcs, emu, relay
 
 
-def finish_switching(run, timeout_s=40):
+def finish_switching(run, timeout_s=90):  # a bound: start-up on a busy host took tens of s
     gcs, emu, relay = run
     try:
         gcs.wait(timeout=timeout_s)
@@ -185,7 +187,10 @@ def test_station_killed_and_restarted_rejoins(tmp_path):
     first, second = tmp_path / "first", tmp_path / "second"
     gcs = start_station(first, f"udpin:127.0.0.1:{port}", 30.0, extra=RT)
     time.sleep(0.3)
-    emu = start_vehicle(tmp_path / "emu.log", f"udpout:127.0.0.1:{port}", 40.0, extra=RT)
+    # 90 s: an upper bound, it is stopped at the end. It was 40 s, and a loaded run's second
+    # station (started 1.5 s after the kill) took ~20 s to start, so the vehicle's run ended 6 s
+    # into that station's flight ("telemetry silent" at 7.2 s, final error 0.088 rad)
+    emu = start_vehicle(tmp_path / "emu.log", f"udpout:127.0.0.1:{port}", 90.0, extra=RT)
     gcs2 = None
     try:
         # fly ~3 s of the manoeuvre (a loaded machine takes seconds just to start the processes)
@@ -195,7 +200,7 @@ def test_station_killed_and_restarted_rejoins(tmp_path):
         gcs.wait(timeout=5)
         time.sleep(1.5)  # > the vehicle's 1 s failsafe timeout
         gcs2 = start_station(second, f"udpin:127.0.0.1:{port}", 12.0, extra=RT)
-        gcs2.wait(timeout=40)
+        gcs2.wait(timeout=70)  # its start-up (above) and its 12 s
     finally:
         stop(gcs, gcs2, emu)
     assert not (first / "summary.json").exists()  # killed: no summary, but the rest is readable

@@ -56,7 +56,8 @@ def soak(out, duration_s: float, telemetry_hz: float = 100.0):
     time.sleep(0.3)
     # both real-time where permitted: the soak counts telemetry samples (> 80 % of 100 Hz); beside
     # two CPU hogs at normal priority a station got 2 672 in 57 s, its share of a core too small
-    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{port}", duration_s + 5, extra=realtime())
+    # + 60 s: a bound, it is stopped after the station (whose start-up can take seconds longer)
+    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{port}", duration_s + 60, extra=realtime())
     pg, pe = psutil.Process(gcs.pid), psutil.Process(emu.pid)
     t0 = time.monotonic()
     rows = []

@@ -14,12 +14,11 @@ the link delay. Exit codes: 0, 1 when the fit fails, 2 on a usage or configurati
 
 from __future__ import annotations
 
-from rps_gcs.realtime import single_threaded_blas
+from rps_gcs.realtime import add_realtime_arguments, realtime_request, run_loop, single_threaded_blas
 
 single_threaded_blas()
 
 import argparse  # noqa: E402
-import asyncio  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
@@ -124,6 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     fly.add_argument("--amplitude-g", type=float, default=0.15)
     fly.add_argument("--start-s", type=float, default=8.0, help="level flight after engaging, before the excitation")
     fly.add_argument("--set", dest="sets", action="append", default=[])
+    add_realtime_arguments(fly)  # as rps-gcs: the excitation is flown by the same station loop
     tl = sub.add_parser("tlog", help="fit an existing tlog")
     tl.add_argument("tlog")
     tl.add_argument("--station-sysid", type=int, default=255)
@@ -180,7 +180,8 @@ def _fly(a) -> int:
 
     proc.command_override = command
     try:
-        summary = asyncio.run(proc.run(None, stop_after_engaged_s=duration))
+        rt = realtime_request(a)
+        summary = run_loop(proc.run(None, stop_after_engaged_s=duration, realtime=rt), rt)
     except OpenError as exc:  # the port is taken, the device is missing
         print(f"rps-ident: {exc}", file=sys.stderr)
         return 2
