@@ -199,7 +199,9 @@ def test_forged_unsigned_and_replayed_commands_are_rejected_and_counted(tmp_path
     key_file.write_text("the vehicle's key\n")
     key = signing.load_key(key_file)
     port = free_udp_port()
-    e = emu(tmp_path / "emu.log", f"udpin:127.0.0.1:{port}", 4.0, "--personality", "ardupilot",
+    # 30 s: a bound (it is stopped once the frames are in); a fixed 4 s ran out on a busy host
+    # while the wrong-key station below started (0 commands seen)
+    e = emu(tmp_path / "emu.log", f"udpin:127.0.0.1:{port}", 30.0, "--personality", "ardupilot",
             "--set", "ardupilot.initial_mode=15", "--signing-key-file", str(key_file), link="delay 10ms")
     # and a station with the wrong key listening to it
     p2 = free_udp_port()
@@ -238,7 +240,8 @@ def test_forged_unsigned_and_replayed_commands_are_rejected_and_counted(tmp_path
         for fr in captured:  # replay everything the genuine station sent
             sock.sendto(fr, ("127.0.0.1", port))
         sock.close()
-        e.wait(timeout=30)
+        time.sleep(1.0)  # through its 10 ms link; then stopped (SIGINT: its exit stats are written)
+        stop(e)
         e2.wait(timeout=30)
     finally:
         stop(e, e2, g)
