@@ -84,7 +84,7 @@ def print_summary(s: dict, out: Path) -> None:
         print("link over the flight (p5-p95): " + ", ".join(
             f"{k[:-2]} {sp[k]['p5']:.3f}-{sp[k]['p95']:.3f} s" for k in ("rtt_s", "uplink_s", "downlink_s")))
     times = s["health"]["time_in_status_s"]
-    print("station: " + ", ".join(f"{k} {v:.1f} s" for k, v in times.items() if v > 0)
+    print("station: " + ", ".join(f"{k} {v:.1f} s" for k, v in times.items() if v >= 0.05)
           + f"; samples not flown: {s['samples_over_age']} over the {s['sample_age_bound_s']:.2f} s age bound, "
           f"{s['backlog_dropped']} read as a backlog")
     if s.get("status"):

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from procs import CONFIGS, free_udp_port, stop, wait_udp_bound
+from procs import CONFIGS, free_udp_port, realtime, stop, wait_udp_bound
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
@@ -26,17 +26,20 @@ from rps_gcs.mavlink import signing  # noqa: E402
 STEP = ("--set", "reference.profile.amplitude_rad=0.15")  # 8.6 deg: pitch stays inside PTCH_LIM_MAX_DEG
 
 
+# Station and vehicle in the real-time mode where permitted (busy_host.realtime): these flights
+# count ticks and commands and time the GUIDED timeout; beside two CPU hogs at normal priority
+# a 16 s flight through MAVProxy made 359 ticks (bound 400) and a 4 s one 46 (bound 50).
 def gcs(out: Path, connect: str, duration_s: float, *args: str) -> subprocess.Popen:
     out.mkdir(parents=True, exist_ok=True)
     cmd = [sys.executable, "-m", "rps_gcs.cli", "--config", str(CONFIGS / "gcs.toml"), "--connect", connect,
-           "--out", str(out), "--duration", str(duration_s), *args]
+           "--out", str(out), "--duration", str(duration_s), *realtime(), *args]
     return subprocess.Popen(cmd, stdout=(out / "gcs.out").open("w"), stderr=subprocess.STDOUT)
 
 
 def emu(log: Path, to: str, duration_s: float, *args: str, link: str = "delay 250ms") -> subprocess.Popen:
     cmd = [sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--json", "--config", str(CONFIGS / "emu.toml"), "--gcs", to,
            "--duration", str(duration_s), "--uplink", link, "--downlink", link, "--set", "stats.interval_s=0",
-           *args]
+           *realtime(), *args]
     return subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT)
 
 
@@ -143,16 +146,20 @@ def test_station_stop_lets_the_guided_timeout_fall_back(tmp_path):
 def test_station_flies_the_emulator_through_mavproxy(tmp_path):
     mavproxy = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mavproxy.py")
     p_master, p_out = free_udp_port(), free_udp_port()
-    g = gcs(tmp_path, f"udpin:127.0.0.1:{p_out}", 16.0, "--set", "station.profile_duration_s=14")
     router = subprocess.Popen([sys.executable, mavproxy, f"--master=udpin:127.0.0.1:{p_master}",
                                f"--out=udpout:127.0.0.1:{p_out}", "--daemon", "--non-interactive",
                                "--streamrate=-1", f"--state-basedir={tmp_path}", "--default-modules=",
                                f"--logfile={tmp_path / 'mavproxy.tlog'}"],
                               cwd=tmp_path, stdout=(tmp_path / "mavproxy.out").open("w"),
                               stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-    time.sleep(1.0)
-    e = emu(tmp_path / "emu.log", f"udpout:127.0.0.1:{p_master}", 20.0)
+    g = e = None
     try:
+        # the station's 16 s count from its own start: it starts once the router listens, so the
+        # router's start-up on a busy host (MAVProxy runs at normal priority) is not taken from them
+        wait_udp_bound(router, p_master, 30.0)
+        g = gcs(tmp_path, f"udpin:127.0.0.1:{p_out}", 16.0, "--set", "station.profile_duration_s=14")
+        time.sleep(0.3)
+        e = emu(tmp_path / "emu.log", f"udpout:127.0.0.1:{p_master}", 20.0)
         g.wait(timeout=40)
     finally:
         stop(g, e, router)
@@ -194,17 +201,24 @@ def test_forged_unsigned_and_replayed_commands_are_rejected_and_counted(tmp_path
     key_file.chmod(0o600)
     key = signing.load_key(key_file)
     port = free_udp_port()
-    e = emu(tmp_path / "emu.log", f"udpin:127.0.0.1:{port}", 4.0, "--personality", "ardupilot",
+    # 30 s: a bound (it is stopped once the frames are in); a fixed 4 s ran out on a busy host
+    # while the wrong-key station below started (0 commands seen)
+    e = emu(tmp_path / "emu.log", f"udpin:127.0.0.1:{port}", 30.0, "--personality", "ardupilot",
             "--set", "ardupilot.initial_mode=15", "--signing-key-file", str(key_file), link="delay 10ms")
     # and a station with the wrong key listening to it
     p2 = free_udp_port()
     wrong = tmp_path / "wrong.txt"
     wrong.write_text("not the key\n")
     wrong.chmod(0o600)
-    e2 = emu(tmp_path / "emu2.log", f"udpout:127.0.0.1:{p2}", 4.0, "--personality", "ardupilot",
-             "--signing-key-file", str(key_file), link="delay 10ms")
-    g = gcs(tmp_path / "gcs", f"udpin:127.0.0.1:{p2}", 3.0, "--signing-key-file", str(wrong))
+    # The wrong-key station listens first and is stopped (SIGINT: its summary is written) once the
+    # vehicle has sent its 4 s: on a busy host the two start-ups took seconds and a station with a
+    # fixed 3 s beside a vehicle with 4 s heard none of it (0 bad signatures). 30 s: a bound only.
+    g = gcs(tmp_path / "gcs", f"udpin:127.0.0.1:{p2}", 30.0, "--signing-key-file", str(wrong))
+    e2 = None
     try:
+        wait_udp_bound(g, p2, 30.0)
+        e2 = emu(tmp_path / "emu2.log", f"udpout:127.0.0.1:{p2}", 4.0, "--personality", "ardupilot",
+                 "--signing-key-file", str(key_file), link="delay 10ms")
         wait_udp_bound(e, port)  # a condition, not a fixed sleep: the frames below must not be lost
         from rps_gcs.adapters import VehicleView
         from rps_gcs.adapters.ardupilot import ArduPilotAdapter
@@ -229,9 +243,9 @@ def test_forged_unsigned_and_replayed_commands_are_rejected_and_counted(tmp_path
         for fr in captured:  # replay everything the genuine station sent
             sock.sendto(fr, ("127.0.0.1", port))
         sock.close()
-        e.wait(timeout=10)
-        g.wait(timeout=10)
-        e2.wait(timeout=10)
+        time.sleep(1.0)  # through its 10 ms link; then stopped (SIGINT: its exit stats are written)
+        stop(e)
+        e2.wait(timeout=30)
     finally:
         stop(e, e2, g)
     core = emu_exit_stats(tmp_path / "emu.log")["core"]
