@@ -262,14 +262,29 @@ def test_a_strangers_heartbeats_before_the_vehicle_do_not_capture_the_station():
         ep.receive(float(k), _heartbeat(stranger))
     assert ep.target_system == 9 and not ep.target_locked  # followed provisionally
     ep.receive(2.5, _heartbeat(vehicle))
-    assert ep.target_system == 9 and ep.others_heard(2.5) == [1]  # two on the link: said, no engagement
-    ep.receive(5.5, _heartbeat(vehicle))  # the stranger silent for 3.5 s, it never streamed
+    assert ep.target_system == 9 and ep.others_heard(2.5) == [1]  # two on the link: said
+    ep.receive(5.5, _heartbeat(vehicle))  # the stranger silent for 3.5 s
     assert ep.target_system == 1 and ep.retargeted == (9, 1) and ep.others_heard(5.5) == []
     ep.receive(5.6, vehicle.pair(100.0)[0])  # the vehicle streams: kept for the run
     assert ep.target_locked
     ep.receive(20.0, _heartbeat(stranger))
     ep.receive(30.0, _heartbeat(stranger))
     assert ep.target_system == 1 and ep.others_heard(30.0) == [9]
+
+
+def test_the_first_autopilot_that_streams_is_the_vehicle():
+    from test_spoofed_time import Vehicle
+
+    from rps_gcs.mavlink.endpoint import GcsEndpoint
+
+    ep, stranger, vehicle = GcsEndpoint(), Vehicle(sysid=9), Vehicle(sysid=1)
+    ep.receive(0.0, _heartbeat(stranger))
+    ep.receive(0.5, _heartbeat(vehicle))
+    assert ep.target_system == 9 and not ep.target_locked  # a stranger beating on: followed provisionally
+    ep.receive(0.6, vehicle.pair(100.0)[0])  # the vehicle streams (its default 1 Hz streams)
+    assert ep.target_system == 1 and ep.target_locked and ep.retargeted == (9, 1)
+    ep.receive(1.0, _heartbeat(stranger))
+    assert ep.target_system == 1 and ep.others_heard(1.0) == [9]
 
 
 def test_a_configured_target_is_never_replaced():

@@ -1,16 +1,17 @@
 """Issue 28, item 1, live: a stranger's HEARTBEATs on the station's udpin port (sysid 9) do not
 capture a station left to follow the first autopilot heard (station.target_system = 0).
 
-- three heartbeats before the vehicle starts, then silence: the station follows the real vehicle
-  (sysid 1), says so, engages and flies;
-- a stranger that keeps beating beside the vehicle: the station says there are two autopilots and
-  does not engage (the operator sets station.target_system, or signs the link).
+- three heartbeats before the vehicle starts: the station follows the real vehicle (sysid 1), the
+  first that streams telemetry, says so, engages and flies;
+- a stranger that keeps beating beside the vehicle: the station flies the vehicle and says that
+  another autopilot is on the link (its frames ignored).
 """
 
 from __future__ import annotations
 
 import os
 import socket
+import threading
 import time
 
 import pytest
@@ -55,27 +56,26 @@ def test_heartbeats_before_the_vehicle_starts_do_not_capture_the_station(tmp_pat
     finally:
         stop(gcs, gcs.emu)
     texts = [e["text"] for e in summary["events"]]
-    assert any("vehicle sysid 9 fell silent before it streamed telemetry: now following sysid 1" in t
-               for t in texts), texts
+    assert any("vehicle sysid 9 streamed no telemetry: now following sysid 1" in t for t in texts), texts
     assert summary["engaged_at_s"] is not None and summary["ticks"] > 50, texts
     assert summary["telemetry_samples"] > 100  # from sysid 1: the stranger never sent any
 
 
-def test_a_second_autopilot_on_the_link_blocks_engagement_and_is_said(tmp_path):
+def test_a_second_autopilot_on_the_link_is_said_and_the_vehicle_flown(tmp_path):
     port = free_udp_port()
-    gcs = start_gcs(tmp_path, port, 12.0)
+    gcs = start_gcs(tmp_path, port, 14.0)
     wait_udp_bound(gcs, port)
+    stranger = threading.Thread(target=stranger_heartbeats, args=(port, 12, 1.0), daemon=True)
+    stranger.start()  # beating from before the vehicle starts until after the station stops
+    time.sleep(1.5)
     gcs.emu = start_emu(tmp_path / "emu.log", port, 20.0)
     try:
-        stranger_heartbeats(port, 10, period_s=1.0)  # beating beside the vehicle for 10 s
         summary = finish(gcs, 60.0)
     finally:
         stop(gcs, gcs.emu)
+        stranger.join(timeout=20)
     texts = [e["text"] for e in summary["events"]]
-    said = [t for t in texts if t.startswith("another autopilot on the link: sysid")]
-    assert said, texts
-    if summary["engaged_at_s"] is None:  # the stranger was heard before the station could engage
-        assert "does not engage" in said[0]
-        assert "waiting for one autopilot on the link" in (tmp_path / "gcs.out").read_text()
-    else:  # engaged before the first stranger beat: kept flying its vehicle, and said so
-        assert "keeps flying its vehicle" in said[0]
+    assert any(t.startswith("another autopilot on the link: sysid") for t in texts), texts
+    assert any("now following sysid 1, which does" in t for t in texts), texts
+    assert summary["engaged_at_s"] is not None and summary["telemetry_samples"] > 100, texts
+    assert summary["counters"]["rx_other_system"] >= 5  # the stranger's heartbeats, ignored

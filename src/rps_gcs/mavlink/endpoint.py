@@ -3,11 +3,11 @@
 One receive path dispatches every message by type (pymavlink's ``recv_match(type=...)``
 would throw the others away). Malformed input is counted and dropped, never raised. The
 station follows exactly one target system: the configured sysid, or (target_system = 0) the
-first autopilot heard, provisionally: it is kept for the run once it streams telemetry, and
-dropped for the one autopilot still on the link if it falls silent before that (a stranger's
-heartbeats sent before the vehicle starts do not capture the station). Every autopilot heard is
-remembered (``others_heard``): the process says so and does not engage while another one is on
-the link. Traffic from other systems is counted and ignored.
+first autopilot that streams telemetry, for the whole run. Until one does, it talks to the first
+autopilot heard, provisionally (so that its telemetry request reaches it), replaced by the one
+autopilot still on the link if it falls silent: a stranger's heartbeats sent before the vehicle
+starts do not capture the station. Every autopilot heard is remembered (``others_heard``) and
+the process says so. Traffic from other systems is counted and ignored.
 
 Telemetry mapping (docs/protocol.md): flight-path angle gamma = atan2(-vz, |v_horizontal|)
 from LOCAL_POSITION_NED (m/s; GLOBAL_POSITION_INT cm/s as fallback); normal load
@@ -200,12 +200,14 @@ class GcsEndpoint:
             if m.type == mavlink.MAV_TYPE_GCS or m.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
                 return None
             self.autopilots[src] = (now_s, m.get_srcComponent())
-            self._choose(now_s)
+            if not self.target_locked:  # target_system = 0: the first autopilot heard, provisionally
+                self._retarget(choose_target(self.autopilots, self.target_system, now_s))
             if src == self.target_system:
                 self.vehicle_autopilot, self.vehicle_custom_mode, self.vehicle_state = m.autopilot, m.custom_mode, \
                     m.system_status
-        if kind in TELEMETRY and src == self.target_system:
-            self.target_locked = True  # it streams: the vehicle we fly, for the whole run
+        if kind in TELEMETRY and not self.target_locked and src in self.autopilots:
+            self._retarget(src)  # the first autopilot that streams is the vehicle, for the whole run
+            self.target_locked = True
         if src != self.target_system:
             self.counters.rx_other_system += 1
             return None
@@ -213,10 +215,8 @@ class GcsEndpoint:
         handler = getattr(self, "_on_" + kind.lower(), None)
         return handler(now_s, m) if handler else None
 
-    def _choose(self, now_s: float) -> None:
-        """target_system = 0: the first autopilot heard, provisionally (``live_autopilots``)."""
+    def _retarget(self, new: int | None) -> None:
         was = self.target_system
-        new = None if self.target_locked else choose_target(self.autopilots, was, now_s)
         if new is not None and new != was:
             self.target_system, self.target_component = new, self.autopilots[new][1]
             if was is not None:

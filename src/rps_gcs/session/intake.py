@@ -78,8 +78,8 @@ class Intake:
         if self.ep.retargeted is not None:
             was, now = self.ep.retargeted
             self.ep.retargeted = None
-            self.outputs.event(f"vehicle sysid {was} fell silent before it streamed telemetry: now following "
-                               f"sysid {now} (station.target_system fixes the choice)", "WARN")
+            self.outputs.event(f"vehicle sysid {was} streamed no telemetry: now following sysid {now}, "
+                               "which does (station.target_system fixes the choice)", "WARN")
             self._restart_session()
             if self.handover.cfg.kind == "auto":
                 self.handover.adapter = None  # chosen again from the new vehicle's HEARTBEAT
@@ -88,12 +88,11 @@ class Intake:
             self.telemetry_requested = False
         others = tuple(self.ep.others_heard(now_s))
         if others and others != self._others_said:
-            level = "WARN" if self.engaged_at_s() is not None else "ERROR"
-            then = ("ignored: the station keeps flying its vehicle" if level == "WARN" else
-                    "the station does not engage while another autopilot is on the link: set "
-                    "station.target_system to the vehicle's sysid (or sign the link)")
-            self.outputs.event(f"another autopilot on the link: sysid {', '.join(map(str, others))} besides the "
-                               f"followed {self.ep.target_system}; {then}", level, key="others")
+            which = "the vehicle" if self.ep.target_locked else "provisionally (it streams nothing yet)"
+            self.outputs.event(f"another autopilot on the link: sysid {', '.join(map(str, others))} besides sysid "
+                               f"{self.ep.target_system}, followed {which}; its frames are ignored: set "
+                               "station.target_system to fix the choice, sign the link to shut strangers out",
+                               "WARN", key="others")
         self._others_said = others
 
     def _samples(self, now_s: float, pending: list) -> None:

@@ -38,14 +38,11 @@ def watch(proc: GcsProcess, now_s: float) -> None:
 
 
 def waiting_for(proc: GcsProcess, now_s: float) -> str:
-    """What engagement still waits for ("" once it may engage): telemetry at the requested rate,
+    """What engagement still waits for ("" once it may engage): a vehicle that streams (the first
+    autopilot that does is followed: rps_gcs.mavlink.endpoint), telemetry at the requested rate,
     the vehicle's clock (TIMESYNC), a consistent link, a fresh newest sample, the autopilot's
     limits and, with the measured horizon, a measured round trip."""
     age = sample_age_s(proc.station, now_s)
-    others = proc.ep.others_heard(now_s)
-    if proc.ep.target_system is not None and others:
-        return (f"one autopilot on the link (following sysid {proc.ep.target_system}, also heard: sysid "
-                f"{', '.join(map(str, others))}; set station.target_system)")
     if proc.ep.target_system is None or proc.station.latest is None:
         return "a vehicle's telemetry"
     if not proc.link.flowing(now_s):

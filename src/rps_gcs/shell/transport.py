@@ -28,8 +28,11 @@ TCP_WRITE_BUFFER_LIMIT = 1 << 20  # a stream peer that stops reading: frames are
 # an unsigned link a spoofed HEARTBEAT of our vehicle's sysid is a valid frame; signing closes it)
 PEER_HOLD_S = 1.0
 # one wake-up reads at most this many datagrams (~20 ms of parsing), so a deep backlog is drained
-# in slices with control ticks between them
+# in slices with control ticks between them; after a full slice the socket is left alone for
+# READ_PAUSE_S, so the loop blocks once (a flood must not look like a runaway to the real-time
+# watchdog, which demotes a thread that runs 0.5 s without blocking)
 MAX_DATAGRAMS_PER_WAKE = 512
+READ_PAUSE_S = 0.001
 SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if sys.platform.startswith("linux") else None)
 _TIMESPEC = struct.Struct("@qq")
 
@@ -111,6 +114,7 @@ class UdpTransport(Transport):
         self.sock: socket.socket | None = None
         self._loop = None
         self.stamped = False  # the kernel stamps each datagram's arrival (SO_TIMESTAMPNS)
+        self.read_pauses = 0  # full slices read (a backlog or a flood)
         self.peer: tuple[str, int] | None = None  # udpin: where the followed vehicle talks from
         self._peer_heard_s = float("-inf")
         self.peer_changes_refused = 0
@@ -150,8 +154,16 @@ class UdpTransport(Transport):
             except OSError:  # ICMP port unreachable while the vehicle is down: harmless
                 continue
             batch.append((data, addr, _waited_s(ancdata)))
+        if len(batch) == MAX_DATAGRAMS_PER_WAKE:
+            self.read_pauses += 1
+            self._loop.remove_reader(self.sock.fileno())
+            self._loop.call_later(READ_PAUSE_S, self._resume)
         if batch:
             self.on_batch(batch)
+
+    def _resume(self) -> None:
+        if self.sock is not None:
+            self._loop.add_reader(self.sock.fileno(), self._readable)
 
     def send(self, frames: list[bytes]) -> int:
         dest = self.peer if self.endpoint.kind == "udpin" else (self.endpoint.host, self.endpoint.port)
