@@ -92,6 +92,9 @@ async def open_pipes(proc: "GcsProcess", loop):
     if pe is not None:
         proc.event(f"pilot stick: MANUAL_CONTROL on {pe}")
     proc.event(f"listening on {proc.conn}; writing {proc.outputs.out}")
+    c = proc.cfg.controller  # the limits bound the increment over 1 g: say the totals they allow
+    proc.event(f"commands n_yc within {1 + c.n_yc_min_g:+.1f} .. {1 + c.n_yc_max_g:+.1f} g total "
+               f"(controller.n_yc_min_g / n_yc_max_g = {c.n_yc_min_g:+g} / {c.n_yc_max_g:+g} g over 1 g)")
     c = proc.conn
     for text, level, key in (signing_notices(c.kind, c.host, str(c), proc.ep.signing_key is not None)
                              + pilot_notices(proc.cfg.pilot.source, str(pe) if pe else None)):

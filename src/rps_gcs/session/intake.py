@@ -46,6 +46,7 @@ class Intake:
         self.age_bound_s = sample_age_bound_s(cfg)
         self._future_seen = 0
         self._others_said: tuple[int, ...] = ()
+        self.latest_synced = False  # the newest sample's age comes from the TIMESYNC offset
 
     def receive(self, now_s: float, data: bytes, addr, stream: bool, transport, late_s: float = 0.0) -> None:
         self.receive_batch(now_s, [(data, addr, late_s)], stream, transport)
@@ -135,6 +136,9 @@ class Intake:
     def sample(self, now_s: float, t_vehicle_s: float, gamma_rad: float, n_y_g: float, speed_mps: float,
                read_s: float | None = None) -> None:
         """One sample that arrived at ``now_s`` (read at ``read_s``, later when it waited)."""
+        synced = self.ep.sync.best(now_s) is not None  # stamped on the vehicle's clock, or one downlink back
+        if synced and not self.latest_synced:
+            self.station.latest = None  # two time bases do not compare: the first synced sample is the newest
         t_meas = self.link.stamp(self.ep.sync, now_s, t_vehicle_s)
         if self.link.arrived(now_s):  # the link is alive whatever order samples come in
             self.outputs.event("telemetry regained: normal control resumes")
@@ -148,6 +152,7 @@ class Intake:
             self.record.stale_samples += 1
             return  # duplicate or older than what we have: recognised by its timestamp
         self.speed_mps = speed_mps
+        self.latest_synced = synced
         engaged = self.engaged_at_s()
         self.record.sample(None if engaged is None else now_s - engaged, t_meas, gamma_rad, n_y_g, engaged)
         self.outputs.scalars(now_s, {"fpa/delayed": math.degrees(gamma_rad), "ny/delayed": n_y_g - 1.0})
@@ -171,7 +176,7 @@ class Intake:
 
     def _restart_session(self) -> None:
         """Everything measured against the vehicle's clock is gone (a restart, another vehicle)."""
-        self.station.latest = None
+        self.station.latest, self.latest_synced = None, False
         self.ep.sync = type(self.ep.sync)()
         self.asm = Assembler(self.asm.tol_s)
         self.last_vehicle_t = None

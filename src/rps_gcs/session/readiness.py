@@ -47,7 +47,8 @@ def waiting_for(proc: GcsProcess, now_s: float) -> str:
         return "a vehicle's telemetry"
     if not proc.link.flowing(now_s):
         return "telemetry at the requested rate"
-    if proc.ep.sync.best(now_s) is None:
+    if proc.ep.sync.best(now_s) is None or not proc.intake.latest_synced or not proc.link.estimate.valid:
+        # a sample stamped before the offset was known is aged by the configured downlink: unjudged
         return "a TIMESYNC clock offset (the age of every sample is measured against it)"
     if proc.link.suspect:
         return f"a consistent link ({proc.link.suspect})"
