@@ -20,6 +20,16 @@ ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ROOT / "configs"
 
 
+class FrameCapture:
+    """The file a pymavlink MAVLink object writes to: the bytes of the last frame(s) sent."""
+
+    def __init__(self):
+        self.buf = b""
+
+    def write(self, b) -> None:
+        self.buf += bytes(b)
+
+
 def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))

@@ -25,17 +25,10 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
-from procs import finish, free_udp_port, start_emu, start_gcs, stop, wait_for_line, wait_udp_bound  # noqa: E402
+from procs import (FrameCapture, finish, free_udp_port, start_emu, start_gcs, stop, wait_for_line,  # noqa: E402
+                   wait_udp_bound)
 
 pytestmark = pytest.mark.slow
-
-
-class _Cap:
-    def __init__(self):
-        self.buf = b""
-
-    def write(self, b):
-        self.buf += bytes(b)
 
 
 class OldVehicle:
@@ -46,7 +39,7 @@ class OldVehicle:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(("127.0.0.1", 0))
         self.gcs = ("127.0.0.1", gcs_port)
-        self.cap = _Cap()
+        self.cap = FrameCapture()
         self.mav = mavlink.MAVLink(self.cap, srcSystem=1, srcComponent=1)
         self.rx = mavlink.MAVLink(None)
         self.rx.robust_parsing = True
@@ -193,7 +186,7 @@ class ForgingRelay(threading.Thread):
         out = b""
         for m in msgs:
             if m.get_type() == "TIMESYNC" and m.tc1 != 0:
-                cap = _Cap()
+                cap = FrameCapture()
                 mav = mavlink.MAVLink(cap, srcSystem=m.get_srcSystem(), srcComponent=m.get_srcComponent())
                 mav.seq = m.get_seq()
                 mav.send(mav.timesync_encode(m.tc1 + self.shift_ns, m.ts1))

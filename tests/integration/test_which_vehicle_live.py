@@ -19,22 +19,14 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
-from procs import finish, free_udp_port, start_emu, start_gcs, stop, wait_udp_bound  # noqa: E402
+from procs import FrameCapture, finish, free_udp_port, start_emu, start_gcs, stop, wait_udp_bound  # noqa: E402
 
 pytestmark = pytest.mark.slow
 
 
-class _Cap:
-    def __init__(self):
-        self.buf = b""
-
-    def write(self, b):
-        self.buf += bytes(b)
-
-
 def stranger_heartbeats(port: int, count: int, period_s: float = 1.0) -> None:
     """``count`` HEARTBEATs of an autopilot sysid 9 to the station, one each ``period_s``."""
-    cap = _Cap()
+    cap = FrameCapture()
     mav = mavlink.MAVLink(cap, srcSystem=9, srcComponent=1)
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
