@@ -25,6 +25,7 @@ os.environ.setdefault("RERUN", "on")
 # 52 s, was the run's last file).
 LONG_FILES_FIRST = (
     "tests/newcomer/test_doc_commands.py",  # 130 s (its rps-sim blocks last: by then the engine is compiled)
+    "tests/integration/test_station_time_live.py",  # ~110 s: six flights (issue 26)
     "tests/integration/test_ardupilot.py",  # 76 s
     "tests/reliability/test_reliability_soak_short.py",  # 63 s (memory, not time: beside the others)
     "tests/reliability/test_reliability_link_and_faults.py",  # 68 s
@@ -34,6 +35,7 @@ LONG_FILES_FIRST = (
     "tests/newcomer/test_web_viewer.py",  # 52 s
     "tests/integration/test_ident.py",  # 48 s
     "tests/integration/test_jsbsim_loop.py",  # 30 s
+    "tests/integration/test_which_vehicle_live.py",  # ~50 s: two flights
 )
 
 WARM_DONE_ENV, WARM_PID_ENV = "RPS_TEST_NUMBA_WARM_DONE", "RPS_TEST_NUMBA_WARM_PID"
