@@ -27,11 +27,12 @@ TCP_WRITE_BUFFER_LIMIT = 1 << 20  # a stream peer that stops reading: frames are
 # udpin: another address is adopted only after the current peer has been silent this long (on
 # an unsigned link a spoofed HEARTBEAT of our vehicle's sysid is a valid frame; signing closes it)
 PEER_HOLD_S = 1.0
-# one wake-up reads at most this many datagrams (~20 ms of parsing), so a deep backlog is drained
+# one wake-up reads at most this many datagrams (~10 ms of parsing a flood of garbage at ~150 us
+# each: pymavlink parses in Python), so a deep backlog is drained
 # in slices with control ticks between them; after a full slice the socket is left alone for
 # READ_PAUSE_S, so the loop blocks once (a flood must not look like a runaway to the real-time
 # watchdog, which demotes a thread that runs 0.5 s without blocking)
-MAX_DATAGRAMS_PER_WAKE = 512
+MAX_DATAGRAMS_PER_WAKE = 64
 READ_PAUSE_S = 0.001
 SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if sys.platform.startswith("linux") else None)
 _TIMESPEC = struct.Struct("@qq")
