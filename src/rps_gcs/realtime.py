@@ -29,12 +29,16 @@ import resource
 import selectors
 import signal
 import sys
+import time
 from dataclasses import dataclass
 from typing import Any, Callable, Coroutine
 
 DEFAULT_PRIORITY = 20  # above every SCHED_OTHER task, below the kernel's threaded IRQs (50)
 WATCHDOG_SOFT_S = 0.5  # RT CPU time without blocking before SIGXCPU demotes the process
 WATCHDOG_HARD_S = 2.0  # ... before the kernel kills it (the handler could not run)
+BLOCK_EVERY_S = 0.1  # a busy loop blocks at least this often (BlockingSelector), well inside the soft limit
+YIELD_S = 50e-6  # ... for this long
+RUSAGE_THREAD = getattr(resource, "RUSAGE_THREAD", resource.RUSAGE_SELF)
 MCL_CURRENT, MCL_FUTURE, MCL_ONFAULT = 1, 2, 4
 CAP_IPC_LOCK = 14
 POLICIES = {"fifo": os.SCHED_FIFO, "rr": os.SCHED_RR}
@@ -58,11 +62,47 @@ class RealtimeRequest:
     freeze_gc: bool = True
 
 
+class BlockingSelector(selectors.SelectSelector):
+    """``select()`` with float timeouts that also makes sure the thread blocks now and then.
+
+    A loop that is merely busy (a flood to read, ticks already due because the host kept it
+    waiting) polls with a zero timeout on every turn and never blocks, so RLIMIT_RTTIME counts
+    its CPU time as one stretch and the watchdog took it for a runaway: a fuzzed rps-gcs was put
+    back at SCHED_OTHER mid-flight and then starved by its real-time neighbours. Here, when the
+    thread has not blocked (no voluntary context switch) for ``block_every_s``, the next turn
+    sleeps ``yield_s`` first: a blocking call, which resets the count. Only code that never
+    returns to the loop (the runaway the watchdog is for) still reaches the limit."""
+
+    def __init__(self, block_every_s: float = BLOCK_EVERY_S, yield_s: float = YIELD_S,
+                 clock: Callable[[], float] = time.monotonic):
+        super().__init__()
+        self.block_every_s, self.yield_s, self.clock = block_every_s, yield_s, clock
+        self.forced_blocks = 0  # turns that slept because the loop had not blocked
+        self._checked_s, self._switches = clock(), _voluntary_switches()
+
+    def select(self, timeout=None):
+        now = self.clock()
+        if now - self._checked_s >= self.block_every_s:
+            switches = _voluntary_switches()
+            if switches == self._switches:
+                time.sleep(self.yield_s)
+                self.forced_blocks += 1
+                switches = _voluntary_switches()
+            self._checked_s, self._switches = now, switches
+        return super().select(timeout)
+
+
+def _voluntary_switches() -> int:
+    """How often this thread has blocked (``ru_nvcsw``)."""
+    return resource.getrusage(RUSAGE_THREAD).ru_nvcsw
+
+
 def precise_event_loop() -> asyncio.AbstractEventLoop:
-    """An asyncio loop on ``selectors.SelectSelector``: float timeouts. The default epoll
-    selector rounds every timeout up to a whole millisecond, which alone puts ~0.5-1 ms on each
-    deadline (docs/link-performance.md); select() is fine for the few sockets a process here has."""
-    return asyncio.SelectorEventLoop(selectors.SelectSelector())
+    """An asyncio loop on a :class:`BlockingSelector` (``select()``): float timeouts. The default
+    epoll selector rounds every timeout up to a whole millisecond, which alone puts ~0.5-1 ms on
+    each deadline (docs/link-performance.md); select() is fine for the few sockets a process here
+    has."""
+    return asyncio.SelectorEventLoop(BlockingSelector())
 
 
 def run_loop(main: Coroutine[Any, Any, Any], realtime: RealtimeRequest | None) -> Any:
@@ -245,9 +285,12 @@ def enter_realtime(request: RealtimeRequest | None, warn: Callable[[str], None] 
     mode._schedule()
     if mode.in_effect:
         mode._arm_watchdog()
-        if not rt_throttle()["on"]:
-            mode.warnings.append("RT throttling is off (/proc/sys/kernel/sched_rt_runtime_us = -1): only the "
-                                 "watchdog stands between a runaway loop and a starved host")
+        throttle = rt_throttle()
+        if not throttle["on"]:
+            mode.warnings.append(f"RT throttling is off (/proc/sys/kernel/sched_rt_runtime_us = "
+                                 f"{throttle['sched_rt_runtime_us']} of sched_rt_period_us = "
+                                 f"{throttle['sched_rt_period_us']}): only the watchdog stands between a runaway "
+                                 f"loop and a starved host")
     if mode.warnings and warn is not None:
         warn("warning: --realtime: " + "; ".join(mode.warnings))
     return mode

@@ -37,7 +37,7 @@ def _link(proc: GcsProcess) -> dict:
         "clock_offset_leaps_refused": proc.ep.sync.jumps_refused,
         "max_horizon_s": proc.cfg.predictor.max_horizon_s,
         "peer_changes_refused": getattr(proc.transport, "peer_changes_refused", 0),
-        "read_pauses": getattr(proc.transport, "read_pauses", 0),  # full 64-datagram reads: a backlog or a flood
+        "full_reads": getattr(proc.transport, "full_reads", 0),  # full 64-datagram reads: a backlog or a flood
         "counters": asdict(proc.ep.counters),
         "signing": ({"enabled": True, **proc.ep.signing_counters.as_dict()} if proc.ep.signing_key
                     else {"enabled": False}),

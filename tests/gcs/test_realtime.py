@@ -45,3 +45,51 @@ def test_no_request_changes_nothing_and_reads_the_scheduler_back():
     assert os.sched_getscheduler(0) == before
     assert d["requested"] is None and d["gc_frozen_objects"] == 0 and not d["memory_locked"]
     assert mode.line().startswith("real-time mode: off")
+
+
+def test_a_loop_that_is_only_busy_still_blocks_now_and_then():
+    """A loop never idle (each callback schedules the next, as ticks that are already due or a
+    flood to read do) polls with a zero timeout and would never block; the selector sleeps a
+    turn once per ``block_every_s`` in which the thread did not block, so RLIMIT_RTTIME's count
+    is reset and the watchdog fires only for code that does not return to the loop."""
+    import asyncio
+    import time
+
+    from rps_gcs.realtime import BlockingSelector, _voluntary_switches
+
+    sel = BlockingSelector(block_every_s=0.02)
+    loop = asyncio.SelectorEventLoop(sel)
+    t_end = time.monotonic() + 0.3
+
+    def busy():
+        t = time.monotonic()
+        while time.monotonic() - t < 0.001:  # 1 ms of work, then straight back to the loop
+            pass
+        if time.monotonic() < t_end:
+            loop.call_soon(busy)
+        else:
+            loop.stop()
+
+    before = _voluntary_switches()
+    loop.call_soon(busy)
+    try:
+        loop.run_forever()
+    finally:
+        loop.close()
+    # 0.3 s at one forced block per 20 ms: ~15, fewer only if the thread blocked on its own
+    assert sel.forced_blocks >= 5
+    assert _voluntary_switches() - before >= sel.forced_blocks
+
+
+def test_a_loop_that_blocks_by_itself_is_left_alone():
+    import asyncio
+
+    from rps_gcs.realtime import BlockingSelector
+
+    sel = BlockingSelector(block_every_s=0.02)
+    loop = asyncio.SelectorEventLoop(sel)
+    try:
+        loop.run_until_complete(asyncio.sleep(0.2))  # idle: select() blocks for the timer
+    finally:
+        loop.close()
+    assert sel.forced_blocks == 0

@@ -42,6 +42,14 @@ def _unprivileged() -> tuple[str, ...]:
     return ("setpriv", "--inh-caps=-all", "--bounding-set=-sys_nice,-ipc_lock")
 
 
+def _only_host_warnings(rt: dict) -> bool:
+    """No warning but the one about the host's RT throttling being off (a host setting, true of
+    some machines: it must then be said, and it is no fault of the process)."""
+    rest = [w for w in rt["warnings"] if not w.startswith("RT throttling is off")]
+    throttle_said = any(w.startswith("RT throttling is off") for w in rt["warnings"])
+    return rest == [] and throttle_said == (not rt["rt_throttle"]["on"])
+
+
 privileged = pytest.mark.skipif(not _can_rt(), reason="SCHED_FIFO not permitted here (needs root or CAP_SYS_NICE)")
 
 
@@ -111,9 +119,10 @@ def test_netem_realtime_is_in_effect_read_back_from_outside_and_in_its_stats():
     stats, err = _finish_netem(proc)
     assert seen == (os.SCHED_FIFO, 30)
     rt = stats["realtime"]
-    assert rt["in_effect"] and rt["policy"] == "SCHED_FIFO" and rt["priority"] == 30 and rt["warnings"] == []
+    assert rt["in_effect"] and rt["policy"] == "SCHED_FIFO" and rt["priority"] == 30 and _only_host_warnings(rt)
     assert rt["memory_locked"] and rt["watchdog"] and rt["gc_frozen_objects"] > 0
-    assert "real-time mode: SCHED_FIFO 30" in err and "warning" not in err
+    assert "real-time mode: SCHED_FIFO 30" in err
+    assert [x for x in err.splitlines() if "warning" in x and "RT throttling is off" not in x] == []
     assert set(stats["uplink"]["sched_error_ms"]) == LATE_KEYS
 
 
@@ -151,7 +160,7 @@ def test_gcs_summary_and_console_say_the_realtime_mode_was_in_effect(tmp_path):
     summary, console = _gcs(tmp_path, (), "--realtime")
     rt = summary["realtime"]
     assert rt["in_effect"] and rt["policy"] == "SCHED_FIFO" and rt["priority"] == 20
-    assert rt["requested"] == "SCHED_FIFO 20" and rt["warnings"] == []
+    assert rt["requested"] == "SCHED_FIFO 20" and _only_host_warnings(rt)
     assert set(summary["timing"]["tick_late_ms"]) == LATE_KEYS and summary["timing"]["tick_late_ms"]["n"] > 0
     assert "real-time mode: SCHED_FIFO 20" in console
     assert any("real-time mode: SCHED_FIFO 20" in e["text"] for e in summary["events"])
@@ -217,3 +226,31 @@ def test_a_priority_out_of_range_is_a_usage_error():
                         "--forward", "udp:127.0.0.1:9", "--realtime", "100"], capture_output=True, text=True,
                        timeout=60)
     assert p.returncode == 2 and "priority must lie in [1, 99]" in p.stderr
+
+
+@privileged
+def test_a_busy_loop_that_returns_to_the_event_loop_is_not_demoted():
+    """The same 50 ms watchdog around an asyncio loop on the real-time processes' selector that
+    is busy 1.5 s but returns to the loop every millisecond (a flood, ticks already due): it
+    keeps its real-time priority; what the watchdog is for is code that never returns."""
+    code = (
+        "import asyncio, json, time\n"
+        "from rps_gcs.realtime import BlockingSelector, RealtimeRequest, enter_realtime\n"
+        "m = enter_realtime(RealtimeRequest(priority=1, watchdog_soft_s=0.05), print)\n"
+        "sel = BlockingSelector(block_every_s=0.01)\n"
+        "loop = asyncio.SelectorEventLoop(sel)\n"
+        "t_end = time.monotonic() + 1.5\n"
+        "def busy():\n"
+        "    t = time.monotonic()\n"
+        "    while time.monotonic() - t < 0.001:\n"
+        "        pass\n"
+        "    loop.call_soon(busy) if time.monotonic() < t_end and m.watchdog_fired == 0 else loop.stop()\n"
+        "loop.call_soon(busy)\n"
+        "loop.run_forever()\n"
+        "print(json.dumps({**m.as_dict(), 'forced_blocks': sel.forced_blocks}))\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout.splitlines()[-1])
+    assert d["watchdog_fired"] == 0 and d["policy"] == "SCHED_FIFO", (d, p.stderr)
+    assert d["forced_blocks"] > 0

@@ -99,6 +99,9 @@ def test_at_least_100k_bad_datagrams_went_in_and_nothing_crashed(fuzzed_flights)
     for name in ("fuzz_emu", "fuzz_gcs"):
         assert f[name]["internal_errors"] == 0
         assert f["emu_stats"][name]["io"]["internal_errors"] == 0
+        # a station busy with a flood is not a runaway: the real-time watchdog left it alone (a
+        # fresh clone's CI saw the fuzzed station demoted to SCHED_OTHER, then starved)
+        assert f[name]["realtime"]["watchdog_fired"] == 0, f[name]["realtime"]
 
 
 def test_bad_input_is_counted(fuzzed_flights):

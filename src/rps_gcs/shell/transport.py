@@ -27,13 +27,10 @@ TCP_WRITE_BUFFER_LIMIT = 1 << 20  # a stream peer that stops reading: frames are
 # udpin: another address is adopted only after the current peer has been silent this long (on
 # an unsigned link a spoofed HEARTBEAT of our vehicle's sysid is a valid frame; signing closes it)
 PEER_HOLD_S = 1.0
-# one wake-up reads at most this many datagrams (~10 ms of parsing a flood of garbage at ~150 us
-# each: pymavlink parses in Python), so a deep backlog is drained
-# in slices with control ticks between them; after a full slice the socket is left alone for
-# READ_PAUSE_S, so the loop blocks once (a flood must not look like a runaway to the real-time
-# watchdog, which demotes a thread that runs 0.5 s without blocking)
+# one wake-up reads at most this many datagrams (a slice of garbage parses in a few ms:
+# docs/reliability.md), so a deep backlog is drained in slices with the due control ticks between them
+# (the real-time loop still blocks now and then: realtime.BlockingSelector)
 MAX_DATAGRAMS_PER_WAKE = 64
-READ_PAUSE_S = 0.001
 SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if sys.platform.startswith("linux") else None)
 _TIMESPEC = struct.Struct("@qq")
 
@@ -115,7 +112,7 @@ class UdpTransport(Transport):
         self.sock: socket.socket | None = None
         self._loop = None
         self.stamped = False  # the kernel stamps each datagram's arrival (SO_TIMESTAMPNS)
-        self.read_pauses = 0  # full slices read (a backlog or a flood)
+        self.full_reads = 0  # wake-ups that found a full slice waiting (a backlog or a flood)
         self.peer: tuple[str, int] | None = None  # udpin: where the followed vehicle talks from
         self._peer_heard_s = float("-inf")
         self.peer_changes_refused = 0
@@ -156,15 +153,9 @@ class UdpTransport(Transport):
                 continue
             batch.append((data, addr, _waited_s(ancdata)))
         if len(batch) == MAX_DATAGRAMS_PER_WAKE:
-            self.read_pauses += 1
-            self._loop.remove_reader(self.sock.fileno())
-            self._loop.call_later(READ_PAUSE_S, self._resume)
+            self.full_reads += 1
         if batch:
             self.on_batch(batch)
-
-    def _resume(self) -> None:
-        if self.sock is not None:
-            self._loop.add_reader(self.sock.fileno(), self._readable)
 
     def send(self, frames: list[bytes]) -> int:
         dest = self.peer if self.endpoint.kind == "udpin" else (self.endpoint.host, self.endpoint.port)

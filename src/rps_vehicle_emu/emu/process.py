@@ -15,6 +15,7 @@ import ipaddress
 import json
 import math
 import signal
+import socket
 import sys
 import time
 import traceback
@@ -33,6 +34,7 @@ from rps_vehicle_emu.emu.uplinks import UplinkQueues
 # station for this long (on an unsigned link a spoofed frame from another port is a valid frame;
 # the real station's traffic keeps the address, and a restarted station is adopted after this)
 PEER_HOLD_S = 1.0
+UDP_RCVBUF_BYTES = 4 << 20  # the kernel caps it at net.core.rmem_max
 SIGNING_SAVE_S = 1.0  # how often the signing replay table is saved (a crash loses at most this)
 TCP_WRITE_BUFFER_LIMIT = 1 << 20  # a TCP client that stops reading is disconnected
 
@@ -203,6 +205,10 @@ class EmuProcess:
         loopback = all(_is_loopback(h) for h, _ in ((ep.host, ep.port), *self.also_to))
         local = (ep.host, ep.port) if ep.kind == "udpin" else ("127.0.0.1" if loopback else "0.0.0.0", 0)
         self._udp, _ = await loop.create_datagram_endpoint(lambda: _Udp(self), local_addr=local)
+        try:  # as deep as the station's: a burst or a flood must not overflow it while a tick runs
+            self._udp.get_extra_info("socket").setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RCVBUF_BYTES)
+        except OSError:
+            pass
         self.bound_port = self._udp.get_extra_info("sockname")[1]
         return self._udp
 
