@@ -55,6 +55,8 @@ from rps_gcs.station import Station
 from rps_gcs.status import status_of
 from rps_gcs.summary import flight_summary
 
+STREAM_WATCH_S = 0.05  # how often the station looks for samples that stopped (StreamWatch)
+
 
 def stop_on_signals(loop, stop: asyncio.Event) -> None:
     """SIGINT and SIGTERM end the run cleanly (hand-back, summary, recording closed)."""
@@ -277,8 +279,7 @@ class GcsProcess:
     def _housekeeping(self) -> None:
         now = self.now()
         self.ep.heartbeat(now)
-        # ask again while telemetry comes slower than half the rate asked for (a lost request,
-        # a rebooted vehicle, or only its 1 Hz defaults so far)
+        # ask again while telemetry comes at under half the rate asked for (only 1 Hz defaults so far)
         ad = self.handover.adapter
         if self.ep.target_system is not None and ad is not None and self.link.slow(now):
             self.ep.request_intervals(self.cfg.station.telemetry_rate_hz, ad.wanted, now)
@@ -313,6 +314,7 @@ class GcsProcess:
         tasks = [periodic(1.0 / st.control_rate_hz, self.control_tick_guarded, _Lateness(self._tick_late),
                           self._overrun),
                  periodic(1.0 / st.heartbeat_hz, self._housekeeping),
+                 periodic(STREAM_WATCH_S, lambda: self.intake.watch_streams(self.now()) and self._send()),
                  periodic(1.0 / st.timesync_hz, self._timesync),
                  periodic(1.0, self.outputs.flush),
                  periodic(1.0, functools.partial(report_status, self))]

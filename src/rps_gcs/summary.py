@@ -72,6 +72,7 @@ def flight_summary(proc: GcsProcess) -> dict:
         "non_finite_ticks": proc.station.non_finite_ticks,
         "sample_age_bound_s": proc.age_bound_s,
         "samples_over_age": rec.samples_over_age, "backlog_dropped": rec.backlog_dropped,
+        "stream_rerequests": proc.intake.stream_watch.requests,
         "stale_ticks": proc.station.stale_ticks,
         "health": proc.health.as_dict(),
         "events": out.events, "events_coalesced": out.event_log.coalesced, "events_dropped": out.event_log.dropped,

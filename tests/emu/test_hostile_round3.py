@@ -142,3 +142,33 @@ def test_rps_emu_refuses_a_symlinked_signing_state(tmp_path, capsys):
     assert run_emu("--signing-key-file", str(key)) == 2
     one_error_line(capsys, "rps-emu: --signing-state", "key.bin.streams.json", "symbolic link")
     assert victim.read_text() == "precious\n"
+
+
+RTL_MODE = 11  # ArduPlane's RTL (ArduPlane/mode.h)
+
+
+def test_a_spoofed_mode_change_is_the_unsigned_limit_and_signing_closes_it():
+    """Item 2: a stranger spoofing the station's own (255, 190) gets DO_SET_MODE RTL through on an
+    unsigned link, as on a real ArduPlane (nothing in the frame tells it apart). With signing
+    the unsigned spoof is dropped before any handler (no ACK, mode unchanged), and the station's
+    signed command still changes the mode."""
+    from rps_gcs.mavlink import signing
+
+    spoof = Gcs()
+    unsigned_core = make_core("ardupilot")
+    (ack,) = ask(unsigned_core, spoof, command(spoof, "COMMAND_LONG", mv.MAV_CMD_DO_SET_MODE, CUSTOM, RTL_MODE))
+    assert ack.result == mv.MAV_RESULT_ACCEPTED and unsigned_core.plane_mode == RTL_MODE  # the limit
+
+    key = hashlib.sha256(b"issue 28 item 2").digest()
+    cfg = load_emu_config(CONFIG, ["uncertainty.enabled=false", "personality=ardupilot"])
+    core = make_emulated_vehicle(cfg.file, cfg.airframe, boot_unix_s=UNIX0, signing_key=key)
+    before = core.plane_mode
+    assert ask(core, spoof, command(spoof, "COMMAND_LONG", mv.MAV_CMD_DO_SET_MODE, CUSTOM, RTL_MODE)) == []
+    assert core.plane_mode == before and before != RTL_MODE
+    assert core.signing_counters.rejected_unsigned >= 1
+
+    station = Gcs()
+    signing.enable(station.mav, key, UNIX0 + 1.0)
+    signing.enable(station.rx, key, UNIX0 + 1.0, sign_outgoing=False)
+    (ack,) = ask(core, station, command(station, "COMMAND_LONG", mv.MAV_CMD_DO_SET_MODE, CUSTOM, GUIDED_MODE))
+    assert ack.result == mv.MAV_RESULT_ACCEPTED and core.plane_mode == GUIDED_MODE

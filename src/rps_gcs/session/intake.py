@@ -20,7 +20,7 @@ from rps_gcs.config.gcs import sample_age_bound_s
 from rps_gcs.mavlink.modes import mode_name
 from rps_gcs.session.handover import Handover
 from rps_gcs.session.health import LATE_BOUND_S
-from rps_gcs.session.link import LinkMonitor
+from rps_gcs.session.link import LinkMonitor, StreamWatch
 from rps_gcs.session.record import FlightRecord
 from rps_gcs.station import Station, Telemetry
 
@@ -47,6 +47,7 @@ class Intake:
         self._future_seen = 0
         self._others_said: tuple[int, ...] = ()
         self.latest_synced = False  # the newest sample's age comes from the TIMESYNC offset
+        self.stream_watch = StreamWatch(cfg.station.telemetry_rate_hz)
 
     def receive(self, now_s: float, data: bytes, addr, stream: bool, transport, late_s: float = 0.0) -> None:
         self.receive_batch(now_s, [(data, addr, late_s)], stream, transport)
@@ -173,6 +174,22 @@ class Intake:
             self.outputs.event(f"vehicle sysid {ev.sysid} (autopilot {ev.autopilot}, mode {mode_name(ev.autopilot, ev.custom_mode)}) "
                                f"heard; adapter {ad.name}; requesting telemetry")
             self.ep.request_intervals(rate_hz, ad.wanted, now_s)
+
+    def watch_streams(self, now_s: float) -> bool:
+        """Samples that stopped are asked for again within a few telemetry periods (StreamWatch);
+        True when a request is queued on the endpoint."""
+        ad = self.handover.adapter
+        if self.ep.target_system is None or ad is None or not self.telemetry_requested:
+            return False
+        est, last = self.link.estimate, self.link.last_arrival_s
+        rtt = est.rtt_s if est.valid else self.cfg.link.uplink_delay_s + self.cfg.link.downlink_delay_s
+        if not self.stream_watch.due(now_s, last, rtt):
+            return False
+        self.ep.request_intervals(self.cfg.station.telemetry_rate_hz, ad.wanted, now_s)
+        self.outputs.event(f"telemetry stopped {now_s - last:.2f} s ago: asked the vehicle for its streams again "
+                           f"(a lost request, a rebooted vehicle, or another sender's SET_MESSAGE_INTERVAL: "
+                           f"unsigned MAVLink lets anyone change them)", "WARN", key="stream_rerequests")
+        return True
 
     def _restart_session(self) -> None:
         """Everything measured against the vehicle's clock is gone (a restart, another vehicle)."""

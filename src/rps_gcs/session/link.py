@@ -64,6 +64,37 @@ class ArrivalWindow:
             self._t.popleft()
 
 
+class StreamWatch:
+    """When to ask the vehicle again for its telemetry streams, sooner than the 1 Hz housekeeping:
+    once the samples that were flowing have stopped for ``gap_intervals`` telemetry periods (at
+    least ``min_gap_s``), then again at most once per round trip (at least ``min_retry_s``), so a
+    request has time to take effect before the next one.
+
+    On an unsigned link anyone may send the vehicle MAV_CMD_SET_MESSAGE_INTERVAL (ArduPilot, PX4
+    and the emulator obey any sender, as MAVLink allows): one stranger's 10 s interval stopped the
+    samples, and the station sat 1.2 s in failsafe until its housekeeping noticed (issue 28). A
+    lost request or a vehicle that rebooted looks the same, and gets the same answer. Pure: time
+    is passed in."""
+
+    def __init__(self, telemetry_rate_hz: float, gap_intervals: float = 5.0, min_gap_s: float = 0.1,
+                 min_retry_s: float = 0.25):
+        self.gap_s = max(min_gap_s, gap_intervals / telemetry_rate_hz)
+        self.min_retry_s = min_retry_s
+        self.requests = 0  # streams asked for again because the samples stopped
+        self._asked_s = -math.inf
+
+    def due(self, now_s: float, last_arrival_s: float | None, rtt_s: float | None) -> bool:
+        """True when the streams should be asked for again now (and counts it)."""
+        if last_arrival_s is None or now_s - last_arrival_s < self.gap_s:
+            return False
+        retry_s = max(self.min_retry_s, rtt_s if rtt_s is not None and math.isfinite(rtt_s) else 0.0)
+        if now_s - self._asked_s < retry_s:
+            return False
+        self._asked_s = now_s
+        self.requests += 1
+        return True
+
+
 class LinkMonitor:
     """Telemetry arrivals, the telemetry failsafe and the measured link delays."""
 
