@@ -68,3 +68,52 @@ def test_a_burst_of_due_junk_does_not_stall_the_plant_tick():
         shell._step(1.5 + 0.002 * (k + 1))
     assert len(parsed) == 50 and shell.uplinks.bytes_held["udp"] == 0
     assert shell.io["rx_deferred_ticks"] > 0
+
+
+def _station_command(mav, t_ms: int) -> bytes:
+    from pymavlink.dialects.v20 import common as mv
+
+    return mav.set_attitude_target_encode(t_ms, 1, 1, 0b00111000, [1, 0, 0, 0], 0.0, 0.05, 0.0, 0.5).pack(mav)
+
+
+def test_a_flood_from_another_address_cannot_crowd_out_the_station_s_commands():
+    """Issue 28, item 9: 65 kB junk from another port filled the one uplink queue (16 MiB) the
+    station's commands shared; its commands were dropped (`rx_dropped_queue`) and the vehicle's
+    1 s command failsafe fired (3 times on a busy machine). Datagrams from the station's address
+    (learned from its valid frames) now have a queue of their own; everyone else's share
+    another, each with its own budget, both served every tick. (A junk datagram's parse is
+    modelled as 20 ms of the shell's clock, as pymavlink takes.)"""
+    from pymavlink.dialects.v20 import common as mv
+
+    cfg = load_emu_config(CONFIG, ["uncertainty.enabled=false"])
+    core = make_emulated_vehicle(cfg.file, cfg.airframe)
+    clock = [0.0]
+    real_receive = core.receive
+
+    def receive(now_s, datagram, channel="udp"):
+        if len(datagram) == len(JUNK):
+            clock[0] += 0.020
+        else:
+            real_receive(now_s, datagram, channel)
+
+    core.receive = receive
+    shell = EmuProcess(core, parse_connection("udpin:127.0.0.1:0"), lambda ch: FixedDelay(1.0), FixedDelay(0.0),
+                       clock=lambda: clock[0])
+    station, stranger = ("127.0.0.1", 40000), ("127.0.0.1", 40001)
+    mav = mv.MAVLink(None, 255, 190)
+    shell._on_datagram(_station_command(mav, 0), station)
+    clock[0] = 1.01
+    shell._step(1.01)  # delivered: its valid frame makes that address the station's
+    sent = 0
+    for k in range(1, 151):  # 3 s: the station at 50 Hz, the stranger at 2 000 datagrams/s
+        clock[0] = max(clock[0], 1.01 + k * 0.02)
+        for _ in range(40):
+            shell._on_datagram(JUNK, stranger)
+        shell._on_datagram(_station_command(mav, int(clock[0] * 1000)), station)
+        sent += 1
+        shell._step(clock[0])
+    for k in range(100):
+        clock[0] += 0.02
+        shell._step(clock[0])
+    assert shell.io["rx_dropped_queue"] > 1000  # the junk was dropped at its own budget
+    assert core.counters.commands_accepted == 1 + sent, (core.counters.commands_accepted, sent)

@@ -35,6 +35,7 @@ from rps_vehicle_emu.emu.uplinks import UplinkQueues
 # the real station's traffic keeps the address, and a restarted station is adopted after this)
 PEER_HOLD_S = 1.0
 UDP_RCVBUF_BYTES = 4 << 20  # the kernel caps it at net.core.rmem_max
+UDP, UDP_OTHERS = "udp", "udp-others"  # the uplink channels of a UDP endpoint: the station's, everyone else's
 SIGNING_SAVE_S = 1.0  # how often the signing replay table is saved (a crash loses at most this)
 TCP_WRITE_BUFFER_LIMIT = 1 << 20  # a TCP client that stops reading is disconnected
 
@@ -117,9 +118,9 @@ class EmuProcess:
         self._udp: asyncio.DatagramTransport | None = None
         self._udp_peer: tuple | None = None
         self._udp_peer_heard_s = -math.inf
-        # id(datagram) -> (datagram, sender): by identity, not content, so a copy of the station's
-        # frame replayed from another port is not taken for the station's
-        self._addr_of: OrderedDict[int, tuple[bytes, tuple]] = OrderedDict()
+        # per UDP channel, id(datagram) -> (datagram, sender): by identity, not content, so a copy
+        # of the station's frame replayed from another port is not taken for the station's
+        self._addr_of: dict[str, OrderedDict[int, tuple[bytes, tuple]]] = {UDP: OrderedDict(), UDP_OTHERS: OrderedDict()}
         self._tcp_writers: dict[str, asyncio.StreamWriter] = {}
         self._stop: asyncio.Event | None = None
         self._t_boot = 0.0
@@ -131,15 +132,20 @@ class EmuProcess:
         return self.clock() - self._t_boot
 
     def _on_datagram(self, data: bytes, addr) -> None:
+        """A datagram into its uplink queue: the station's (the address its valid frames came
+        from, or anyone's before one did) or everyone else's. Each queue has its own packet and
+        byte budget and is served every tick, so a flood from another address fills its own
+        queue and cannot crowd the station's commands out (issue 28, item 9)."""
         self.io["rx_datagrams"] += 1
         data = bytes(data)
-        if self.endpoint.kind == "udpin":
-            # who sent these bytes; the reply address changes only when, after the uplink
-            # delay, the core finds a valid frame from our station in them (not any sender)
-            self._addr_of[id(data)] = (data, addr)
-            if len(self._addr_of) > 256:  # entries of lost packets (delivered ones are popped)
-                self._addr_of.popitem(last=False)
-        self.uplinks.offer(self._now(), "udp", data)
+        channel = UDP if self._udp_peer is None or addr == self._udp_peer else UDP_OTHERS
+        # who sent these bytes; the station's address changes only when, after the uplink delay,
+        # the core finds a valid frame from our station in them (not any sender)
+        sent_by = self._addr_of[channel]
+        sent_by[id(data)] = (data, addr)
+        if len(sent_by) > 256:  # entries of lost packets (delivered ones are popped)
+            sent_by.popitem(last=False)
+        self.uplinks.offer(self._now(), channel, data)
 
     async def _serve_tcp_client(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         self.io["tcp_clients"] += 1
@@ -232,8 +238,8 @@ class EmuProcess:
         reply address to its sender (``_follow_peer``)."""
         core = self.core
         try:
-            if channel == "udp":
-                sent_by = self._addr_of.pop(id(packet), None)
+            if channel in self._addr_of:
+                sent_by = self._addr_of[channel].pop(id(packet), None)
                 addr = sent_by[1] if sent_by is not None and sent_by[0] is packet else None
                 core.receive(now_s, packet)
                 if core.from_gcs and addr is not None:
