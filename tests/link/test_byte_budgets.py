@@ -81,8 +81,9 @@ def test_a_flood_from_another_address_cannot_crowd_out_the_station_s_commands():
     station's commands shared; its commands were dropped (`rx_dropped_queue`) and the vehicle's
     1 s command failsafe fired (3 times on a busy machine). Datagrams from the station's address
     (learned from its valid frames) now have a queue of their own; everyone else's share
-    another, each with its own budget, both served every tick. (A junk datagram's parse is
-    modelled as 20 ms of the shell's clock, as pymavlink takes.)"""
+    another, each with its own budget, both served every tick. (Junk of 2 000 bytes, under the
+    size where a stranger's datagram is dropped unread, at 10 000 a second; its parse modelled
+    as 0.5 ms of the shell's clock.)"""
     from pymavlink.dialects.v20 import common as mv
 
     cfg = load_emu_config(CONFIG, ["uncertainty.enabled=false"])
@@ -90,9 +91,11 @@ def test_a_flood_from_another_address_cannot_crowd_out_the_station_s_commands():
     clock = [0.0]
     real_receive = core.receive
 
+    junk = b"\x00" * 2000
+
     def receive(now_s, datagram, channel="udp"):
-        if len(datagram) == len(JUNK):
-            clock[0] += 0.020
+        if datagram == junk:
+            clock[0] += 0.0005
         else:
             real_receive(now_s, datagram, channel)
 
@@ -105,10 +108,10 @@ def test_a_flood_from_another_address_cannot_crowd_out_the_station_s_commands():
     clock[0] = 1.01
     shell._step(1.01)  # delivered: its valid frame makes that address the station's
     sent = 0
-    for k in range(1, 151):  # 3 s: the station at 50 Hz, the stranger at 2 000 datagrams/s
+    for k in range(1, 151):  # 3 s: the station at 50 Hz, the stranger at 10 000 datagrams/s
         clock[0] = max(clock[0], 1.01 + k * 0.02)
-        for _ in range(40):
-            shell._on_datagram(JUNK, stranger)
+        for _ in range(200):
+            shell._on_datagram(junk, stranger)
         shell._on_datagram(_station_command(mav, int(clock[0] * 1000)), station)
         sent += 1
         shell._step(clock[0])
@@ -117,3 +120,28 @@ def test_a_flood_from_another_address_cannot_crowd_out_the_station_s_commands():
         shell._step(clock[0])
     assert shell.io["rx_dropped_queue"] > 1000  # the junk was dropped at its own budget
     assert core.counters.commands_accepted == 1 + sent, (core.counters.commands_accepted, sent)
+
+
+def test_a_stranger_s_oversized_datagram_is_dropped_unread_the_station_s_is_not():
+    """A 65 kB datagram costs pymavlink ~20 ms to scan; 2 000 a second from another port kept
+    the vehicle's loop parsing and the kernel dropped the station's commands at the full
+    receive buffer (bench/flood_flight.py, docs/reliability.md). Past 2 KiB a stranger's datagram
+    is counted and dropped unread; the station's own address keeps every size."""
+    from pymavlink.dialects.v20 import common as mv
+
+    cfg = load_emu_config(CONFIG, ["uncertainty.enabled=false"])
+    core = make_emulated_vehicle(cfg.file, cfg.airframe)
+    clock = [0.0]
+    shell = EmuProcess(core, parse_connection("udpin:127.0.0.1:0"), lambda ch: FixedDelay(1.0), FixedDelay(0.0),
+                       clock=lambda: clock[0])
+    station, stranger = ("127.0.0.1", 40000), ("127.0.0.1", 40001)
+    mav = mv.MAVLink(None, 255, 190)
+    shell._on_datagram(_station_command(mav, 0), station)
+    clock[0] = 1.01
+    shell._step(1.01)
+    for _ in range(100):
+        shell._on_datagram(JUNK, stranger)
+    shell._on_datagram(b"\x00" * 2048, stranger)  # at the limit: queued
+    shell._on_datagram(JUNK, station)
+    assert shell.io["rx_oversized"] == 100
+    assert len(shell.uplinks.models["udp-others"]) == 1 and len(shell.uplinks.models["udp"]) == 1

@@ -36,6 +36,9 @@ from rps_vehicle_emu.emu.uplinks import UplinkQueues
 PEER_HOLD_S = 1.0
 UDP_RCVBUF_BYTES = 4 << 20  # the kernel caps it at net.core.rmem_max
 UDP, UDP_OTHERS = "udp", "udp-others"  # the uplink channels of a UDP endpoint: the station's, everyone else's
+# a datagram from an address other than the station's longer than this is dropped unread: seven
+# MAVLink 2 frames of the largest size (280 B); a station restarted on a new port sends one a datagram
+OTHERS_MAX_DATAGRAM_BYTES = 2048
 SIGNING_SAVE_S = 1.0  # how often the signing replay table is saved (a crash loses at most this)
 TCP_WRITE_BUFFER_LIMIT = 1 << 20  # a TCP client that stops reading is disconnected
 
@@ -111,7 +114,7 @@ class EmuProcess:
         self.stats_interval_s = stats_interval_s
         self.log = log or (lambda line: print(line, file=sys.stderr, flush=True))
         self.clock = clock
-        self.io = {"rx_datagrams": 0, "rx_dropped_queue": 0, "rx_deferred_ticks": 0, "tx_datagrams": 0,
+        self.io = {"rx_datagrams": 0, "rx_dropped_queue": 0, "rx_oversized": 0, "rx_deferred_ticks": 0, "tx_datagrams": 0,
                    "tx_no_peer": 0, "tx_errors": 0, "internal_errors": 0, "tcp_clients": 0}
         self.tick_stats = TickStats()
         self.uplinks = UplinkQueues(make_uplink, clock, self.io)
@@ -139,6 +142,9 @@ class EmuProcess:
         self.io["rx_datagrams"] += 1
         data = bytes(data)
         channel = UDP if self._udp_peer is None or addr == self._udp_peer else UDP_OTHERS
+        if channel == UDP_OTHERS and len(data) > OTHERS_MAX_DATAGRAM_BYTES:
+            self.io["rx_oversized"] += 1  # unread: parsing big junk starved the plant loop (docs/reliability.md)
+            return
         # who sent these bytes; the station's address changes only when, after the uplink delay,
         # the core finds a valid frame from our station in them (not any sender)
         sent_by = self._addr_of[channel]
