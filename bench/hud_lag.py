@@ -59,6 +59,16 @@ def _end_markers(rgb: np.ndarray) -> list[tuple[float, float, int]]:
     return [(x, y, int(s)) for x, y, s in zip(xs, ys, sizes) if s >= 6]
 
 
+def strip_box(rgb: np.ndarray, margin: int = 12) -> dict | None:
+    """The page region holding the timecode strip (a Playwright ``clip``), from a full shot."""
+    ends = _end_markers(rgb)
+    if len(ends) < 2:
+        return None
+    xs, ys = [e[0] for e in ends], [e[1] for e in ends]
+    x0, y0 = max(0, int(min(xs)) - margin), max(0, int(min(ys)) - margin)
+    return {"x": x0, "y": y0, "width": int(max(xs)) + margin - x0, "height": int(max(ys)) + margin - y0}
+
+
 def read_timecode(rgb: np.ndarray) -> int | None:
     """The timecode value (ms mod 2**24) of the HUD in a screenshot (H, W, 3), or None when no
     strip is found or its check fails. The strip: the two magenta end dots furthest apart on one
@@ -87,9 +97,11 @@ def read_timecode(rgb: np.ndarray) -> int | None:
 
 
 def lag_s(value: int, wall_s: float) -> float:
-    """How long before ``wall_s`` the frame with timecode ``value`` was handed over (mod the wrap)."""
+    """How long before ``wall_s`` the frame with timecode ``value`` was handed over (mod the wrap,
+    signed: a frame made after ``wall_s``, as one drawn while a slow screenshot ran, is negative)."""
     wrap = 1 << hg.TIMECODE_BITS
-    return ((hg.timecode_value(wall_s) - value) % wrap) / 1000.0
+    d = (hg.timecode_value(wall_s) - value) % wrap
+    return (d - wrap if d > wrap // 2 else d) / 1000.0
 
 
 # ---- the flight and the browser --------------------------------------------------------------
@@ -111,7 +123,7 @@ def start_flight(work: Path, fly_s: float, display: str, sets: list[str], viewer
 
 
 def measure_lag(url: str, measure_s: float, every_s: float, warmup_s: float, first_timeout_s: float = 240.0,
-                viewport: tuple[int, int] = (1400, 900)) -> dict:
+                viewport: tuple[int, int] = (1400, 900), clip_strip: bool = False) -> dict:
     """Screenshots until the first timecode is read (the viewer is up: at most ``first_timeout_s``),
     then ``warmup_s`` later, one every ``every_s`` for ``measure_s``."""
     from playwright.sync_api import sync_playwright
@@ -123,33 +135,85 @@ def measure_lag(url: str, measure_s: float, every_s: float, warmup_s: float, fir
         page.set_default_timeout(120_000)  # a screenshot on a loaded 2-core machine can take seconds
         t_page = time.monotonic()
         page.goto(url, wait_until="load", timeout=180_000)
-        first, waits = None, []
+        first, waits, clip = None, [], None
         while first is None and time.monotonic() - t_page < first_timeout_s:
             r = _shoot(page)
             first, _ = r["value"], waits.append(r["shot_s"])
             if first is None:
                 time.sleep(0.5)
+            elif clip_strip:
+                clip = r["box"]
         up_s = time.monotonic() - t_page
         if first is not None:
             time.sleep(warmup_s)
             t_end = time.monotonic() + measure_s
             while time.monotonic() < t_end:
                 t0 = time.time()
-                shots.append(_shoot(page))
+                shots.append(_shoot(page, clip))
                 time.sleep(max(0.0, every_s - (time.time() - t0)))
         browser.close()
     return {"shots": shots, "viewer_up_s": round(up_s, 1) if first is not None else None,
             "waiting_shot_s": percentiles(waits)}
 
 
-def _shoot(page) -> dict:
+def measure_screencast(url: str, measure_s: float, warmup_s: float, first_timeout_s: float = 240.0,
+                       viewport: tuple[int, int] = (1400, 900)) -> dict:
+    """The browser's own frames (CDP ``Page.startScreencast``), each with the wall-clock time the
+    compositor produced it (``metadata.timestamp``): the picture's age when drawn is that time
+    minus the frame's timecode, with no screenshot's own rendering in between. The frames the
+    browser produced and their rate are counted too."""
+    import base64
+
+    from PIL import Image
+    from playwright.sync_api import sync_playwright
+
+    frames: list[tuple[float, bytes]] = []
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=shot.chromium(), args=shot.GL_FLAGS, headless=True)
+        page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]})
+        page.set_default_timeout(120_000)
+        t_page = time.monotonic()
+        page.goto(url, wait_until="load", timeout=180_000)
+        first = None
+        while first is None and time.monotonic() - t_page < first_timeout_s:
+            first = _shoot(page)["value"]
+            if first is None:
+                time.sleep(0.5)
+        up_s = time.monotonic() - t_page
+        if first is not None:
+            time.sleep(warmup_s)
+            cdp = page.context.new_cdp_session(page)
+
+            def on_frame(ev):
+                frames.append((float(ev["metadata"]["timestamp"]), base64.b64decode(ev["data"])))
+                cdp.send("Page.screencastFrameAck", {"sessionId": ev["sessionId"]})
+
+            cdp.on("Page.screencastFrame", on_frame)
+            cdp.send("Page.startScreencast", {"format": "png", "everyNthFrame": 1})
+            page.wait_for_timeout(measure_s * 1000.0)  # frames arrive while Playwright waits
+            cdp.send("Page.stopScreencast")
+        browser.close()
+    shots = []
+    for t_frame, png in frames:
+        value = read_timecode(np.asarray(Image.open(io.BytesIO(png)).convert("RGB")))
+        shots.append({"t_unix": t_frame, "shot_s": 0.0, "value": value,
+                      "lag_lo_s": None if value is None else lag_s(value, t_frame),
+                      "lag_hi_s": None if value is None else lag_s(value, t_frame)})
+    span = frames[-1][0] - frames[0][0] if len(frames) > 1 else 0.0
+    return {"shots": shots, "viewer_up_s": round(up_s, 1) if first is not None else None, "waiting_shot_s": {},
+            "frames_per_s": round((len(frames) - 1) / span, 2) if span > 0 else None}
+
+
+def _shoot(page, clip: dict | None = None) -> dict:
+    """One screenshot (of the page, or only ``clip``: the strip, a faster shot) and its timecode."""
     from PIL import Image
 
     t0 = time.time()
-    png = page.screenshot()
+    png = page.screenshot(clip=clip) if clip else page.screenshot()
     t1 = time.time()
-    value = read_timecode(np.asarray(Image.open(io.BytesIO(png)).convert("RGB")))
-    return {"t_unix": t0, "shot_s": t1 - t0, "value": value,
+    rgb = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
+    value = read_timecode(rgb)
+    return {"t_unix": t0, "shot_s": t1 - t0, "value": value, "box": None if clip else strip_box(rgb),
             "lag_lo_s": None if value is None else lag_s(value, t0),
             "lag_hi_s": None if value is None else lag_s(value, t1)}
 
@@ -162,7 +226,8 @@ def percentiles(x: list[float]) -> dict:
 
 
 def run(measure_s: float, every_s: float, warmup_s: float, load: bool, display: str, sets: list[str],
-        viewer: str = "web", viewport: tuple[int, int] = (1400, 900)) -> dict:
+        viewer: str = "web", viewport: tuple[int, int] = (1400, 900), renderer: str = "auto",
+        clip_strip: bool = False, screencast: bool = False) -> dict:
     """Fly until ``measure_s`` of screenshots are taken (after the browser is up), then Ctrl-C;
     ``viewer`` none: no browser, the station flown for ``measure_s`` (its ticks without a viewer)."""
     work = Path(tempfile.mkdtemp(prefix="rps-lag-"))
@@ -179,7 +244,10 @@ def run(measure_s: float, every_s: float, warmup_s: float, load: bool, display: 
             m = {"shots": [], "viewer_up_s": None, "waiting_shot_s": {}}
         else:
             url = shot._wait_for_url(log, 60.0)
-            m = measure_lag(url, measure_s, every_s, warmup_s, viewport=viewport)
+            if renderer != "auto":  # the Rerun web viewer's own switch (rerun-io/rerun#4981)
+                url += f"&renderer={renderer}"
+            m = (measure_screencast(url, measure_s, warmup_s, viewport=viewport) if screencast else
+                 measure_lag(url, measure_s, every_s, warmup_s, viewport=viewport, clip_strip=clip_strip))
     finally:
         flown_s = time.monotonic() - t_start
         for p in (gcs, emu):
@@ -189,6 +257,10 @@ def run(measure_s: float, every_s: float, warmup_s: float, load: bool, display: 
             hog.wait(timeout=10)
     out = summarise(m, work, flown_s, load, display, sets)
     out["viewport"] = f"{viewport[0]}x{viewport[1]}"
+    out["renderer"] = renderer
+    out["clip_strip"] = clip_strip
+    out["method"] = "screencast" if screencast else "screenshots"
+    out["frames_per_s"] = m.get("frames_per_s")
     return out
 
 
@@ -226,13 +298,19 @@ def main() -> int:
     ap.add_argument("--every-s", type=float, default=0.5, help="a screenshot this often")
     ap.add_argument("--warmup-s", type=float, default=4.0, help="after the canvas appears, before measuring")
     ap.add_argument("--load", action="store_true", help="stress-ng --cpu 2 beside the flight")
-    ap.add_argument("--display", default="pilot", choices=["pilot", "engineer", "both"])
+    ap.add_argument("--display", default="pilot", choices=["pilot", "hud", "engineer", "both"])
     ap.add_argument("--set", action="append", default=[], help="rps-gcs --set, repeatable")
     ap.add_argument("--viewport", default="1400x900", help="the browser's page, WxH")
     ap.add_argument("--viewer", default="web", choices=["web", "none"], help="none: no viewer, no browser (ticks)")
+    ap.add_argument("--renderer", default="auto", choices=["auto", "webgl", "webgpu"],
+                    help="the web viewer's graphics backend (its URL's renderer=)")
+    ap.add_argument("--clip-strip", action="store_true",
+                    help="after the first shot, capture only the timecode strip's region (a faster shot)")
+    ap.add_argument("--screencast", action="store_true",
+                    help="read the browser's own frames and their times (CDP screencast) instead of screenshots")
     a = ap.parse_args()
     out = run(a.measure_s, a.every_s, a.warmup_s, a.load, a.display, a.set, a.viewer,
-              tuple(int(x) for x in a.viewport.split("x")))
+              tuple(int(x) for x in a.viewport.split("x")), a.renderer, a.clip_strip, a.screencast)
     print(json.dumps(out))
     return 0
 

@@ -2,7 +2,7 @@
 
     rps-gcs [--config FILE] [--connect udpin:127.0.0.1:14550] --out DIR
             [--adapter auto|rps|ardupilot|px4] [--engage] [--signing-key-file PATH]
-            [--viewer spawn|web|none] [--display pilot|engineer|both] [--duration S]
+            [--viewer spawn|web|none] [--display pilot|hud|engineer|both] [--duration S]
             [--set section.key=value ...] [--realtime [PRIORITY]] [--realtime-policy fifo|rr]
     rps-gcs [--config FILE] [--set ...] --print-config
 
@@ -60,8 +60,9 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--viewer", choices=["spawn", "web", "none"], default=None,
                     help="live display: spawn (native viewer), web (a browser on this machine; the URL is "
                          "printed), none (default: display.viewer)")
-    ap.add_argument("--display", choices=["pilot", "engineer", "both"], default=None,
-                    help="the layout: the HUD and 3D view, the engineering panels, or both (default: display.layout)")
+    ap.add_argument("--display", choices=["pilot", "hud", "engineer", "both"], default=None,
+                    help="the layout: the HUD and 3D view, the HUD alone (lightest for a browser without a GPU), "
+                         "the engineering panels, or both (default: display.layout)")
     ap.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
     ap.add_argument("--pilot", default=None, metavar="udpin:HOST:PORT",
                     help="where a joystick GCS sends MANUAL_CONTROL (with pilot.source = manual_control)")

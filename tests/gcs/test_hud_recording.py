@@ -66,9 +66,16 @@ def test_quickened_marker_leads_the_delayed_marker_by_the_horizon(flight):
     assert best == pytest.approx(horizon, abs=1.0 / HUD_RATE_HZ + 1e-9)
 
 
-@pytest.mark.parametrize("layout", ["pilot", "engineer", "both"])
+@pytest.mark.parametrize("layout", ["pilot", "hud", "engineer", "both"])
 def test_blueprint_layouts(layout):
     blueprint(layout=layout)
+
+
+def test_the_hud_layout_is_the_hud_alone():
+    """The lightest picture for a browser rendering in software (docs/performance.md: the 3D view
+    beside it cost most of the browser's frame)."""
+    views = blueprint(layout="hud").root_container.contents
+    assert [type(v).__name__ for v in views] == ["Spatial2DView"] and views[0].origin == "/hud"
 
 
 def test_blueprint_rejects_unknown_layout():
@@ -106,7 +113,7 @@ def test_the_hud_as_columns_is_the_hud_frame_by_frame(flight, tmp_path):
         assert len(rows) > 1 and rows == by_column[entity], entity
 
 
-@pytest.mark.parametrize("layout", ["pilot", "engineer", "both"])
+@pytest.mark.parametrize("layout", ["pilot", "hud", "engineer", "both"])
 def test_the_viewer_follows_the_newest_data(layout):
     """A browser that comes up late shows the picture of now, not the flight from take-off at 1x
     (it did: docs/performance.md, the pilot's picture)."""

@@ -63,7 +63,7 @@ class DisplayConfig(ConfigModel):
     memory_limit: str = Field("1GB", pattern=MEMORY_LIMIT, description="a size like '1GB', '512MiB' or '75%'")
     web_port: int = Field(9090, ge=1, le=65535)
     grpc_port: int = Field(9876, ge=1, le=65535)
-    layout: Literal["pilot", "engineer", "both"] = Field("both", description="the blueprint (--display)")
+    layout: Literal["pilot", "hud", "engineer", "both"] = Field("both", description="the blueprint (--display)")
     hud_rate_hz: float = Field(25.0, ge=0.0, le=500.0,
                                description="HUD and 3D-view redraws per second, 0: none (docs/performance.md)")
     record_hud_rate_hz: float = Field(2.0, ge=0.0, le=500.0,

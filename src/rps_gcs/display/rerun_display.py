@@ -76,13 +76,14 @@ def _rerun_binary() -> str:
     return str(Path(sys.executable).parent / "rerun")
 
 
-LAYOUTS = ("pilot", "engineer", "both")
+LAYOUTS = ("pilot", "hud", "engineer", "both")
 
 
 def blueprint(window_s: float = 20.0, layout: str = "both") -> rrb.Blueprint:
     """The quickened-display layout, a pure function of the visible window and the layout:
-    ``pilot`` (the HUD beside the 3D view), ``engineer`` (the time-series panels) or ``both``
-    (HUD largest, the 3D view under it, the panels to the right)."""
+    ``pilot`` (the HUD beside the 3D view), ``hud`` (the HUD alone: the lightest picture for a
+    browser that renders in software, docs/performance.md), ``engineer`` (the time-series
+    panels) or ``both`` (HUD largest, the 3D view under it, the panels to the right)."""
     if layout not in LAYOUTS:
         raise ValueError(f"layout must be one of {', '.join(LAYOUTS)}, got {layout!r}")
     hud = rrb.Spatial2DView(name="HUD: delayed ○ and quickened ◇ flight-path markers", origin="/hud",
@@ -95,6 +96,8 @@ def blueprint(window_s: float = 20.0, layout: str = "both") -> rrb.Blueprint:
     panels = _engineering(window_s)
     if layout == "pilot":
         root = rrb.Horizontal(hud, world, column_shares=[3, 2])
+    elif layout == "hud":
+        root = hud
     elif layout == "engineer":
         root = panels
     else:
@@ -232,7 +235,7 @@ class Display:
                  record_hud_rate_hz: float | None = None):
         """``write_footer=False`` for long live sessions: the footer's chunk manifest is held in
         memory until close and grows with every chunk; without it readers scan the file, which a
-        SIGKILL leaves that way anyway. ``layout``: the blueprint (pilot, engineer or both).
+        SIGKILL leaves that way anyway. ``layout``: the blueprint (pilot, hud, engineer or both).
         ``record_hud_rate_hz``: HUD frames kept in the file per second (None: every one logged)."""
         if viewer not in ("none", "spawn", "web"):
             raise ValueError(f"viewer must be none, spawn or web, got {viewer!r}")
@@ -247,7 +250,8 @@ class Display:
             1.0 / record_hud_rate_hz if record_hud_rate_hz > 0 else math.inf)
         self._next_record_s = 0.0 if math.isfinite(self.record_every_s) else math.inf  # 0 Hz: none kept
         self._next_world_s = 0.0
-        self._live_scalars = self.live is not None and layout != "pilot"  # the pilot layout draws no plots
+        self._live_scalars = self.live is not None and layout not in ("pilot", "hud")  # these draw no plots
+        self._live_world = layout not in ("hud", "engineer")  # these draw no 3D view
         self._scalars, self._scalars_live = _Columns(FILE_SCALARS_S), _Columns(LIVE_COLUMNS_S)
         self._hud_held = _Columns(FILE_HUD_S)
         self._last_t_s = 0.0
@@ -347,7 +351,7 @@ class Display:
         the recording's twelve: the viewer takes a chunk per entity and frame, and a browser's
         viewer spent its time on chunks, not pixels (docs/performance.md); the 3D view every
         LIVE_WORLD_EVERY_S."""
-        world = f.t_s >= self._next_world_s
+        world = self._live_world and f.t_s >= self._next_world_s
         if world:
             self._next_world_s = f.t_s + LIVE_WORLD_EVERY_S
         live = self.live

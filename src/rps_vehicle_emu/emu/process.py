@@ -135,10 +135,9 @@ class EmuProcess:
         return self.clock() - self._t_boot
 
     def _on_datagram(self, data: bytes, addr) -> None:
-        """A datagram into its uplink queue: the station's (the address its valid frames came
-        from, or anyone's before one did) or everyone else's. Each queue has its own packet and
-        byte budget and is served every tick, so a flood from another address fills its own
-        queue and cannot crowd the station's commands out (issue 28, item 9)."""
+        """A datagram into its uplink queue: the station's (where its valid frames came from, or
+        anyone's before one did) or everyone else's, each with its own budgets and served every
+        tick, so a flood from elsewhere cannot crowd the station's commands out (issue 28, item 9)."""
         self.io["rx_datagrams"] += 1
         data = bytes(data)
         channel = UDP if self._udp_peer is None or addr == self._udp_peer else UDP_OTHERS
