@@ -179,11 +179,16 @@ def test_the_watchdog_demotes_a_runaway_realtime_loop():
         "    pass\n"
         "print(json.dumps(m.as_dict()))\n"
     )
+    d, err = _run_snippet(code)
+    assert d["watchdog_fired"] == 1 and d["policy"] == "SCHED_OTHER"
+    assert "real-time watchdog" in err
+
+
+def _run_snippet(code: str) -> tuple[dict, str]:
+    """Run ``code`` in a child Python; the JSON of its last stdout line, and its stderr."""
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert p.returncode == 0, p.stderr
-    d = json.loads(p.stdout.splitlines()[-1])
-    assert d["watchdog_fired"] == 1 and d["policy"] == "SCHED_OTHER"
-    assert "real-time watchdog" in p.stderr
+    return json.loads(p.stdout.splitlines()[-1]), p.stderr
 
 
 # ---- unprivileged ------------------------------------------------------------------------------
@@ -249,8 +254,6 @@ def test_a_busy_loop_that_returns_to_the_event_loop_is_not_demoted():
         "loop.run_forever()\n"
         "print(json.dumps({**m.as_dict(), 'forced_blocks': sel.forced_blocks}))\n"
     )
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
-    assert p.returncode == 0, p.stderr
-    d = json.loads(p.stdout.splitlines()[-1])
-    assert d["watchdog_fired"] == 0 and d["policy"] == "SCHED_FIFO", (d, p.stderr)
+    d, err = _run_snippet(code)
+    assert d["watchdog_fired"] == 0 and d["policy"] == "SCHED_FIFO", (d, err)
     assert d["forced_blocks"] > 0

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from pymavlink.dialects.v20 import common as mv
+
 from rps_gcs.connection import parse_connection
 from rps_vehicle_emu.emu.config import load_emu_config
 from rps_vehicle_emu.emu.personalities import make_emulated_vehicle
@@ -71,9 +73,21 @@ def test_a_burst_of_due_junk_does_not_stall_the_plant_tick():
 
 
 def _station_command(mav, t_ms: int) -> bytes:
-    from pymavlink.dialects.v20 import common as mv
-
     return mav.set_attitude_target_encode(t_ms, 1, 1, 0b00111000, [1, 0, 0, 0], 0.0, 0.05, 0.0, 0.5).pack(mav)
+
+
+def _shell_that_knows_its_station(core, clock: list[float]):
+    """An emulator shell on ``clock`` whose station (127.0.0.1:40000, sysid 255) has been heard:
+    one valid command delivered at t = 1.01 s. Returns (shell, the station's MAVLink, its address,
+    a stranger's address)."""
+    shell = EmuProcess(core, parse_connection("udpin:127.0.0.1:0"), lambda ch: FixedDelay(1.0), FixedDelay(0.0),
+                       clock=lambda: clock[0])
+    station, stranger = ("127.0.0.1", 40000), ("127.0.0.1", 40001)
+    mav = mv.MAVLink(None, 255, 190)
+    shell._on_datagram(_station_command(mav, 0), station)
+    clock[0] = 1.01
+    shell._step(1.01)  # delivered: its valid frame makes that address the station's
+    return shell, mav, station, stranger
 
 
 def test_a_flood_from_another_address_cannot_crowd_out_the_station_s_commands():
@@ -84,8 +98,6 @@ def test_a_flood_from_another_address_cannot_crowd_out_the_station_s_commands():
     another, each with its own budget, both served every tick. (Junk of 2 000 bytes, under the
     size where a stranger's datagram is dropped unread, at 10 000 a second; its parse modelled
     as 0.5 ms of the shell's clock.)"""
-    from pymavlink.dialects.v20 import common as mv
-
     cfg = load_emu_config(CONFIG, ["uncertainty.enabled=false"])
     core = make_emulated_vehicle(cfg.file, cfg.airframe)
     clock = [0.0]
@@ -100,13 +112,7 @@ def test_a_flood_from_another_address_cannot_crowd_out_the_station_s_commands():
             real_receive(now_s, datagram, channel)
 
     core.receive = receive
-    shell = EmuProcess(core, parse_connection("udpin:127.0.0.1:0"), lambda ch: FixedDelay(1.0), FixedDelay(0.0),
-                       clock=lambda: clock[0])
-    station, stranger = ("127.0.0.1", 40000), ("127.0.0.1", 40001)
-    mav = mv.MAVLink(None, 255, 190)
-    shell._on_datagram(_station_command(mav, 0), station)
-    clock[0] = 1.01
-    shell._step(1.01)  # delivered: its valid frame makes that address the station's
+    shell, mav, station, stranger = _shell_that_knows_its_station(core, clock)
     sent = 0
     for k in range(1, 151):  # 3 s: the station at 50 Hz, the stranger at 10 000 datagrams/s
         clock[0] = max(clock[0], 1.01 + k * 0.02)
@@ -127,18 +133,9 @@ def test_a_stranger_s_oversized_datagram_is_dropped_unread_the_station_s_is_not(
     the vehicle's loop parsing and the kernel dropped the station's commands at the full
     receive buffer (bench/flood_flight.py, docs/reliability.md). Past 2 KiB a stranger's datagram
     is counted and dropped unread; the station's own address keeps every size."""
-    from pymavlink.dialects.v20 import common as mv
-
     cfg = load_emu_config(CONFIG, ["uncertainty.enabled=false"])
     core = make_emulated_vehicle(cfg.file, cfg.airframe)
-    clock = [0.0]
-    shell = EmuProcess(core, parse_connection("udpin:127.0.0.1:0"), lambda ch: FixedDelay(1.0), FixedDelay(0.0),
-                       clock=lambda: clock[0])
-    station, stranger = ("127.0.0.1", 40000), ("127.0.0.1", 40001)
-    mav = mv.MAVLink(None, 255, 190)
-    shell._on_datagram(_station_command(mav, 0), station)
-    clock[0] = 1.01
-    shell._step(1.01)
+    shell, _, station, stranger = _shell_that_knows_its_station(core, [0.0])
     for _ in range(100):
         shell._on_datagram(JUNK, stranger)
     shell._on_datagram(b"\x00" * 2048, stranger)  # at the limit: queued
