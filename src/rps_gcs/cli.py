@@ -35,7 +35,7 @@ CONNECT_HELP = ("where the vehicle is: udpin:HOST:PORT (listen; udp: is the same
 
 def flag_sets(a: argparse.Namespace) -> list[str]:
     """The --set overrides, then the ones the convenience flags stand for (--adapter, --engage,
-    --display)."""
+    --display, --web-port, --grpc-port)."""
     sets = list(a.sets)
     if a.adapter:
         sets.append(f"adapter.kind={a.adapter}")
@@ -43,6 +43,10 @@ def flag_sets(a: argparse.Namespace) -> list[str]:
         sets.append("adapter.engage=true")
     if a.display:
         sets.append(f"display.layout={a.display}")
+    if getattr(a, "web_port", None) is not None:
+        sets.append(f"display.web_port={a.web_port}")
+    if getattr(a, "grpc_port", None) is not None:
+        sets.append(f"display.grpc_port={a.grpc_port}")
     return sets
 
 
@@ -66,7 +70,13 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
     ap.add_argument("--pilot", default=None, metavar="udpin:HOST:PORT",
                     help="where a joystick GCS sends MANUAL_CONTROL (with pilot.source = manual_control)")
-    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    ap.add_argument("--web-port", type=int, default=None, metavar="PORT",
+                    help="--viewer web: the page's HTTP port (default: display.web_port, 9090)")
+    ap.add_argument("--grpc-port", type=int, default=None, metavar="PORT",
+                    help="the live viewer's gRPC port (default: display.grpc_port, 9876)")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="override one config value, repeatable (e.g. --set link.uplink_delay_s=0.5); "
+                         "--print-config shows every key, docs/configuration.md what each means")
     ap.add_argument("--print-config", action="store_true", help="write the effective config as TOML and exit")
     add_realtime_arguments(ap)
     return ap

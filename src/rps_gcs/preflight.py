@@ -51,10 +51,12 @@ def check_viewer(viewer: str, web_port: int, grpc_port: int) -> None:
         os.environ["PATH"] = bindir + os.pathsep + os.environ.get("PATH", "")
     if viewer != "web":  # spawn: a native viewer already on grpc_port is reused, as rerun intends
         return
-    for port, key in ((grpc_port, "display.grpc_port"), (web_port, "display.web_port")):
-        if _port_taken(port):
-            raise ValueError(f"--viewer {viewer}: port {port} ({key}) is in use (another station's viewer?); "
-                             f"a second station: --set {key}={port + 1}")
+    taken = [(port, flag) for port, flag in ((grpc_port, "--grpc-port"), (web_port, "--web-port")) if _port_taken(port)]
+    if taken:  # both named at once: a user learns every port to move in one try, not two
+        ports = " and ".join(f"{port} ({flag}, display.{flag[2:].replace('-', '_')})" for port, flag in taken)
+        fix = " ".join(f"{flag} {port + 2}" for port, flag in taken)
+        raise ValueError(f"--viewer {viewer}: port{'s' if len(taken) > 1 else ''} {ports} in use (another "
+                         f"station's viewer?); a second station: {fix}")
 
 
 def check_out_dir(text: str) -> Path:

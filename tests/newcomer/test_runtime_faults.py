@@ -68,7 +68,29 @@ def test_a_second_web_viewer_is_refused_naming_the_port(tmp_path, taken_tcp):
     r = _run("rps-gcs", "--viewer", "web", "--set", f"display.grpc_port={taken_tcp}", "--out", "o",
              "--duration", "1", cwd=tmp_path)
     assert r.returncode == 2
-    assert f"port {taken_tcp} (display.grpc_port) is in use" in _error_line(r)
+    assert f"port {taken_tcp} (--grpc-port, display.grpc_port) in use" in _error_line(r)
+
+
+def test_both_taken_viewer_ports_are_named_in_one_error(tmp_path):
+    """Issue 31, item 3: the error named one port at a time (two failures to learn both); the
+    ports are options, as rerun's own CLI has them."""
+    import socket as so
+
+    socks = [so.socket(so.AF_INET, so.SOCK_STREAM) for _ in range(2)]
+    try:
+        for s in socks:
+            s.bind(("127.0.0.1", 0))
+            s.listen()
+        grpc, web = (s.getsockname()[1] for s in socks)
+        r = _run("rps-gcs", "--viewer", "web", "--grpc-port", str(grpc), "--web-port", str(web), "--out", "o",
+                 "--duration", "1", cwd=tmp_path)
+    finally:
+        for s in socks:
+            s.close()
+    line = _error_line(r)
+    assert r.returncode == 2
+    assert f"ports {grpc} (--grpc-port, display.grpc_port) and {web} (--web-port, display.web_port) in use" in line
+    assert f"--grpc-port {grpc + 2} --web-port {web + 2}" in line
 
 
 def test_spawn_finds_the_viewer_beside_python_without_an_activated_venv(tmp_path, monkeypatch):
