@@ -1,6 +1,7 @@
 """Bad configs fail with the file, the key and the reason."""
 
 import shutil
+from pathlib import Path
 
 import pytest
 
@@ -87,3 +88,17 @@ def test_models_built_in_code_are_frozen_strict_and_take_positional_fields():
         SpasmParams().c = 3.0
     with pytest.raises(TypeError):
         Disturbance(0.06, 0.5, 1.0)
+
+
+def test_a_typo_in_a_set_override_is_blamed_on_the_override_not_the_file():
+    """Issue 31, item 3: `--set controler.kind=lqr` was reported as `.../configs/gcs.toml:
+    controler: unknown key`, as if the packaged file were broken."""
+    from rps_gcs.config.gcs import load_gcs_config
+    from rps_gcs.config.loader import ConfigError
+
+    packaged = Path(__file__).resolve().parents[2] / "configs" / "gcs.toml"
+    for override, key in (("controler.kind=lqr", "controler"), ("link.uplink_delay_s=-3", "link.uplink_delay_s"),
+                          ("station.nonsense=1", "station.nonsense")):
+        with pytest.raises(ConfigError) as e:
+            load_gcs_config(packaged, ["link.downlink_delay_s=0.3", override])
+        assert e.value.file == f"--set {override}" and e.value.key == key, str(e.value)

@@ -157,4 +157,4 @@ def load_gcs_config(path: str | Path, overrides: list[str] = ()) -> GcsFile:
         if not ppath.is_file():
             raise ConfigError(path, "airframe.profile", f"no such profile file: {ppath}")
         raw = _merge(raw, derive_settings(load_profile(ppath)))
-    return build(GcsFile, apply_overrides(raw, list(overrides)), path)
+    return build(GcsFile, apply_overrides(raw, list(overrides)), path, overrides=overrides)

@@ -49,13 +49,29 @@ def load_toml(path: str | Path) -> dict[str, Any]:
                                        "no config value needs more than a few digits") from None
 
 
-def build(cls: type[BaseModel], table: dict[str, Any], file: str | Path | None = None, prefix: str = "") -> Any:
+def build(cls: type[BaseModel], table: dict[str, Any], file: str | Path | None = None, prefix: str = "",
+          overrides: list[str] | tuple[str, ...] = ()) -> Any:
     """Validate a TOML table into model ``cls``. Unknown keys are errors; missing keys take
-    the field default or are errors when there is none."""
+    the field default or are errors when there is none. An error in a key a ``--set`` override
+    gave is blamed on that override, not on the file (a typo in ``--set controler.kind=lqr`` read
+    as if the packaged gcs.toml were broken)."""
     try:
         return cls.model_validate(table)
     except ValidationError as exc:
-        raise config_error(exc, cls, file, prefix) from None
+        err = config_error(exc, cls, file, prefix)
+        culprit = _override_of(err.key, overrides)
+        if culprit is not None:
+            err = ConfigError(f"--set {culprit}", err.key, err.reason)
+        raise err from None
+
+
+def _override_of(key: str, overrides) -> str | None:
+    """The last override that set ``key`` or a key inside it (or that made up the section)."""
+    for text in reversed(list(overrides)):
+        dotted = text.partition("=")[0].strip()
+        if dotted == key or dotted.startswith(key + ".") or key.startswith(dotted + "."):
+            return text
+    return None
 
 
 def config_error(exc: ValidationError, cls: type[BaseModel], file: str | Path | None, prefix: str = "") -> ConfigError:

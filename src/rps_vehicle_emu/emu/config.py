@@ -184,6 +184,6 @@ def load_emu_config(path: str | Path, overrides: list[str] = (), seed: int | Non
             if not isinstance(table.setdefault("link", {}), dict):
                 raise ConfigError(path, "link", "expected a table")
             table["link"][direction] = spec
-    file_cfg = build(EmuFile, table, path)
+    file_cfg = build(EmuFile, table, path, overrides=overrides)
     airframe = load_airframe(resolve_relative(path, file_cfg.vehicle.file))
     return EmuConfig(str(path), file_cfg, file_cfg.link, airframe)

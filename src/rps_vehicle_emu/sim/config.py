@@ -148,7 +148,7 @@ def load_sim_config(path: str | Path, overrides: list[str] = (), seed: int | Non
     table = apply_overrides(load_toml(path), list(overrides))
     if seed is not None:
         table = apply_overrides(table, [f"sim.seed={seed}"])
-    file_cfg = build(SimConfigFile, table, path)
+    file_cfg = build(SimConfigFile, table, path, overrides=overrides)
     s = file_cfg.sim
     rates = [("station.control_rate_hz", file_cfg.station.control_rate_hz)]
     if file_cfg.vehicle.model == "jsbsim":
