@@ -109,3 +109,29 @@ def test_emulator_lines_are_readable_and_json_is_kept_for_machines():
                         "plant_rate_hz": 500.0})
     assert human_line(ready) == "rps-emu: ready on udpout:127.0.0.1:14550 (local port 40000), sysid 1, plant 500 Hz"
     assert human_line("not json") == "not json"
+
+
+def _options_without_help(p, name: str) -> list[str]:
+    import argparse
+
+    out = []
+    for a in p._actions:
+        if isinstance(a, argparse._SubParsersAction):
+            for sub, sp in a.choices.items():
+                out += _options_without_help(sp, f"{name} {sub}")
+        elif not isinstance(a, argparse._HelpAction) and not a.help:
+            out.append(f"{name}: {'/'.join(a.option_strings) or a.dest}")
+    return out
+
+
+def test_every_option_of_every_tool_says_what_it_does():
+    """Issue 31, item 3: `rps-gcs --help` had no text for --set, `rps-ident tlog --help` for
+    none of its options."""
+    from rps_gcs.cli import _parser as gcs
+    from rps_gcs.ident.cli import parser as ident
+    from rps_vehicle_emu.emu.cli import _parser as emu
+    from rps_vehicle_emu.link.cli import _parser as netem
+
+    missing = [m for name, make in (("rps-gcs", gcs), ("rps-ident", ident), ("rps-emu", emu), ("rps-netem", netem))
+               for m in _options_without_help(make(), name)]
+    assert missing == []

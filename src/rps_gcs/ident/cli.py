@@ -114,24 +114,40 @@ def _fit_and_write(tlog: Path, profile_out: Path, name: str, source: str, statio
 
 
 def main(argv: list[str] | None = None) -> int:
+    a = parser().parse_args(argv)
+    return _run(a)
+
+
+def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="rps-ident", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="mode", required=True)
     fly = sub.add_parser("fly", help="fly the excitation, then fit")
     fly.add_argument("--config", default=None, help="station config (default: the packaged gcs_arduplane.toml)")
-    fly.add_argument("--connect", default="udpin:127.0.0.1:14550")
-    fly.add_argument("--out", required=True)
-    fly.add_argument("--engage", action="store_true")
-    fly.add_argument("--amplitude-g", type=float, default=0.15)
-    fly.add_argument("--start-s", type=float, default=8.0, help="level flight after engaging, before the excitation")
-    fly.add_argument("--set", dest="sets", action="append", default=[])
+    fly.add_argument("--connect", default="udpin:127.0.0.1:14550",
+                     help="where the vehicle is, as rps-gcs --connect (default %(default)s)")
+    fly.add_argument("--out", required=True, help="output directory: the flight's gcs.tlog, summary.json, run.rrd")
+    fly.add_argument("--engage", action="store_true",
+                     help="take control: request GUIDED (ArduPlane) / OFFBOARD (PX4), hand back on exit")
+    fly.add_argument("--amplitude-g", type=float, default=0.15,
+                     help="the excitation's load amplitude about 1 g [g] (default %(default)s)")
+    fly.add_argument("--start-s", type=float, default=8.0,
+                     help="level flight after engaging, before the excitation [s] (default %(default)s)")
+    fly.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                     help="override one station config value, repeatable (as rps-gcs --set)")
     add_realtime_arguments(fly)  # as rps-gcs: the excitation is flown by the same station loop
     tl = sub.add_parser("tlog", help="fit an existing tlog")
-    tl.add_argument("tlog")
-    tl.add_argument("--station-sysid", type=int, default=255)
+    tl.add_argument("tlog", help="a telemetry log holding the station's commands and the telemetry (the gcs.tlog of "
+                         "rps-gcs or rps-ident fly)")
+    tl.add_argument("--station-sysid", type=int, default=255,
+                    help="the sysid whose SET_ATTITUDE_TARGETs in the tlog are the commands (default %(default)s)")
     for p in (fly, tl):
-        p.add_argument("--profile-out", required=True)
-        p.add_argument("--name", default="airframe")
-    a = ap.parse_args(argv)
+        p.add_argument("--profile-out", required=True, metavar="PATH",
+                       help="the airframe profile to write (TOML; a PATH.fit.json beside it holds the fit report)")
+        p.add_argument("--name", default="airframe", help="the profile's name (default %(default)s)")
+    return ap
+
+
+def _run(a: argparse.Namespace) -> int:
     profile_out = Path(a.profile_out)
     for p in (profile_out, profile_out.with_suffix(".fit.json")):
         if p.is_symlink():  # said before the flight, not after it (issue 28)

@@ -74,8 +74,9 @@ def _run(argv: list[str]) -> int:
 def _margin(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(prog="rps-sim margin", description="The total link delay a loop tolerates "
                                  "(rps_vehicle_emu.sim.margin; docs/results.md, Delay margins).")
-    ap.add_argument("config")
-    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    ap.add_argument("config", help="a simulation config, e.g. configs/case2.toml (the packaged ones by name)")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="override one config value, repeatable (e.g. --set controller.kind=lqr)")
     ap.add_argument("--max-delay", type=float, default=2.0, help="largest total delay tried [s]")
     ap.add_argument("--step", type=float, default=0.1, help="coarse scan step [s]")
     ap.add_argument("--fixed-predictor", action="store_true",
