@@ -21,6 +21,7 @@ single_threaded_blas()  # before numpy is imported (docs/performance.md)
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -116,12 +117,17 @@ def _setup(a):
     return path, cfg, key, endpoint, pilot
 
 
+def _sig4(v):
+    return float(f"{v:.4g}") if isinstance(v, float) and math.isfinite(v) else v
+
+
 def _report(summary: dict, out: Path, proc) -> int:
     from rps_gcs.preflight import rerun_executable
 
     keys = ("status", "iae_theta_rad_s", "final_abs_error_rad", "n_yc_peak_to_peak_last_5s_g", "lambda_hat_final",
             "measured_rtt_s", "measured_uplink_s", "measured_downlink_s")
-    print("rps-gcs summary: " + json.dumps({k: summary.get(k) for k in keys}))
+    # four significant digits on the console (summary.json keeps every digit)
+    print("rps-gcs summary: " + json.dumps({k: _sig4(summary.get(k)) for k in keys}))
     late = summary["timing"]["tick_late_ms"]
     print(f"rps-gcs timing: control tick late p50 {late['p50']} p99 {late['p99']} max {late['max']} ms, "
           f"{proc.realtime.line()}")

@@ -135,3 +135,12 @@ def test_every_option_of_every_tool_says_what_it_does():
     missing = [m for name, make in (("rps-gcs", gcs), ("rps-ident", ident), ("rps-emu", emu), ("rps-netem", netem))
                for m in _options_without_help(make(), name)]
     assert missing == []
+
+
+def test_the_console_summary_rounds_what_the_file_keeps():
+    """Issue 31, item 5: λ̂ was printed with 17 digits; the console gives four significant
+    digits, summary.json every one."""
+    from rps_gcs.cli import _sig4
+
+    assert _sig4(0.023146245940889806) == 0.02315 and _sig4(0.5282034957107169) == 0.5282
+    assert _sig4("settled") == "settled" and _sig4(None) is None and math.isnan(_sig4(math.nan))
