@@ -37,3 +37,24 @@ def test_the_retry_is_never_faster_than_its_floor_nor_undone_by_a_nonsense_round
 def test_a_slow_rate_waits_five_of_its_own_periods():
     w = StreamWatch(2.0)  # 2 Hz: 2.5 s
     assert not w.due(2.4, 0.0, 0.5) and w.due(2.5, 0.0, 0.5)
+
+
+def test_a_vehicle_slower_than_asked_is_judged_by_its_own_pace():
+    """An autopilot that streams 10 Hz when 50 Hz was asked (a cap of its own) is not asked again
+    every round trip: five of *its* intervals (0.5 s) first."""
+    w = StreamWatch(50.0)
+    assert not w.due(0.45, 0.0, 0.5, typical_interval_s=0.1)
+    assert w.due(0.5, 0.0, 0.5, typical_interval_s=0.1)
+    assert StreamWatch(50.0).due(0.15, 0.0, 0.5, typical_interval_s=0.02)  # at the pace asked: 0.1 s
+
+
+def test_the_typical_interval_is_the_samples_spacing_not_a_silence():
+    from rps_gcs.session.link import LinkMonitor
+
+    link = LinkMonitor(0.25, 0.25, 50.0, 0.5)
+    assert link.typical_interval_s is None
+    for k in range(20):
+        link.arrived(k * 0.02)
+    link.arrived(5.0)  # 4.6 s of silence, then samples again
+    link.arrived(5.02)
+    assert abs(link.typical_interval_s - 0.02) < 1e-9

@@ -183,7 +183,7 @@ class Intake:
             return False
         est, last = self.link.estimate, self.link.last_arrival_s
         rtt = est.rtt_s if est.valid else self.cfg.link.uplink_delay_s + self.cfg.link.downlink_delay_s
-        if not self.stream_watch.due(now_s, last, rtt):
+        if not self.stream_watch.due(now_s, last, rtt, self.link.typical_interval_s):
             return False
         self.ep.request_intervals(self.cfg.station.telemetry_rate_hz, ad.wanted, now_s)
         self.outputs.event(f"telemetry stopped {now_s - last:.2f} s ago: asked the vehicle for its streams again "

@@ -34,6 +34,7 @@ RTT_WINDOW = 5  # TIMESYNC round trips (about 5 s at 1 Hz)
 SPLIT_TOLERANCE_S, SPLIT_TOLERANCE_REL = 0.05, 0.25
 RECENT_S = 2.0  # a refused offset leap or future-stamped samples keep the estimate suspect this long
 FUTURE_SUSPECT_COUNT = 3  # future-stamped samples within RECENT_S that make it suspect
+INTERVAL_WINDOW = 25  # sample intervals behind typical_interval_s
 SPREAD_SAMPLES = 7200  # the estimate once a second: two hours for the summary's spread
 
 
@@ -79,13 +80,20 @@ class StreamWatch:
     def __init__(self, telemetry_rate_hz: float, gap_intervals: float = 5.0, min_gap_s: float = 0.1,
                  min_retry_s: float = 0.25):
         self.gap_s = max(min_gap_s, gap_intervals / telemetry_rate_hz)
+        self.gap_intervals = gap_intervals
         self.min_retry_s = min_retry_s
         self.requests = 0  # streams asked for again because the samples stopped
         self._asked_s = -math.inf
 
-    def due(self, now_s: float, last_arrival_s: float | None, rtt_s: float | None) -> bool:
-        """True when the streams should be asked for again now (and counts it)."""
-        if last_arrival_s is None or now_s - last_arrival_s < self.gap_s:
+    def due(self, now_s: float, last_arrival_s: float | None, rtt_s: float | None,
+            typical_interval_s: float | None = None) -> bool:
+        """True when the streams should be asked for again now (and counts it). A vehicle that
+        streams slower than asked (``typical_interval_s``, its samples' usual spacing) is judged
+        by its own pace: asked again only after ``gap_intervals`` of those, not every round trip."""
+        gap_s = self.gap_s
+        if typical_interval_s is not None and math.isfinite(typical_interval_s):
+            gap_s = max(gap_s, self.gap_intervals * typical_interval_s)
+        if last_arrival_s is None or now_s - last_arrival_s < gap_s:
             return False
         retry_s = max(self.min_retry_s, rtt_s if rtt_s is not None and math.isfinite(rtt_s) else 0.0)
         if now_s - self._asked_s < retry_s:
@@ -106,6 +114,7 @@ class LinkMonitor:
         self.failsafe_timeout_s = failsafe_timeout_s
         self.arrivals = ArrivalWindow(1.0)
         self.last_arrival_s: float | None = None
+        self._intervals: deque[float] = deque(maxlen=INTERVAL_WINDOW)
         self.failsafe = False
         self._rtts: deque[float] = deque(maxlen=RTT_WINDOW)
         self._ages: deque[float] = deque(maxlen=AGE_WINDOW)
@@ -119,9 +128,16 @@ class LinkMonitor:
         """A sample arrived (in any order: the link is alive). True when it ends a failsafe."""
         regained = self.failsafe
         self.failsafe = False
-        self.last_arrival_s = now_s
+        if self.last_arrival_s is not None and now_s > self.last_arrival_s:
+            self._intervals.append(now_s - self.last_arrival_s)
+        self.last_arrival_s = now_s if self.last_arrival_s is None else max(now_s, self.last_arrival_s)
         self.arrivals.add(now_s)
         return regained
+
+    @property
+    def typical_interval_s(self) -> float | None:
+        """The median of the last intervals between samples (a gap of silence does not move it)."""
+        return statistics.median(self._intervals) if self._intervals else None
 
     def check_silence(self, now_s: float) -> bool:
         """True when telemetry has just been silent for longer than the failsafe timeout."""
