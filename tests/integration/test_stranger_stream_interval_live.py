@@ -66,7 +66,7 @@ def test_a_stranger_who_slows_the_telemetry_costs_the_station_a_round_trip_not_a
     assert any("asked the vehicle for its streams again" in t for t in texts), texts
     # the silence a stranger buys: his command's way up, the station's 0.1 s to notice, its request
     # up and the samples down (≈ 0.6 s at this 0.25 / 0.25 s link) against the 0.5 s failsafe
-    # timeout: ≈ 0.1 s in failsafe (1.2 s before; the bound leaves room for a busy host)
+    # timeout: ≈ 0.1 s in failsafe (0.84 s here before, 1.2 s in the issue; room left for a busy host)
     lost = summary["health"]["time_in_status_s"].get("telemetry lost", 0.0)
     assert lost < 0.6, (lost, texts)
     assert summary["engaged_at_s"] is not None, texts
