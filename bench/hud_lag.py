@@ -137,7 +137,7 @@ def measure_lag(url: str, measure_s: float, every_s: float, warmup_s: float, fir
         page.goto(url, wait_until="load", timeout=180_000)
         first, waits, clip = None, [], None
         while first is None and time.monotonic() - t_page < first_timeout_s:
-            r = _shoot(page)
+            r = _shoot(page, want_box=clip_strip)
             first, _ = r["value"], waits.append(r["shot_s"])
             if first is None:
                 time.sleep(0.5)
@@ -204,8 +204,9 @@ def measure_screencast(url: str, measure_s: float, warmup_s: float, first_timeou
             "frames_per_s": round((len(frames) - 1) / span, 2) if span > 0 else None}
 
 
-def _shoot(page, clip: dict | None = None) -> dict:
-    """One screenshot (of the page, or only ``clip``: the strip, a faster shot) and its timecode."""
+def _shoot(page, clip: dict | None = None, want_box: bool = False) -> dict:
+    """One screenshot (of the page, or only ``clip``: the strip's region) and its timecode;
+    ``want_box``: also where the strip is (for a later ``clip``)."""
     from PIL import Image
 
     t0 = time.time()
@@ -213,7 +214,7 @@ def _shoot(page, clip: dict | None = None) -> dict:
     t1 = time.time()
     rgb = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
     value = read_timecode(rgb)
-    return {"t_unix": t0, "shot_s": t1 - t0, "value": value, "box": None if clip else strip_box(rgb),
+    return {"t_unix": t0, "shot_s": t1 - t0, "value": value, "box": strip_box(rgb) if want_box else None,
             "lag_lo_s": None if value is None else lag_s(value, t0),
             "lag_hi_s": None if value is None else lag_s(value, t1)}
 

@@ -218,12 +218,22 @@ def test_streamed_pitch_rate_moves_the_vehicle_then_failsafe():
     assert '"event": "exit"' in err and '"failsafe_entries": 1' in err  # stats flushed on SIGTERM
 
 
-def test_config_error_names_file_key_reason_and_exits_2():
-    r = subprocess.run([sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--json", "--config", str(CONFIG),
-                        "--set", "failsafe.timeout_s=-1", "--duration", "1"],
-                       capture_output=True, text=True, timeout=30)
+def test_config_error_names_file_key_reason_and_exits_2(tmp_path):
+    """A bad value names where it came from: the --set that gave it, or the file."""
+    def emu(config, *sets):
+        return subprocess.run([sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--json", "--config", str(config),
+                               *sets, "--duration", "1"], capture_output=True, text=True, timeout=30)
+
+    r = emu(CONFIG, "--set", "failsafe.timeout_s=-1")
     assert r.returncode == 2
-    assert "emu.toml" in r.stderr and "failsafe.timeout_s" in r.stderr and "must lie in" in r.stderr
+    assert "--set failsafe.timeout_s=-1: failsafe.timeout_s: must lie in" in r.stderr
+    bad = tmp_path / "bad_emu.toml"
+    text = CONFIG.read_text()
+    assert "[failsafe]\ntimeout_s = 1.0" in text
+    bad.write_text(text.replace("[failsafe]\ntimeout_s = 1.0", "[failsafe]\ntimeout_s = -1"))
+    r = emu(bad)
+    assert r.returncode == 2
+    assert f"{bad}: failsafe.timeout_s: must lie in" in r.stderr, r.stderr
 
 
 @pytest.mark.skipif(not (VENV_BIN / "mavproxy.py").exists() and not shutil.which("mavproxy.py"),
