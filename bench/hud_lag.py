@@ -18,6 +18,7 @@ rejects) is counted, not guessed.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import io
 import json
 import os
@@ -122,38 +123,45 @@ def start_flight(work: Path, fly_s: float, display: str, sets: list[str], viewer
     return gcs, emu, log
 
 
-def measure_lag(url: str, measure_s: float, every_s: float, warmup_s: float, first_timeout_s: float = 240.0,
-                viewport: tuple[int, int] = (1400, 900), clip_strip: bool = False) -> dict:
-    """Screenshots until the first timecode is read (the viewer is up: at most ``first_timeout_s``),
-    then ``warmup_s`` later, one every ``every_s`` for ``measure_s``."""
+@contextlib.contextmanager
+def _hud_page(url: str, viewport: tuple[int, int], first_timeout_s: float, want_box: bool = False):
+    """Headless Chromium on ``url``, screenshots until the first timecode is read (the viewer is
+    up: at most ``first_timeout_s``). Yields (page, seconds until up or None, the waiting shots'
+    durations, the strip's box when ``want_box``)."""
     from playwright.sync_api import sync_playwright
 
-    shots = []
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=shot.chromium(), args=shot.GL_FLAGS, headless=True)
         page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]})
         page.set_default_timeout(120_000)  # a screenshot on a loaded 2-core machine can take seconds
         t_page = time.monotonic()
         page.goto(url, wait_until="load", timeout=180_000)
-        first, waits, clip = None, [], None
+        first, waits, box = None, [], None
         while first is None and time.monotonic() - t_page < first_timeout_s:
-            r = _shoot(page, want_box=clip_strip)
-            first, _ = r["value"], waits.append(r["shot_s"])
+            r = _shoot(page, want_box=want_box)
+            first, box, _ = r["value"], r["box"], waits.append(r["shot_s"])
             if first is None:
                 time.sleep(0.5)
-            elif clip_strip:
-                clip = r["box"]
-        up_s = time.monotonic() - t_page
-        if first is not None:
+        try:
+            yield page, (round(time.monotonic() - t_page, 1) if first is not None else None), waits, box
+        finally:
+            browser.close()
+
+
+def measure_lag(url: str, measure_s: float, every_s: float, warmup_s: float, first_timeout_s: float = 240.0,
+                viewport: tuple[int, int] = (1400, 900), clip_strip: bool = False) -> dict:
+    """Screenshots until the first timecode is read (the viewer is up: at most ``first_timeout_s``),
+    then ``warmup_s`` later, one every ``every_s`` for ``measure_s``."""
+    shots = []
+    with _hud_page(url, viewport, first_timeout_s, want_box=clip_strip) as (page, up_s, waits, clip):
+        if up_s is not None:
             time.sleep(warmup_s)
             t_end = time.monotonic() + measure_s
             while time.monotonic() < t_end:
                 t0 = time.time()
                 shots.append(_shoot(page, clip))
                 time.sleep(max(0.0, every_s - (time.time() - t0)))
-        browser.close()
-    return {"shots": shots, "viewer_up_s": round(up_s, 1) if first is not None else None,
-            "waiting_shot_s": percentiles(waits)}
+    return {"shots": shots, "viewer_up_s": up_s, "waiting_shot_s": percentiles(waits)}
 
 
 def measure_screencast(url: str, measure_s: float, warmup_s: float, first_timeout_s: float = 240.0,
@@ -165,22 +173,10 @@ def measure_screencast(url: str, measure_s: float, warmup_s: float, first_timeou
     import base64
 
     from PIL import Image
-    from playwright.sync_api import sync_playwright
 
     frames: list[tuple[float, bytes]] = []
-    with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=shot.chromium(), args=shot.GL_FLAGS, headless=True)
-        page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]})
-        page.set_default_timeout(120_000)
-        t_page = time.monotonic()
-        page.goto(url, wait_until="load", timeout=180_000)
-        first = None
-        while first is None and time.monotonic() - t_page < first_timeout_s:
-            first = _shoot(page)["value"]
-            if first is None:
-                time.sleep(0.5)
-        up_s = time.monotonic() - t_page
-        if first is not None:
+    with _hud_page(url, viewport, first_timeout_s) as (page, up_s, _, _):
+        if up_s is not None:
             time.sleep(warmup_s)
             cdp = page.context.new_cdp_session(page)
 
@@ -192,15 +188,13 @@ def measure_screencast(url: str, measure_s: float, warmup_s: float, first_timeou
             cdp.send("Page.startScreencast", {"format": "png", "everyNthFrame": 1})
             page.wait_for_timeout(measure_s * 1000.0)  # frames arrive while Playwright waits
             cdp.send("Page.stopScreencast")
-        browser.close()
     shots = []
     for t_frame, png in frames:
         value = read_timecode(np.asarray(Image.open(io.BytesIO(png)).convert("RGB")))
-        shots.append({"t_unix": t_frame, "shot_s": 0.0, "value": value,
-                      "lag_lo_s": None if value is None else lag_s(value, t_frame),
-                      "lag_hi_s": None if value is None else lag_s(value, t_frame)})
+        lag = None if value is None else lag_s(value, t_frame)
+        shots.append({"t_unix": t_frame, "shot_s": 0.0, "value": value, "lag_lo_s": lag, "lag_hi_s": lag})
     span = frames[-1][0] - frames[0][0] if len(frames) > 1 else 0.0
-    return {"shots": shots, "viewer_up_s": round(up_s, 1) if first is not None else None, "waiting_shot_s": {},
+    return {"shots": shots, "viewer_up_s": up_s, "waiting_shot_s": {},
             "frames_per_s": round((len(frames) - 1) / span, 2) if span > 0 else None}
 
 

@@ -44,9 +44,9 @@ def flag_sets(a: argparse.Namespace) -> list[str]:
         sets.append("adapter.engage=true")
     if a.display:
         sets.append(f"display.layout={a.display}")
-    if getattr(a, "web_port", None) is not None:
+    if a.web_port is not None:
         sets.append(f"display.web_port={a.web_port}")
-    if getattr(a, "grpc_port", None) is not None:
+    if a.grpc_port is not None:
         sets.append(f"display.grpc_port={a.grpc_port}")
     return sets
 

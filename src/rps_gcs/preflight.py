@@ -51,11 +51,12 @@ def check_viewer(viewer: str, web_port: int, grpc_port: int) -> None:
         os.environ["PATH"] = bindir + os.pathsep + os.environ.get("PATH", "")
     if viewer != "web":  # spawn: a native viewer already on grpc_port is reused, as rerun intends
         return
-    taken = [(port, flag) for port, flag in ((grpc_port, "--grpc-port"), (web_port, "--web-port")) if _port_taken(port)]
+    ports = ((grpc_port, "--grpc-port", "display.grpc_port"), (web_port, "--web-port", "display.web_port"))
+    taken = [p for p in ports if _port_taken(p[0])]
     if taken:  # both named at once: a user learns every port to move in one try, not two
-        ports = " and ".join(f"{port} ({flag}, display.{flag[2:].replace('-', '_')})" for port, flag in taken)
-        fix = " ".join(f"{flag} {port + 2}" for port, flag in taken)
-        raise ValueError(f"--viewer {viewer}: port{'s' if len(taken) > 1 else ''} {ports} in use (another "
+        named = " and ".join(f"{port} ({flag}, {key})" for port, flag, key in taken)
+        fix = " ".join(f"{flag} {port + 2}" for port, flag, _ in taken)
+        raise ValueError(f"--viewer {viewer}: port{'s' if len(taken) > 1 else ''} {named} in use (another "
                          f"station's viewer?); a second station: {fix}")
 
 

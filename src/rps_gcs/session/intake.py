@@ -182,7 +182,7 @@ class Intake:
         if self.ep.target_system is None or ad is None or not self.telemetry_requested:
             return False
         est, last = self.link.estimate, self.link.last_arrival_s
-        rtt = est.rtt_s if est.valid else self.cfg.link.uplink_delay_s + self.cfg.link.downlink_delay_s
+        rtt = est.rtt_s if est.valid else est.uplink_s + est.downlink_s  # the configured delays until measured
         if not self.stream_watch.due(now_s, last, rtt, self.link.typical_interval_s):
             return False
         self.ep.request_intervals(self.cfg.station.telemetry_rate_hz, ad.wanted, now_s)
