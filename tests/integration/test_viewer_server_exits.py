@@ -120,14 +120,36 @@ def test_the_server_goes_when_the_live_stream_stops_draining(tmp_path, ports):
             server.kill()
 
 
+def servers_on(web: int) -> list[psutil.Process]:
+    """Every ``rerun --serve-web`` on this machine that serves the given web port."""
+    found = []
+    for p in psutil.process_iter(["cmdline"]):
+        cmd = p.info["cmdline"] or []
+        if "--serve-web" in cmd and str(web) in cmd:
+            found.append(p)
+    return found
+
+
 def test_the_server_goes_when_the_station_cannot_start(tmp_path, ports):
-    """--connect names a port another socket holds: rps-gcs exits 2 after the display started."""
+    """--connect names a port another socket holds: rps-gcs exits 2 after the display started.
+    The station may start and end its server between two looks, so the proof is the log line
+    of the started viewer, then no server left on its port and both ports free."""
     web, grpc = ports
+    log = tmp_path / "gcs.log"
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as held:
         held.bind(("127.0.0.1", 0))
-        gcs, server = start_station(tmp_path, web, grpc, connect=f"udpin:127.0.0.1:{held.getsockname()[1]}")
-        assert gcs.wait(timeout=60) == 2
-    assert_server_gone(server, web, grpc)
+        gcs = subprocess.Popen([str(BIN / "rps-gcs"), "--connect", f"udpin:127.0.0.1:{held.getsockname()[1]}",
+                                "--out", str(tmp_path / "out"), "--viewer", "web", "--set",
+                                f"display.web_port={web}", "--set", f"display.grpc_port={grpc}",
+                                "--duration", "120"], stdout=log.open("w"), stderr=subprocess.STDOUT,
+                               start_new_session=True)
+        seen: list[psutil.Process] = []
+        wait_until(lambda: gcs.poll() is not None or bool(seen.append(server_of(gcs.pid)) or seen[-1]), 60.0)
+        assert gcs.wait(timeout=60) == 2, log.read_text()
+    assert "web viewer:" in log.read_text(), "the display never started: nothing to prove"
+    for server in [s for s in seen if s is not None][-1:] + servers_on(web):
+        assert_server_gone(server, web, grpc)
+    assert wait_until(lambda: port_free(web) and port_free(grpc), 15.0), "the viewer's ports are still held"
 
 
 def test_the_server_goes_when_an_exception_leaves_the_process(tmp_path, ports):
