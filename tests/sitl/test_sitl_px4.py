@@ -57,11 +57,21 @@ def test_station_flies_px4_sih_in_offboard_through_250ms_each_way(tmp_path, ampl
     assert 0.45 < st["measured_rtt_s"] < 0.6
 
 
-def test_ident_in_offboard_reproduces_the_shipped_profile(tmp_path):
+def test_ident_in_offboard_reproduces_the_shipped_profile_without_a_stall(tmp_path):
+    """The fit is only the airframe's if the excitation flew it: a flight the adapter's stall
+    protection took over (nose down, full thrust) fits that manoeuvre instead. One such flight
+    passed with 8 stall protections and airspeed 5.8-13.2 m/s about the 10 m/s trim; so no stall
+    protection, and the observer's airspeed over the engaged part within the step test's band."""
     from rps_gcs.airframe import load_profile
 
     shipped = load_profile(ROOT / "configs" / "airframes" / "px4_sih.toml")
     r = flight(tmp_path, "ident", 250, "--amplitude-g", "0.15")
+    st, m = r["station"], r["metrics"]
+    stalls = [e["text"] for e in st["events"] if e["text"].startswith("STALL PROTECTION")]
+    assert st["stall_protections"] == 0 and not stalls, (st["stall_protections"], stalls)
+    trim = m["airspeed_trim_mps"]
+    assert m["engaged"] and trim is not None, m
+    assert trim - 2.0 <= m["airspeed_min_mps"] and m["airspeed_max_mps"] <= trim + 2.0, m
     new = load_profile(tmp_path / "profile.toml")
     # four flights gave T_bar 0.43-0.60 s (-18 % / +14 % of the shipped 0.526) at R^2 0.48-0.52: the
     # FOPDT leaves SIH's slow load oscillation unexplained (docs/real-autopilot.md). 20 % failed one
