@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import math
+from collections import deque
 from dataclasses import dataclass
 
 from rps_gcs.config.schema import ControllerConfig, PredictorConfig, ReferenceConfig
@@ -72,6 +73,27 @@ class StationTick:
     stale: bool = False  # that sample was older than the bound, or the horizon over its bound: level 1 g
 
 
+class Aims:
+    """What the station aimed the vehicle at, by the time each command acts on it (sent + uplink
+    + the vehicle's dead time): a sample measured at t is judged against the reference the station
+    flew for t, so an integral of the *measured* error removes a real steady offset, whatever the
+    prediction's own bias, and does not count the link's unavoidable lag as error."""
+
+    def __init__(self):
+        self._q: deque[tuple[float, float]] = deque()
+
+    def record(self, acts_at_s: float, theta_c_rad: float) -> None:
+        if not self._q or acts_at_s > self._q[-1][0]:
+            self._q.append((acts_at_s, theta_c_rad))
+
+    def at(self, t_s: float) -> float | None:
+        """The aim in force at ``t_s`` (None before the first); ``t_s`` never decreases."""
+        q = self._q
+        while len(q) > 1 and q[1][0] <= t_s:
+            q.popleft()
+        return q[0][1] if q and q[0][0] <= t_s else None
+
+
 class Station:
     def __init__(self, controller: ControllerConfig, predictor: PredictorConfig, reference: ReferenceConfig,
                  control_rate_hz: float, assumed_uplink_s: float, assumed_downlink_s: float,
@@ -90,11 +112,13 @@ class Station:
                                         assumed_uplink_s + vd)
         self.history = CommandHistory(0.0, keep_s=max(5.0, 4 * (assumed_uplink_s + assumed_downlink_s)))
         self.prefilter = Prefilter(reference.prefilter, self.dt_s)
-        self.spasm = Spasm(controller.spasm, self.model) if controller.kind == "spasm" else None
+        self.spasm = (Spasm(controller.spasm, self.model, controller.n_yc_min_g, controller.n_yc_max_g)
+                      if controller.kind == "spasm" else None)
         self.lqr = Lqr(controller.lqr, self.model) if controller.kind == "lqr" else None
         self.dsmc = (Dsmc(controller.dsmc, self.model, controller.n_yc_min_g, controller.n_yc_max_g)
                      if controller.kind == "dsmc" else None)
         self.latest: Telemetry | None = None
+        self.aims = Aims()
         self.measured_horizon = predictor.horizon == "measured"
         self.last_raw_rad = 0.0  # the last finite pilot command (a NaN stick keeps it)
         self.non_finite_ticks = 0  # ticks where a NaN/inf was kept out of the loop
@@ -158,7 +182,8 @@ class Station:
         else:
             if isinstance(self.predictor, ImplicitPredictor):
                 pred = self._implicit(theta_m, ny_m, ref)
-            u, s, lam = self._command(pred, *ref, u_pilot_g=u_pilot_g)
+            u, s, lam = self._command(pred, *ref, u_pilot_g=u_pilot_g, e_measured=self._measured_error())
+        self.aims.record(now_s + uplink, theta_c)
         if not math.isfinite(u):  # min(max(nan, lo), hi) is nan: it must not reach the history
             bad, u = True, 0.0
         u_lim = min(max(u, self.ctrl_cfg.n_yc_min_g), self.ctrl_cfg.n_yc_max_g)
@@ -187,12 +212,18 @@ class Station:
             age = self.downlink_s + (now_s - tm.t_arrival_s)
         return tm.theta_rad, tm.n_y_g - 1.0, age if math.isfinite(age) else self.downlink_s
 
+    def _measured_error(self) -> float | None:
+        """The newest sample's angle error against what the station aimed at for its instant."""
+        aim = self.aims.at(self.latest.t_meas_s) if self.latest is not None else None
+        return None if aim is None else self.latest.theta_rad - aim
+
     def _command(self, pred: Prediction, theta_c: float, theta_c_dot: float, theta_c_ddot: float,
-                 u_pilot_g: float | None = None) -> tuple[float, float, float]:
+                 u_pilot_g: float | None = None, e_measured: float | None = None) -> tuple[float, float, float]:
         """(u unlimited, s, lambda_hat) of the configured controller at a prediction; advances its state."""
         nan, kind = float("nan"), self.ctrl_cfg.kind
         if kind == "spasm":
-            out = self.spasm.update(pred.theta_rad, pred.n_y_g, theta_c, theta_c_dot, self.dt_s, theta_c_ddot)
+            out = self.spasm.update(pred.theta_rad, pred.n_y_g, theta_c, theta_c_dot, self.dt_s, theta_c_ddot,
+                                    e_measured)
             return out.u_g, out.s, out.lambda_hat
         if kind == "lqr":
             return self.lqr.update(pred.theta_rad, pred.n_y_g, theta_c, theta_c_dot, self.dt_s).u_g, nan, nan

@@ -33,6 +33,11 @@ class SpasmParams(ConfigModel):
     # error then decays as exp(-g c t / V) with no lag behind a moving reference and no
     # (1 - cos theta_c)/c offset (docs/real-autopilot.md; not in the paper)
     surface: Literal["paper", "reference_load"] = "paper"
+    # Integral action (not in the paper): s gains c k_i * integral(theta_hat - theta_c), so a load
+    # bias the surface cannot see (an IMU's angle of attack, a trim offset) leaves no steady angle
+    # error; on s = 0 the error obeys (V/g) e'' + c e' + c k_i e = 0 (two equal roots at
+    # k_i = g c / (4 V)). The integral holds while the command sits at a limit and pushes further.
+    k_i: float = Field(0.0, ge=0, le=100.0, description="integral of the predicted angle error in the surface [1/s]")
 
     @model_validator(mode="after")
     def _lambda_order(self) -> "SpasmParams":
@@ -61,8 +66,11 @@ def project(lambda_hat: float, rate: float, lo: float, hi: float) -> float:
 
 
 class Spasm:
-    def __init__(self, params: SpasmParams, model: LinearModel):
+    def __init__(self, params: SpasmParams, model: LinearModel, u_min_g: float = -math.inf,
+                 u_max_g: float = math.inf):
         self.p = params
+        self.u_min_g, self.u_max_g = u_min_g, u_max_g
+        self.integral = 0.0  # of the predicted angle error [rad s], with k_i > 0
         self.A11 = float(model.A[0, 0])
         self.A12 = float(model.A[0, 1])
         self.V_over_g_s = model.V_mps / 9.80665
@@ -70,19 +78,25 @@ class Spasm:
         self._inside = params.lambda_min <= self.lambda_hat <= params.lambda_max
 
     def update(self, theta_hat: float, n_y_hat: float, theta_c: float, theta_c_dot: float,
-               dt_s: float, theta_c_ddot: float = 0.0) -> SpasmOutput:
+               dt_s: float, theta_c_ddot: float = 0.0, e_measured: float | None = None) -> SpasmOutput:
         """The command for this tick, from the predicted state; then lambda_hat moves by one
-        Euler step of the projected adaptive law."""
+        Euler step of the projected adaptive law. ``e_measured``: the angle error the integral
+        integrates (the station's newest measured one), default the predicted error."""
         p = self.p
-        s = p.c * (theta_hat - theta_c) + n_y_hat
+        e = theta_hat - theta_c
+        e_i = e if e_measured is None else e_measured
+        s = p.c * (e + p.k_i * self.integral) + n_y_hat
         xi = -self.A11 * theta_hat - self.A12 * n_y_hat + theta_c_dot
-        regressor = p.c * xi
+        regressor = p.c * (xi - p.k_i * e_i)  # -(the rate of s on the model but for the load term)
         if p.surface == "reference_load":
             n_c = self.V_over_g_s * theta_c_dot + math.cos(theta_c) - 1.0
             s -= n_c
             regressor += self.V_over_g_s * theta_c_ddot - math.sin(theta_c) * theta_c_dot
         lam = self.lambda_hat
         u = lam * regressor + n_y_hat - p.eta * math.tanh(s / p.epsilon) - p.k_s * s
+        held = (u > self.u_max_g and e_i < 0) or (u < self.u_min_g and e_i > 0)  # anti-windup
+        if p.k_i > 0 and not held and math.isfinite(e_i):
+            self.integral += e_i * dt_s
         rate = project(lam, -p.gamma_adapt * s * regressor, p.lambda_min, p.lambda_max)
         lam_next = lam + rate * dt_s
         if not math.isfinite(lam_next):  # a NaN/inf input must not become the estimate for good
