@@ -35,6 +35,39 @@ def test_the_rule_keeps_the_flight_path_time_constant_in_lags_and_the_reaching_g
     assert d["predictor"] == {"V_mps": 22.0, "T_bar_s": 0.1, "vehicle_delay_s": 0.25}
 
 
+def test_the_rule_at_the_papers_design_point_gives_dsmcs_defaults():
+    """DSMC's defaults (c 50, k_i 25, kappa 4 at 246 m/s: both error roots at -1 rad/s) are the
+    rule's DSMC at the paper's point; elsewhere the roots move with 1 / (T_bar + dead time)."""
+    from rps_gcs.control.dsmc import DsmcParams
+
+    dsmc = derive_settings(AirframeProfile("paper", V_trim_mps=246.0, T_bar_s=0.28))["controller"]["dsmc"]
+    d = DsmcParams()
+    assert dsmc["c"] == pytest.approx(d.c, rel=0.005) and dsmc["k_i"] == pytest.approx(d.k_i, rel=0.005)
+    assert dsmc["kappa"] == pytest.approx(d.kappa)
+    small = AirframeProfile("small", V_trim_mps=22.0, T_bar_s=0.1, vehicle_delay_s=0.18)
+    ds = derive_settings(small)["controller"]["dsmc"]
+    V_g = 22.0 / 9.80665
+    roots = np.roots([1.0, ds["c"] / V_g, ds["k_i"] / V_g])  # e'' + (g c / V) e' + (g k_i / V) e = 0
+    assert roots == pytest.approx([-PAPER.T_s / 0.28] * 2, rel=1e-4)
+
+
+def test_the_rule_gives_spasm_an_integral_with_two_equal_roots():
+    prof = AirframeProfile("small", V_trim_mps=22.0, T_bar_s=0.1, vehicle_delay_s=0.25)
+    sp = derive_settings(prof)["controller"]["spasm"]
+    V_g = 22.0 / 9.80665
+    roots = np.roots([V_g, sp["c"], sp["c"] * sp["k_i"]])  # (V/g) e'' + c e' + c k_i e = 0
+    assert roots[0] == pytest.approx(roots[1], abs=1e-6) and roots[0].real < 0
+
+
+def test_lqr_with_an_airframe_profile_is_refused_by_name(tmp_path):
+    write_profile(tmp_path / "x.toml", AirframeProfile("x", V_trim_mps=30.0, T_bar_s=0.2))
+    (tmp_path / "gcs.toml").write_text('[airframe]\nprofile = "x.toml"\n[controller]\nkind = "lqr"\n')
+    with pytest.raises(ConfigError, match=r"gcs.toml.*controller.kind.*scales spasm and dsmc, not LQR"):
+        load_gcs_config(tmp_path / "gcs.toml")
+    cfg = load_gcs_config(tmp_path / "gcs.toml", ["controller.kind=dsmc"])
+    assert cfg.controller.dsmc.c == pytest.approx(2 * (0.28 / 0.2) * 30.0 / 9.80665)
+
+
 def test_profile_round_trip_and_layering_under_overrides(tmp_path):
     prof = AirframeProfile("x", V_trim_mps=30.0, T_bar_s=0.2, vehicle_delay_s=0.1, trim_thrust=0.4)
     write_profile(tmp_path / "x.toml", prof, "made by a test")

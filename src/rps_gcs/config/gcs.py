@@ -114,9 +114,10 @@ class SigningConfig(ConfigModel):
 
 class AirframeConfig(ConfigModel):
     # an rps-ident profile (relative to this config file); its model and the gains derived from
-    # it (rps_gcs.airframe.rules) replace [predictor] V/T and [controller.spasm]; --set still wins
+    # it (rps_gcs.airframe.rules) replace [predictor] V/T, [controller.spasm] and [controller.dsmc];
+    # --set still wins
     profile: str = Field("", description="an rps-ident profile, relative to this file; replaces [predictor] V/T "
-                                         "and [controller.spasm]")
+                                         "and [controller.spasm] / [controller.dsmc]")
 
 
 class GcsFile(ConfigModel):
@@ -157,4 +158,9 @@ def load_gcs_config(path: str | Path, overrides: list[str] = ()) -> GcsFile:
         if not ppath.is_file():
             raise ConfigError(path, "airframe.profile", f"no such profile file: {ppath}")
         raw = _merge(raw, derive_settings(load_profile(ppath)))
-    return build(GcsFile, apply_overrides(raw, list(overrides)), path, overrides=overrides)
+    cfg = build(GcsFile, apply_overrides(raw, list(overrides)), path, overrides=overrides)
+    if profile_ref and cfg.controller.kind == "lqr":
+        raise ConfigError(path, "controller.kind", "lqr with an airframe.profile: the airframe rule "
+                          "(rps_gcs.airframe.rules) scales spasm and dsmc, not LQR weights; fly one of those, "
+                          "or drop airframe.profile and set [predictor] and [controller.lqr] for this airframe")
+    return cfg
