@@ -57,6 +57,7 @@ def _autopilot(proc: GcsProcess) -> dict:
         "speed_hold": speed_hold.p.model_dump() if speed_hold is not None else None,
         "aborted": ho.engagement.aborted,
         "engaged_at_s": ho.engagement.engaged_at_s,
+        "found_gamma_rad": proc.seat.found_rad if ho.engagement.engaged else None,  # the reference's start
         "commanded_pitch_rad": proc.record.pitch_summary(),
         "mode": {**ho.engagement.as_dict(), "last_seen": proc.ep.vehicle_custom_mode},
     }

@@ -260,7 +260,9 @@ def load_rows(path: Path) -> list[dict]:
 
 
 def reference_series(summary: dict):
-    """The station's prefiltered reference, rebuilt from its summary: (station time, gamma_ref)."""
+    """The station's prefiltered reference, rebuilt from its summary: (station time, gamma_ref).
+    It starts at rest on the flight-path angle the station found at engagement and holds it until
+    the profile starts (rps_gcs.session.pilot_seat), as the station flew it."""
     import numpy as np
 
     from rps_gcs.pilot.reference import Prefilter, PrefilterParams, ProfileParams, raw_command
@@ -270,11 +272,13 @@ def reference_series(summary: dict):
     dt = 1.0 / summary["control_rate_hz"]
     duration = summary["profile_duration_s"]
     pf = Prefilter(pre, dt)
+    found = summary.get("found_gamma_rad") or 0.0  # the PI baseline takes over at 0
+    pf.state[:] = (found, 0.0)
     tau = np.arange(0.0, duration + 1e-9, dt)
     out = np.empty_like(tau)
     for k, t in enumerate(tau):
         out[k] = pf.x_c
-        pf.step(raw_command(profile, t))
+        pf.step(found if t < profile.start_s or profile.kind == "hold" else raw_command(profile, t))
     return summary["engaged_at_s"] + tau, out
 
 
@@ -338,6 +342,11 @@ def flight_metrics(rows: list[dict], result: dict) -> dict:
     win = (tb >= start) & (tb <= start + 30.0)
     m["iae_30s_after_manoeuvre_start_rad_s"] = float(np.trapezoid(
         np.abs(gamma[win] - np.interp(tb[win], t_ref, gamma_ref)), tb[win]))
+    pre = (tb >= t_ref[0]) & (tb < start)  # engagement (out of the loiter) to the manoeuvre
+    pre_err = np.abs(gamma[pre] - np.interp(tb[pre], t_ref, gamma_ref))
+    m["max_abs_error_before_manoeuvre_rad"] = float(pre_err.max()) if pre_err.size else None
+    m["iae_before_manoeuvre_rad_s"] = float(np.trapezoid(pre_err, tb[pre])) if pre_err.size > 1 else None
+    m["found_gamma_rad"] = st.get("found_gamma_rad")
     if "kill_s" in result:
         m.update(kill_metrics(rows, result))
     result["series"] = series

@@ -174,6 +174,7 @@ class Intake:
             self.outputs.event(f"vehicle sysid {ev.sysid} (autopilot {ev.autopilot}, mode {mode_name(ev.autopilot, ev.custom_mode)}) "
                                f"heard; adapter {ad.name}; requesting telemetry")
             self.ep.request_intervals(rate_hz, ad.wanted, now_s)
+            self.handover.request_params(now_s)  # at once: the limits are a round trip away
 
     def watch_streams(self, now_s: float) -> bool:
         """Samples that stopped are asked for again within a few telemetry periods (StreamWatch);
