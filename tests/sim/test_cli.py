@@ -88,3 +88,30 @@ def test_margin_command_brackets_the_failure(configs_dir):
     assert r["margin_s"] < r["first_failure_s"] <= r["margin_s"] + 0.5
     assert any(st == "settled" for d, st in r["trace"] if abs(d - r["margin_s"]) < 1e-9)
     assert r["first_failure_status"] in ("limit_cycle", "diverged", "nan")
+
+
+def test_fixed_predictor_holds_the_nominal_delay_while_the_link_sweeps(configs_dir):
+    """case2 leaves predictor.*_delay_s unset: --fixed-predictor once still followed the link,
+    so DSMC looked stable at 1.5 s either way. Held at the nominal 0.25 + 0.25 s, it is not."""
+    common = ["margin", configs_dir / "case2.toml", "--set", "controller.kind=dsmc", "--max-delay", "1.5",
+              "--step", "1.5", "--json"]
+    known = rps_sim(*common)
+    held = rps_sim(*common, "--fixed-predictor")
+    assert known.returncode == 0 and held.returncode == 0, known.stderr + held.stderr
+    known, held = json.loads(known.stdout), json.loads(held.stdout)
+    assert known["at_grid_end"] and known["predictor_delay_s"] is None
+    assert held["predictor_delay_s"] == [0.25, 0.25]
+    assert not held["at_grid_end"] and 0.5 < held["margin_s"] < held["first_failure_s"] < 1.5
+    assert dict(map(tuple, held["trace"]))[1.5] != "settled"
+
+
+def test_fixed_predictor_keeps_a_predictor_delay_the_config_sets(configs_dir):
+    from rps_vehicle_emu.sim.margin import delay_sets, nominal_predictor_delays
+
+    case2 = str(configs_dir / "case2.toml")
+    assert nominal_predictor_delays(case2) == (0.25, 0.25)
+    assert nominal_predictor_delays(case2, ["predictor.uplink_delay_s=0.4"]) == (0.4, 0.25)
+    assert nominal_predictor_delays(str(configs_dir / "case1.toml")) == (0.0, 0.0)
+    sets = delay_sets([], 2.0, 0.5, (0.25, 0.25))
+    assert "link.uplink_delay_s=1.0" in sets and "predictor.uplink_delay_s=0.25" in sets
+    assert "predictor.downlink_delay_s=1.0" in delay_sets([], 2.0, 0.5, None)

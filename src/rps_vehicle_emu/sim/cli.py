@@ -80,7 +80,9 @@ def _margin(argv: list[str]) -> int:
     ap.add_argument("--max-delay", type=float, default=2.0, help="largest total delay tried [s]")
     ap.add_argument("--step", type=float, default=0.1, help="coarse scan step [s]")
     ap.add_argument("--fixed-predictor", action="store_true",
-                    help="keep the predictor's configured delay instead of following the link")
+                    help="hold the predictor at the config's nominal delays (predictor.*_delay_s, else "
+                         "link.*_delay_s, --set applied) while the true link sweeps: the margin to a "
+                         "mis-estimated delay")
     ap.add_argument("--criterion", choices=("settled", "stable", "linear", "long"), default="settled",
                     help="settled: the run's status (last 5 s); stable: a calm command with a slow angle error "
                          "counts too; linear: the spectral radius of the linearised sampled loop; long: the "
@@ -99,13 +101,16 @@ def _margin(argv: list[str]) -> int:
     if a.json:
         print(json.dumps({"margin_s": r.margin_s, "first_failure_s": r.first_failure_s,
                           "first_failure_status": r.first_failure_status, "at_grid_end": r.at_grid_end,
-                          "stable_from_s": r.stable_from_s, "criterion": a.criterion, "trace": r.trace}))
+                          "stable_from_s": r.stable_from_s, "criterion": a.criterion,
+                          "predictor_delay_s": r.predictor_s, "trace": r.trace}))
     else:
         for d, st in r.trace:
             print(f"  total delay {d:.3f} s: {st}")
         after = ("stable at the grid's end" if r.at_grid_end else
                  f"first failure at {r.first_failure_s} s: {r.first_failure_status}")
-        print(f"delay margin ({a.criterion}): {r.label} ({after})")
+        held = ("" if r.predictor_s is None else
+                f", the predictor held at {r.predictor_s[0]:g} s up + {r.predictor_s[1]:g} s down")
+        print(f"delay margin ({a.criterion}{held}): {r.label} ({after})")
     return 0
 
 

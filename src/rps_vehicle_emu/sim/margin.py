@@ -2,7 +2,10 @@
 
 The delay is split between uplink and downlink in the config's ratio (half and half when the
 config has none), and the predictor's known delay follows the link (the paper's assumption
-that the link delay is known), unless ``follow_predictor`` is False.
+that the link delay is known), unless ``follow_predictor`` is False: then the predictor is held
+at the config's **nominal** delays (``predictor.*_delay_s`` where set, else the config's own
+``link.*_delay_s``, overrides applied, before the sweep) while the true link sweeps, so the
+margin is one to a mis-estimated delay (rps-sim margin --fixed-predictor).
 
 Four criteria:
 - ``settled`` (the run's status is settled) and ``stable`` (settled, or a "limit cycle" in the
@@ -20,7 +23,7 @@ A margin at the grid's end is a lower bound (``at_grid_end``; printed "≥ max")
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from rps_gcs.metrics import N_YC_P2P_LIMIT_G
 from rps_vehicle_emu.sim.config import load_sim_config
@@ -39,6 +42,7 @@ class MarginResult:
     trace: tuple[tuple[float, str], ...]
     at_grid_end: bool = False  # passes at the largest delay tried: the margin is at least that
     stable_from_s: float | None = 0.0  # linear / long: the first stable grid delay (not 0: unstable below)
+    predictor_s: tuple[float, float] | None = None  # held (up, down) predictor delays; None: followed the link
 
     @property
     def label(self) -> str:
@@ -48,17 +52,34 @@ class MarginResult:
         return text if not self.stable_from_s else f"{text}, stable from {self.stable_from_s:.2f} s"
 
 
-def delay_sets(overrides: list[str], total_s: float, up_share: float, follow: bool) -> list[str]:
+def nominal_predictor_delays(config: str, overrides: list[str] = ()) -> tuple[float, float]:
+    """The (up, down) delays the predictor assumes at the config as given: its own
+    ``predictor.*_delay_s`` where set, else the config's ``link.*_delay_s``."""
+    cfg = load_sim_config(config, list(overrides))
+    return cfg.predictor_uplink_s, cfg.predictor_downlink_s
+
+
+def delay_sets(overrides: list[str], total_s: float, up_share: float,
+               predictor: tuple[float, float] | None) -> list[str]:
+    """The overrides for a true link of ``total_s``; the predictor told the same delays when
+    ``predictor`` is None, else held at those (up, down) seconds."""
     up, down = total_s * up_share, total_s * (1.0 - up_share)
-    sets = list(overrides) + [f"link.uplink_delay_s={up}", f"link.downlink_delay_s={down}"]
-    if follow:
-        sets += [f"predictor.uplink_delay_s={up}", f"predictor.downlink_delay_s={down}"]
-    return sets
+    p_up, p_down = (up, down) if predictor is None else predictor
+    return list(overrides) + [f"link.uplink_delay_s={up}", f"link.downlink_delay_s={down}",
+                              f"predictor.uplink_delay_s={p_up}", f"predictor.downlink_delay_s={p_down}"]
 
 
-def status_at(config: str, overrides: list[str], total_s: float, up_share: float, follow: bool,
-              criterion: str = "settled", long_s: float = LONG_S) -> str:
-    sets = delay_sets(overrides, total_s, up_share, follow)
+def status_at(config: str, overrides: list[str], total_s: float, up_share: float,
+              follow: bool | tuple[float, float], criterion: str = "settled", long_s: float = LONG_S) -> str:
+    """One delay's verdict. ``follow``: True, the predictor follows the link; False, it is held at
+    the nominal delays of ``config`` + ``overrides``; an (up, down) pair, held at those."""
+    if follow is True:
+        predictor = None
+    elif follow is False:
+        predictor = nominal_predictor_delays(config, overrides)
+    else:
+        predictor = (float(follow[0]), float(follow[1]))
+    sets = delay_sets(overrides, total_s, up_share, predictor)
     if criterion in ("linear", "long"):
         from rps_vehicle_emu.sim.stability import LONG_RUN_SETS, linear_verdict, long_status
 
@@ -77,17 +98,21 @@ def delay_margin(config: str, overrides: list[str] = (), max_s: float = 2.0, ste
                  long_s: float = LONG_S) -> MarginResult:
     if criterion not in CRITERIA:
         raise ValueError(f"criterion must be one of {', '.join(CRITERIA)}, got {criterion!r}")
-    cfg = load_sim_config(config, list(overrides)).file
+    loaded = load_sim_config(config, list(overrides))
+    cfg = loaded.file
     total = cfg.link.uplink_delay_s + cfg.link.downlink_delay_s
     share = cfg.link.uplink_delay_s / total if total > 0 else 0.5
+    held = None if follow_predictor else (loaded.predictor_uplink_s, loaded.predictor_downlink_s)
 
     def status(d: float) -> str:
-        return status_at(config, list(overrides), d, share, follow_predictor, criterion, long_s)
+        return status_at(config, list(overrides), d, share, True if held is None else held, criterion, long_s)
 
     grid = [i * step_s for i in range(int(round(max_s / step_s)) + 1)]
     if criterion in ("linear", "long"):
-        return _first_crossing(status, grid, tol_s)
-    return _largest_settled(status, grid, tol_s)
+        r = _first_crossing(status, grid, tol_s)
+    else:
+        r = _largest_settled(status, grid, tol_s)
+    return replace(r, predictor_s=held)
 
 
 def _bisect(status, lo: float, hi: float, bad_status: str, good: str, tol_s: float, trace: list):
