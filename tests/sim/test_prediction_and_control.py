@@ -66,6 +66,19 @@ def test_dsmc_beats_spasm_and_lqr_with_history_by_20_percent_in_case2(configs_di
     assert dsmc["n_yc_peak_to_peak_last_5s_g"] < 0.2  # measured 0.095 g
 
 
+def test_against_the_stiff_lqr_dsmc_leads_with_hold_and_ties_with_now(configs_dir):
+    """README and docs/results.md: the -71 % is against the soft default LQR; the Fig. 4 LQR
+    (q_theta 6000, q_integral 800) + history is 10 % behind with "hold" and level with "now"."""
+    stiff = ["controller.kind=lqr", "controller.lqr.q_theta=6000", "controller.lqr.q_integral=800"]
+    _, lqr_hold = sim(configs_dir, "case2.toml", stiff)
+    _, lqr_now = sim(configs_dir, "case2.toml", stiff + ["reference.preview=now"])
+    _, dsmc_now = sim(configs_dir, "case2.toml", ["controller.kind=dsmc", "reference.preview=now"])
+    assert lqr_hold["status"] == lqr_now["status"] == dsmc_now["status"] == "settled"
+    assert lqr_hold["iae_theta_rad_s"] == pytest.approx(0.0849, abs=0.003)
+    assert dsmc_now["iae_theta_rad_s"] == pytest.approx(0.0960, abs=0.003)
+    assert abs(lqr_now["iae_theta_rad_s"] - dsmc_now["iae_theta_rad_s"]) < 0.005
+
+
 def test_dsmc_does_not_chatter_at_50_hz(configs_dir):
     _, m = sim(configs_dir, "case2.toml", ["controller.kind=dsmc", "station.control_rate_hz=50"])
     assert m["status"] == "settled" and m["iae_theta_rad_s"] == pytest.approx(0.0761, abs=0.005)
