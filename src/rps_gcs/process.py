@@ -216,7 +216,8 @@ class GcsProcess:
         self._check_failsafe(now)
         tau = now - self.handover.engagement.engaged_at_s
         raw, u_pilot = self.seat.inputs(tau, self.hud.last_tick)
-        tick = self.station.tick(now, raw, self.link.estimate, hold=self.link.failsafe, u_pilot_g=u_pilot)
+        tick = self.station.tick(now, raw, self.link.estimate, u_pilot_g=u_pilot,  # held while the autopilot rolls out
+                                 hold=self.link.failsafe or not self.handover.adapter.flying_pitch)
         n_yc = 1.0 + tick.u_g
         failsafe = self.link.failsafe or tick.stale  # a stale sample is telemetry loss
         if self.command_override is not None and not failsafe:  # rps-ident's open-loop excitation
@@ -267,8 +268,7 @@ class GcsProcess:
         self.handover.stall_notice()
         for m in msgs:
             self.ep.send(now, m)
-        theta_cmd = getattr(ad, "theta_cmd_rad", None)
-        if msgs and theta_cmd is not None:
+        if msgs and (theta_cmd := getattr(ad, "theta_cmd_rad", None)) is not None:
             self.record.commanded_pitch(theta_cmd)
 
     def _hand_back(self) -> None:

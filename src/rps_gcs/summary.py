@@ -58,6 +58,7 @@ def _autopilot(proc: GcsProcess) -> dict:
         "aborted": ho.engagement.aborted,
         "engaged_at_s": ho.engagement.engaged_at_s,
         "found_gamma_rad": proc.seat.found_rad if ho.engagement.engaged else None,  # the reference's start
+        "found_at_s": proc.seat.found_at_s,  # engagement, or the adapter taking pitch after a roll-out
         "commanded_pitch_rad": proc.record.pitch_summary(),
         "mode": {**ho.engagement.as_dict(), "last_seen": proc.ep.vehicle_custom_mode},
     }

@@ -38,6 +38,7 @@ def test_ardupilot_mask_takes_roll_and_pitch_only_and_leaves_throttle():
 
 def test_ardupilot_pitch_starts_at_measurement_and_integrates_q():
     ad = ArduPilotAdapter()
+    ad.flying_pitch = True  # past the roll-out after engaging (tests/adapters/test_roll_out.py)
     assert ad.command_frames(0.0, 1.0, VehicleView(1, 1, 246.0, 0.0, None)) == []  # no pitch measured yet
     sat, nyc = ad.command_frames(0.0, 1.5, V)
     assert sat.get_type() == "SET_ATTITUDE_TARGET" and nyc.get_type() == "NAMED_VALUE_FLOAT"
@@ -90,6 +91,27 @@ def test_px4_streams_body_rates_and_thrust_and_asks_for_offboard():
     back = ad.disengage_frames(V, (3 << 16))  # was POSCTL
     assert back[0].param2 == 3
     assert ad.disengage_frames(V, 6 << 16)[0].param2 == 4  # was OFFBOARD already: AUTO.LOITER
+
+
+def test_px4_attitude_offboard_flies_a_pitch_angle_wings_level():
+    """adapter.px4_command = "attitude": mask 0x07 (PX4's attitude path: fw_att_control holds it),
+    the pitch integrated from the measured one as for ArduPlane, roll 0, thrust as for rates."""
+    from rps_gcs.adapters.px4 import TYPE_MASK_ATTITUDE_THRUST, Px4Settings
+    from rps_vehicle_emu.emu.ardupilot import euler_pitch
+
+    ad = Px4Adapter(Px4Settings(command="attitude"))
+    view = VehicleView(1, 1, 10.0, 0.0, 0.05, roll_rad=0.2)
+    sat, nyc = ad.command_frames(0.0, 1.3, view)
+    assert sat.type_mask == TYPE_MASK_ATTITUDE_THRUST == 0x07 and nyc.value == pytest.approx(1.3)
+    assert euler_pitch(sat.q) == pytest.approx(0.05, abs=1e-9) and sat.q[1] == 0.0  # wings level
+    sat, _ = ad.command_frames(0.02, 1.3, view)
+    q = n_yc_to_pitch_rate(1.3, 10.0, 0.0, 0.0)
+    assert euler_pitch(sat.q) == pytest.approx(0.05 + q * 0.02, abs=1e-9) and ad.theta_cmd_rad == pytest.approx(
+        0.05 + q * 0.02, abs=1e-12)
+    assert sat.thrust == pytest.approx(0.6)
+    assert ad.command_frames(0.04, 1.3, VehicleView(1, 1, 10.0, 0.0, float("nan"))) == []  # no NaN on the wire
+    with pytest.raises(ValueError, match="command"):
+        Px4Settings(command="velocity")
 
 
 def test_rps_adapter_is_the_carrier():

@@ -22,10 +22,12 @@ def view(pitch=0.05, airspeed=22.0, gamma=0.0, roll=0.0):
     return VehicleView(1, 1, 22.0, gamma, pitch, roll, airspeed)
 
 
-def adapter(**kw) -> ArduPilotAdapter:
+def adapter(rolled_out: bool = True, **kw) -> ArduPilotAdapter:
+    """The SITL limits read; ``rolled_out``: past the roll-out after engaging (test_roll_out.py)."""
     ad = make_adapter("ardupilot", AdapterConfig(**kw))
     for name, value in SITL_PARAMS.items():
         ad.apply_param(name, value)
+    ad.flying_pitch = rolled_out
     return ad
 
 

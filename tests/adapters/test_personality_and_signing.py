@@ -110,6 +110,7 @@ def test_signed_session_and_rejections_are_counted():
     core = plane("ardupilot.initial_mode=15", key=KEY)
     ep = GcsEndpoint(target_system=1, signing_key=KEY, unix_at_zero_s=UNIX0)
     ad = ArduPilotAdapter()
+    ad.flying_pitch = True  # past the roll-out after engaging (tests/adapters/test_roll_out.py)
     view = VehicleView(1, 1, 246.0, 0.0, 0.0)
     sent = []
 

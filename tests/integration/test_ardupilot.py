@@ -225,6 +225,7 @@ def test_forged_unsigned_and_replayed_commands_are_rejected_and_counted(tmp_path
         from rps_gcs.mavlink.endpoint import GcsEndpoint
 
         ad = ArduPilotAdapter()
+        ad.flying_pitch = True  # past the roll-out: every frame below carries pitch (tests/adapters/test_roll_out.py)
         view = VehicleView(1, 1, 246.0, 0.0, 0.0)
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         good = GcsEndpoint(target_system=1, signing_key=key, unix_at_zero_s=time.time())

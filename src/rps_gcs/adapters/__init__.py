@@ -51,5 +51,6 @@ def make_adapter(kind: str, cfg=None) -> Adapter:
             speed_hold=cfg.speed_hold if cfg.px4_throttle == "station" else None,
             trim_from_autopilot=cfg.speed_hold_trim == "autopilot", limits=limits,
             envelope_gain_per_s=cfg.px4_envelope_gain_per_s, stall_margin_mps=cfg.stall_margin_mps,
-            stall_hysteresis_mps=cfg.px4_stall_hysteresis_mps, require_params=cfg.require_autopilot_limits))
+            stall_hysteresis_mps=cfg.px4_stall_hysteresis_mps, require_params=cfg.require_autopilot_limits,
+            command=cfg.px4_command))
     raise ValueError(f"adapter kind: must be rps, ardupilot or px4, got {kind!r}")

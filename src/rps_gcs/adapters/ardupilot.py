@@ -20,6 +20,14 @@ ATTITUDE_IGNORE | YAW_RATE_IGNORE: roll and pitch from ``q``, thrust from the st
 hold (rps_gcs.control.speed_hold). Left to TECS (0xC4, ``throttle = "autopilot"``), TECS holds the
 guided waypoint's altitude and cuts power when the station climbs (docs/real-autopilot.md).
 
+Engaging out of a turn (a LOITER's 30 deg of bank): the adapter first sends roll only (wings level;
+pitch and throttle stay ArduPlane's, TECS holding the height through the roll-out) and takes pitch
+once the measured bank has been within ROLL_OUT_LEVEL_RAD for ROLL_OUT_HOLD_S. Taking pitch at the
+banked pitch attitude and rolling out at once climbed 0.02-0.03 rad un-commanded on SITL: the
+turn's pitch is not the wings-level trim, and the roll-out happens within one round trip, before
+the station can see it. ``flying_pitch`` says which phase it is in (the station holds level 1 g
+before, and its reference starts at the flight-path angle found when pitch is taken).
+
 n_yc becomes a pitch angle: q = g (n_yc - cos(gamma) cos(phi)) / V is integrated,
 theta_cmd <- theta_cmd + q dt, starting from the measured pitch, clamped to the pitch limits
 (the station's, intersected with the autopilot's own PTCH_LIM_*_DEG once read) and to within
@@ -42,8 +50,9 @@ from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
 from rps_gcs.adapters.base import VehicleView  # noqa: E402
 from rps_gcs.adapters.envelope import Envelope, PitchLimits  # noqa: E402
+from rps_gcs.adapters.pitch_angle import PitchIntegrator, pitch_quaternion  # noqa: E402
 from rps_gcs.control.speed_hold import SpeedHoldParams  # noqa: E402
-from rps_gcs.mavlink.carrier import NYC_NAME, n_yc_to_pitch_rate  # noqa: E402
+from rps_gcs.mavlink.carrier import NYC_NAME  # noqa: E402
 from rps_gcs.mavlink.finite import finite as _finite  # noqa: E402
 
 GUIDED = 15  # ArduPlane/mode.h, Mode::Number::GUIDED
@@ -52,6 +61,10 @@ LOITER = 12
 TYPE_MASK_ROLL_PITCH_ANGLE = (mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
                               | mavlink.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE
                               | mavlink.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE)  # 0xC4
+TYPE_MASK_ROLL_ONLY = (mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
+                       | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
+                       | mavlink.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE
+                       | mavlink.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE)  # 0xC6
 TYPE_MASK_ROLL_PITCH_THRUST = (mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
                                | mavlink.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE)  # 0x84
 # ArduPilot's telemetry: no HIGHRES_IMU unless built with it; SCALED_IMU / RAW_IMU in mG
@@ -69,12 +82,9 @@ PARAMS = {
     "thrust_max": (("THR_MAX", 0.01),),  # %
 }
 STALL_HYSTERESIS_MPS = 3.0
+ROLL_OUT_LEVEL_RAD = math.radians(3.0)
+ROLL_OUT_HOLD_S = 0.5
 RECOVERY_PITCH_RAD = math.radians(-5.0)
-
-
-def pitch_quaternion(theta_rad: float) -> list[float]:
-    """(w, x, y, z) of roll 0, pitch theta, yaw 0."""
-    return [math.cos(0.5 * theta_rad), 0.0, math.sin(0.5 * theta_rad), 0.0]
 
 
 def ardupilot_taken_axes(type_mask: int) -> tuple[bool, bool, bool]:
@@ -95,51 +105,65 @@ class ArduPilotAdapter(Envelope):
         # trim_from_autopilot: V_trim and the trim thrust from AIRSPEED_CRUISE, TRIM_THROTTLE
         super().__init__(PARAMS, limits, speed_hold, stall_margin_mps, STALL_HYSTERESIS_MPS, require_params,
                          trim_from_autopilot)
-        self.theta_cmd_rad: float | None = None
+        self.pitch = PitchIntegrator()  # n_yc -> the pitch angle sent
         self.thrust: float | None = None
-        self._t_last_s: float | None = None
-        self.clamped = 0  # commands cut by the pitch limits or the lead bound
-        self.rejected_nonfinite = 0  # ticks with a non-finite input: nothing sent
+        self.flying_pitch = False  # until the roll-out after engaging is over
+        self._level_since_s: float | None = None
+        self._taken_notice = False
 
     # ---- commands -----------------------------------------------------------------------
     def reset(self) -> None:
-        self.theta_cmd_rad = None
-        self._t_last_s = None
+        self.pitch.reset()
+        self.flying_pitch, self._level_since_s = False, None  # a resumed stream rolls out again
         if self.speed_hold is not None:
             self.speed_hold.reset()
 
     def pitch_command(self, now_s: float, n_yc_g: float, view: VehicleView) -> float | None:
-        """The integrated, bounded pitch angle for this tick; None until a pitch was measured
-        (or when an input is not finite: nothing is better than a NaN on the wire)."""
-        if not _finite(view.pitch_rad, view.roll_rad, view.gamma_rad, view.speed_mps) or view.speed_mps <= 0:
-            self.rejected_nonfinite += view.pitch_rad is not None
-            return None
-        lim = self.limits
-        if self.protecting:
-            theta = max(RECOVERY_PITCH_RAD, lim.min_rad)
-        elif self.theta_cmd_rad is None:
-            theta = view.pitch_rad
-        else:
-            dt = min(max(now_s - self._t_last_s, 0.0), 0.2)  # a long gap is not integrated
-            # the carrier at the attitude this adapter commands (wings level), not at the measured bank:
-            # that one is a downlink old, and while rolling out of a turn after engaging it read as a pitch-up
-            q = n_yc_to_pitch_rate(n_yc_g, view.speed_mps, view.gamma_rad, 0.0) if _finite(n_yc_g) else 0.0
-            self.rejected_nonfinite += not _finite(n_yc_g)
-            theta = self.theta_cmd_rad + q * dt
-        lo = max(lim.min_rad, view.pitch_rad - lim.max_lead_rad)
-        hi = min(lim.max_rad, view.pitch_rad + lim.max_lead_rad)
-        if not lo <= theta <= hi and not self.protecting:
-            self.clamped += 1
-        theta = min(max(theta, lo), hi)
-        self.theta_cmd_rad, self._t_last_s = theta, now_s
-        return theta
+        """The integrated, bounded pitch angle for this tick (rps_gcs.adapters.pitch_angle)."""
+        return self.pitch.step(now_s, n_yc_g, view, self.limits, RECOVERY_PITCH_RAD if self.protecting else None)
+
+    @property
+    def theta_cmd_rad(self) -> float | None:
+        return self.pitch.theta_cmd_rad
+
+    @property
+    def clamped(self) -> int:
+        return self.pitch.clamped
+
+    @property
+    def rejected_nonfinite(self) -> int:
+        return self.pitch.rejected_nonfinite
+
+    def pitch_taken_now(self) -> bool:
+        taken, self._taken_notice = self._taken_notice, False
+        return taken
+
+    def _rolling_out(self, now_s: float, view: VehicleView) -> bool:
+        """Still rolling out (pitch left to ArduPlane)? Ends once the measured bank has been
+        level for ROLL_OUT_HOLD_S; the stall recovery ends it at once (it flies pitch)."""
+        if self.flying_pitch:
+            return False
+        if not self.protecting:
+            if not (_finite(view.roll_rad) and abs(view.roll_rad) <= ROLL_OUT_LEVEL_RAD):
+                self._level_since_s = None
+                return True
+            self._level_since_s = now_s if self._level_since_s is None else self._level_since_s
+            if now_s - self._level_since_s < ROLL_OUT_HOLD_S:
+                return True
+        self.flying_pitch = self._taken_notice = True
+        return False
 
     def command_frames(self, now_s: float, n_yc_g: float, view: VehicleView) -> list:
         self.check_stall(view.airspeed_mps)
+        t_ms = int(now_s * 1000) & 0xFFFFFFFF
+        if self._rolling_out(now_s, view):  # wings level, ArduPlane's own pitch and throttle
+            return [mavlink.MAVLink_set_attitude_target_message(t_ms, view.target_system, view.target_component,
+                                                                TYPE_MASK_ROLL_ONLY, pitch_quaternion(0.0),
+                                                                0.0, 0.0, 0.0, 0.0),
+                    mavlink.MAVLink_named_value_float_message(t_ms, NYC_NAME.encode(), 1.0)]
         theta = self.pitch_command(now_s, n_yc_g, view)
         if theta is None:
             return []
-        t_ms = int(now_s * 1000) & 0xFFFFFFFF
         mask, thrust = TYPE_MASK_ROLL_PITCH_ANGLE, 0.0
         if self.speed_hold is not None:
             mask = TYPE_MASK_ROLL_PITCH_THRUST

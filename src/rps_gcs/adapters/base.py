@@ -32,6 +32,10 @@ class Adapter(Protocol):
     kinematics_msg: str  # the message gamma and V come from (LOCAL_POSITION_NED, GLOBAL_POSITION_INT)
     load_msg: str  # the message n_y comes from (HIGHRES_IMU, SCALED_IMU, RAW_IMU)
     mode_delay_s: float  # stream commands this long before asking for the mode (PX4 offboard rule)
+    flying_pitch: bool  # False while the autopilot still flies pitch itself (a roll-out first)
+
+    def pitch_taken_now(self) -> bool:
+        """True once, on the tick the adapter took pitch over from the autopilot."""
 
     def command_frames(self, now_s: float, n_yc_g: float, view: VehicleView) -> list:
         """The messages that carry n_yc this control tick."""
@@ -66,6 +70,13 @@ class AdapterBase:
     kinematics_msg = "LOCAL_POSITION_NED"  # the endpoint builds gamma and V from this one
     load_msg = "HIGHRES_IMU"  # and n_y from this one
     mode_delay_s = 0.0
+    # False while the autopilot flies pitch itself (the ardupilot adapter's roll-out after
+    # engaging): the station then holds level 1 g, and takes the reference up when it turns True
+    flying_pitch = True
+
+    def pitch_taken_now(self) -> bool:
+        """True once, on the tick the adapter took pitch over (never for one that always has it)."""
+        return False
 
     def reset(self) -> None:
         pass

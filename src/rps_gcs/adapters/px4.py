@@ -21,6 +21,12 @@ What PX4 does with SET_ATTITUDE_TARGET, read in the source this project flies in
   loss for COM_OF_LOSS_T (1 s) triggers COM_OBL_RC_ACT.
 
 So the mask sent is ATTITUDE_IGNORE only (0x80): roll, pitch, yaw rate and thrust are demands.
+
+``command = "attitude"`` flies the other path instead: mask 0x07 (the three rate-ignore bits, the
+attitude used) publishes a vehicle_attitude_setpoint (only in OFFBOARD), control_mode.cpp then
+enables fw_att_control's attitude loop as well, and n_yc becomes a pitch ANGLE exactly as for
+ArduPlane (rps_gcs.adapters.pitch_angle: q integrated from the measured pitch, bounded by the
+limits and the lead), roll 0 (wings level), thrust from the airspeed hold as for rates.
 Pitch rate carries n_yc (rps_gcs.mavlink.carrier, q = g (n_yc - cos(gamma) cos(phi)) / V);
 roll rate = -k_phi * phi keeps the wings level; yaw rate 0. Thrust: the station's airspeed hold
 (rps_gcs.control.speed_hold, ``speed_hold``), its trim from FW_AIRSPD_TRIM / FW_THR_TRIM when
@@ -46,6 +52,7 @@ from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
 from rps_gcs.adapters.base import VehicleView  # noqa: E402
 from rps_gcs.adapters.envelope import Envelope, PitchLimits  # noqa: E402
+from rps_gcs.adapters.pitch_angle import PitchIntegrator, pitch_quaternion  # noqa: E402
 from rps_gcs.control.speed_hold import SpeedHoldParams  # noqa: E402
 from rps_gcs.mavlink.carrier import NYC_NAME, n_yc_to_pitch_rate  # noqa: E402
 from rps_gcs.mavlink.finite import finite as _finite  # noqa: E402
@@ -53,6 +60,9 @@ from rps_gcs.mavlink.finite import finite as _finite  # noqa: E402
 MAIN_MODE_AUTO, MAIN_MODE_OFFBOARD = 4, 6
 SUB_MODE_AUTO_LOITER = 3
 TYPE_MASK_RATES_THRUST = mavlink.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE  # 0x80
+TYPE_MASK_ATTITUDE_THRUST = (mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
+                             | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
+                             | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE)  # 0x07
 WANTED = (mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mavlink.MAVLINK_MSG_ID_HIGHRES_IMU,
           mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_VFR_HUD)
 # PX4 parameters read before engaging (all REAL32 in PX4: PARAM_VALUE carries them as floats)
@@ -79,8 +89,11 @@ class Px4Settings:
     stall_margin_mps: float = 2.0
     stall_hysteresis_mps: float = 1.5
     require_params: bool = False
+    command: str = "rates"  # "rates" (body rates, mask 0x80) or "attitude" (a pitch angle, mask 0x07)
 
     def __post_init__(self):
+        if self.command not in ("rates", "attitude"):
+            raise ValueError("command: must be rates or attitude")
         if not 0.0 <= self.thrust <= 1.0:
             raise ValueError("thrust: must lie in [0, 1]")
         if not 0.0 <= self.roll_gain_per_s <= 10.0:
@@ -104,11 +117,17 @@ class Px4Adapter(Envelope):
         self.thrust: float | None = None
         self.clamped = 0  # pitch-rate commands cut by the pitch envelope
         self.rejected_nonfinite = 0
+        self.pitch = PitchIntegrator()  # command = "attitude": n_yc -> the pitch angle sent
 
     # ---- commands -----------------------------------------------------------------------
     def reset(self) -> None:
+        self.pitch.reset()
         if self.speed_hold is not None:
             self.speed_hold.reset()
+
+    @property
+    def theta_cmd_rad(self) -> float | None:
+        return self.pitch.theta_cmd_rad if self.settings.command == "attitude" else None
 
     def pitch_rate(self, n_yc_g: float, view: VehicleView, roll: float) -> float:
         """n_yc as a body pitch rate, kept inside the pitch envelope (or the stall recovery)."""
@@ -132,20 +151,27 @@ class Px4Adapter(Envelope):
             self.rejected_nonfinite += 1
             return []
         self.check_stall(view.airspeed_mps)
-        q = self.pitch_rate(n_yc_g, view, roll)
-        p = -self.settings.roll_gain_per_s * roll
-        if self.speed_hold is None:
-            thrust = self.settings.thrust
-        elif self.protecting:
-            thrust = self.speed_hold.p.thrust_max
-        else:
-            thrust = self.speed_hold.update(now_s, view.airspeed_mps, view.gamma_rad)
-        self.thrust = thrust
         t_ms = int(now_s * 1000) & 0xFFFFFFFF
+        if self.settings.command == "attitude":
+            theta = self.pitch.step(now_s, n_yc_g, view, self.limits, RECOVERY_PITCH_RAD if self.protecting else None)
+            if theta is None:
+                self.rejected_nonfinite += 1
+                return []
+            mask, quat, p, q = TYPE_MASK_ATTITUDE_THRUST, pitch_quaternion(theta), 0.0, 0.0
+        else:
+            mask, quat = TYPE_MASK_RATES_THRUST, [1.0, 0.0, 0.0, 0.0]
+            q, p = self.pitch_rate(n_yc_g, view, roll), -self.settings.roll_gain_per_s * roll
+        self.thrust = self._thrust(now_s, view)
         return [mavlink.MAVLink_set_attitude_target_message(t_ms, view.target_system, view.target_component,
-                                                            TYPE_MASK_RATES_THRUST, [1.0, 0.0, 0.0, 0.0],
-                                                            p, q, 0.0, thrust),
+                                                            mask, quat, p, q, 0.0, self.thrust),
                 mavlink.MAVLink_named_value_float_message(t_ms, NYC_NAME.encode(), n_yc_g)]
+
+    def _thrust(self, now_s: float, view: VehicleView) -> float:
+        if self.speed_hold is None:
+            return self.settings.thrust
+        if self.protecting:
+            return self.speed_hold.p.thrust_max
+        return self.speed_hold.update(now_s, view.airspeed_mps, view.gamma_rad)
 
     # ---- modes --------------------------------------------------------------------------
     def engage_frames(self, view: VehicleView) -> list:

@@ -81,6 +81,9 @@ class AdapterConfig(ConfigModel):
     max_lead_deg: float = Field(15.0, gt=0, le=90.0,
                                 description="ardupilot: the command stays this close to the measured pitch")
     px4_thrust: float = Field(0.6, ge=0, le=1.0, description="px4: the constant thrust 0..1 (px4_throttle = constant)")
+    px4_command: Literal["rates", "attitude"] = Field(
+        "rates", description="px4: rates = body rates (mask 0x80); attitude = a pitch angle, wings level "
+                             "(mask 0x07, fw_att_control flies it), as for ArduPlane")
     px4_roll_gain_per_s: float = Field(1.0, ge=0, le=10.0, description="px4: roll-rate demand per rad of bank")
     # ardupilot: "station" flies the airspeed through SET_ATTITUDE_TARGET.thrust (speed_hold);
     # "autopilot" leaves throttle to TECS, which holds altitude and bleeds airspeed in a climb

@@ -29,11 +29,12 @@ class PilotSeat:
         self.manual = ManualControlInput(cfg.pilot.stick_full_scale_rad)
         self.model = model_pilot(cfg)
         self.found_rad = 0.0  # the flight-path angle found at engagement (``take_over``)
+        self.found_at_s: float | None = None  # when (station time): engagement, or the adapter taking pitch
 
-    def take_over(self, gamma_rad: float) -> None:
+    def take_over(self, gamma_rad: float, t_s: float | None = None) -> None:
         """Engaging a vehicle found at ``gamma_rad``: until the profile starts (and for a "hold"
         profile, or before the first stick input) the command is to hold it, not level."""
-        self.found_rad = gamma_rad
+        self.found_rad, self.found_at_s = gamma_rad, t_s
 
     def command(self, tau_s: float) -> float:
         """The gamma command of the profile or the stick ``tau_s`` after engaging."""

@@ -30,6 +30,10 @@ def sample_age_s(station: Station, now_s: float) -> float:
 def watch(proc: GcsProcess, now_s: float) -> None:
     """Each control tick, engaged or not: the link checked, the station's health said."""
     proc.link.assess(now_s, proc.ep.sync)
+    ad = proc.handover.adapter
+    if ad is not None and ad.pitch_taken_now():  # the roll-out is over: the reference starts here
+        found, _ = take_over(proc, now_s)
+        proc.event(f"wings level: taking pitch; {found}", "INFO")
     age = sample_age_s(proc.station, now_s)
     stale = proc.station.latest is not None and not age <= proc.age_bound_s
     for text, level, key in proc.health.update(now_s, proc.handover.engagement.engaged, proc.link.failsafe,
@@ -68,7 +72,7 @@ def take_over(proc: GcsProcess, now_s: float) -> tuple[str, bool]:
     latest, ep = proc.station.latest, proc.ep
     gamma = latest.theta_rad if latest is not None else 0.0
     proc.station.take_over(gamma)
-    proc.seat.take_over(gamma)
+    proc.seat.take_over(gamma, now_s)
     mode = mode_name(ep.vehicle_autopilot, ep.vehicle_custom_mode)
     failsafe = ep.vehicle_state in IN_FAILSAFE or "FAILSAFE" in mode.upper()
     return (f"found the vehicle in {mode}{' (in its own failsafe)' if failsafe else ''} at γ "
