@@ -3,7 +3,9 @@
     python bench/pi_station.py --connect udpin:127.0.0.1:14550 --out DIR --duration 50 [--kp 0.3 --ki 0.3]
 
 pitch = trim + gamma_ref + Kp e + Ki integral(e), e = gamma_ref - gamma (the delayed GLOBAL_POSITION_INT
-as it arrives, no prediction), fixed thrust, 20 Hz, the same prefiltered reference as rps-gcs
+as it arrives, no prediction), 20 Hz, fixed thrust or (``--speed-hold CONFIG``) the same airspeed
+hold rps-gcs flies with that config (rps_gcs.control.speed_hold, the profile's trim), so the
+comparison is of the pitch loops alone; gains per delay from bench/pi_tuning.py, the same prefiltered reference as rps-gcs
 (../shared/sitl/README.md, "The bar to beat"). Not a product: a baseline for docs/real-autopilot.md,
 flown by tests/sitl/harness.py --station pi. It writes a summary.json with the keys the harness reads.
 """
@@ -41,7 +43,17 @@ def main(argv=None) -> int:
     ap.add_argument("--start-s", type=float, default=8.0)
     ap.add_argument("--width-s", type=float, default=5.0)
     ap.add_argument("--profile-duration-s", type=float, default=40.0)
+    ap.add_argument("--speed-hold", metavar="CONFIG", help="thrust from this rps-gcs config's airspeed hold")
+    ap.add_argument("--sweep-f0-hz", type=float, default=0.02)
+    ap.add_argument("--sweep-f1-hz", type=float, default=0.5)
+    ap.add_argument("--sweep-duration-s", type=float, default=30.0)
     a = ap.parse_args(argv)
+    hold = None
+    if a.speed_hold:
+        from rps_gcs.config.gcs import load_gcs_config
+        from rps_gcs.control.speed_hold import SpeedHold
+
+        hold = SpeedHold(load_gcs_config(a.speed_hold).adapter.speed_hold)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
@@ -52,14 +64,16 @@ def main(argv=None) -> int:
         print("pi_station: no heartbeat", file=sys.stderr)
         return 1
     mode_before = hb.custom_mode
-    for msg_id in (33, 30):  # GLOBAL_POSITION_INT, ATTITUDE
+    for msg_id in (33, 30, 74):  # GLOBAL_POSITION_INT, ATTITUDE, VFR_HUD
         m.mav.command_long_send(1, 1, 511, 0, msg_id, 1e6 / a.rate_hz, 0, 0, 0, 0, 0)
     events, syncs = [], []
-    gamma = pitch = None
+    gamma = pitch = airspeed = None
     last_sync = last_hb = 0.0
     deadline = now() + 20.0
     engaged_at = None
-    profile = ProfileParams(kind=a.kind, amplitude_rad=a.amplitude_rad, start_s=a.start_s, width_s=a.width_s)
+    profile = ProfileParams(kind=a.kind, amplitude_rad=a.amplitude_rad, start_s=a.start_s, width_s=a.width_s,
+                            sweep_f0_hz=a.sweep_f0_hz, sweep_f1_hz=a.sweep_f1_hz,
+                            sweep_duration_s=a.sweep_duration_s)
     pre = PrefilterParams()
     dt = 1.0 / a.rate_hz
     pf = Prefilter(pre, dt)
@@ -80,6 +94,8 @@ def main(argv=None) -> int:
                 gamma = math.atan2(-msg.vz * 0.01, math.hypot(msg.vx * 0.01, msg.vy * 0.01))
             elif k == "ATTITUDE":
                 pitch = msg.pitch
+            elif k == "VFR_HUD":
+                airspeed = msg.airspeed
             elif k == "TIMESYNC" and msg.tc1 != 0:
                 arr = now()
                 rtt = arr - msg.ts1 * 1e-9
@@ -102,7 +118,8 @@ def main(argv=None) -> int:
         integ += e * dt
         theta = min(max(trim + ref + a.kp * e + a.ki * integ, math.radians(-15)), math.radians(20))
         q = [math.cos(theta / 2), 0.0, math.sin(theta / 2), 0.0]
-        m.mav.set_attitude_target_send(int(now() * 1000) & 0xFFFFFFFF, 1, 1, 0x84, q, 0, 0, 0, a.thrust)
+        thrust = a.thrust if hold is None else hold.update(now(), airspeed, gamma)
+        m.mav.set_attitude_target_send(int(now() * 1000) & 0xFFFFFFFF, 1, 1, 0x84, q, 0, 0, 0, thrust)
     events.append({"t_s": now(), "text": f"disengage: handing back custom_mode {mode_before}"})
     for _ in range(2):
         m.mav.command_long_send(1, 1, 176, 0, 1, mode_before, 0, 0, 0, 0, 0)
@@ -111,7 +128,7 @@ def main(argv=None) -> int:
                "control_rate_hz": a.rate_hz, "profile_duration_s": a.profile_duration_s,
                "reference": {"profile": profile.model_dump(), "prefilter": pre.model_dump()},
                "events": events, "mode": {"before": mode_before}, "internal_errors": 0, "stall_protections": 0,
-               "speed_hold": None, "autopilot_params": {}, "controller": f"pi kp={a.kp} ki={a.ki}"}
+               "speed_hold": hold.p.model_dump() if hold is not None else None, "autopilot_params": {}, "controller": f"pi kp={a.kp} ki={a.ki}"}
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     return 0
 

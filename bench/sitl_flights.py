@@ -1,11 +1,17 @@
-"""ArduPlane SITL flights behind docs/real-autopilot.md: rps-gcs (SPASM, identified profile) and the
-plain PI baseline, side by side, through 250 ms and 500 ms each way.
+"""ArduPlane SITL flights behind docs/real-autopilot.md: rps-gcs and the plain PI, side by side in
+one run, through four links, on three manoeuvres.
 
     ARDUPLANE_BIN=... ARDUPLANE_DEFAULTS=... python bench/sitl_flights.py --out out/bench-sitl [--jobs 2]
 
+Stations: ``rps`` (the shipped configs/gcs_arduplane.toml: SPASM with integral action, the
+reference-load surface, the measured horizon, preview "hold"), ``rps-now`` (the same with preview
+"now": the station does not extrapolate the pilot's command) and ``pi`` (bench/pi_station.py, its
+gains tuned for each delay by bench/pi_tuning.py, the same airspeed hold). Links (rps-netem, each
+way): 250 ms, 500 ms, 1000 ms, and 500 ms with 50 ms jitter and 2 % loss. Manoeuvres: the
+prefiltered 0.08 rad step, the +-0.08 rad doublet (5 s halves), the 0.02-0.5 Hz sweep (30 s).
 Each flight is tests/sitl/harness.py (a private network namespace, an observer on SITL's own
-port). Writes OUT/table.json and OUT/table.md (the metrics of every flight) and one figure per
-manoeuvre and delay into docs/img/real_autopilot/ (gamma and its reference, airspeed, n_z).
+port). Writes OUT/table.json, OUT/table.md and one figure per manoeuvre and link into
+docs/img/real_autopilot/ (gamma and its reference, airspeed, n_z).
 """
 
 from __future__ import annotations
@@ -19,37 +25,54 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 HARNESS = ROOT / "tests" / "sitl" / "harness.py"
-# (label, station, extra --set for rps-gcs): the shipped config (reference-load surface), the
-# paper's surface, and the plain PI; each flies every manoeuvre
-VARIANTS = {"rps": ("rps", []), "rps-paper": ("rps", ["controller.spasm.surface=paper"]), "pi": ("pi", [])}
-MANOEUVRES = [("step", 250), ("doublet", 250), ("step", 500), ("step", 1000)]
-FLIGHTS = [(label, sc, ms) for sc, ms in MANOEUVRES for label in VARIANTS]
-LABELS = {"rps": "rps-gcs SPASM, reference-load surface (shipped)", "rps-paper": "rps-gcs SPASM, the paper's surface",
-          "pi": "plain PI (Kp = Ki = 0.3), no prediction"}
-KEYS = ("mean_abs_error_last_10s_rad", "iae_30s_after_manoeuvre_start_rad_s", "nz_peak_to_peak_last_10s_g",
-        "airspeed_min_mps", "airspeed_max_mps", "altitude_min_m", "guided_kept", "mode_after_exit")
+sys.path.insert(0, str(ROOT / "bench"))
+from pi_tuning import A_RAD, DEAD_S, tune  # noqa: E402
+
+# (label, station, extra --set for rps-gcs)
+VARIANTS = {"rps": ("rps", []), "rps-now": ("rps", ["reference.preview=now"]), "pi": ("pi", [])}
+# (label, one-way delay [ms], rps-netem spec each way or None for the bare delay)
+LINKS = [("250ms", 250, None), ("500ms", 500, None), ("1000ms", 1000, None),
+         ("500ms-jitter-loss", 500, "delay 500ms 50ms loss 2%")]
+MANOEUVRES = ("step", "doublet", "sweep")
+FLIGHTS = [(label, sc, link) for link, _, _ in LINKS for sc in MANOEUVRES for label in VARIANTS]
+LABELS = {"rps": "rps-gcs, preview hold (shipped)", "rps-now": "rps-gcs, preview now",
+          "pi": "plain PI, tuned per delay, no prediction"}
+# the raw command's total change per unit amplitude: the bound is A (tau_up + d) times this
+TRAVEL = {"step": 1.0, "doublet": 4.0, "sweep": None}
 
 
-def run(out: Path, label: str, scenario: str, ms: int) -> dict:
+def run(out: Path, label: str, scenario: str, link: str, gains: dict) -> dict:
     station, sets = VARIANTS[label]
-    d = out / f"{label}_{scenario}_{ms}"
+    ms, spec = next((ms, spec) for name, ms, spec in LINKS if name == link)
+    d = out / f"{label}_{scenario}_{link}"
     cmd = [sys.executable, str(HARNESS), "--station", station, "--scenario", scenario, "--one-way-ms", str(ms),
            "--out", str(d)]
+    if spec:
+        cmd += ["--netem", spec]
+    if station == "pi":
+        cmd += ["--pi-kp", str(gains[ms]["kp"]), "--pi-ki", str(gains[ms]["ki"]), "--pi-speed-hold"]
     for s in sets:
         cmd += ["--set", s]
     subprocess.run(cmd, timeout=600, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return json.loads((d / "result.json").read_text())
 
 
-def figure(results: dict, scenario: str, ms: int, path: Path) -> None:
+def bound(scenario: str, ms: int) -> float | None:
+    """A (tau_up + d) x the raw command's travel: the IAE a station that does not extrapolate the
+    pilot's command cannot beat on the model (bench/pi_tuning.py)."""
+    travel = TRAVEL[scenario]
+    return None if travel is None else A_RAD * travel * (ms / 1000.0 + DEAD_S)
+
+
+def figure(results: dict, scenario: str, link: str, path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
-    for station, style in (("rps", "-"), ("rps-paper", "-."), ("pi", "--")):
-        r = results.get((station, scenario, ms))
+    for station, style in (("rps", "-"), ("rps-now", "-."), ("pi", "--")):
+        r = results.get((station, scenario, link))
         if r is None or "series" not in r:
             continue
         s = r["series"]
@@ -65,7 +88,7 @@ def figure(results: dict, scenario: str, ms: int, path: Path) -> None:
     ax[2].set_ylabel("n_z [g]")
     ax[2].set_xlabel("time since engagement [s] (vehicle clock)")
     ax[0].legend(fontsize=8)
-    ax[0].set_title(f"ArduPlane SITL, {scenario}, {ms} ms each way ({2 * ms / 1000:g} s round trip)")
+    ax[0].set_title(f"ArduPlane SITL, {scenario}, {link} each way")
     for a in ax:
         a.grid(alpha=0.3)
     fig.tight_layout()
@@ -74,35 +97,49 @@ def figure(results: dict, scenario: str, ms: int, path: Path) -> None:
     plt.close(fig)
 
 
+def row(name: str, r: dict, b: float | None) -> str:
+    m = r.get("metrics") or {}
+    if r.get("error") or not m.get("engaged"):
+        return f"| {name} | error: {r.get('error') or r.get('metrics_error') or 'not engaged'} |||||||||"
+    f = lambda v, d=4: "–" if v is None else f"{v:.{d}f}"  # noqa: E731
+    return (f"| {name} | {f(m['mean_error_last_10s_rad'])} | {f(m['iae_30s_after_manoeuvre_start_rad_s'], 3)} "
+            f"| {f(m['iae_30s_1s_mean_rad_s'], 3)} | {f(b, 3)} | {f(m.get('max_abs_error_before_manoeuvre_rad'), 3)} "
+            f"| {f(m['nz_peak_to_peak_last_10s_g'], 3)} | {m['airspeed_min_mps']:.1f}–{m['airspeed_max_mps']:.1f} "
+            f"| {m['guided_kept']} / {m['mode_after_exit']} | {f(m.get('pitch_taken_after_engaging_s'), 1)} |")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default="out/bench-sitl")
     ap.add_argument("--jobs", type=int, default=2, help="flights at once (each in its own namespace)")
     ap.add_argument("--img", default=str(ROOT / "docs" / "img" / "real_autopilot"))
+    ap.add_argument("--only", help="a comma list of links or manoeuvres to fly (default all)")
     a = ap.parse_args(argv)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
+    gains = {ms: tune(ms / 1000.0) for ms in sorted({ms for _, ms, _ in LINKS})}
+    (out / "pi_gains.json").write_text(json.dumps(gains, indent=1) + "\n")
+    only = set(a.only.split(",")) if a.only else None
+    flights = [f for f in FLIGHTS if only is None or f[1] in only or f[2] in only]
     with ThreadPoolExecutor(a.jobs) as pool:
-        futures = {f: pool.submit(run, out, *f) for f in FLIGHTS}
+        futures = {f: pool.submit(run, out, *f, gains) for f in flights}
     results = {f: fut.result() for f, fut in futures.items()}
-    table = {f"{st}_{sc}_{ms}": {k: r.get("metrics", {}).get(k) for k in KEYS} | {"error": r.get("error"),
-                                                                                  "rtt_s": r.get("station", {}).get(
-                                                                                      "measured_rtt_s")}
-             for (st, sc, ms), r in results.items()}
+    table = {f"{st}_{sc}_{link}": {"metrics": r.get("metrics"), "error": r.get("error"),
+                                   "rtt_s": (r.get("station") or {}).get("measured_rtt_s"),
+                                   "status": (r.get("station") or {}).get("status"),
+                                   "bound_rad_s": bound(sc, next(ms for n, ms, _ in LINKS if n == link))}
+             for (st, sc, link), r in results.items()}
     (out / "table.json").write_text(json.dumps(table, indent=1) + "\n")
-    lines = ["| flight | mean abs err last 10 s [rad] | IAE 30 s [rad s] | n_z p-p last 10 s [g] | airspeed [m/s] "
-             "| min alt [m] | GUIDED kept | mode after |", "|---|---|---|---|---|---|---|---|"]
-    for name, m in table.items():
-        if m.get("error"):
-            lines.append(f"| {name} | error: {m['error']} |||||||")
-            continue
-        lines.append(f"| {name} | {m['mean_abs_error_last_10s_rad']:.4f} | {m['iae_30s_after_manoeuvre_start_rad_s']:.3f} "
-                     f"| {m['nz_peak_to_peak_last_10s_g']:.3f} | {m['airspeed_min_mps']:.1f}-{m['airspeed_max_mps']:.1f} "
-                     f"| {m['altitude_min_m']:.0f} | {m['guided_kept']} | {m['mode_after_exit']} |")
+    lines = ["| flight | mean error last 10 s [rad] | IAE 30 s [rad·s] | IAE 30 s of the 1 s mean [rad·s] "
+             "| bound A·travel·(τ_up + d) | max \\|e\\| before the manoeuvre [rad] | n_z p-p last 10 s [g] "
+             "| airspeed [m/s] | GUIDED kept / mode after | pitch taken after engaging [s] |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for (st, sc, link), r in results.items():
+        lines.append(row(f"{st}, {sc}, {link}", r, table[f"{st}_{sc}_{link}"]["bound_rad_s"]))
     (out / "table.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
-    for sc, ms in {(sc, ms) for _, sc, ms in FLIGHTS}:
-        figure(results, sc, ms, Path(a.img) / f"{sc}_{ms}ms.png")
+    for sc, link in {(sc, link) for _, sc, link in flights}:
+        figure(results, sc, link, Path(a.img) / f"{sc}_{link}.png")
     return 0
 
 

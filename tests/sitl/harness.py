@@ -3,7 +3,7 @@ independent observer on SITL's own, undelayed TCP port.
 
     python tests/sitl/harness.py --scenario step --one-way-ms 250 --out DIR [--config F] [--set K=V ...]
 
-Scenarios: ``step``, ``doublet`` (the station flies the profile), ``kill`` (the station is
+Scenarios: ``step``, ``doublet``, ``sweep`` (the station flies the profile), ``kill`` (the station is
 SIGKILLed mid-flight), ``ident`` (rps-ident flies its excitation and writes a profile).
 
 SITL binds 0.0.0.0, so the whole flight runs in a private network namespace: the script re-runs
@@ -209,7 +209,7 @@ def fly(a) -> dict:
         obs = Observer(out / "observer.jsonl")
         take_off(obs)
         result["takeoff_done_s"] = obs.now()
-        spec = f"delay {a.one_way_ms}ms"
+        spec = a.netem or f"delay {a.one_way_ms}ms"
         relay = start([sys.executable, "-m", "rps_vehicle_emu.link.cli", "--listen", f"udp:127.0.0.1:{VEHICLE_PORT}",
                        "--listen-faces", "vehicle", "--forward", f"udp:127.0.0.1:{STATION_PORT}",
                        "--uplink", spec, "--downlink", spec, "--stats-interval", "0"], out, "netem")
@@ -327,6 +327,8 @@ def flight_metrics(rows: list[dict], result: dict) -> dict:
               "engaged_vehicle_s": float(t_ref[0])}
     m = {"engaged": True,
          "mean_abs_error_last_10s_rad": float(np.mean(np.abs(err))) if err.size else None,
+         # the steady offset: the signed mean (the absolute one above carries SITL's sensor noise)
+         "mean_error_last_10s_rad": float(np.mean(err)) if err.size else None,
          "max_abs_error_last_10s_rad": float(np.max(np.abs(err))) if err.size else None,
          "iae_rad_s": float(np.trapezoid(np.abs(gamma[engaged] - np.interp(tb[engaged], t_ref, gamma_ref)),
                                          tb[engaged])),
@@ -340,9 +342,16 @@ def flight_metrics(rows: list[dict], result: dict) -> dict:
          "samples_last_10s": int(err.size)}
     start = t_ref[0] + st["reference"]["profile"]["start_s"]
     win = (tb >= start) & (tb <= start + 30.0)
-    m["iae_30s_after_manoeuvre_start_rad_s"] = float(np.trapezoid(
-        np.abs(gamma[win] - np.interp(tb[win], t_ref, gamma_ref)), tb[win]))
-    pre = (tb >= t_ref[0]) & (tb < start)  # engagement (out of the loiter) to the manoeuvre
+    e_win = gamma[win] - np.interp(tb[win], t_ref, gamma_ref)
+    m["iae_30s_after_manoeuvre_start_rad_s"] = float(np.trapezoid(np.abs(e_win), tb[win]))
+    # the same of the error averaged over 1 s: SITL's gamma (EKF velocity) wanders +-0.003 rad
+    # at a few Hz, which alone is ~0.05 rad s over 30 s whatever flies
+    m["iae_30s_1s_mean_rad_s"] = float(np.trapezoid(np.abs(moving_mean(tb[win], e_win, 1.0)), tb[win]))
+    # from the station flying pitch (after the roll-out, when its reference restarts) to the manoeuvre
+    took = st.get("found_at_s")
+    took_v = took - st["clock_offset_s"] if took is not None else t_ref[0]
+    m["pitch_taken_after_engaging_s"] = float(took_v - t_ref[0])
+    pre = (tb >= took_v) & (tb < start)
     pre_err = np.abs(gamma[pre] - np.interp(tb[pre], t_ref, gamma_ref))
     m["max_abs_error_before_manoeuvre_rad"] = float(pre_err.max()) if pre_err.size else None
     m["iae_before_manoeuvre_rad_s"] = float(np.trapezoid(pre_err, tb[pre])) if pre_err.size > 1 else None
@@ -351,6 +360,16 @@ def flight_metrics(rows: list[dict], result: dict) -> dict:
         m.update(kill_metrics(rows, result))
     result["series"] = series
     return m
+
+
+def moving_mean(t, x, span_s: float):
+    """The centred moving mean of x over span_s (samples at times t, not evenly spaced)."""
+    import numpy as np
+
+    c = np.concatenate([[0.0], np.cumsum(x)])
+    lo = np.searchsorted(t, t - 0.5 * span_s)
+    hi = np.searchsorted(t, t + 0.5 * span_s, side="right")
+    return (c[hi] - c[lo]) / np.maximum(hi - lo, 1)
 
 
 def engaged_hud(t_hud, t0, t1):
@@ -380,11 +399,11 @@ def station_command(a, out: Path) -> list[str]:
         return [sys.executable, "-m", "rps_gcs.ident", "fly", "--config", a.config, "--connect",
                 f"udpin:127.0.0.1:{STATION_PORT}", "--out", str(out / "ident"), "--profile-out",
                 str(out / "profile.toml"), "--engage", *sets]
-    kind = "doublet" if a.scenario == "doublet" else "step"
+    kind = a.scenario if a.scenario in ("doublet", "sweep") else "step"
     if a.station == "pi":  # the baseline of docs/real-autopilot.md (bench/pi_station.py)
         return [sys.executable, str(ROOT / "bench" / "pi_station.py"), "--connect", f"udpin:127.0.0.1:{STATION_PORT}",
-                "--out", str(out / "gcs"), "--duration", str(a.duration), "--kind", kind, "--kp", str(a.pi_gain),
-                "--ki", str(a.pi_gain)]
+                "--out", str(out / "gcs"), "--duration", str(a.duration), "--kind", kind, "--kp", str(a.pi_kp),
+                "--ki", str(a.pi_ki), *(["--speed-hold", a.config] if a.pi_speed_hold else [])]
     profile = [f"reference.profile.kind={kind}"]
     for s in profile:
         sets += ["--set", s]
@@ -394,7 +413,7 @@ def station_command(a, out: Path) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenario", choices=("step", "doublet", "kill", "ident", "stall"), required=True)
+    ap.add_argument("--scenario", choices=("step", "doublet", "sweep", "kill", "ident", "stall"), required=True)
     ap.add_argument("--one-way-ms", type=int, default=250)
     ap.add_argument("--out", required=True)
     ap.add_argument("--config", default=str(ROOT / "configs" / "gcs_arduplane.toml"))
@@ -402,7 +421,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--kill-after-s", type=float, default=12.0)
     ap.add_argument("--set", dest="sets", action="append", default=[])
     ap.add_argument("--station", choices=("rps", "pi"), default="rps", help="rps-gcs, or the plain PI baseline")
-    ap.add_argument("--pi-gain", type=float, default=0.3, help="the baseline's Kp = Ki")
+    ap.add_argument("--pi-kp", type=float, default=0.3, help="the baseline's Kp (bench/pi_tuning.py per delay)")
+    ap.add_argument("--pi-ki", type=float, default=0.3, help="the baseline's Ki")
+    ap.add_argument("--pi-speed-hold", action="store_true", help="the baseline's thrust from --config's airspeed hold")
+    ap.add_argument("--netem", help='the rps-netem spec each way (default "delay <one-way-ms>ms")')
     a = ap.parse_args(argv)
     for var in ("ARDUPLANE_BIN", "ARDUPLANE_DEFAULTS"):
         if not os.path.exists(os.environ.get(var, "")):
