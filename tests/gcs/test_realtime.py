@@ -76,9 +76,12 @@ def test_a_loop_that_is_only_busy_still_blocks_now_and_then():
         loop.run_forever()
     finally:
         loop.close()
-    # 0.3 s at one forced block per 20 ms: ~15, fewer only if the thread blocked on its own
-    assert sel.forced_blocks >= 5
-    assert _voluntary_switches() - before >= sel.forced_blocks
+    # 0.3 s with a block at least every 20 ms: ~15 voluntary switches, forced or the thread's own
+    # (handing the GIL to another thread blocks too: pytest-xdist's I/O thread on a busy host);
+    # at least one forced, since the loop itself never blocks
+    blocked = _voluntary_switches() - before
+    assert sel.forced_blocks >= 1 and blocked >= sel.forced_blocks
+    assert blocked >= 5, (blocked, sel.forced_blocks)
 
 
 def test_a_loop_that_blocks_by_itself_is_left_alone():

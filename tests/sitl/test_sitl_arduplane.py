@@ -1,4 +1,4 @@
-"""rps-gcs flying ArduPlane SITL through rps-netem (250 ms and 500 ms each way, measured horizon).
+"""rps-gcs flying ArduPlane SITL through rps-netem (250, 500 and 1000 ms each way, measured horizon).
 
 Real processes in a private network namespace (tests/sitl/harness.py): SITL, rps-netem, rps-gcs
 or rps-ident, and an independent observer on SITL's own TCP port whose undelayed log is the
@@ -41,14 +41,28 @@ def flight(out: Path, scenario: str, one_way_ms: int = 250, *args: str) -> dict:
     return r
 
 
+def engaged_after_heard_s(st: dict) -> float:
+    heard = next(e["t_s"] for e in st["events"] if " heard; adapter " in e["text"])
+    return st["engaged_at_s"] - heard
+
+
 def assert_tracked(r: dict, mean_error_rad: float) -> None:
-    m = r["metrics"]
+    m, st = r["metrics"], r["station"]
     assert m["engaged"] and m["samples_last_10s"] > 50, m
     assert m["mean_abs_error_last_10s_rad"] < mean_error_rad, m
+    # no steady offset (integral action): the issue's 0.0005 rad is what docs/real-autopilot.md
+    # reports; the bound leaves room for the 10 s mean of SITL's gamma noise (+-0.0004 rad)
+    assert abs(m["mean_error_last_10s_rad"]) < 0.001, m
+    assert st["status"] == "settled", st["status"]
+    # engaged within a round trip or two of the first heartbeat: the limits are one round trip
+    # away (asked for at once); then the roll-out, then pitch: no excursion after taking it
+    assert engaged_after_heard_s(st) < 2.0 + st["measured_rtt_s"], st["events"][:6]
+    assert m["pitch_taken_after_engaging_s"] < 3.0 + 2 * st["measured_rtt_s"], m
+    assert m["max_abs_error_before_manoeuvre_rad"] < 0.02, m
     assert m["altitude_min_m"] > 30.0, m
     assert m["guided_kept"], m
-    assert r["station"]["mode"]["before"] == 12 and m["mode_after_exit"] == 12, m  # LOITER handed back
-    assert r["station"]["internal_errors"] == 0 and r["station"]["stall_protections"] == 0
+    assert st["mode"]["before"] == 12 and m["mode_after_exit"] == 12, m  # LOITER handed back
+    assert st["internal_errors"] == 0 and st["stall_protections"] == 0
 
 
 @pytest.mark.parametrize("scenario", ["step", "doublet"])
@@ -56,7 +70,7 @@ def test_station_flies_arduplane_through_250ms_each_way(tmp_path, scenario):
     r = flight(tmp_path, scenario, 250)
     assert_tracked(r, 0.02)
     m = r["metrics"]
-    assert m["nz_peak_to_peak_last_10s_g"] < 0.5, m
+    assert m["nz_peak_to_peak_last_10s_g"] < 0.3, m
     trim = m["airspeed_trim_mps"]
     assert trim - 2.0 <= m["airspeed_min_mps"] and m["airspeed_max_mps"] <= trim + 2.0, m
     # the limits were read from the autopilot, not assumed
@@ -65,10 +79,17 @@ def test_station_flies_arduplane_through_250ms_each_way(tmp_path, scenario):
     assert 0.45 < r["station"]["measured_rtt_s"] < 0.6
 
 
-def test_station_settles_a_step_through_500ms_each_way(tmp_path):
-    r = flight(tmp_path, "step", 500)
+@pytest.mark.parametrize("one_way_ms", [500, 1000])
+def test_station_settles_a_step_through_long_links(tmp_path, one_way_ms):
+    r = flight(tmp_path, "step", one_way_ms)
     assert_tracked(r, 0.03)
-    assert 0.95 < r["station"]["measured_rtt_s"] < 1.1
+    assert 1.9 * one_way_ms / 1000 < r["station"]["measured_rtt_s"] < 2.2 * one_way_ms / 1000
+    m = r["metrics"]
+    # over the 30 s of the step: 0.077-0.093 rad s at 500 ms, 0.177 at 1000 ms measured; the issue's
+    # goal (1.2 A (tau_up + d) = 0.065 / 0.113) is not met: docs/real-autopilot.md says why
+    assert m["iae_30s_after_manoeuvre_start_rad_s"] < (0.12 if one_way_ms == 500 else 0.22), m
+    trim = m["airspeed_trim_mps"]
+    assert trim - 2.0 <= m["airspeed_min_mps"] and m["airspeed_max_mps"] <= trim + 2.0, m
 
 
 def test_ident_on_sitl_reproduces_the_shipped_profile(tmp_path):
