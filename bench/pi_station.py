@@ -5,8 +5,10 @@
 pitch = trim + gamma_ref + Kp e + Ki integral(e), e = gamma_ref - gamma (the delayed GLOBAL_POSITION_INT
 as it arrives, no prediction), 20 Hz, fixed thrust or (``--speed-hold CONFIG``) the same airspeed
 hold rps-gcs flies with that config (rps_gcs.control.speed_hold, the profile's trim), so the
-comparison is of the pitch loops alone; gains per delay from bench/pi_tuning.py, the same prefiltered reference as rps-gcs
-(../shared/sitl/README.md, "The bar to beat"). Not a product: a baseline for docs/real-autopilot.md,
+comparison is of the pitch loops alone; gains per delay from bench/pi_tuning.py. Like rps-gcs it
+rolls out before taking pitch and starts its trim and reference there (``--no-roll-out``: the old
+baseline, which takes the banked turn's pitch as its trim), and flies the same prefiltered
+reference (../shared/sitl/README.md, "The bar to beat"). Not a product: a baseline for docs/real-autopilot.md,
 flown by tests/sitl/harness.py --station pi. It writes a summary.json with the keys the harness reads.
 """
 
@@ -43,6 +45,7 @@ def main(argv=None) -> int:
     ap.add_argument("--start-s", type=float, default=8.0)
     ap.add_argument("--width-s", type=float, default=5.0)
     ap.add_argument("--profile-duration-s", type=float, default=40.0)
+    ap.add_argument("--no-roll-out", action="store_true", help="take pitch at once (the old baseline)")
     ap.add_argument("--speed-hold", metavar="CONFIG", help="thrust from this rps-gcs config's airspeed hold")
     ap.add_argument("--sweep-f0-hz", type=float, default=0.02)
     ap.add_argument("--sweep-f1-hz", type=float, default=0.5)
@@ -67,7 +70,9 @@ def main(argv=None) -> int:
     for msg_id in (33, 30, 74):  # GLOBAL_POSITION_INT, ATTITUDE, VFR_HUD
         m.mav.command_long_send(1, 1, 511, 0, msg_id, 1e6 / a.rate_hz, 0, 0, 0, 0, 0)
     events, syncs = [], []
-    gamma = pitch = airspeed = None
+    gamma = pitch = airspeed = roll = None
+    taken_at = level_since = None  # the same roll-out as rps-gcs's ardupilot adapter: pitch once wings level
+    found = 0.0
     last_sync = last_hb = 0.0
     deadline = now() + 20.0
     engaged_at = None
@@ -93,7 +98,7 @@ def main(argv=None) -> int:
             if k == "GLOBAL_POSITION_INT":
                 gamma = math.atan2(-msg.vz * 0.01, math.hypot(msg.vx * 0.01, msg.vy * 0.01))
             elif k == "ATTITUDE":
-                pitch = msg.pitch
+                pitch, roll = msg.pitch, msg.roll
             elif k == "VFR_HUD":
                 airspeed = msg.airspeed
             elif k == "TIMESYNC" and msg.tc1 != 0:
@@ -108,12 +113,23 @@ def main(argv=None) -> int:
             if gamma is None or pitch is None or len(syncs) < 2:
                 continue
             engaged_at = now()
-            trim = pitch - gamma  # the angle of attack in level flight
+            if a.no_roll_out:
+                taken_at, trim = now(), pitch - gamma  # the angle of attack, if the wings are level
             m.mav.command_long_send(1, 1, 176, 0, 1, GUIDED, 0, 0, 0, 0, 0)
             events.append({"t_s": engaged_at, "text": "engaged"})
         tau = now() - engaged_at
+        if taken_at is None and not a.no_roll_out:  # roll only (0xC6): ArduPlane keeps pitch and throttle
+            level = roll is not None and abs(roll) <= math.radians(3.0)
+            level_since = (level_since or now()) if level else None
+            if level_since is None or now() - level_since < 0.5:
+                m.mav.set_attitude_target_send(int(now() * 1000) & 0xFFFFFFFF, 1, 1, 0xC6, [1, 0, 0, 0], 0, 0, 0, 0)
+                continue
+        if taken_at is None:  # bumpless: the trim and the reference from the wings-level flight found
+            taken_at, found, trim = now(), gamma, pitch - gamma
+            pf.state[:] = (found, 0.0)
+            events.append({"t_s": taken_at, "text": f"wings level: taking pitch at gamma {found:+.4f} rad"})
         ref = pf.x_c
-        pf.step(raw_command(profile, min(tau, a.profile_duration_s)))
+        pf.step(found if tau < profile.start_s else raw_command(profile, min(tau, a.profile_duration_s)))
         e = ref - gamma
         integ += e * dt
         theta = min(max(trim + ref + a.kp * e + a.ki * integ, math.radians(-15)), math.radians(20))
@@ -124,7 +140,8 @@ def main(argv=None) -> int:
     for _ in range(2):
         m.mav.command_long_send(1, 1, 176, 0, 1, mode_before, 0, 0, 0, 0, 0)
     rtt, offset = min(syncs) if syncs else (None, None)
-    summary = {"engaged_at_s": engaged_at, "clock_offset_s": offset, "measured_rtt_s": rtt,
+    summary = {"engaged_at_s": engaged_at, "clock_offset_s": offset, "found_gamma_rad": found,
+               "found_at_s": taken_at, "measured_rtt_s": rtt,
                "control_rate_hz": a.rate_hz, "profile_duration_s": a.profile_duration_s,
                "reference": {"profile": profile.model_dump(), "prefilter": pre.model_dump()},
                "events": events, "mode": {"before": mode_before}, "internal_errors": 0, "stall_protections": 0,
