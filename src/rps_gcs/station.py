@@ -79,12 +79,19 @@ class Aims:
     flew for t, so an integral of the *measured* error removes a real steady offset, whatever the
     prediction's own bias, and does not count the link's unavoidable lag as error."""
 
-    def __init__(self):
+    def __init__(self, keep_s: float = 30.0):
         self._q: deque[tuple[float, float]] = deque()
+        self.keep_s = keep_s  # bounded while no sample comes to consume them (telemetry lost)
 
     def record(self, acts_at_s: float, theta_c_rad: float) -> None:
-        if not self._q or acts_at_s > self._q[-1][0]:
-            self._q.append((acts_at_s, theta_c_rad))
+        q = self._q
+        if not q or acts_at_s > q[-1][0]:
+            q.append((acts_at_s, theta_c_rad))
+        while len(q) > 1 and q[1][0] < acts_at_s - self.keep_s:
+            q.popleft()
+
+    def __len__(self) -> int:
+        return len(self._q)
 
     def at(self, t_s: float) -> float | None:
         """The aim in force at ``t_s`` (None before the first); ``t_s`` never decreases."""

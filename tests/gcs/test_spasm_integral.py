@@ -96,3 +96,15 @@ def test_the_integral_holds_at_the_command_limit():
     assert sp.integral == 0.0
     sp.update(theta_hat=0.499, n_y_hat=0.0, theta_c=0.5, theta_c_dot=0.0, dt_s=0.02)
     assert sp.integral == pytest.approx(-0.001 * 0.02)  # inside the limits: it integrates again
+
+
+def test_the_aims_stay_bounded_while_no_sample_consumes_them():
+    """Telemetry lost for an hour must not grow the aim log by 50 entries a second."""
+    from rps_gcs.station import Aims
+
+    aims = Aims(keep_s=30.0)
+    for k in range(50 * 3600):
+        aims.record(k * 0.02, 0.01)
+    assert len(aims) <= 30 * 50 + 2
+    assert aims.at(1.0) is None  # an aim older than keep_s is forgotten (such a sample is stale anyway)
+    assert aims.at(3599.0) == 0.01
