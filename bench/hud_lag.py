@@ -148,16 +148,21 @@ def _hud_page(url: str, viewport: tuple[int, int], first_timeout_s: float, want_
             browser.close()
 
 
+MIN_SHOTS_EXTRA_S = 60.0  # at most this much longer than measure_s to get min_shots
+
+
 def measure_lag(url: str, measure_s: float, every_s: float, warmup_s: float, first_timeout_s: float = 240.0,
-                viewport: tuple[int, int] = (1400, 900), clip_strip: bool = False) -> dict:
+                viewport: tuple[int, int] = (1400, 900), clip_strip: bool = False, min_shots: int = 1) -> dict:
     """Screenshots until the first timecode is read (the viewer is up: at most ``first_timeout_s``),
-    then ``warmup_s`` later, one every ``every_s`` for ``measure_s``."""
+    then ``warmup_s`` later, one every ``every_s`` for ``measure_s``, and on until ``min_shots``
+    are taken (a starved browser takes 8 s a shot) for at most MIN_SHOTS_EXTRA_S more."""
     shots = []
     with _hud_page(url, viewport, first_timeout_s, want_box=clip_strip) as (page, up_s, waits, clip):
         if up_s is not None:
             time.sleep(warmup_s)
             t_end = time.monotonic() + measure_s
-            while time.monotonic() < t_end:
+            t_cap = t_end + MIN_SHOTS_EXTRA_S
+            while time.monotonic() < t_end or (len(shots) < min_shots and time.monotonic() < t_cap):
                 t0 = time.time()
                 shots.append(_shoot(page, clip))
                 time.sleep(max(0.0, every_s - (time.time() - t0)))
@@ -222,7 +227,7 @@ def percentiles(x: list[float]) -> dict:
 
 def run(measure_s: float, every_s: float, warmup_s: float, load: bool, display: str, sets: list[str],
         viewer: str = "web", viewport: tuple[int, int] = (1400, 900), renderer: str = "auto",
-        clip_strip: bool = False, screencast: bool = False) -> dict:
+        clip_strip: bool = False, screencast: bool = False, min_shots: int = 1) -> dict:
     """Fly until ``measure_s`` of screenshots are taken (after the browser is up), then Ctrl-C;
     ``viewer`` none: no browser, the station flown for ``measure_s`` (its ticks without a viewer)."""
     work = Path(tempfile.mkdtemp(prefix="rps-lag-"))
@@ -231,7 +236,8 @@ def run(measure_s: float, every_s: float, warmup_s: float, load: bool, display: 
         hog = subprocess.Popen([shutil.which("stress-ng") or "stress-ng", "--cpu", "2", "--timeout",
                                 str(int(measure_s + 200))], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                start_new_session=True)
-    gcs, emu, log = start_flight(work, measure_s + 180.0, display, sets, viewer)
+    gcs, emu, log = start_flight(work, measure_s + 180.0 + (MIN_SHOTS_EXTRA_S if min_shots > 1 else 0.0), display,
+                                 sets, viewer)
     t_start = time.monotonic()
     try:
         if viewer == "none":
@@ -242,7 +248,8 @@ def run(measure_s: float, every_s: float, warmup_s: float, load: bool, display: 
             if renderer != "auto":  # the Rerun web viewer's own switch (rerun-io/rerun#4981)
                 url += f"&renderer={renderer}"
             m = (measure_screencast(url, measure_s, warmup_s, viewport=viewport) if screencast else
-                 measure_lag(url, measure_s, every_s, warmup_s, viewport=viewport, clip_strip=clip_strip))
+                 measure_lag(url, measure_s, every_s, warmup_s, viewport=viewport, clip_strip=clip_strip,
+                             min_shots=min_shots))
     finally:
         flown_s = time.monotonic() - t_start
         for p in (gcs, emu):

@@ -69,7 +69,8 @@ def test_the_printed_url_shows_a_live_hud_in_headless_chromium():
     _needs_a_browser()
     # the HUD alone (--display hud): with the 3D view beside it a software-rendered browser's
     # picture was 3.7-8.8 s old on an idle machine, the HUD alone 1.5 s (docs/performance.md)
-    out = lag.run(measure_s=6.0, every_s=1.0, warmup_s=2.0, load=False, display="hud", sets=[])
+    # at least 3 shots: beside stress-ng --cpu 2 one shot took 8 s and a 6 s window held only one
+    out = lag.run(measure_s=6.0, every_s=1.0, warmup_s=2.0, load=False, display="hud", sets=[], min_shots=3)
     assert not out["gcs_error_lines"], out  # a normal web flight logs no ERROR (the flush timeout was one)
     if out["viewer_up_s"] is None and out["waiting_shot_s"].get("p50", 0.0) > SLOW_BROWSER_S:
         pytest.skip(f"the browser never showed the HUD in 240 s, {out['waiting_shot_s']['p50']:.0f} s a frame "
