@@ -189,7 +189,7 @@ class Station:
         else:
             if isinstance(self.predictor, ImplicitPredictor):
                 pred = self._implicit(theta_m, ny_m, ref)
-            u, s, lam = self._command(pred, *ref, u_pilot_g=u_pilot_g, e_measured=self._measured_error())
+            u, s, lam = self._command(pred, *ref, u_pilot_g=u_pilot_g)
         self.aims.record(now_s + uplink, theta_c)
         if not math.isfinite(u):  # min(max(nan, lo), hi) is nan: it must not reach the history
             bad, u = True, 0.0
@@ -225,10 +225,11 @@ class Station:
         return None if aim is None else self.latest.theta_rad - aim
 
     def _command(self, pred: Prediction, theta_c: float, theta_c_dot: float, theta_c_ddot: float,
-                 u_pilot_g: float | None = None, e_measured: float | None = None) -> tuple[float, float, float]:
+                 u_pilot_g: float | None = None) -> tuple[float, float, float]:
         """(u unlimited, s, lambda_hat) of the configured controller at a prediction; advances its state."""
         nan, kind = float("nan"), self.ctrl_cfg.kind
         if kind == "spasm":
+            e_measured = self._measured_error() if self.spasm.p.k_i > 0 else None  # only its integral reads it
             out = self.spasm.update(pred.theta_rad, pred.n_y_g, theta_c, theta_c_dot, self.dt_s, theta_c_ddot,
                                     e_measured)
             return out.u_g, out.s, out.lambda_hat

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pydantic import Field
 
 from rps_gcs.config.model import ConfigModel
+from rps_gcs.control.windup import pushes_past_limit
 from rps_gcs.prediction.linear_model import G_MPS2, LinearModel
 
 
@@ -68,7 +69,6 @@ class Dsmc:
         # s_{k+1} - s_k on the model: beta (u - n_y) + h (c e_dot + k_i e - n_c_dot) = -q s - h eta sat(s/phi)
         reach = -q * s - h * p.eta * max(-1.0, min(1.0, s / phi))
         u = n_y_hat + (reach - h * (p.c * e_dot + p.k_i * e - n_c_dot)) / beta
-        saturated = (u > self.u_max_g and e < 0) or (u < self.u_min_g and e > 0)
-        if not saturated and math.isfinite(e):  # anti-windup: hold the integral at a limit
+        if not pushes_past_limit(u, e, self.u_min_g, self.u_max_g) and math.isfinite(e):  # anti-windup
             self.integral += e * h
         return DsmcOutput(u, s, self.integral)

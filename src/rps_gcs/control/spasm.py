@@ -14,6 +14,7 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from rps_gcs.config.model import ConfigModel
+from rps_gcs.control.windup import pushes_past_limit
 from rps_gcs.prediction.linear_model import LinearModel
 
 
@@ -33,11 +34,12 @@ class SpasmParams(ConfigModel):
     # error then decays as exp(-g c t / V) with no lag behind a moving reference and no
     # (1 - cos theta_c)/c offset (docs/real-autopilot.md; not in the paper)
     surface: Literal["paper", "reference_load"] = "paper"
-    # Integral action (not in the paper): s gains c k_i * integral(theta_hat - theta_c), so a load
-    # bias the surface cannot see (an IMU's angle of attack, a trim offset) leaves no steady angle
-    # error; on s = 0 the error obeys (V/g) e'' + c e' + c k_i e = 0 (two equal roots at
-    # k_i = g c / (4 V)). The integral holds while the command sits at a limit and pushes further.
-    k_i: float = Field(0.0, ge=0, le=100.0, description="integral of the predicted angle error in the surface [1/s]")
+    # Integral action (not in the paper): s gains c k_i * integral(e), so a load bias the surface
+    # cannot see (an IMU's angle of attack, a trim offset) leaves no steady angle error; on s = 0
+    # the error obeys (V/g) e'' + c e' + c k_i e = 0 (two equal roots at k_i = g c / (4 V)). The
+    # Station integrates the newest *measured* error against what it aimed at for that instant
+    # (rps_gcs.station.Aims); the integral holds while the command sits at a limit and pushes further.
+    k_i: float = Field(0.0, ge=0, le=100.0, description="integral of the measured angle error in the surface [1/s]")
 
     @model_validator(mode="after")
     def _lambda_order(self) -> "SpasmParams":
@@ -70,7 +72,7 @@ class Spasm:
                  u_max_g: float = math.inf):
         self.p = params
         self.u_min_g, self.u_max_g = u_min_g, u_max_g
-        self.integral = 0.0  # of the predicted angle error [rad s], with k_i > 0
+        self.integral = 0.0  # of the angle error given to update() [rad s], with k_i > 0
         self.A11 = float(model.A[0, 0])
         self.A12 = float(model.A[0, 1])
         self.V_over_g_s = model.V_mps / 9.80665
@@ -94,8 +96,7 @@ class Spasm:
             regressor += self.V_over_g_s * theta_c_ddot - math.sin(theta_c) * theta_c_dot
         lam = self.lambda_hat
         u = lam * regressor + n_y_hat - p.eta * math.tanh(s / p.epsilon) - p.k_s * s
-        held = (u > self.u_max_g and e_i < 0) or (u < self.u_min_g and e_i > 0)  # anti-windup
-        if p.k_i > 0 and not held and math.isfinite(e_i):
+        if p.k_i > 0 and not pushes_past_limit(u, e_i, self.u_min_g, self.u_max_g) and math.isfinite(e_i):
             self.integral += e_i * dt_s
         rate = project(lam, -p.gamma_adapt * s * regressor, p.lambda_min, p.lambda_max)
         lam_next = lam + rate * dt_s
