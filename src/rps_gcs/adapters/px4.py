@@ -115,8 +115,8 @@ class Px4Adapter(Envelope):
                          settings.stall_hysteresis_mps, settings.require_params, settings.trim_from_autopilot)
         self.settings = settings
         self.thrust: float | None = None
-        self.clamped = 0  # pitch-rate commands cut by the pitch envelope
-        self.rejected_nonfinite = 0
+        self._rate_clamped = 0  # pitch-rate commands cut by the pitch envelope
+        self._rejected = 0  # ticks with a non-finite input, counted here (the integrator counts its own)
         self.pitch = PitchIntegrator()  # command = "attitude": n_yc -> the pitch angle sent
 
     # ---- commands -----------------------------------------------------------------------
@@ -129,6 +129,15 @@ class Px4Adapter(Envelope):
     def theta_cmd_rad(self) -> float | None:
         return self.pitch.theta_cmd_rad if self.settings.command == "attitude" else None
 
+    @property
+    def clamped(self) -> int:
+        """Commands cut by the pitch envelope: rates bounded near a limit, or angles clamped."""
+        return self._rate_clamped + self.pitch.clamped
+
+    @property
+    def rejected_nonfinite(self) -> int:
+        return self._rejected + self.pitch.rejected_nonfinite
+
     def pitch_rate(self, n_yc_g: float, view: VehicleView, roll: float) -> float:
         """n_yc as a body pitch rate, kept inside the pitch envelope (or the stall recovery)."""
         k = self.settings.envelope_gain_per_s
@@ -139,7 +148,7 @@ class Px4Adapter(Envelope):
         if theta is not None:
             lo, hi = k * (self.limits.min_rad - theta), k * (self.limits.max_rad - theta)
             if not lo <= q <= hi:
-                self.clamped += 1
+                self._rate_clamped += 1
                 q = min(max(q, lo), hi)
         return q
 
@@ -148,14 +157,13 @@ class Px4Adapter(Envelope):
         not finite: PX4 would take a NaN rate as a demand."""
         roll = view.roll_rad if _finite(view.roll_rad) else 0.0
         if not (_finite(n_yc_g, view.gamma_rad, view.speed_mps) and view.speed_mps > 0):
-            self.rejected_nonfinite += 1
+            self._rejected += 1
             return []
         self.check_stall(view.airspeed_mps)
         t_ms = int(now_s * 1000) & 0xFFFFFFFF
         if self.settings.command == "attitude":
             theta = self.pitch.step(now_s, n_yc_g, view, self.limits, RECOVERY_PITCH_RAD if self.protecting else None)
-            if theta is None:
-                self.rejected_nonfinite += 1
+            if theta is None:  # counted by the integrator when a pitch was measured, as for ArduPlane
                 return []
             mask, quat, p, q = TYPE_MASK_ATTITUDE_THRUST, pitch_quaternion(theta), 0.0, 0.0
         else:
