@@ -29,14 +29,14 @@ TEST_STAMP := $(VENV)/.rps-installed-test
 $(BASE_STAMP): pyproject.toml
 	@$(MAKE_VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[jsbsim]'
+	$(BIN)/python -m pip install -q -e '.[jsbsim,sim,campaign]'
 	$(BIN)/python -m compileall -q -j 0 src
 	@touch $(BASE_STAMP)
 
 $(TEST_STAMP): pyproject.toml requirements-peers.txt
 	@$(MAKE_VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[test,jsbsim,browser]'
+	$(BIN)/python -m pip install -q -e '.[test,jsbsim,sim,campaign,browser]'
 	$(BIN)/python -m pip install -q --no-deps -r requirements-peers.txt
 	$(BIN)/python -m compileall -q -j 0 src
 	@touch $(BASE_STAMP) $(TEST_STAMP)
@@ -118,7 +118,7 @@ web-shot: $(TEST_STAMP)
 
 # The JSON Schema of every config file kind, from the models (docs/configuration.md)
 config-schema: $(BASE_STAMP)
-	$(BIN)/python -m rps_vehicle_emu.config_schema --out docs/config-schema
+	$(BIN)/python -m rps_sim.config_schema --out docs/config-schema
 
 # The packaged copies of configs/ (the defaults when --config is absent); a test checks they match
 sync-configs:

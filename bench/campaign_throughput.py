@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 
-from rps_vehicle_emu.sim.campaign.run import run_campaign
+from rps_sim.campaign.run import run_campaign
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.lockstep import run
-from rps_vehicle_emu.sim.margin import delay_margin
-from rps_vehicle_emu.sim.metrics import compute
+from rps_sim.config import load_sim_config
+from rps_sim.lockstep import run
+from rps_sim.margin import delay_margin
+from rps_sim.metrics import compute
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE = str(ROOT / "configs" / "case2.toml")

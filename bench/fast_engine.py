@@ -1,4 +1,4 @@
-"""Lockstep speed: the fast engine (rps_vehicle_emu.sim.fast) against the reference loop.
+"""Lockstep speed: the fast engine (rps_sim.fast) against the reference loop.
 
     .venv/bin/python bench/fast_engine.py [--runs 5] [--sizes 50,200,500] [--threads 1,2] [--repeats 3]
                                           [--chunk N] [--skip-compile] [--batch-only]
@@ -43,8 +43,8 @@ CASES = ("case1", "case2", "case3_short", "case3_long")
 FIRST_RUN = """
 import time, json
 t0 = time.perf_counter()
-from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.fast import run, run_batch
+from rps_sim.config import load_sim_config
+from rps_sim.fast import run, run_batch
 cfg = load_sim_config("configs/case2.toml", ["sim.duration_s=1"])
 t1 = time.perf_counter(); run(cfg); t2 = time.perf_counter(); run(cfg); t3 = time.perf_counter()
 run_batch([cfg, cfg], threads=2); t4 = time.perf_counter(); run_batch([cfg, cfg], threads=2); t5 = time.perf_counter()
@@ -79,10 +79,10 @@ def compile_times() -> None:
 
 
 def case_speed(runs: int) -> None:
-    from rps_vehicle_emu.sim.config import load_sim_config
-    from rps_vehicle_emu.sim.fast.engine import simulate
-    from rps_vehicle_emu.sim.fast.pack import prepare
-    from rps_vehicle_emu.sim.lockstep import run
+    from rps_sim.config import load_sim_config
+    from rps_sim.fast.engine import simulate
+    from rps_sim.fast.pack import prepare
+    from rps_sim.lockstep import run
 
     for case in CASES:
         cfg = load_sim_config(ROOT / "configs" / f"{case}.toml")
@@ -103,8 +103,8 @@ def case_speed(runs: int) -> None:
 
 
 def batch_speed(sizes: list[int], threads: list[int], repeats: int, chunk: int | None) -> None:
-    from rps_vehicle_emu.sim.config import load_sim_config
-    from rps_vehicle_emu.sim.fast import run_batch
+    from rps_sim.config import load_sim_config
+    from rps_sim.fast import run_batch
 
     base = load_sim_config(ROOT / "configs" / "case2.toml", ["sim.duration_s=1"])
     run_batch([base, base], threads=max(threads))  # compiled (or loaded) outside the timing
@@ -135,9 +135,9 @@ SPLIT = ([], ["predictor.kind=paper"], ["predictor.kind=none"], ["uncertainty.en
 
 
 def split_speed(reps: int = 15) -> None:
-    from rps_vehicle_emu.sim.config import load_sim_config
-    from rps_vehicle_emu.sim.fast.engine import simulate
-    from rps_vehicle_emu.sim.fast.pack import prepare
+    from rps_sim.config import load_sim_config
+    from rps_sim.fast.engine import simulate
+    from rps_sim.fast.pack import prepare
 
     for sets in SPLIT:
         sc = prepare(load_sim_config(ROOT / "configs" / "case2.toml", sets))
@@ -151,9 +151,9 @@ def scenario_cost(reps: int = 4) -> None:
     (random uncertainty; the kernel, ms a scenario, best of ``reps``) for each SPLIT variant, and for
     the base case ``batch._chunk`` on 32 (prepare + kernel + metrics). Runs of two checkouts
     alternated, one process each, compare two versions of the engine on this wandering machine."""
-    from rps_vehicle_emu.sim.config import load_sim_config
-    from rps_vehicle_emu.sim.fast.batch import _chunk, simulate_batch
-    from rps_vehicle_emu.sim.fast.pack import prepare
+    from rps_sim.config import load_sim_config
+    from rps_sim.fast.batch import _chunk, simulate_batch
+    from rps_sim.fast.pack import prepare
 
     for sets in SPLIT:
         cfgs = [load_sim_config(ROOT / "configs" / "case2.toml", [f"sim.seed={i}", "uncertainty.mode=random", *sets])
@@ -177,10 +177,10 @@ def plant_speed(steps: int = 20_000, reps: int = 9) -> None:
     ns a step for all the lanes and a lane-step (best of ``reps``, thread CPU time)."""
     import numpy as np
 
-    import rps_vehicle_emu.sim.fast.layout as L
-    from rps_vehicle_emu.sim.config import load_sim_config
-    from rps_vehicle_emu.sim.fast import plant
-    from rps_vehicle_emu.sim.fast.pack import prepare
+    import rps_sim.fast.layout as L
+    from rps_sim.config import load_sim_config
+    from rps_sim.fast import plant
+    from rps_sim.fast.pack import prepare
 
     P = np.stack([prepare(load_sim_config(ROOT / "configs" / "case2.toml", [f"sim.seed={j}", "uncertainty.mode=random"])).P
                   for j in range(plant.LANES)])
@@ -205,7 +205,7 @@ def _steps_loop():
     """A numba loop of lanes_step calls (compiled once per process)."""
     from numba import njit
 
-    from rps_vehicle_emu.sim.fast.plant import lanes_step
+    from rps_sim.fast.plant import lanes_step
 
     @njit
     def steps_loop(W, steps, dt):
@@ -222,9 +222,9 @@ def diffs() -> None:
     import numpy as np
 
     from rps_gcs.station import StationTick
-    from rps_vehicle_emu.sim.config import load_sim_config
-    from rps_vehicle_emu.sim.fast import run as fast_run
-    from rps_vehicle_emu.sim.lockstep import run
+    from rps_sim.config import load_sim_config
+    from rps_sim.fast import run as fast_run
+    from rps_sim.lockstep import run
     from rps_vehicle_emu.vehicle.vehicle import VehicleSample
 
     for case in CASES:

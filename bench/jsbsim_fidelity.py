@@ -19,9 +19,9 @@ import numpy as np
 
 from rps_gcs.config.schema import PredictorConfig
 from rps_vehicle_emu.config import load_airframe
-from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.lockstep import run
-from rps_vehicle_emu.sim.metrics import compute
+from rps_sim.config import load_sim_config
+from rps_sim.lockstep import run
+from rps_sim.metrics import compute
 from rps_vehicle_emu.vehicle.identify import cas_step_fit, step_fit
 from rps_vehicle_emu.vehicle.jsbsim_model import load_fdm
 from rps_vehicle_emu.vehicle.jsbsim_vehicle import JsbsimVehicle, trim_jsbsim

@@ -12,10 +12,10 @@ import json
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.lockstep import run
-from rps_vehicle_emu.sim.margin import delay_margin
-from rps_vehicle_emu.sim.metrics import compute
+from rps_sim.config import load_sim_config
+from rps_sim.lockstep import run
+from rps_sim.margin import delay_margin
+from rps_sim.metrics import compute
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ["case1", "case2", "case3_short", "case3_long"]

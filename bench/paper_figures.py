@@ -8,9 +8,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from rps_vehicle_emu.sim import figures as F
-from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.lockstep import run
+from rps_sim import figures as F
+from rps_sim.config import load_sim_config
+from rps_sim.lockstep import run
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -33,9 +33,9 @@ LAG_S = 0.1  # the neuromuscular lag (docs/results.md)
 
 
 def run_one(controller: str, crossover: float, looks_at: str, delay_s: float, duration_s: float) -> dict:
-    from rps_vehicle_emu.sim.config import load_sim_config
-    from rps_vehicle_emu.sim.lockstep import run
-    from rps_vehicle_emu.sim.pilot_metrics import pilot_metrics
+    from rps_sim.config import load_sim_config
+    from rps_sim.lockstep import run
+    from rps_sim.pilot_metrics import pilot_metrics
 
     sets = ["pilot.source=model", f"pilot.model.looks_at={looks_at}", f"pilot.model.crossover_radps={crossover}",
             f"pilot.model.lag_s={LAG_S}", f"controller.kind={controller}", "predictor.kind=history",
@@ -77,7 +77,7 @@ def figure(rows: list[dict], path: Path) -> None:
         label = f"{'pilot flies n_yc' if ctrl == 'direct' else 'pilot → SPASM'}, {look} marker"
         axes[0].plot(d, [r["iae_rad_s"] for r in sel], style, color=color, label=label)
         axes[1].semilogy(d, [max(r["settled_pp_rad"], 1e-5) for r in sel], style, color=color, label=label)
-    from rps_vehicle_emu.sim.pilot_metrics import PIO_FRACTION
+    from rps_sim.pilot_metrics import PIO_FRACTION
 
     axes[1].axhline(PIO_FRACTION * 0.35, color="k", lw=0.8, ls=":", label="PIO threshold (10 % of the step)")
     axes[0].set(xlabel="total link delay (up + down) [s]", ylabel="IAE of γ against the task [rad·s]",
@@ -95,7 +95,7 @@ def figure(rows: list[dict], path: Path) -> None:
 
 
 def table(rows: list[dict]) -> str:
-    from rps_vehicle_emu.sim.pilot_metrics import PIO_FRACTION
+    from rps_sim.pilot_metrics import PIO_FRACTION
 
     out = ["| total delay [s] | n_yc, delayed: IAE / settled p-p | n_yc, quickened | SPASM, delayed "
            "| SPASM, quickened |",

@@ -18,10 +18,10 @@ import numpy as np
 from rps_gcs.control.linear_margin import delay_margin_s
 from rps_gcs.control.lqr import Lqr, LqrParams
 from rps_gcs.prediction.linear_model import G_MPS2, LinearModel
-from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.lockstep import run
-from rps_vehicle_emu.sim.margin import delay_margin
-from rps_vehicle_emu.sim.metrics import compute
+from rps_sim.config import load_sim_config
+from rps_sim.lockstep import run
+from rps_sim.margin import delay_margin
+from rps_sim.metrics import compute
 
 ROOT = Path(__file__).resolve().parents[1]
 STIFF = ["controller.lqr.q_theta=600", "controller.lqr.q_integral=80"]

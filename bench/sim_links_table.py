@@ -6,9 +6,9 @@ known vs measured horizon, at a few jitter / loss settings. Prints a markdown ta
 
 from __future__ import annotations
 
-from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.lockstep import run
-from rps_vehicle_emu.sim.metrics import compute
+from rps_sim.config import load_sim_config
+from rps_sim.lockstep import run
+from rps_sim.metrics import compute
 
 LINKS = [
     ("fixed 0.25 s each way", []),

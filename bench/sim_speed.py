@@ -19,8 +19,8 @@ import time
 
 import numpy as np
 
-from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.lockstep import build_vehicle, run
+from rps_sim.config import load_sim_config
+from rps_sim.lockstep import build_vehicle, run
 from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -19,7 +19,7 @@ import argparse
 import time
 from pathlib import Path
 
-from rps_vehicle_emu.sim.margin import delay_margin, status_at
+from rps_sim.margin import delay_margin, status_at
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 CASE = str(CONFIGS / "case2.toml")

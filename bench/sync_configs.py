@@ -10,22 +10,30 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def destination(rel: Path) -> Path:
-    """Where the shipped copy of configs/``rel`` lives: the station's files in rps_gcs (it ships
-    alone), the emulator's and simulation's in rps_vehicle_emu, the campaign specs
-    (configs/campaigns/, whose ``base = "../case2.toml"`` finds the packaged case beside them)
-    in rps_vehicle_emu/configs/campaigns/."""
-    station = rel.parts[0] == "airframes" or rel.name.startswith("gcs")
-    return ROOT / "src" / ("rps_gcs" if station else "rps_vehicle_emu") / "configs" / rel
+def destinations(rel: Path) -> list[Path]:
+    """Where the shipped copies of configs/``rel`` live: the station's files in rps_gcs (it ships
+    alone), the emulator's (emu*.toml) in rps_vehicle_emu, the simulation's cases and campaign
+    specs (configs/campaigns/, whose ``base = "../case2.toml"`` finds the packaged case beside
+    them) in rps_sim; the airframe vehicle*.toml, which an emulator and a case both name as
+    ``file = "vehicle.toml"`` beside them, in both."""
+    if rel.parts[0] == "airframes" or rel.name.startswith("gcs"):
+        packages = ["rps_gcs"]
+    elif rel.parts[0] != "campaigns" and rel.name.startswith("emu"):
+        packages = ["rps_vehicle_emu"]
+    elif rel.parts[0] != "campaigns" and rel.name.startswith("vehicle"):
+        packages = ["rps_vehicle_emu", "rps_sim"]
+    else:
+        packages = ["rps_sim"]
+    return [ROOT / "src" / package / "configs" / rel for package in packages]
 
 
 def main() -> int:
     for src in sorted((ROOT / "configs").rglob("*.toml")):
-        dst = destination(src.relative_to(ROOT / "configs"))
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        if not dst.exists() or dst.read_bytes() != src.read_bytes():
-            shutil.copyfile(src, dst)
-            print(f"{src.relative_to(ROOT)} -> {dst.relative_to(ROOT)}")
+        for dst in destinations(src.relative_to(ROOT / "configs")):
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            if not dst.exists() or dst.read_bytes() != src.read_bytes():
+                shutil.copyfile(src, dst)
+                print(f"{src.relative_to(ROOT)} -> {dst.relative_to(ROOT)}")
     return 0
 
 

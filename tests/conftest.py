@@ -14,7 +14,7 @@ from busy_host import host_delay, register as register_busy_host  # noqa: F401  
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
-FAST = ROOT / "src" / "rps_vehicle_emu" / "sim" / "fast"
+FAST = ROOT / "src" / "rps_sim" / "fast"
 
 os.environ.setdefault("RERUN", "on")
 
@@ -69,7 +69,7 @@ def pytest_collection_modifyitems(config, items):
 
 def _fast_cache_is_warm() -> bool:
     """True when numba's cache holds the kernel of the current sources (the stamp
-    is the one rps_vehicle_emu.sim.fast.jit_cache writes; read without importing the package)."""
+    is the one rps_sim.fast.jit_cache writes; read without importing the package)."""
     spec = importlib.util.spec_from_file_location("_rps_jit_cache", FAST / "jit_cache.py")
     jit_cache = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(jit_cache)

@@ -1,4 +1,4 @@
-"""Fills numba's on-disk cache of the fast engine (src/rps_vehicle_emu/sim/fast/__pycache__) before
+"""Fills numba's on-disk cache of the fast engine (src/rps_sim/fast/__pycache__) before
 the tests that run it: ``python tests/numba_warmup.py DONE_FILE`` runs a 2 s Case II through
 ``run`` and ``run_batch``, compiling the one kernel both use (lanes.lanes_kernel: 30-47 s of CPU in a fresh clone),
 then writes DONE_FILE, also when it failed (the tests then compile what they need themselves).
@@ -20,8 +20,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def warm() -> None:
-    from rps_vehicle_emu.sim.config import load_sim_config
-    from rps_vehicle_emu.sim.fast import run, run_batch
+    from rps_sim.config import load_sim_config
+    from rps_sim.fast import run, run_batch
 
     cfg = load_sim_config(ROOT / "configs" / "case2.toml", ["sim.duration_s=2"])
     run(cfg)

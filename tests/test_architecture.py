@@ -69,7 +69,7 @@ def test_no_class_over_250_lines_and_no_function_over_60():
 
 
 def test_the_ground_station_never_imports_the_emulator():
-    offenders = {name: sorted(i for i in _imports(name, tree) if i.split(".")[0] == "rps_vehicle_emu")
+    offenders = {name: sorted(i for i in _imports(name, tree) if i.split(".")[0] in ("rps_vehicle_emu", "rps_sim"))
                  for name, tree in MODULES.items() if name.split(".")[0] == "rps_gcs"}
     assert not {k: v for k, v in offenders.items() if v}
 
@@ -109,3 +109,23 @@ def test_the_architecture_page_shows_the_current_package_graph():
     arch = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(arch)
     assert arch.mermaid() in arch.DOC.read_text(), "run: .venv/bin/python bench/architecture.py --write"
+
+
+EXTRAS_ONLY = {"numba", "dask", "distributed", "matplotlib", "pyarrow", "rps_sim"}
+# pyarrow comes with rerun-sdk (a base dependency); the display reads Rerun's Arrow columns lazily
+ARROW_READERS = {"rps_gcs.display.rerun_display"}
+
+
+def test_the_station_and_the_emulator_run_without_the_simulator_extras():
+    """pip install . (no [sim] / [campaign]) gives rps-gcs and rps-emu: neither package imports
+    numba, dask, matplotlib or rps_sim, at any depth (a lazy import counts)."""
+    offenders = {}
+    for name, tree in MODULES.items():
+        if name.split(".")[0] not in ("rps_gcs", "rps_vehicle_emu"):
+            continue
+        found = {i.split(".")[0] for i in _imports(name, tree)} & EXTRAS_ONLY
+        if name in ARROW_READERS:
+            found -= {"pyarrow"}
+        if found:
+            offenders[name] = sorted(found)
+    assert not offenders, offenders

@@ -16,12 +16,12 @@ spec.loader.exec_module(sync)
 def test_every_config_has_an_identical_packaged_copy_and_nothing_else_is_packaged():
     repo = {p.relative_to(ROOT / "configs") for p in (ROOT / "configs").rglob("*.toml")}
     for rel in repo:
-        copy = sync.destination(rel)
-        assert copy.is_file(), f"configs/{rel} is not packaged: run make sync-configs"
-        assert copy.read_bytes() == (ROOT / "configs" / rel).read_bytes(), \
-            f"{copy} differs from configs/{rel}: run make sync-configs"
-    packaged = {p for pkg in ("rps_gcs", "rps_vehicle_emu") for p in (ROOT / "src" / pkg / "configs").rglob("*.toml")}
-    assert packaged == {sync.destination(rel) for rel in repo}
+        for copy in sync.destinations(rel):
+            assert copy.is_file(), f"configs/{rel} is not packaged: run make sync-configs"
+            assert copy.read_bytes() == (ROOT / "configs" / rel).read_bytes(), \
+                f"{copy} differs from configs/{rel}: run make sync-configs"
+    packaged = {p for pkg in ("rps_gcs", "rps_vehicle_emu", "rps_sim") for p in (ROOT / "src" / pkg / "configs").rglob("*.toml")}
+    assert packaged == {copy for rel in repo for copy in sync.destinations(rel)}
 
 
 def test_the_packaged_files_are_found_through_importlib_resources():
@@ -50,16 +50,16 @@ def test_a_docs_style_relative_path_falls_back_to_the_packaged_copy(tmp_path):
 
 
 def test_the_campaign_specs_are_packaged_beside_the_cases_they_name(tmp_path, monkeypatch):
-    """configs/campaigns/*.toml ship in rps_vehicle_emu/configs/campaigns/, and a spec read
+    """configs/campaigns/*.toml ship in rps_sim/configs/campaigns/, and a spec read
     from another directory finds its base case (``../case2.toml``) in the package."""
     from rps_gcs.config.packaged import packaged_config
-    from rps_vehicle_emu.sim.campaign.spec import load_spec
+    from rps_sim.campaign.spec import load_spec
 
     specs = sorted((ROOT / "configs" / "campaigns").glob("*.toml"))
     assert specs, "configs/campaigns/ holds the shipped campaigns"
     for spec in specs:
-        assert sync.destination(spec.relative_to(ROOT / "configs")) == \
-            ROOT / "src" / "rps_vehicle_emu" / "configs" / "campaigns" / spec.name
+        assert sync.destinations(spec.relative_to(ROOT / "configs")) == \
+            [ROOT / "src" / "rps_sim" / "configs" / "campaigns" / spec.name]
     monkeypatch.chdir(tmp_path)
-    loaded = load_spec(packaged_config("rps_vehicle_emu", "campaigns/delay_vs_estimate_error.toml"))
-    assert loaded.base_path == packaged_config("rps_vehicle_emu", "case2.toml").resolve()
+    loaded = load_spec(packaged_config("rps_sim", "campaigns/delay_vs_estimate_error.toml"))
+    assert loaded.base_path == packaged_config("rps_sim", "case2.toml").resolve()

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from rps_gcs.config import ConfigError, apply_overrides, parse_override
-from rps_vehicle_emu.sim.config import load_sim_config
+from rps_sim.config import load_sim_config
 
 
 def _write(tmp_path, configs_dir, text_edit):

@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from rps_gcs.config import build, load_toml
-from rps_vehicle_emu.config_schema import KINDS, main, models
+from rps_sim.config_schema import KINDS, main, models
 
 ROOT = Path(__file__).resolve().parents[2]
 SCHEMAS = ROOT / "docs" / "config-schema"
@@ -32,7 +32,7 @@ def test_a_stale_schema_is_reported(tmp_path):
 @pytest.mark.parametrize("path", SHIPPED, ids=[str(p.relative_to(ROOT)) for p in SHIPPED])
 def test_every_shipped_config_validates_against_its_model(path):
     kinds = _kinds_of(path)
-    assert len(kinds) == 1, f"{path}: matched by {kinds} (add it to rps_vehicle_emu.config_schema.KINDS)"
+    assert len(kinds) == 1, f"{path}: matched by {kinds} (add it to rps_sim.config_schema.KINDS)"
     build(models()[kinds[0]], load_toml(path), path)
 
 

@@ -7,9 +7,9 @@ import pytest
 from rerun.chunk import RrdReader
 
 from rps_gcs.display.rerun_display import TIMELINE, Display, blueprint, read_strips2d
-from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.lockstep import run
-from rps_vehicle_emu.sim.record import hud_frames, write_rrd
+from rps_sim.config import load_sim_config
+from rps_sim.lockstep import run
+from rps_sim.record import hud_frames, write_rrd
 
 HUD_RATE_HZ = 25.0
 

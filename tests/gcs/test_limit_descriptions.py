@@ -11,7 +11,7 @@ from pydantic import BaseModel
 from rps_gcs.config.gcs import GcsFile
 from rps_vehicle_emu.config import AirframeFile
 from rps_vehicle_emu.emu.config import EmuFile
-from rps_vehicle_emu.sim.config import SimConfigFile
+from rps_sim.config import SimConfigFile
 
 INCREMENT = "increment over 1 g"
 TOTAL = "total (not an increment over 1 g)"

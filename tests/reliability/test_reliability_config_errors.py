@@ -21,7 +21,7 @@ from rps_gcs.config import ConfigError
 from rps_gcs.config.gcs import GcsFile, load_gcs_config
 from rps_vehicle_emu.config import AirframeFile, load_airframe
 from rps_vehicle_emu.emu.config import EmuFile, load_emu_config
-from rps_vehicle_emu.sim.config import SimConfigFile, load_sim_config
+from rps_sim.config import SimConfigFile, load_sim_config
 from tests_paths import CONFIGS
 
 VEHICLE = str(CONFIGS / "vehicle.toml")

@@ -18,11 +18,11 @@ import pyarrow.parquet as pq
 import pytest
 
 from rps_gcs.config import ConfigError
-from rps_vehicle_emu.sim.campaign import engine
-from rps_vehicle_emu.sim.campaign.expr import Expr, ExprError, Tie
-from rps_vehicle_emu.sim.campaign.run import CampaignDirError, run_campaign
-from rps_vehicle_emu.sim.campaign.scenarios import build_scenarios
-from rps_vehicle_emu.sim.campaign.spec import load_spec
+from rps_sim.campaign import engine
+from rps_sim.campaign.expr import Expr, ExprError, Tie
+from rps_sim.campaign.run import CampaignDirError, run_campaign
+from rps_sim.campaign.scenarios import build_scenarios
+from rps_sim.campaign.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[2]
 CASE2 = ROOT / "configs" / "case2.toml"
@@ -89,7 +89,7 @@ def test_a_bad_spec_is_refused_with_the_file_the_key_and_the_reason(tmp_path, ex
 
 
 def test_a_bad_spec_exits_2_from_the_command_line(tmp_path, capsys):
-    from rps_vehicle_emu.sim.cli import main
+    from rps_sim.cli import main
 
     spec = write(tmp_path, f'base = "{CASE2}"\nset = ["link.uplink_delay_s=-1"]\n')
     assert main(["campaign", str(spec), "--out", str(tmp_path / "out")]) == 2
@@ -121,7 +121,7 @@ def test_tie_expressions_are_arithmetic_and_nothing_else():
 def test_the_progress_is_plain_lines_with_an_eta_when_not_on_a_terminal():
     import io
 
-    from rps_vehicle_emu.sim.campaign.progress import CampaignProgress, eta_text
+    from rps_sim.campaign.progress import CampaignProgress, eta_text
 
     buf = io.StringIO()
     with CampaignProgress(10, 4, buf, every_s=0.0, label="c") as p:
@@ -154,7 +154,7 @@ def test_the_chunk_runner_turns_a_raising_scenario_into_its_row(monkeypatch):
         return [{"status": "settled", "duration_s": c.file.sim.duration_s} for c in cfgs]
 
     monkeypatch.setattr(engine, "run_batch", engine_that_fails_on_0_3)
-    from rps_vehicle_emu.sim.config import load_sim_config
+    from rps_sim.config import load_sim_config
 
     items = [(i, load_sim_config(CASE2, [f"link.uplink_delay_s={d}"]), None) for i, d in enumerate((0.1, 0.3, 0.5))]
     out = engine.run_chunk(items + [(3, None, "config: x: bad")])
@@ -179,7 +179,7 @@ def test_the_same_spec_gives_the_same_table_and_the_figures(tmp_path, client):
     assert js["spec"]["name"] == "tiny_grid" and js["scheduler"] == str(client.scheduler.address)
     assert set(js["versions"]) == {"rps", "numpy", "scipy", "dask", "distributed", "pyarrow"} and s2["workers"] == 1
 
-    from rps_vehicle_emu.sim.cli import main
+    from rps_sim.cli import main
 
     assert main(["plot", str(tmp_path / "a")]) == 0
     assert {p.name for p in (tmp_path / "a" / "figures").glob("*.png")} == {"heatmap_iae.png", "heatmap_status.png"}
@@ -224,7 +224,7 @@ def test_a_damaged_part_is_moved_aside_and_its_scenarios_run_again(tmp_path, cli
 
 
 def test_a_part_is_never_written_through_a_planted_symlink(tmp_path):
-    from rps_vehicle_emu.sim.campaign.table import write_part
+    from rps_sim.campaign.table import write_part
 
     victim = tmp_path / "victim.txt"
     victim.write_text("precious\n")
@@ -238,7 +238,7 @@ def test_a_part_is_never_written_through_a_planted_symlink(tmp_path):
 def test_a_figure_is_never_written_through_a_planted_symlink(tmp_path):
     import matplotlib.pyplot as plt
 
-    from rps_vehicle_emu.sim.figures import save_png
+    from rps_sim.figures import save_png
 
     victim = tmp_path / "victim.txt"
     victim.write_text("precious\n")
@@ -253,7 +253,7 @@ def test_a_figure_is_never_written_through_a_planted_symlink(tmp_path):
 
 
 def test_the_spec_pin_is_never_written_through_a_planted_symlink(tmp_path, capsys):
-    from rps_vehicle_emu.sim.cli import main
+    from rps_sim.cli import main
 
     spec = write(tmp_path, GRID)
     out = tmp_path / "out"
@@ -271,7 +271,7 @@ def test_ctrl_c_keeps_the_finished_chunks_and_the_same_command_runs_the_rest(tmp
     spec = write(tmp_path, GRID.replace('"sim.duration_s=2"', '"sim.duration_s=1"').replace(
         "values = [0.2, 0.6]", "start = 0.1\nstop = 0.8\nnum = 30"))  # 60 scenarios
     out = tmp_path / "out"
-    p = subprocess.Popen([sys.executable, "-m", "rps_vehicle_emu.sim.cli", "campaign", str(spec), "--out", str(out),
+    p = subprocess.Popen([sys.executable, "-m", "rps_sim.cli", "campaign", str(spec), "--out", str(out),
                           "--workers", "1", "--batch-size", "1"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                          text=True, start_new_session=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
@@ -317,7 +317,7 @@ std = 0.05
     assert len(rows) == 4 and s["statuses"]["error"] == 2
     assert [r["status"] == "error" for r in rows] == [False, False, True, True]
     assert all("division by zero" in r["error"] for r in rows[2:]) and rows[0]["error"] is None
-    from rps_vehicle_emu.sim.campaign.plot import plot_campaign
+    from rps_sim.campaign.plot import plot_campaign
 
     names = {p.name for p in plot_campaign(tmp_path / "out")}
     assert names == {"curve_iae.png", "margin_curve.png", "iae_histogram.png", "status_counts.png"}
@@ -327,7 +327,7 @@ std = 0.05
 # --- the shipped campaigns --------------------------------------------------------------------
 
 def _sim_has_netem_keys() -> bool:
-    from rps_vehicle_emu.sim.config import SimConfigFile
+    from rps_sim.config import SimConfigFile
 
     return "uplink_netem" in SimConfigFile.model_fields["link"].annotation.model_fields
 
@@ -375,7 +375,7 @@ def test_a_campaign_runs_on_a_real_dask_scheduler_and_worker(tmp_path):
         procs.append(subprocess.Popen([str(BIN / "dask"), "worker", address, "--host", "127.0.0.1", "--nworkers", "1",
                                        "--nthreads", "1", "--no-dashboard"], stdout=logs[1], stderr=subprocess.STDOUT,
                                       env=env, cwd=tmp_path))
-        from rps_vehicle_emu.sim.cli import main
+        from rps_sim.cli import main
 
         spec = write(tmp_path, GRID)
         assert main(["campaign", str(spec), "--out", str(tmp_path / "out"), "--scheduler", address,

@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 
 from rps_gcs.config import ConfigError
-from rps_vehicle_emu.sim.campaign import run as _run  # noqa: F401  imported here, not inside the timing
-from rps_vehicle_emu.sim.campaign.spec import load_spec
-from rps_vehicle_emu.sim.cli import main
+from rps_sim.campaign import run as _run  # noqa: F401  imported here, not inside the timing
+from rps_sim.campaign.spec import load_spec
+from rps_sim.cli import main
 
 CASE2 = Path(__file__).resolve().parents[2] / "configs" / "case2.toml"
 TIE_KEY = 'tie."link.uplink_delay_s"'

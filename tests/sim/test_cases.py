@@ -1,6 +1,6 @@
 """The paper's three cases in the lockstep simulation: what we measured, asserted.
 
-Statuses are defined in rps_vehicle_emu/sim/metrics.py and docs/results.md. Where our
+Statuses are defined in rps_sim/metrics.py and docs/results.md. Where our
 measurement disagrees with the paper, the test asserts the measurement and says why.
 """
 
@@ -8,9 +8,9 @@ import json
 
 import pytest
 
-from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.lockstep import run
-from rps_vehicle_emu.sim.metrics import compute
+from rps_sim.config import load_sim_config
+from rps_sim.lockstep import run
+from rps_sim.metrics import compute
 
 TUNED = ["controller.spasm.epsilon=1.0"]  # our station default: a 10x wider boundary layer
 

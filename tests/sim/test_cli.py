@@ -15,7 +15,7 @@ REQUIRED = {"controller", "predictor", "uplink_delay_s", "downlink_delay_s", "pr
 
 
 def rps_sim(*args, timeout=120):
-    return subprocess.run([sys.executable, "-m", "rps_vehicle_emu.sim.cli", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "rps_sim.cli", *map(str, args)],
                           capture_output=True, text=True, timeout=timeout)
 
 
@@ -106,7 +106,7 @@ def test_fixed_predictor_holds_the_nominal_delay_while_the_link_sweeps(configs_d
 
 
 def test_fixed_predictor_keeps_a_predictor_delay_the_config_sets(configs_dir):
-    from rps_vehicle_emu.sim.margin import delay_sets, nominal_predictor_delays
+    from rps_sim.margin import delay_sets, nominal_predictor_delays
 
     case2 = str(configs_dir / "case2.toml")
     assert nominal_predictor_delays(case2) == (0.25, 0.25)

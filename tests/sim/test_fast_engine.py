@@ -1,4 +1,4 @@
-"""The fast engine (rps_vehicle_emu.sim.fast) against the reference lockstep.run: every tick and
+"""The fast engine (rps_sim.fast) against the reference lockstep.run: every tick and
 truth array within 1e-9 on the case files and variants, the batch's metrics equal to
 metrics.compute on the reference, and supports() naming what falls back."""
 
@@ -14,18 +14,18 @@ from numba import njit
 from rps_gcs.prediction.history import CommandHistory
 from rps_gcs.prediction.linear_model import LinearModel, transition
 from rps_gcs.station import StationTick
-from rps_vehicle_emu.sim import lockstep
-from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.fast import history as fh
-from rps_vehicle_emu.sim.fast import layout as L
-from rps_vehicle_emu.sim.fast import plant
-from rps_vehicle_emu.sim.fast import run, run_batch, supports
-from rps_vehicle_emu.sim.fast.batch import simulate_lanes
-from rps_vehicle_emu.sim.fast.lanes import LANES
-from rps_vehicle_emu.sim.fast.pack import fixed_delay_counters, fixed_delay_schedules, prepare
-from rps_vehicle_emu.sim.fast.result import FastResult
-from rps_vehicle_emu.sim.metrics import compute
-from rps_vehicle_emu.sim.schedule import LinkSchedule
+from rps_sim import lockstep
+from rps_sim.config import load_sim_config
+from rps_sim.fast import history as fh
+from rps_sim.fast import layout as L
+from rps_sim.fast import plant
+from rps_sim.fast import run, run_batch, supports
+from rps_sim.fast.batch import simulate_lanes
+from rps_sim.fast.lanes import LANES
+from rps_sim.fast.pack import fixed_delay_counters, fixed_delay_schedules, prepare
+from rps_sim.fast.result import FastResult
+from rps_sim.metrics import compute
+from rps_sim.schedule import LinkSchedule
 from rps_vehicle_emu.vehicle.vehicle import VehicleSample
 
 TOL = 1e-9
@@ -276,7 +276,7 @@ def _stage_air_lanes(W, h0, g0, h, g):
 def test_rk4_stage_air_is_libm_to_round_off():
     """plant.lanes_stage_air (a stage's exp/sqrt/sin/cos off the step's first point) against libm
     near and far from that point, across the 11 km tropopause and the 150 K floor."""
-    from rps_vehicle_emu.sim.fast.pack import prepare
+    from rps_sim.fast.pack import prepare
 
     P = prepare(_cfg("case2")).P
     W = np.zeros((plant.N_ROWS, plant.LANES))
@@ -301,7 +301,7 @@ def test_rk4_stage_air_is_libm_to_round_off():
 def test_the_kernels_tanh_is_libms_to_round_off():
     """station.tanh (one exp) against math.tanh: within 2 ulp of 1 everywhere, exactly +-1 where
     tanh rounds to it, NaN for NaN."""
-    from rps_vehicle_emu.sim.fast.station import tanh
+    from rps_sim.fast.station import tanh
 
     x = np.concatenate([np.linspace(-25.0, 25.0, 20001), np.geomspace(1e-300, 30.0, 2000),
                         -np.geomspace(1e-300, 30.0, 2000), [0.0, -0.0, np.inf, -np.inf, 19.5, -19.5]])
@@ -334,7 +334,7 @@ def test_kept_run_sum_answers_like_propagating_every_segment():
     """history.propagate_window (the run sum kept from tick to tick) against segments + propagate
     on the case II station's own tables: steady ticks, a telemetry sample that jumps back and forth
     (reordered, lost), irregular command times, past the table's length and the resync."""
-    from rps_vehicle_emu.sim.fast.pack import prepare
+    from rps_sim.fast.pack import prepare
 
     sc = prepare(_cfg("case2"))
     run_pow, run_w, step_tab = sc.tables
@@ -367,7 +367,7 @@ def test_kept_run_sum_answers_like_propagating_every_segment():
 def test_rps_sim_picks_the_engine_and_says_which(tmp_path, capsys):
     import json
 
-    from rps_vehicle_emu.sim.cli import main
+    from rps_sim.cli import main
 
     got = {}
     for engine in ("auto", "reference"):
@@ -383,7 +383,7 @@ def test_rps_sim_picks_the_engine_and_says_which(tmp_path, capsys):
 
 
 def test_the_kernel_cache_is_dropped_as_one_when_a_source_changes(tmp_path):
-    from rps_vehicle_emu.sim.fast import jit_cache
+    from rps_sim.fast import jit_cache
 
     (tmp_path / "lanes.lanes_kernel-1.py311.nbi").write_text("stale")
     assert jit_cache.drop_stale_cache(tmp_path) is True
@@ -403,7 +403,7 @@ def _turn_lanes(W):
 def test_the_d_i_oscillator_gives_the_sines_the_reference_evaluates():
     """plant.lanes_turn carried over a whole run's steps (half a step at a time, libm again every
     OSC_RESYNC steps, as the kernel does) against the reference's disturbances at t, t + h/2, t + h."""
-    from rps_vehicle_emu.sim.fast.pack import prepare
+    from rps_sim.fast.pack import prepare
     from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
 
     cfg = _cfg("case2")

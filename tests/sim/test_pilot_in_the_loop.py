@@ -6,9 +6,9 @@ above (docs/results.md); the test also asserts that gap."""
 
 import pytest
 
-from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.lockstep import run
-from rps_vehicle_emu.sim.pilot_metrics import PIO_FRACTION, pilot_metrics
+from rps_sim.config import load_sim_config
+from rps_sim.lockstep import run
+from rps_sim.pilot_metrics import PIO_FRACTION, pilot_metrics
 
 
 def fly(looks_at: str, delay_s: float) -> dict:

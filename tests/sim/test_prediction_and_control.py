@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from rps_gcs.prediction.linear_model import G_MPS2
-from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.lockstep import run
-from rps_vehicle_emu.sim.margin import status_at
-from rps_vehicle_emu.sim.metrics import compute
+from rps_sim.config import load_sim_config
+from rps_sim.lockstep import run
+from rps_sim.margin import status_at
+from rps_sim.metrics import compute
 
 FIRST_ORDER = ["vehicle.model=first_order", "controller.spasm.epsilon=1.0"]
 

@@ -3,7 +3,7 @@
 import numpy as np
 
 from rps_vehicle_emu.link.delay import FixedDelay
-from rps_vehicle_emu.sim.schedule import ScheduleReader, drive
+from rps_sim.schedule import ScheduleReader, drive
 
 
 def test_fixed_delay_schedule_is_send_plus_delay_in_order():

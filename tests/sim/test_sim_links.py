@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from rps_gcs.config import ConfigError
-from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.links import FRAME_BYTES, link_plan
-from rps_vehicle_emu.sim.lockstep import run
-from rps_vehicle_emu.sim.metrics import compute
+from rps_sim.config import load_sim_config
+from rps_sim.links import FRAME_BYTES, link_plan
+from rps_sim.lockstep import run
+from rps_sim.metrics import compute
 
 CASE2 = "configs/case2.toml"
 

@@ -7,10 +7,10 @@ import pytest
 from rps_gcs.control.linear_margin import delay_margin_s
 from rps_gcs.control.lqr import Lqr, LqrParams
 from rps_gcs.prediction.linear_model import LinearModel
-from rps_vehicle_emu.sim import cli
-from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.margin import delay_margin
-from rps_vehicle_emu.sim.stability import LONG_RUN_SETS, judge, linear_verdict
+from rps_sim import cli
+from rps_sim.config import load_sim_config
+from rps_sim.margin import delay_margin
+from rps_sim.stability import LONG_RUN_SETS, judge, linear_verdict
 
 CASE2 = "configs/case2.toml"
 # LQR + no predictor on the paper's own first-order plant (T = 0.28 s, the station's model):
@@ -63,7 +63,7 @@ def test_an_unknown_criterion_is_refused():
 
 
 def test_a_loop_unstable_at_small_delays_is_reported_from_where_it_becomes_stable():
-    from rps_vehicle_emu.sim.margin import _first_crossing
+    from rps_sim.margin import _first_crossing
 
     r = _first_crossing(lambda d: "stable" if 0.3 <= d < 1.3 else "unstable", [0.0, 0.5, 1.0, 1.5, 2.0], 0.01)
     assert r.stable_from_s == 0.5 and r.margin_s == pytest.approx(1.3, abs=0.01) and not r.at_grid_end

@@ -5,9 +5,9 @@ import math
 
 import pytest
 
-from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.lockstep import run
-from rps_vehicle_emu.sim.metrics import compute
+from rps_sim.config import load_sim_config
+from rps_sim.lockstep import run
+from rps_sim.metrics import compute
 from rps_vehicle_emu.vehicle.identify import step_fit
 from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
 from rps_vehicle_emu.vehicle.params import JsbsimPlant

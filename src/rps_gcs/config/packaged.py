@@ -4,7 +4,8 @@ absent, so every tool runs from any directory with its default file.
 The repository's ``configs/`` is where they are edited; the packages carry copies
 (``make sync-configs``; tests/test_packaged_configs.py fails when a copy drifts):
 ``rps_gcs/configs/`` holds the station's files (gcs*.toml, airframes/), since ``rps_gcs`` ships
-alone; ``rps_vehicle_emu/configs/`` holds the emulator's and the simulation's.
+alone; ``rps_vehicle_emu/configs/`` the emulator's (emu*.toml, vehicle.toml); ``rps_sim/configs/``
+the simulation's cases and campaigns.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from pathlib import Path
 
 STATION_PACKAGE = "rps_gcs"
 VEHICLE_PACKAGE = "rps_vehicle_emu"
+SIM_PACKAGE = "rps_sim"
 
 
 def packaged_dir(package: str) -> Path:
@@ -38,7 +40,7 @@ def resolve_config(text: str | None, package: str, default: str, tool: str) -> P
     if given.exists() or given.is_absolute():
         return given
     parts = given.parts[1:] if given.parts[:1] == ("configs",) else given.parts
-    for pkg in dict.fromkeys((package, STATION_PACKAGE, VEHICLE_PACKAGE)):
+    for pkg in dict.fromkeys((package, STATION_PACKAGE, VEHICLE_PACKAGE, SIM_PACKAGE)):
         candidate = packaged_dir(pkg).joinpath(*parts)
         if parts and candidate.is_file():
             print(f"{tool}: {text}: not found here, using the packaged {candidate}", file=sys.stderr)

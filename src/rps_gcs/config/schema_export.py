@@ -3,7 +3,7 @@
 An editor pointed at the schema (Taplo / Even Better TOML) completes keys, shows each field's
 bounds and description, and flags a bad value while typing; the loader stays the authority.
 The table of kinds lives with the package that can see every model
-(``python -m rps_vehicle_emu.config_schema``): the ground station never imports the vehicle.
+(``python -m rps_sim.config_schema``): the ground station never imports the vehicle.
 """
 
 from __future__ import annotations

@@ -42,8 +42,8 @@ from pydantic import Field, field_validator
 
 from rps_gcs.config import ConfigError, build, load_toml
 from rps_gcs.config.model import ConfigModel
-from rps_gcs.config.packaged import VEHICLE_PACKAGE, resolve_config
-from rps_vehicle_emu.sim.campaign.expr import MAX_ABS_VALUE, ExprError, Tie
+from rps_gcs.config.packaged import SIM_PACKAGE, resolve_config
+from rps_sim.campaign.expr import MAX_ABS_VALUE, ExprError, Tie
 
 KEY_PATTERN = r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$"
 RESERVED = ("scenario", "seed", "status", "error")  # the table's own columns
@@ -269,14 +269,14 @@ def _is_dotted_key(key: str) -> bool:
 
 def _resolve_base(path: Path, base: str) -> Path:
     beside = path.parent / base
-    found = beside if beside.is_file() else resolve_config(base, VEHICLE_PACKAGE, "case2.toml", "rps-sim campaign")
+    found = beside if beside.is_file() else resolve_config(base, SIM_PACKAGE, "case2.toml", "rps-sim campaign")
     if not found.is_file():
         raise ConfigError(path, "base", f"{base!r}: no such case file (next to the spec, here, or packaged)")
     return found.resolve()
 
 
 def _check_against_base(path: Path, spec: CampaignSpec, base: Path, ties: dict[str, Tie]) -> None:
-    from rps_vehicle_emu.sim.config import load_sim_config
+    from rps_sim.config import load_sim_config
 
     def fails(overrides: list[str]) -> ConfigError | None:
         try:

@@ -15,7 +15,7 @@ from rps_gcs.config.gcs import GcsStation
 from rps_gcs.mavlink.timesync import TimesyncEstimator
 from rps_gcs.session.link import LinkMonitor
 from rps_gcs.station import LinkEstimate, Station, Telemetry
-from rps_vehicle_emu.sim.links import TimesyncExchange
+from rps_sim.links import TimesyncExchange
 
 FAILSAFE_TIMEOUT_S = GcsStation.model_fields["failsafe_timeout_s"].default
 

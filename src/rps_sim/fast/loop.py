@@ -8,11 +8,11 @@ import math
 
 from numba import njit
 
-from rps_vehicle_emu.sim.fast.layout import (DNA, ENV_ALPHA, ENV_GAMMA, ENV_NY, N_STEPS, PLANT_FIRST_ORDER, PLANT_KIND,
+from rps_sim.fast.layout import (DNA, ENV_ALPHA, ENV_GAMMA, ENV_NY, N_STEPS, PLANT_FIRST_ORDER, PLANT_KIND,
                                              SP_LINIT, SP_LMAX, SP_LMIN, SPTM, STOP_ENVELOPE, STOP_NAN, V_MAX,
                                              V_MIN)
-from rps_vehicle_emu.sim.fast.plant import sample_first_order, sample_nonlinear
-from rps_vehicle_emu.sim.fast.station import ST_INSIDE, ST_LAM
+from rps_sim.fast.plant import sample_first_order, sample_nonlinear
+from rps_sim.fast.station import ST_INSIDE, ST_LAM
 
 
 @njit(cache=True, inline="always")

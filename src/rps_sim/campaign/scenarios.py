@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from rps_vehicle_emu.sim.campaign.expr import ExprError
-from rps_vehicle_emu.sim.campaign.spec import LoadedSpec, toml_value
+from rps_sim.campaign.expr import ExprError
+from rps_sim.campaign.spec import LoadedSpec, toml_value
 
 
 @dataclass(frozen=True)

@@ -22,11 +22,11 @@ from pathlib import Path
 from typing import Any, Iterator
 
 from rps_gcs.safe_files import write_atomic
-from rps_vehicle_emu.sim.campaign import engine
-from rps_vehicle_emu.sim.campaign.progress import CampaignProgress
-from rps_vehicle_emu.sim.campaign.scenarios import Scenario, build_scenarios
-from rps_vehicle_emu.sim.campaign.spec import LoadedSpec, load_spec
-from rps_vehicle_emu.sim.campaign.table import combine, finished, row, set_aside_damaged, write_part, write_results
+from rps_sim.campaign import engine
+from rps_sim.campaign.progress import CampaignProgress
+from rps_sim.campaign.scenarios import Scenario, build_scenarios
+from rps_sim.campaign.spec import LoadedSpec, load_spec
+from rps_sim.campaign.table import combine, finished, row, set_aside_damaged, write_part, write_results
 
 VERSIONED = ("rps", "numpy", "scipy", "dask", "distributed", "pyarrow")
 WORKER_WAIT_S = 60.0
@@ -81,7 +81,7 @@ def open_client(client=None, scheduler: str | None = None, workers: int = 2) -> 
         return
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None, silence_logs=logging.WARNING,
-                      preload=["rps_vehicle_emu.sim.campaign.worker_setup"]) as cluster, Client(cluster) as c:
+                      preload=["rps_sim.campaign.worker_setup"]) as cluster, Client(cluster) as c:
         yield c, "LocalCluster"
 
 

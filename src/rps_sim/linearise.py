@@ -30,7 +30,7 @@ from rps_gcs.prediction.history import CommandHistory
 from rps_gcs.prediction.predictor import Prediction
 from rps_gcs.station import Station
 from rps_vehicle_emu.link.delay import EPS_S
-from rps_vehicle_emu.sim.config import SimConfig
+from rps_sim.config import SimConfig
 from rps_vehicle_emu.vehicle.first_order import FirstOrderVehicle
 from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
 from rps_vehicle_emu.vehicle.trim import trim

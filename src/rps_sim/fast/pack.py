@@ -14,12 +14,12 @@ import numpy as np
 
 from rps_gcs.station import Station
 from rps_vehicle_emu.link.delay import EPS_S
-from rps_vehicle_emu.sim import lockstep
-from rps_vehicle_emu.sim.config import SimConfig
-import rps_vehicle_emu.sim.fast.layout as L
-from rps_vehicle_emu.sim.fast.history import empty_tables
-from rps_vehicle_emu.sim.links import link_plan
-from rps_vehicle_emu.sim.schedule import LinkSchedule
+from rps_sim import lockstep
+from rps_sim.config import SimConfig
+import rps_sim.fast.layout as L
+from rps_sim.fast.history import empty_tables
+from rps_sim.links import link_plan
+from rps_sim.schedule import LinkSchedule
 from rps_vehicle_emu.vehicle.first_order import FirstOrderVehicle
 from rps_vehicle_emu.vehicle.model import CD_TERMS, CL_TERMS, CM_TERMS, ResolvedUncertainty, scaled_aero
 from rps_vehicle_emu.vehicle.params import G_MPS2

@@ -18,8 +18,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 
-from rps_vehicle_emu.sim.campaign.table import read_results  # noqa: E402
-from rps_vehicle_emu.sim.figures import save_png  # noqa: E402
+from rps_sim.campaign.table import read_results  # noqa: E402
+from rps_sim.figures import save_png  # noqa: E402
 
 STATUSES = ("settled", "limit_cycle", "diverged", "nan", "error")
 COLOURS = ("#2ca02c", "#ff7f0e", "#d62728", "#9467bd", "#222222")

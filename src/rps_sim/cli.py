@@ -19,13 +19,13 @@ import sys
 from pathlib import Path
 
 from rps_gcs.config import ConfigError
-from rps_gcs.config.packaged import VEHICLE_PACKAGE, resolve_config
+from rps_gcs.config.packaged import SIM_PACKAGE, resolve_config
 from rps_gcs.safe_files import UnsafePath, write_atomic
 from rps_gcs.preflight import check_out_dir, positive_seconds, rerun_executable
 
 
 def _config(text: str) -> Path:
-    return resolve_config(text, VEHICLE_PACKAGE, "case2.toml", "rps-sim")
+    return resolve_config(text, SIM_PACKAGE, "case2.toml", "rps-sim")
 
 
 def _run(argv: list[str]) -> int:
@@ -44,9 +44,9 @@ def _run(argv: list[str]) -> int:
     ap.add_argument("--engine", choices=("auto", "fast", "reference"), default="auto",
                     help="auto: the fast (numba) engine where it covers the config, else the reference loop")
     a = ap.parse_args(argv)
-    from rps_vehicle_emu.sim.config import load_sim_config
-    from rps_vehicle_emu.sim.engine import simulate
-    from rps_vehicle_emu.sim.metrics import compute
+    from rps_sim.config import load_sim_config
+    from rps_sim.engine import simulate
+    from rps_sim.metrics import compute
 
     out = check_out_dir(a.out)  # before the run: an unwritable --out is said at once, not after it
     cfg = load_sim_config(_config(a.config), a.sets, a.seed)
@@ -54,11 +54,11 @@ def _run(argv: list[str]) -> int:
     metrics = compute(result) | {"engine": engine}
     write_atomic(out / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     if not a.no_figures:
-        from rps_vehicle_emu.sim.figures import run_figures
+        from rps_sim.figures import run_figures
 
         run_figures(result, out / "figures")
     if not a.no_rrd:
-        from rps_vehicle_emu.sim.record import write_rrd
+        from rps_sim.record import write_rrd
 
         write_rrd(result, out / "run.rrd")
     print(f"{metrics['name']}: {metrics['controller']}/{metrics['predictor']} up {metrics['uplink_delay_s']} s "
@@ -73,7 +73,7 @@ def _run(argv: list[str]) -> int:
 
 def _margin(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(prog="rps-sim margin", description="The total link delay a loop tolerates "
-                                 "(rps_vehicle_emu.sim.margin; docs/results.md, Delay margins).")
+                                 "(rps_sim.margin; docs/results.md, Delay margins).")
     ap.add_argument("config", help="a simulation config, e.g. configs/case2.toml (the packaged ones by name)")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="override one config value, repeatable (e.g. --set controller.kind=lqr)")
@@ -90,7 +90,7 @@ def _margin(argv: list[str]) -> int:
     ap.add_argument("--long-s", type=float, default=120.0, help="run length of --criterion long [s]")
     ap.add_argument("--json", action="store_true", help="print the result as JSON")
     a = ap.parse_args(argv)
-    from rps_vehicle_emu.sim.margin import delay_margin
+    from rps_sim.margin import delay_margin
 
     positive_seconds(a.max_delay, "--max-delay")
     positive_seconds(a.step, "--step")
@@ -126,7 +126,7 @@ def _campaign(argv: list[str]) -> int:
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="a fixed override for every scenario, added to the spec's set (so to its hash)")
     a = ap.parse_args(argv)
-    from rps_vehicle_emu.sim.campaign.run import run_campaign
+    from rps_sim.campaign.run import run_campaign
 
     if a.workers < 1 or a.batch_size < 1:
         raise ValueError(f"--{'workers' if a.workers < 1 else 'batch-size'}: must be >= 1")
@@ -151,7 +151,7 @@ def _plot(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(prog="rps-sim plot", description="Figures of a campaign, from results.parquet.")
     ap.add_argument("dir", help="a campaign's --out directory")
     a = ap.parse_args(argv)
-    from rps_vehicle_emu.sim.campaign.plot import plot_campaign
+    from rps_sim.campaign.plot import plot_campaign
 
     written = plot_campaign(Path(a.dir))
     print(f"figures: {', '.join(str(p) for p in written)}")

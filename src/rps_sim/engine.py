@@ -4,8 +4,8 @@ tests/sim/test_fast_engine.py)."""
 
 from __future__ import annotations
 
-from rps_vehicle_emu.sim import lockstep
-from rps_vehicle_emu.sim.config import SimConfig
+from rps_sim import lockstep
+from rps_sim.config import SimConfig
 
 ENGINES = ("auto", "fast", "reference")
 
@@ -17,11 +17,11 @@ def simulate(cfg: SimConfig, engine: str = "auto"):
         raise ValueError(f"--engine {engine!r}: one of {', '.join(ENGINES)}")
     if engine == "reference":
         return lockstep.run(cfg), "reference"
-    from rps_vehicle_emu.sim.fast.support import supports  # numba loads only when the fast engine may run
+    from rps_sim.fast.support import supports  # numba loads only when the fast engine may run
 
     reason = supports(cfg)
     if reason is None:
-        from rps_vehicle_emu.sim.fast.engine import run
+        from rps_sim.fast.engine import run
 
         return run(cfg), "fast"
     if engine == "fast":

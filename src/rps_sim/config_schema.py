@@ -1,7 +1,7 @@
 """Every TOML kind under configs/, its model and its files; writes docs/config-schema/.
 
-    python -m rps_vehicle_emu.config_schema            # (re)write docs/config-schema/<kind>.schema.json
-    python -m rps_vehicle_emu.config_schema --check    # exit 1 when a committed schema is stale
+    python -m rps_sim.config_schema            # (re)write docs/config-schema/<kind>.schema.json
+    python -m rps_sim.config_schema --check    # exit 1 when a committed schema is stale
 
 Here rather than in rps_gcs.config because this package sees both sides' models (the ground
 station never imports the vehicle).
@@ -20,8 +20,8 @@ from rps_gcs.config.gcs import GcsFile
 from rps_gcs.config.schema_export import stale_schemas, write_schemas
 from rps_vehicle_emu.config import AirframeFile
 from rps_vehicle_emu.emu.config import EmuFile
-from rps_vehicle_emu.sim.campaign.spec import CampaignSpec
-from rps_vehicle_emu.sim.config import SimConfigFile
+from rps_sim.campaign.spec import CampaignSpec
+from rps_sim.config import SimConfigFile
 
 # kind -> (model, the configs/ files of that kind, as globs relative to configs/)
 KINDS: dict[str, tuple[type[BaseModel], tuple[str, ...]]] = {
@@ -40,7 +40,7 @@ def models() -> dict[str, type[BaseModel]]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m rps_vehicle_emu.config_schema", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m rps_sim.config_schema", description=__doc__.split("\n")[0])
     p.add_argument("--out", type=Path, default=SCHEMA_DIR, help="directory (default: docs/config-schema)")
     p.add_argument("--check", action="store_true", help="compare instead of writing; exit 1 when stale")
     args = p.parse_args(argv)

@@ -10,8 +10,8 @@ from functools import cached_property
 import numpy as np
 
 from rps_gcs.station import StationTick
-from rps_vehicle_emu.sim.config import SimConfig
-from rps_vehicle_emu.sim.fast.layout import T_NON_FINITE, TICK_FIELDS, TRUTH_FIELDS
+from rps_sim.config import SimConfig
+from rps_sim.fast.layout import T_NON_FINITE, TICK_FIELDS, TRUTH_FIELDS
 from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
 from rps_vehicle_emu.vehicle.vehicle import VehicleSample
 

@@ -20,11 +20,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-import rps_vehicle_emu.sim.fast.layout as L
-from rps_vehicle_emu.sim.config import SimConfig
-from rps_vehicle_emu.sim.fast.lanes import LANES, keep_columns, lanes_kernel
-from rps_vehicle_emu.sim.fast.pack import Scenario, prepare, stack
-from rps_vehicle_emu.sim.fast.support import supports
+import rps_sim.fast.layout as L
+from rps_sim.config import SimConfig
+from rps_sim.fast.lanes import LANES, keep_columns, lanes_kernel
+from rps_sim.fast.pack import Scenario, prepare, stack
+from rps_sim.fast.support import supports
 
 # what metrics.compute reads: tick columns, then truth columns
 KEPT_TICK = np.array([L.T_T_S, L.T_THETA_REF_RAD, L.T_U_G, L.T_LAMBDA_HAT], dtype=np.int64)
@@ -100,7 +100,7 @@ def simulate_batch(scs: list[Scenario]) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 def _chunk(cfgs: list[SimConfig]) -> tuple[list[dict], dict]:
     """prepare, the kernel and metrics.compute for one chunk: (metrics dicts, wall seconds of each)."""
-    from rps_vehicle_emu.sim.metrics import compute
+    from rps_sim.metrics import compute
 
     t0 = time.perf_counter()
     scs = [prepare(c) for c in cfgs]
@@ -135,8 +135,8 @@ def run_batch(cfgs: list[SimConfig], threads: int | None = None, timings: dict |
     ``timings``, when given, receives prepare_s, kernel_s, metrics_s (each summed over the chunks,
     so with threads > 1 they add up to more than the wall time), reference_s (the fallbacks) and
     wall_s."""
-    from rps_vehicle_emu.sim.lockstep import run as reference_run
-    from rps_vehicle_emu.sim.metrics import compute
+    from rps_sim.lockstep import run as reference_run
+    from rps_sim.metrics import compute
 
     wall0 = time.perf_counter()
     threads = max(1, threads or default_threads())

@@ -18,7 +18,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from rps_gcs.safe_files import exclusive_temp
-from rps_vehicle_emu.sim.campaign.scenarios import Scenario
+from rps_sim.campaign.scenarios import Scenario
 
 META_KEY = b"rps.campaign"
 _LEFT_OUT = ("Phi", "Theta", "seed", "status")  # matrices; seed and status are the row's own columns

@@ -18,10 +18,10 @@ from rps_gcs.pilot.model import ModelPilot
 from rps_gcs.pilot.reference import raw_command
 from rps_gcs.session.pilot_seat import model_pilot
 from rps_gcs.station import Station, StationTick, Telemetry
-from rps_vehicle_emu.sim.config import SimConfig
-from rps_vehicle_emu.sim.links import link_plan
-from rps_vehicle_emu.sim.measured_link import MeasuredIntake
-from rps_vehicle_emu.sim.schedule import LinkSchedule, ScheduleReader
+from rps_sim.config import SimConfig
+from rps_sim.links import link_plan
+from rps_sim.measured_link import MeasuredIntake
+from rps_sim.schedule import LinkSchedule, ScheduleReader
 from rps_vehicle_emu.vehicle.first_order import FirstOrderVehicle
 from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
 from rps_vehicle_emu.vehicle.trim import trim

@@ -12,8 +12,8 @@ import math
 
 from numba import njit
 
-from rps_vehicle_emu.sim.fast.history import propagate, propagate_window, record, segments, value_at, window_append
-from rps_vehicle_emu.sim.fast.layout import (CTRL_DSMC, CTRL_KIND, CTRL_LQR, CTRL_SPASM, DIRECT_GAIN, DOWNLINK_S,
+from rps_sim.fast.history import propagate, propagate_window, record, segments, value_at, window_append
+from rps_sim.fast.layout import (CTRL_DSMC, CTRL_KIND, CTRL_LQR, CTRL_SPASM, DIRECT_GAIN, DOWNLINK_S,
                                              DS_C, DS_ETA, DS_KAPPA, DS_KI, DS_T, DS_VG, HIST_KEEP, LQR_K1, LQR_K2,
                                              LQR_K3, LQR_VG, MODEL_V, PF_A10, PF_A11, PF_B1, PF_GAM0, PF_GAM1,
                                              PF_PHI00, PF_PHI01, PF_PHI10, PF_PHI11, PGAM0, PGAM1, PHI00, PHI01,

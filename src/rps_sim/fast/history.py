@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
-from rps_vehicle_emu.sim.fast.layout import A00, A01, A11, B0, B1, RUN_KEY, STEP_QUANTUM
+from rps_sim.fast.layout import A00, A01, A11, B0, B1, RUN_KEY, STEP_QUANTUM
 
 PRUNE_AFTER = 64  # CommandHistory.record's amortised pruning threshold
 

@@ -23,8 +23,8 @@ import numpy as np
 
 from rps_gcs.metrics import N_YC_P2P_LIMIT_G
 from rps_gcs.station import Station
-from rps_vehicle_emu.sim.config import SimConfig
-from rps_vehicle_emu.sim.linearise import PlantMap, Timing, controller_rows, predictor_rows, timing
+from rps_sim.config import SimConfig
+from rps_sim.linearise import PlantMap, Timing, controller_rows, predictor_rows, timing
 
 SIGMA_MARGINAL_PER_S = 1e-3
 LINEAR_PREDICTORS = ("none", "paper", "history")
@@ -148,7 +148,7 @@ def judge(cfg: SimConfig, long_cfg: SimConfig | None = None, lambda_hat: float |
     details = {"linear": lin.__dict__}
     if long_cfg is None:
         return lin.status, details
-    from rps_vehicle_emu.sim.lockstep import run
+    from rps_sim.lockstep import run
 
     st, env = long_status(run(long_cfg))
     details["long"] = {"status": st, **env}

@@ -26,9 +26,9 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from rps_gcs.metrics import N_YC_P2P_LIMIT_G
-from rps_vehicle_emu.sim.config import load_sim_config
-from rps_vehicle_emu.sim.engine import simulate
-from rps_vehicle_emu.sim.metrics import compute
+from rps_sim.config import load_sim_config
+from rps_sim.engine import simulate
+from rps_sim.metrics import compute
 
 CRITERIA = ("settled", "stable", "linear", "long")
 LONG_S = 120.0
@@ -81,7 +81,7 @@ def status_at(config: str, overrides: list[str], total_s: float, up_share: float
         predictor = (float(follow[0]), float(follow[1]))
     sets = delay_sets(overrides, total_s, up_share, predictor)
     if criterion in ("linear", "long"):
-        from rps_vehicle_emu.sim.stability import LONG_RUN_SETS, linear_verdict, long_status
+        from rps_sim.stability import LONG_RUN_SETS, linear_verdict, long_status
 
         if criterion == "linear":
             return linear_verdict(load_sim_config(config, sets)).status

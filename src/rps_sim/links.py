@@ -25,7 +25,7 @@ import numpy as np
 
 from rps_vehicle_emu.link.delay import EPS_S, FixedDelay
 from rps_vehicle_emu.link.netem import NetemLink
-from rps_vehicle_emu.sim.schedule import LinkSchedule, drive_frames
+from rps_sim.schedule import LinkSchedule, drive_frames
 
 # MAVLink 2 frame lengths [bytes] (10 header + payload after trailing-zero truncation + 2 CRC),
 # unsigned, as packed at flight values: the rps adapter's command (rps_gcs.adapters.rps) and

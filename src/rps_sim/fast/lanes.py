@@ -31,14 +31,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from rps_vehicle_emu.sim.fast.layout import (DT, EPS, N_STEPS, PLANT_FIRST_ORDER, PLANT_KIND, SPT, SPTM,
+from rps_sim.fast.layout import (DT, EPS, N_STEPS, PLANT_FIRST_ORDER, PLANT_KIND, SPT, SPTM,
                                              VEH_HI, VEH_LO)
-from rps_vehicle_emu.sim.fast.history import WIN_SIZE, window_init
-from rps_vehicle_emu.sim.fast.loop import init_station, left_envelope, sample, telemetry_sends
-from rps_vehicle_emu.sim.fast.plant import (FMA, LANES, N_ROWS, OSC_RESYNC, R_OSC, R_U, R_X, first_order_step,
+from rps_sim.fast.history import WIN_SIZE, window_init
+from rps_sim.fast.loop import init_station, left_envelope, sample, telemetry_sends
+from rps_sim.fast.plant import (FMA, LANES, N_ROWS, OSC_RESYNC, R_OSC, R_U, R_X, first_order_step,
                                             init_lanes, lanes_step, osc_at)
-from rps_vehicle_emu.sim.fast.raw import view
-from rps_vehicle_emu.sim.fast.station import N_STATE, ingest, tick
+from rps_sim.fast.raw import view
+from rps_sim.fast.station import N_STATE, ingest, tick
 
 
 @njit(cache=True, inline="always")

@@ -2,12 +2,12 @@
 numbers of the reference objects (pack.py). ``supports(cfg)`` says when it applies; ``run``
 gives a SimResult-like result, ``run_batch`` the metrics of many scenarios in parallel."""
 
-from rps_vehicle_emu.sim.fast.jit_cache import drop_stale_cache
+from rps_sim.fast.jit_cache import drop_stale_cache
 
 drop_stale_cache()  # before any kernel is loaded from numba's cache (jit_cache.py says why)
 
-from rps_vehicle_emu.sim.fast.batch import run_batch  # noqa: E402
-from rps_vehicle_emu.sim.fast.engine import run  # noqa: E402
-from rps_vehicle_emu.sim.fast.support import supports  # noqa: E402
+from rps_sim.fast.batch import run_batch  # noqa: E402
+from rps_sim.fast.engine import run  # noqa: E402
+from rps_sim.fast.support import supports  # noqa: E402
 
 __all__ = ["run", "run_batch", "supports"]

@@ -21,8 +21,8 @@ import math
 
 from numba import carray, njit
 
-from rps_vehicle_emu.sim.fast.raw import _data
-from rps_vehicle_emu.sim.fast.layout import (CBAR_M, CD0, CD_A, CD_DE, CD_MA, CD_MA2, CD_MAA, CD_MADE, CL0, CL_A,
+from rps_sim.fast.raw import _data
+from rps_sim.fast.layout import (CBAR_M, CD0, CD_A, CD_DE, CD_MA, CD_MA2, CD_MAA, CD_MADE, CL0, CL_A,
                                              CL_A2, CL_ADE, CL_DE, CL_MA, CL_MAA, CL_MADE, CM0, CM_A, CM_A2, CM_ADE,
                                              CM_DE, CM_MAA, CM_MADE, DAA, DAW, DE_LIM, DGA, DGW, DNA, DNW, DQA, DQW,
                                              DVA, DVW, F_TRIM, FMAX, FO_AMP, FO_T, FO_V, FO_W, GR, H0, HOLD, HS,

@@ -7,13 +7,13 @@ import time
 
 import numpy as np
 
-import rps_vehicle_emu.sim.fast.layout as L
-from rps_vehicle_emu.sim.config import SimConfig
-from rps_vehicle_emu.sim.fast.lanes import lanes_kernel
-from rps_vehicle_emu.sim.fast.pack import Scenario, prepare, stack
-from rps_vehicle_emu.sim.fast.result import FastResult
-from rps_vehicle_emu.sim.fast.support import supports
-from rps_vehicle_emu.sim.schedule import LinkSchedule
+import rps_sim.fast.layout as L
+from rps_sim.config import SimConfig
+from rps_sim.fast.lanes import lanes_kernel
+from rps_sim.fast.pack import Scenario, prepare, stack
+from rps_sim.fast.result import FastResult
+from rps_sim.fast.support import supports
+from rps_sim.schedule import LinkSchedule
 
 
 def _kernel(sc: Scenario, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int, float]:

@@ -1,7 +1,7 @@
 """Where a chunk of scenarios is simulated: the one seam between a campaign and a simulator.
 
 ``run_batch(cfgs) -> list[metrics dict]`` is the engine: the fast numba batch
-(``rps_vehicle_emu.sim.fast.run_batch``, the same metrics within 1e-9, tests/sim/test_fast_engine.py),
+(``rps_sim.fast.run_batch``, the same metrics within 1e-9, tests/sim/test_fast_engine.py),
 which runs the scenarios it does not cover (JSBSim, measured horizon, ...) on the reference loop.
 ``reference_batch`` is the reference loop alone (``lockstep.run`` + ``metrics.compute``).
 
@@ -18,8 +18,8 @@ from __future__ import annotations
 from typing import Any
 
 from rps_gcs.config import ConfigError
-from rps_vehicle_emu.sim.campaign.scenarios import Scenario
-from rps_vehicle_emu.sim.config import SimConfig, load_sim_config
+from rps_sim.campaign.scenarios import Scenario
+from rps_sim.config import SimConfig, load_sim_config
 
 ERROR_TEXT_MAX = 2000
 
@@ -28,15 +28,15 @@ Item = tuple[int, SimConfig | None, str | None]  # (scenario index, its config, 
 
 def reference_batch(cfgs: list[SimConfig]) -> list[dict[str, Any]]:
     """The reference engine: the lockstep loop, one scenario after the other."""
-    from rps_vehicle_emu.sim.lockstep import run
-    from rps_vehicle_emu.sim.metrics import compute
+    from rps_sim.lockstep import run
+    from rps_sim.metrics import compute
 
     return [compute(run(cfg)) for cfg in cfgs]
 
 
 def fast_batch(cfgs: list[SimConfig]) -> list[dict[str, Any]]:
     """The fast engine, one thread (a Dask worker process is the unit of parallelism)."""
-    from rps_vehicle_emu.sim.fast import run_batch as fast_run_batch  # numba loads in the worker
+    from rps_sim.fast import run_batch as fast_run_batch  # numba loads in the worker
 
     return fast_run_batch(cfgs, threads=1)
 
