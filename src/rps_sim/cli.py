@@ -14,6 +14,7 @@ from the packaged copy. Exit codes: 0; 2 on a configuration or usage error (the 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import sys
 from pathlib import Path
@@ -45,11 +46,16 @@ def _run(argv: list[str]) -> int:
                     help="auto: the fast (numba) engine where it covers the config, else the reference loop")
     a = ap.parse_args(argv)
     from rps_sim.config import load_sim_config
-    from rps_sim.engine import simulate
+    from rps_sim.engine import fast_engine_missing, simulate
     from rps_sim.metrics import compute
 
     out = check_out_dir(a.out)  # before the run: an unwritable --out is said at once, not after it
     cfg = load_sim_config(_config(a.config), a.sets, a.seed)
+    if a.engine == "auto" and (why := fast_engine_missing()):
+        print(f"rps-sim: the reference engine: {why}", file=sys.stderr)
+    if not a.no_figures and (why := missing_extra("sim", "matplotlib")):
+        print(f"rps-sim: no figures: {why}", file=sys.stderr)
+        a.no_figures = True
     result, engine = simulate(cfg, a.engine)
     metrics = compute(result) | {"engine": engine}
     write_atomic(out / "metrics.json", json.dumps(metrics, indent=2) + "\n")
@@ -126,6 +132,8 @@ def _campaign(argv: list[str]) -> int:
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="a fixed override for every scenario, added to the spec's set (so to its hash)")
     a = ap.parse_args(argv)
+    if why := missing_extra("campaign", "dask", "distributed", "pyarrow"):
+        raise ValueError(f"campaign: {why}")
     from rps_sim.campaign.run import run_campaign
 
     if a.workers < 1 or a.batch_size < 1:
@@ -151,11 +159,19 @@ def _plot(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(prog="rps-sim plot", description="Figures of a campaign, from results.parquet.")
     ap.add_argument("dir", help="a campaign's --out directory")
     a = ap.parse_args(argv)
+    if why := missing_extra("campaign", "matplotlib", "pyarrow"):
+        raise ValueError(f"plot: {why}")
     from rps_sim.campaign.plot import plot_campaign
 
     written = plot_campaign(Path(a.dir))
     print(f"figures: {', '.join(str(p) for p in written)}")
     return 0
+
+
+def missing_extra(extra: str, *modules: str) -> str | None:
+    """Which of ``modules`` (those of the ``extra``) is not installed, said with the pip command."""
+    absent = [m for m in modules if importlib.util.find_spec(m) is None]
+    return f"{', '.join(absent)} not installed (pip install 'rps[{extra}]')" if absent else None
 
 
 def main(argv: list[str] | None = None) -> int:

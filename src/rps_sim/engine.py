@@ -4,6 +4,8 @@ tests/sim/test_fast_engine.py)."""
 
 from __future__ import annotations
 
+import importlib.util
+
 from rps_sim import lockstep
 from rps_sim.config import SimConfig
 
@@ -17,9 +19,11 @@ def simulate(cfg: SimConfig, engine: str = "auto"):
         raise ValueError(f"--engine {engine!r}: one of {', '.join(ENGINES)}")
     if engine == "reference":
         return lockstep.run(cfg), "reference"
-    from rps_sim.fast.support import supports  # numba loads only when the fast engine may run
+    reason = fast_engine_missing()
+    if reason is None:
+        from rps_sim.fast.support import supports  # numba loads only when the fast engine may run
 
-    reason = supports(cfg)
+        reason = supports(cfg)
     if reason is None:
         from rps_sim.fast.engine import run
 
@@ -27,3 +31,10 @@ def simulate(cfg: SimConfig, engine: str = "auto"):
     if engine == "fast":
         raise ValueError(f"--engine fast: {reason}")
     return lockstep.run(cfg), "reference"
+
+
+def fast_engine_missing() -> str | None:
+    """Why the fast engine cannot load here (numba is the [sim] extra), or None."""
+    if importlib.util.find_spec("numba") is None:
+        return "numba is not installed (pip install 'rps[sim]' gives the fast engine)"
+    return None

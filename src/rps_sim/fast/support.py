@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
 
 from rps_gcs.prediction.linear_model import G_MPS2
@@ -12,8 +11,6 @@ from rps_sim.config import SimConfig
 def supports(cfg: SimConfig) -> str | None:
     """None when the fast engine simulates ``cfg`` exactly as lockstep.run does; else the reason."""
     f = cfg.file
-    if importlib.util.find_spec("numba") is None:
-        return "numba is not installed (pip install 'rps[sim]' gives the fast engine)"
     if f.vehicle.model not in ("nonlinear", "first_order"):
         return f"vehicle.model {f.vehicle.model!r}: only 'nonlinear' and 'first_order' have kernels"
     if f.predictor.kind not in ("history", "paper", "none"):
