@@ -94,7 +94,7 @@ def _print_config(cfg, path: Path) -> None:
 
 
 def _setup(a):
-    """Config, key and endpoints from the arguments; raises ConfigError/KeyError_/ValueError."""
+    """Config, key and endpoints from the arguments; raises ConfigError/SigningKeyError/ValueError."""
     from rps_gcs.config.gcs import load_gcs_config
     from rps_gcs.config.packaged import STATION_PACKAGE, resolve_config
     from rps_gcs.connection import parse_connection
@@ -145,7 +145,7 @@ def _report(summary: dict, out: Path, proc) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     a = _parser().parse_args(argv)
-    from rps_gcs.mavlink.signing import KeyError_
+    from rps_gcs.mavlink.signing import SigningKeyError
 
     try:
         path, cfg, key, endpoint, pilot = _setup(a)
@@ -153,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
             _print_config(cfg, path)
             return 0
         out = check_out_dir(a.out)
-    except (ConfigError, KeyError_, ValueError) as exc:
+    except (ConfigError, SigningKeyError, ValueError) as exc:
         print(f"rps-gcs: {exc}", file=sys.stderr)
         return 2
     from rps_gcs.display.footer import quiet_footer_warning

@@ -101,7 +101,7 @@ def test_key_file_raw_or_passphrase(tmp_path):
     assert signing.load_key(tmp_path / "phrase.key") == hashlib.sha256(b"correct horse battery staple").digest()
     (tmp_path / "empty.key").write_text("")
     (tmp_path / "empty.key").chmod(0o600)
-    with pytest.raises(signing.KeyError_):
+    with pytest.raises(signing.SigningKeyError):
         signing.load_key(tmp_path / "empty.key")
     assert signing.timestamp_10us(signing.EPOCH_2015_UNIX_S + 1.0) == 100_000
 

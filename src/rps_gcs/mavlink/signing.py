@@ -37,8 +37,11 @@ SIGNATURE_LEN = 13  # link_id (1) + timestamp (6) + signature (6)
 UNSIGNED_ALLOWED = frozenset({mavlink.MAVLINK_MSG_ID_RADIO_STATUS})
 
 
-class KeyError_(ValueError):
-    """The key file is missing, empty or not usable."""
+class SigningKeyError(ValueError):
+    """The signing key file is missing, empty or not usable; the message names the file and why.
+
+    A ValueError, so a caller that reports bad arguments catches it with them; named for what it
+    is, not after the builtin KeyError (a missing mapping key), which it has nothing to do with."""
 
 
 # a raw key with fewer distinct bytes than this is a pattern, not a secret (all zeros, one byte
@@ -72,19 +75,23 @@ def load_key(path: str | Path) -> bytes:
         data = p.read_bytes()
         mode = p.stat().st_mode
     except OSError as exc:
-        raise KeyError_(f"{p}: cannot read the signing key: {exc.strerror or exc}") from None
+        raise SigningKeyError(f"{p}: cannot read the signing key: {exc.strerror or exc}") from None
     why = key_file_problem(mode)
     if why:
-        raise KeyError_(f"{p}: {why.replace('FILE', str(p))}")
+        raise SigningKeyError(f"{p}: {why.replace('FILE', str(p))}")
     if len(data) == KEY_LEN:
         why = weak_key_problem(data)
         if why:
-            raise KeyError_(f"{p}: {why.replace('FILE', str(p))}")
+            raise SigningKeyError(f"{p}: {why.replace('FILE', str(p))}")
         return data
-    lines = data.decode("utf-8", "strict").splitlines() if data else []
+    try:
+        lines = data.decode("utf-8", "strict").splitlines() if data else []
+    except UnicodeDecodeError:
+        raise SigningKeyError(f"{p}: neither 32 raw key bytes ({len(data)} bytes) "
+                              "nor a UTF-8 passphrase line") from None
     phrase = lines[0].strip() if lines else ""
     if not phrase:
-        raise KeyError_(f"{p}: empty: expected 32 raw key bytes or a passphrase line")
+        raise SigningKeyError(f"{p}: empty: expected 32 raw key bytes or a passphrase line")
     return hashlib.sha256(phrase.encode("utf-8")).digest()
 
 

@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"rps-emu: {exc}", file=sys.stderr)
         return 2
-    from rps_gcs.mavlink.signing import KeyError_, load_key
+    from rps_gcs.mavlink.signing import SigningKeyError, load_key
 
     sets = list(args.set) + ([f"personality={args.personality}"] if args.personality else [])
     try:
@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"rps-emu: config error: {exc.file}: {exc.key}: {exc.reason}", file=sys.stderr)
         return 2
-    except KeyError_ as exc:
+    except SigningKeyError as exc:
         print(f"rps-emu: --signing-key-file: {exc}", file=sys.stderr)
         return 2
     rt = realtime_request(args)
