@@ -7,15 +7,13 @@
 from __future__ import annotations
 
 import math
-import os
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from rps_gcs.adapters.ardupilot import ArduPilotAdapter, PitchLimits  # noqa: E402
-from rps_gcs.adapters.base import Adapter, VehicleView  # noqa: E402
-from rps_gcs.adapters.px4 import Px4Adapter, Px4Settings  # noqa: E402
-from rps_gcs.adapters.rps import RpsAdapter  # noqa: E402
+from rps_gcs.adapters.ardupilot import ArduPilotAdapter, PitchLimits
+from rps_gcs.adapters.base import Adapter, VehicleView
+from rps_gcs.adapters.px4 import Px4Adapter, Px4Settings
+from rps_gcs.adapters.rps import RpsAdapter
 
 __all__ = ["Adapter", "VehicleView", "kind_for_autopilot", "make_adapter", "RpsAdapter", "ArduPilotAdapter",
            "Px4Adapter"]

@@ -43,17 +43,15 @@ value (pitch, roll, flight-path angle, airspeed, n_yc) never reaches the wire.
 from __future__ import annotations
 
 import math
-import os
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from rps_gcs.adapters.base import VehicleView  # noqa: E402
-from rps_gcs.adapters.envelope import Envelope, PitchLimits  # noqa: E402
-from rps_gcs.adapters.pitch_angle import PitchIntegrator, pitch_quaternion  # noqa: E402
-from rps_gcs.control.speed_hold import SpeedHoldParams  # noqa: E402
-from rps_gcs.mavlink.carrier import NYC_NAME  # noqa: E402
-from rps_gcs.mavlink.finite import finite as _finite  # noqa: E402
+from rps_gcs.adapters.base import VehicleView
+from rps_gcs.adapters.envelope import Envelope, PitchLimits
+from rps_gcs.adapters.pitch_angle import PitchIntegrator, pitch_quaternion
+from rps_gcs.control.speed_hold import SpeedHoldParams
+from rps_gcs.mavlink.carrier import NYC_NAME
+from rps_gcs.mavlink.finite import finite as _finite
 
 GUIDED = 15  # ArduPlane/mode.h, Mode::Number::GUIDED
 LOITER = 12

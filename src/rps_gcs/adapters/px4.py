@@ -44,18 +44,16 @@ non-finite value reaches the wire.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from rps_gcs.adapters.base import VehicleView  # noqa: E402
-from rps_gcs.adapters.envelope import Envelope, PitchLimits  # noqa: E402
-from rps_gcs.adapters.pitch_angle import PitchIntegrator, pitch_quaternion  # noqa: E402
-from rps_gcs.control.speed_hold import SpeedHoldParams  # noqa: E402
-from rps_gcs.mavlink.carrier import NYC_NAME, n_yc_to_pitch_rate  # noqa: E402
-from rps_gcs.mavlink.finite import finite as _finite  # noqa: E402
+from rps_gcs.adapters.base import VehicleView
+from rps_gcs.adapters.envelope import Envelope, PitchLimits
+from rps_gcs.adapters.pitch_angle import PitchIntegrator, pitch_quaternion
+from rps_gcs.control.speed_hold import SpeedHoldParams
+from rps_gcs.mavlink.carrier import NYC_NAME, n_yc_to_pitch_rate
+from rps_gcs.mavlink.finite import finite as _finite
 
 MAIN_MODE_AUTO, MAIN_MODE_OFFBOARD = 4, 6
 SUB_MODE_AUTO_LOITER = 3

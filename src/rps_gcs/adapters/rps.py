@@ -9,13 +9,11 @@ commanding level 1 g (the ground-side failsafe), as it always has.
 from __future__ import annotations
 
 import math
-import os
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from rps_gcs.adapters.base import AdapterBase, VehicleView  # noqa: E402
-from rps_gcs.mavlink.carrier import NYC_NAME, TYPE_MASK_PITCH_RATE_ONLY, n_yc_to_pitch_rate  # noqa: E402
+from rps_gcs.adapters.base import AdapterBase, VehicleView
+from rps_gcs.mavlink.carrier import NYC_NAME, TYPE_MASK_PITCH_RATE_ONLY, n_yc_to_pitch_rate
 
 WANTED = (mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mavlink.MAVLINK_MSG_ID_HIGHRES_IMU,
           mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_VFR_HUD)

@@ -11,12 +11,11 @@ wall stamps serve only to place the station's own clock on the wall clock (to ti
 from __future__ import annotations
 
 import os
+import types
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-
-os.environ.setdefault("MAVLINK20", "1")
 
 G_MPS2 = 9.80665
 
@@ -52,9 +51,25 @@ class Timing:
         return t_vehicle_s + self.offset_s + self.drift * t_vehicle_s
 
 
-def read_tlog(path: str | Path, station_sysid: int = 255) -> TlogSeries:
-    from pymavlink import mavutil  # at the edge: a file reader
+def mavutil_v2() -> types.ModuleType:
+    """pymavlink's ``mavutil``, its dialect loaded for MAVLink 2 (loaded again if something
+    imported it for MAVLink 1 first).
 
+    The rest of rps packs and parses with ``pymavlink.dialects.v20.common``, MAVLink 2 by
+    construction, and sets nothing. ``mavutil`` instead picks its wire version from the
+    environment (``MAVLINK20`` present: MAVLink 2) whenever it loads a dialect, on its own import
+    and in ``set_dialect``. Reading tlogs is rps's one use of it, so this is the one place rps
+    sets ``MAVLINK20``."""
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink import mavutil
+
+    if mavutil.mavlink.WIRE_PROTOCOL_VERSION != "2.0":
+        mavutil.set_dialect(mavutil.current_dialect)
+    return mavutil
+
+
+def read_tlog(path: str | Path, station_sysid: int = 255) -> TlogSeries:
+    mavutil = mavutil_v2()  # at the edge: a file reader
     s = TlogSeries()
     mlog = mavutil.mavlink_connection(str(path), robust_parsing=True)
     load_kind = None

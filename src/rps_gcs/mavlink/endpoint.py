@@ -24,11 +24,9 @@ fresh signature; rejected frames are counted by reason in ``signing_counters``.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
 from rps_gcs.mavlink import signing  # noqa: E402
 from rps_gcs.mavlink.finite import finite as _finite, has_non_finite_field  # noqa: E402

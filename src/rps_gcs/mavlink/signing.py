@@ -20,14 +20,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import struct
 import types
 from dataclasses import dataclass
 from pathlib import Path
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
 EPOCH_2015_UNIX_S = 1420070400.0
 KEY_LEN = 32

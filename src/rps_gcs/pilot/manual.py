@@ -7,10 +7,8 @@ common.xml; stick back (x < 0) commands a climb: theta_c = -x/1000 * full_scale.
 
 from __future__ import annotations
 
-import os
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
 
 def stick_to_theta_c(x: int, full_scale_rad: float) -> float:

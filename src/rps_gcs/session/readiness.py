@@ -5,13 +5,11 @@ engagement still waits for, in words."""
 from __future__ import annotations
 
 import math
-import os
 from typing import TYPE_CHECKING
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from rps_gcs.mavlink.modes import mode_name  # noqa: E402
+from rps_gcs.mavlink.modes import mode_name
 
 # HEARTBEAT.system_status of a vehicle in its own failsafe (ArduPilot and PX4 report CRITICAL)
 IN_FAILSAFE = (mavlink.MAV_STATE_CRITICAL, mavlink.MAV_STATE_EMERGENCY)
