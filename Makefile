@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 OUT    ?= out/demo
 EMU    ?= emu.toml
 
-.PHONY: install browser test test-sitl demo sim-demo bench bench-sitl screenshot web-shot config-schema sync-configs clean
+.PHONY: install browser lint test test-sitl demo sim-demo bench bench-sitl screenshot web-shot config-schema sync-configs clean
 
 # Two installs, each with its stamp: what the tools need (the package with its [jsbsim] extra, 8 MB,
 # for `make demo EMU=emu_jsbsim.toml`), and that plus what only the tests use (the [test] and
@@ -69,18 +69,27 @@ browser:
 # The second part runs even when the first failed (its tests are others: a user should see them),
 # and the last line counts both parts (each pytest writes its summary words to RPS_TEST_COUNTS,
 # tests/conftest.py); make's status is non-zero when either part failed.
+# A quick step before both parts: ruff (pyflakes and pycodestyle, [tool.ruff] in pyproject.toml) on
+# everything, mypy on the pure cores ([tool.mypy]); make lint runs that step alone. A lint failure
+# fails make test too, after the tests have run: the tests' verdict is worth seeing either way.
+LINT = $(BIN)/ruff check --quiet . && $(BIN)/mypy --no-error-summary
 WORKERS ?= 2
 PART1 = $(BIN)/python -m pytest -q -n $(WORKERS) --dist loadfile --no-loadscope-reorder -m "not exclusive and not sitl"
 PART2 = $(BIN)/python -m pytest -q -m "exclusive or sitl"
 COUNTS = out/make-test
+lint: $(TEST_STAMP)
+	$(LINT)
+
 test: $(TEST_STAMP)
 	@mkdir -p $(COUNTS); rm -f $(COUNTS)/part1 $(COUNTS)/part2; \
+	echo '$(LINT)'; $(LINT); s0=$$?; \
 	echo '$(PART1)'; RPS_TEST_COUNTS=$(COUNTS)/part1 $(PART1); s1=$$?; \
 	echo '$(PART2)'; RPS_TEST_COUNTS=$(COUNTS)/part2 $(PART2); s2=$$?; \
 	c1=$$(cat $(COUNTS)/part1 2>/dev/null || echo "no summary, pytest exit $$s1"); \
 	c2=$$(cat $(COUNTS)/part2 2>/dev/null || echo "no summary, pytest exit $$s2"); \
-	if [ $$s1 -eq 0 ] && [ $$s2 -eq 0 ]; then verdict=passed; else verdict=FAILED; fi; \
-	echo "make test: part 1: $$c1; part 2: $$c2 — $$verdict"; \
+	if [ $$s0 -eq 0 ]; then c0=clean; else c0="FAILED (make lint)"; fi; \
+	if [ $$s0 -eq 0 ] && [ $$s1 -eq 0 ] && [ $$s2 -eq 0 ]; then verdict=passed; else verdict=FAILED; fi; \
+	echo "make test: lint: $$c0; part 1: $$c1; part 2: $$c2 — $$verdict"; \
 	[ $$verdict = passed ]
 
 # Only the ArduPlane SITL flights (needs ARDUPLANE_BIN, ARDUPLANE_DEFAULTS and root for unshare -n)
@@ -125,4 +134,4 @@ sync-configs:
 	$(PYTHON) bench/sync_configs.py
 
 clean:
-	rm -rf out .pytest_cache
+	rm -rf out .pytest_cache .ruff_cache .mypy_cache
