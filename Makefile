@@ -7,15 +7,15 @@ EMU    ?= emu.toml
 
 .PHONY: install browser lint test test-sitl demo sim-demo bench bench-sitl screenshot web-shot config-schema sync-configs clean
 
-# Two installs, each with its stamp: what the tools need (the package with its [jsbsim] extra, 8 MB,
-# for `make demo EMU=emu_jsbsim.toml`), and that plus what only the tests use (the [test] and
-# [browser] extras and MAVProxy: pytest, real MAVLink peers, playwright; ~330 MB more), in one pip
-# run. make demo then make test adds the test tools; make test then make demo installs nothing.
-# pip byte-compiles what it installs (half of its 69 s here). Kept: where PYTHONDONTWRITEBYTECODE is
-# set (this machine) nothing is compiled later, so with --no-compile every process compiled every
-# module it imported from source (a fresh clone's make test: part one 341 -> 427 s). For the same
-# reason our own sources (an editable install: pip compiles none of them) are compiled once here:
-# importing all 151 modules took 1.65-1.87 s from source, 1.36-1.46 s compiled, in every process.
+# Two installs, each with its stamp: what the tools need (the package with its [jsbsim] extra, for
+# `make demo EMU=emu_jsbsim.toml`), and that plus what only the tests use (the [test] and [browser]
+# extras and MAVProxy: pytest, the linters, real MAVLink peers, playwright; much the larger), in one
+# pip run. make demo then make test adds the test tools; make test then make demo installs nothing.
+# pip byte-compiles what it installs (a large part of the install's time). Kept: where
+# PYTHONDONTWRITEBYTECODE is set nothing is compiled later, so with --no-compile every process
+# compiled every module it imported from source, and make test got slower. For the same reason our
+# own sources (an editable install: pip compiles none of them) are compiled once here, not in every
+# process that imports them. The measurements: docs/performance.md, "make test's own time".
 # The venv, when missing, with the two things a fresh machine may lack said plainly: Python >= 3.11,
 # and venv's ensurepip (Debian and Ubuntu ship it apart, in python3-venv); a half-made .venv is removed.
 MAKE_VENV = test -x $(BIN)/python || { \

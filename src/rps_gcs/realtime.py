@@ -255,8 +255,8 @@ class RealtimeMode:
             return
         libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
         # MCL_ONFAULT: lock what is resident and every page once touched, not the address space
-        # mapped but never used (rps-gcs with Rerun: 2.6 GB resident and 0.8 s to start without
-        # it, 0.18 GB and 0.1 s with)
+        # mapped but never used (with Rerun loaded, locking all of it made rps-gcs many times
+        # larger and slow to start: docs/performance.md, "Real-time mode")
         if libc.mlockall(MCL_CURRENT | MCL_FUTURE | MCL_ONFAULT) != 0:
             self.warnings.append(f"mlockall: {os.strerror(ctypes.get_errno())}: memory not locked")
         else:
@@ -277,8 +277,8 @@ def enter_realtime(request: RealtimeRequest | None, warn: Callable[[str], None] 
     mode = RealtimeMode(request)
     if request is None:
         return mode
-    # the long steps first, at normal priority: mlockall faults in every mapped page (0.5 s of
-    # CPU for rps-gcs with Rerun loaded, which tripped the watchdog when it ran at SCHED_FIFO)
+    # the long steps first, at normal priority: mlockall faults in every mapped page (with Rerun
+    # loaded that took long enough to trip the watchdog when it ran at SCHED_FIFO)
     mode._lock_memory()
     if request.freeze_gc:
         mode._freeze_gc()

@@ -382,7 +382,7 @@ class HudFrame:
 
 def as_segments(strips: list[np.ndarray]) -> np.ndarray:
     """Strips (each (k, 2)) -> two-point segments (n, 2, 2): one array the viewer takes in a
-    single conversion (a list of small strips costs ~50 µs each to log, measured)."""
+    single conversion (a list of small strips costs a conversion each to log: docs/performance.md)."""
     segs = [np.stack([s[:-1], s[1:]], axis=1) for s in (np.asarray(x, dtype=float) for x in strips) if len(s) >= 2]
     return np.concatenate(segs) if segs else np.zeros((0, 2, 2))
 

@@ -134,7 +134,7 @@ def _engineering(window_s: float) -> rrb.Vertical:
 # chunk carries ~1 KB of schema per entity, so the recording's scalars (10 entities at the
 # control rate) are held and written as one column per entity every FILE_SCALARS_S of station
 # time (what a SIGKILL can lose of them: a killed station's last seconds are the ones wanted,
-# so 2 s, not the 10 s that would save another ~15 MB/h), its HUD frames every FILE_HUD_S; the
+# so 2 s, though 10 s would make the file smaller), its HUD frames every FILE_HUD_S; the
 # live stream's scalars every LIVE_COLUMNS_S (the plots stay current, the viewer takes a chunk
 # per entity, not a row).
 FILE_SCALARS_S = 2.0

@@ -44,7 +44,7 @@ class Timing:
     rtt_median_s: float
     downlink_s: float  # median, from the load samples' own timestamps
     uplink_s: float  # median round trip - downlink
-    drift: float = 0.0  # d(offset)/d(vehicle time): PX4 SIH's clock ran 0.8 % slow on a loaded 2-core host
+    drift: float = 0.0  # d(offset)/d(vehicle time): PX4 SIH's clock runs slow on a loaded host
 
     def to_station_s(self, t_vehicle_s):
         """Vehicle timestamps (s, scalar or array) on the station's clock."""

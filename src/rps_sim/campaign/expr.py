@@ -22,9 +22,10 @@ from typing import Any
 
 _TOKEN = re.compile(r"\s*(?:(?P<num>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)|(?P<name>[A-Za-z_][A-Za-z0-9_.]*)"
                     r"|(?P<op>[-+*/()]))")
-# Bounds checked before any work (issue 28: 900 nested parentheses raised RecursionError, a
-# 5 000-digit literal a bare ValueError, a {huge int} template an OverflowError, a 10 MB tie took
-# 27 s and 720 MiB): a tie is a line of arithmetic over a few axis keys, these are generous.
+# Bounds checked before any work (without them deep parentheses raised RecursionError, a
+# 5 000-digit literal a bare ValueError, a {huge int} template an OverflowError, and a tie of
+# megabytes took long and a lot of memory): a tie is a line of arithmetic over a few axis keys,
+# these are generous.
 MAX_TIE_CHARS = 500  # also bounds the tree's depth (a+a+...: one level per operator)
 MAX_DEPTH = 32  # nested parentheses and unary signs
 MAX_LITERAL_CHARS = 24  # a number's text: 17 significant digits, a point, an exponent

@@ -48,10 +48,10 @@ from rps_sim.campaign.expr import MAX_ABS_VALUE, ExprError, Tie
 KEY_PATTERN = r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$"
 RESERVED = ("scenario", "seed", "status", "error")  # the table's own columns
 MAX_SCENARIOS = 1_000_000
-# Read before the TOML is parsed (issue 28: a 10 MB tie took 27 s and 720 MiB); the largest
-# packaged spec is about 2 KiB, so this leaves a hundred times that.
+# Read before the TOML is parsed (a spec of megabytes took long and a lot of memory to parse);
+# the largest packaged spec is about 2 KiB, so this leaves a hundred times that.
 MAX_SPEC_BYTES = 256 << 10
-MAX_GRID_VALUES = 1_000  # values = [...] of one axis: each is checked against the base case (~8 ms each)
+MAX_GRID_VALUES = 1_000  # values = [...] of one axis: each is checked against the base case, at a cost
 FINITE = {"allow_inf_nan": False}  # TOML has inf and nan; no axis bound may be one
 Value = bool | int | float | str
 

@@ -117,9 +117,8 @@ def _chunk(cfgs: list[SimConfig]) -> tuple[list[dict], dict]:
 
 
 # Scenarios per chunk: small chunks keep a chunk's arrays in cache and let the threads' Python parts
-# (prepare, metrics) interleave with the kernels finely. bench/fast_engine.py --chunk, 500 Case II
-# scenarios on 2 threads, scenario-s per wall second (best of 3): 4: 11 559, 8: 12 261, 16: 10 602,
-# 32: 10 950, 64: 10 174, 125: 9 830 (the machine's own speed wanders by ~20 % between runs).
+# (prepare, metrics) interleave with the kernels finely; 8 was the best of 4 to 125 measured with
+# bench/fast_engine.py --chunk (docs/notebook/performance-history.md).
 CHUNK = 8
 
 

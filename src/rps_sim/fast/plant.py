@@ -31,7 +31,7 @@ from rps_sim.fast.layout import (CBAR_M, CD0, CD_A, CD_DE, CD_MA, CD_MA2, CD_MAA
 
 
 # Multiply-adds fused (FMA: one rounding instead of two, the only fastmath flag): the plant and the
-# station ~16 % faster; round-off only (tests/sim/test_fast_engine.py, every array within 1e-9).
+# station faster (docs/performance.md); round-off only (tests/sim/test_fast_engine.py, every array within 1e-9).
 FMA = {"contract"}
 
 
@@ -53,8 +53,8 @@ def osc_at(P, t):
             math.cos(P[DQW] * t), math.cos(P[DNW] * t))
 
 
-# scenarios a group: two vectors of 4 (the plant alone, ns a lane-step: 8 lanes 41-44, 4: 69, 16: 41;
-# the scalar RK4 it replaced 105-135 a step)
+# scenarios a group: two vectors of 4 (fewer lanes cost more a lane-step, more gained nothing;
+# docs/performance.md, the fast engine)
 LANES = 8
 
 # the rows of W: the parameters (layout.py's indices), then the lanes' plant quantities

@@ -2,8 +2,8 @@
 
 numba counts references on every array a function body binds or passes on (``NRT_incref`` /
 ``NRT_decref``: an atomic add each), also inside ``inline="always"`` helpers: in the closed loop
-that was ~20 atomics a station tick (about 300 ns of its ~400 ns, measured with the tick alone)
-and two a plant step. ``view(a)`` is ``numba.carray`` over ``a``'s memory: the same data, shape
+that was ~20 atomics a station tick (most of the tick's time, measured with the tick alone:
+docs/performance.md) and two a plant step. ``view(a)`` is ``numba.carray`` over ``a``'s memory: the same data, shape
 and dtype, but no meminfo, so the compiled code has nothing to count. The owner must outlive the
 view: a kernel takes the owners as its arguments (the caller holds them for the call) and makes
 the views on entry (lanes.lanes_kernel and lanes_body).

@@ -11,8 +11,8 @@ from typing import Any, Callable
 UPLINK_QUEUE_LIMIT = 20_000  # packets held in an uplink model; beyond this a flood is dropped
 UPLINK_QUEUE_BYTES = 16 << 20  # and bytes: 20 000 junk datagrams of 65 kB were 1.3 GB
 # wall time one plant tick may spend handing due uplink packets to the core; the rest wait for
-# the next tick (still counted against the queue's byte budget). Parsing one 65 kB junk datagram
-# takes ~20 ms in pymavlink: 16 MiB of them due at once stalled the plant loop 6.2 s (issue 11)
+# the next tick (still counted against the queue's byte budget). Parsing a 65 kB junk datagram
+# is slow in pymavlink: a queue full of them due at once stalled the plant loop for seconds
 DELIVERY_BUDGET_S = 0.001
 
 

@@ -171,7 +171,7 @@ class Relay:
         self.client_changes_refused = 0  # datagrams from another address that did not move the client
         self.client_sysid: int | None = None
         self._client_heard_s = -math.inf
-        # the frame parser of _from_followed, made now: importing pymavlink's dialect (40-55 ms, more
+        # the frame parser of _from_followed, made now: importing pymavlink's dialect (slow, slower
         # on a loaded machine) on the first client datagram held that datagram and the ones behind it
         from pymavlink.dialects.v20 import common as mavlink
 
