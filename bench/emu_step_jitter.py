@@ -53,7 +53,7 @@ def main(argv=None) -> int:
     stats = [json.loads(line) for line in err.splitlines() if line.startswith("{")]
     final = next(s for s in reversed(stats) if s.get("event") == "exit")
     print("command:", " ".join(cmd))
-    print(f"| duration | plant ticks | overrun steps | late p50 | late p99 | late max | CPU | ATTITUDE rx |")
+    print("| duration | plant ticks | overrun steps | late p50 | late p99 | late max | CPU | ATTITUDE rx |")
     late = final["late_ms"]
     print(f"| {final['t_s']:.1f} s | {final['ticks']} | {final['overruns']} | {late['p50']:.3f} ms "
           f"| {late['p99']:.3f} ms | {late['max']:.3f} ms | {final['cpu_pct']:.1f} % "

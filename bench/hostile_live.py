@@ -33,10 +33,10 @@ import time
 from pathlib import Path
 
 os.environ.setdefault("MAVLINK20", "1")
-import psutil  # noqa: E402
-from pymavlink.dialects.v20 import common as mv  # noqa: E402
+import psutil
+from pymavlink.dialects.v20 import common as mv
 
-from rps_gcs.mavlink.finite import has_non_finite_field  # noqa: E402
+from rps_gcs.mavlink.finite import has_non_finite_field
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"

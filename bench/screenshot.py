@@ -43,8 +43,8 @@ def crops(dst: Path) -> int:
 
     img = Image.open(dst).convert("RGB")
     w, h = img.size
-    for name, (l, t, r, b) in CROPS.items():
-        part = img.crop((int(l * w), int(t * h), int(r * w), int(b * h)))
+    for name, (left, top, right, bottom) in CROPS.items():
+        part = img.crop((int(left * w), int(top * h), int(right * w), int(bottom * h)))
         part.save(dst.parent / name)
         a = np.asarray(part, dtype=int)
         background = np.median(a.reshape(-1, 3), axis=0)

@@ -26,7 +26,7 @@ import sys
 from pathlib import Path
 
 from rps_gcs.config import ConfigError
-from rps_gcs.preflight import check_out_dir  # noqa: F401 - rps-gcs checks --out before it flies
+from rps_gcs.preflight import check_out_dir  # rps-gcs checks --out before it flies
 
 CONNECT_HELP = ("where the vehicle is: udpin:HOST:PORT (listen; udp: is the same here), udpout:HOST:PORT, "
                 "tcp:HOST:PORT, tcpin:HOST:PORT or /dev/ttyX:BAUD (default %(default)s: loopback, so nothing "

@@ -8,10 +8,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from rps_gcs.safe_files import write_atomic  # noqa: E402
+from rps_gcs.safe_files import write_atomic
 
 DEG = 180.0 / np.pi
 

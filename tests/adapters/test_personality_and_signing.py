@@ -112,7 +112,6 @@ def test_signed_session_and_rejections_are_counted():
     ad = ArduPilotAdapter()
     ad.flying_pitch = True  # past the roll-out after engaging (tests/adapters/test_roll_out.py)
     view = VehicleView(1, 1, 246.0, 0.0, 0.0)
-    sent = []
 
     def stream(t, e):
         for m in ad.command_frames(t, 1.0, view):

@@ -4,23 +4,20 @@ interval requests, reply floods, authority parameters and signed replays across 
 from __future__ import annotations
 
 import hashlib
-import math
 from pathlib import Path
 
 import pytest
 from pymavlink.dialects.v20 import common as mv
 
-from rps_gcs.mavlink import signing
 from rps_gcs.mavlink.carrier import TYPE_MASK_PITCH_RATE_ONLY
 from rps_gcs.mavlink.endpoint import GcsEndpoint
 from rps_gcs.mavlink.finite import has_non_finite_field
 from rps_vehicle_emu.emu.config import load_emu_config
 from rps_vehicle_emu.emu.personalities import make_emulated_vehicle
 from rps_vehicle_emu.emu.streams import STREAMS
-
-STREAM_BUDGET_HZ = 1000.0  # rps_vehicle_emu.emu.streams.STREAM_BUDGET_HZ (a literal: the test must run on old code)
 from rps_vehicle_emu.vehicle.model import GAMMA
 
+STREAM_BUDGET_HZ = 1000.0  # rps_vehicle_emu.emu.streams.STREAM_BUDGET_HZ (a literal: the test must run on old code)
 CONFIG = Path(__file__).resolve().parents[2] / "configs" / "emu.toml"
 UNIX0 = 1.75e9
 KEY = hashlib.sha256(b"rps hostile test").digest()

@@ -8,12 +8,12 @@ import os
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from rps_gcs.mavlink.endpoint import GcsEndpoint  # noqa: E402
-from rps_gcs.shell.hud_feed import hud_frame  # noqa: E402
-from rps_gcs.station import LinkEstimate, Telemetry  # noqa: E402
-from test_manual_and_endpoint import frame, vehicle  # noqa: E402  (the same vehicle-side framing)
+from rps_gcs.mavlink.endpoint import GcsEndpoint
+from rps_gcs.shell.hud_feed import hud_frame
+from rps_gcs.station import LinkEstimate, Telemetry
+from test_manual_and_endpoint import frame, vehicle  # the same vehicle-side framing
 
 
 def _frames(*encode):

@@ -6,10 +6,10 @@ import random
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from rps_gcs.mavlink.endpoint import Assembler, GcsEndpoint, Kinematics, Load, Synced, VehicleHeartbeat  # noqa: E402
-from rps_gcs.pilot.manual import ManualControlInput, stick_to_theta_c  # noqa: E402
+from rps_gcs.mavlink.endpoint import Assembler, GcsEndpoint, Kinematics, Load, Synced, VehicleHeartbeat
+from rps_gcs.pilot.manual import ManualControlInput, stick_to_theta_c
 
 
 class _Cap:

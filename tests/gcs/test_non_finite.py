@@ -13,14 +13,14 @@ from pathlib import Path
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from rps_gcs.adapters import VehicleView  # noqa: E402
-from rps_gcs.adapters.px4 import Px4Adapter  # noqa: E402
-from rps_gcs.adapters.rps import RpsAdapter  # noqa: E402
-from rps_gcs.config.gcs import load_gcs_config  # noqa: E402
-from rps_gcs.mavlink.endpoint import GcsEndpoint, Kinematics, Load  # noqa: E402
-from rps_gcs.station import LinkEstimate, Station, Telemetry  # noqa: E402
+from rps_gcs.adapters import VehicleView
+from rps_gcs.adapters.px4 import Px4Adapter
+from rps_gcs.adapters.rps import RpsAdapter
+from rps_gcs.config.gcs import load_gcs_config
+from rps_gcs.mavlink.endpoint import GcsEndpoint, Kinematics, Load
+from rps_gcs.station import LinkEstimate, Station, Telemetry
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 NAN, INF = float("nan"), float("inf")

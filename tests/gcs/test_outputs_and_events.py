@@ -10,15 +10,15 @@ from pathlib import Path
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from rps_gcs.cli import main  # noqa: E402
-from rps_gcs.config import ConfigError  # noqa: E402
-from rps_gcs.config.gcs import load_gcs_config  # noqa: E402
-from rps_gcs.connection import parse_connection  # noqa: E402
-from rps_gcs.events import EventLog  # noqa: E402
-from rps_gcs.mavlink.endpoint import StatusText  # noqa: E402
-from rps_gcs.tlog import TlogWriter  # noqa: E402
+from rps_gcs.cli import main
+from rps_gcs.config import ConfigError
+from rps_gcs.config.gcs import load_gcs_config
+from rps_gcs.connection import parse_connection
+from rps_gcs.events import EventLog
+from rps_gcs.mavlink.endpoint import StatusText
+from rps_gcs.tlog import TlogWriter
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 GCS = str(CONFIGS / "gcs.toml")

@@ -7,10 +7,10 @@ import os
 from pathlib import Path
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from rps_gcs.config.gcs import load_gcs_config  # noqa: E402
-from rps_gcs.connection import parse_connection  # noqa: E402
+from rps_gcs.config.gcs import load_gcs_config
+from rps_gcs.connection import parse_connection
 
 ROOT = Path(__file__).resolve().parents[2]
 REAL, SPOOF = ("127.0.0.1", 40001), ("127.0.0.1", 40002)

@@ -7,9 +7,9 @@ import os
 from pathlib import Path
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from rps_gcs.mavlink.endpoint import GcsEndpoint, Kinematics, Load  # noqa: E402
+from rps_gcs.mavlink.endpoint import GcsEndpoint, Kinematics, Load
 
 OFFSET_S = -100.0  # station clock - vehicle clock (the vehicle booted 100 s before the station)
 ONE_WAY_S = 0.25

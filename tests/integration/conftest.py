@@ -7,7 +7,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from procs import _case2_flights  # noqa: E402
+from procs import _case2_flights
 
 
 @pytest.fixture(scope="session")

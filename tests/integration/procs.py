@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
 import socket
 import subprocess
@@ -11,10 +10,9 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from busy_host import can_realtime, realtime  # noqa: E402,F401  (the real-time flag, where it takes effect)
+from busy_host import can_realtime, realtime  # noqa: F401 - the real-time flag, where it takes effect
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ROOT / "configs"

@@ -19,9 +19,9 @@ import pytest
 from procs import CONFIGS, free_udp_port, realtime, stop, wait_udp_bound
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil  # noqa: E402
+from pymavlink import mavutil
 
-from rps_gcs.mavlink import signing  # noqa: E402
+from rps_gcs.mavlink import signing
 
 STEP = ("--set", "reference.profile.amplitude_rad=0.15")  # 8.6 deg: pitch stays inside PTCH_LIM_MAX_DEG
 

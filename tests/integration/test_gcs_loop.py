@@ -15,7 +15,7 @@ from procs import free_udp_port, realtime, start_emu, start_gcs, stop, wait_for_
 from rps_gcs.display.rerun_display import DEG, read_series
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil  # noqa: E402
+from pymavlink import mavutil
 
 FAILSAFE_MODE = 2  # the emulator's HEARTBEAT.custom_mode in its failsafe (docs/protocol.md)
 

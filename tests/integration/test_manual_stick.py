@@ -11,7 +11,7 @@ from procs import CONFIGS, free_udp_port, realtime, start_emu, stop, wait_udp_bo
 from rps_gcs.display.rerun_display import DEG, read_series
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
 
 class _Cap:

@@ -23,9 +23,9 @@ import numpy as np
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from procs import (FrameCapture, finish, free_udp_port, start_emu, start_gcs, stop, wait_for_line,  # noqa: E402
+from procs import (FrameCapture, finish, free_udp_port, start_emu, start_gcs, stop, wait_for_line,
                    wait_udp_bound)
 
 pytestmark = pytest.mark.slow

@@ -16,10 +16,10 @@ import psutil
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from busy_host import realtime  # noqa: E402
-from procs import FrameCapture, finish, free_udp_port, start_emu, start_gcs, wait_udp_bound  # noqa: E402
+from busy_host import realtime
+from procs import FrameCapture, finish, free_udp_port, start_emu, start_gcs, wait_udp_bound
 
 pytestmark = pytest.mark.slow
 

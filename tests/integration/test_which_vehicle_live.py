@@ -17,9 +17,9 @@ import time
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from procs import FrameCapture, finish, free_udp_port, start_emu, start_gcs, stop, wait_udp_bound  # noqa: E402
+from procs import FrameCapture, finish, free_udp_port, start_emu, start_gcs, stop, wait_udp_bound
 
 pytestmark = pytest.mark.slow
 

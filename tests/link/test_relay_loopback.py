@@ -111,7 +111,7 @@ class Relay:
             self.sink.close()
             self.client.close()
         assert self.proc.returncode == 0, err
-        last = [json.loads(l) for l in out.splitlines() if l.startswith("{")][-1]
+        last = [json.loads(line) for line in out.splitlines() if line.startswith("{")][-1]
         assert last["event"] == "stats"
         return last
 

@@ -16,8 +16,8 @@ import random
 import struct
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v10 import common as mav1  # noqa: E402
-from pymavlink.dialects.v20 import common as mav2  # noqa: E402
+from pymavlink.dialects.v10 import common as mav1
+from pymavlink.dialects.v20 import common as mav2
 
 STRANGERS = (7, 200)  # sysids neither the station (follows 1) nor the vehicle (obeys 255) acts on
 KINDS = ("random", "bitflip", "truncated", "bad_crc", "bad_length", "unknown_id", "oversized", "mixed_v1_v2",

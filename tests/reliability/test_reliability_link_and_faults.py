@@ -92,8 +92,7 @@ def test_both_failsafes_engage_and_clear_and_are_recorded(hostile):
     texts = [(e["t_s"], e["text"]) for e in s["events"]]
     station_fs = [t for t, x in texts if x.startswith("failsafe:")]
     station_back = [t for t, x in texts if x.startswith("telemetry regained")]
-    vehicle_fs = [t for t, x in texts if x.startswith("vehicle: failsafe:")]
-    assert station_fs, texts  # vehicle_fs: its one-shot STATUSTEXT may be lost (finding 8)
+    assert station_fs, texts  # the vehicle's own failsafe: its one-shot STATUSTEXT may be lost (finding 8)
     assert station_back and max(station_back) > min(station_fs)
     # the vehicle's one-shot "failsafe cleared" STATUSTEXT can be lost on this link (finding 8):
     # its exit is checked on the emulator's own counters

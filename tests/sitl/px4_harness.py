@@ -32,7 +32,7 @@ from pathlib import Path
 os.environ.setdefault("MAVLINK20", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from harness import Observer, flight_metrics, load_rows, run_in_private_netns, start, stop  # noqa: E402
+from harness import Observer, flight_metrics, load_rows, run_in_private_netns, start, stop
 
 ROOT = Path(__file__).resolve().parents[2]
 VEHICLE_PORT, STATION_PORT, OBSERVER_PORT = 14550, 14560, 14540

@@ -28,9 +28,9 @@ from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from rps_gcs.mavlink import signing  # noqa: E402
-from rps_gcs.mavlink.finite import finite as _finite, has_non_finite_field  # noqa: E402
-from rps_gcs.mavlink.timesync import SyncSample, TimesyncEstimator  # noqa: E402
+from rps_gcs.mavlink import signing
+from rps_gcs.mavlink.finite import finite as _finite, has_non_finite_field
+from rps_gcs.mavlink.timesync import SyncSample, TimesyncEstimator
 
 G_MPS2 = 9.80665
 

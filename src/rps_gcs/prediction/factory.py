@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 from rps_gcs.prediction.implicit import ImplicitPredictor
 from rps_gcs.prediction.linear_model import LinearModel
-from rps_gcs.prediction.predictor import Predictor
+from rps_gcs.prediction.predictor import Predictor, PredictorKind
 from rps_gcs.prediction.smith import SmithPredictor
 
 
@@ -15,4 +17,4 @@ def make_predictor(kind: str, model: LinearModel, horizon_s: float, uplink_s: fl
         return SmithPredictor(model, horizon_s, uplink_s, filtered=kind == "filtered_smith")
     if kind == "paper_implicit":
         return ImplicitPredictor(model, horizon_s, uplink_s)
-    return Predictor(kind, model, horizon_s, uplink_s)
+    return Predictor(cast(PredictorKind, kind), model, horizon_s, uplink_s)  # Predictor checks the name

@@ -14,12 +14,12 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.colors import ListedColormap  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.colors import ListedColormap
 
-from rps_sim.campaign.table import read_results  # noqa: E402
-from rps_sim.figures import save_png  # noqa: E402
+from rps_sim.campaign.table import read_results
+from rps_sim.figures import save_png
 
 STATUSES = ("settled", "limit_cycle", "diverged", "nan", "error")
 COLOURS = ("#2ca02c", "#ff7f0e", "#d62728", "#9467bd", "#222222")
