@@ -129,3 +129,72 @@ def test_the_station_and_the_emulator_run_without_the_simulator_extras():
         if found:
             offenders[name] = sorted(found)
     assert not offenders, offenders
+
+
+def _package_of(module: str) -> str:
+    """rps_gcs.session.link -> rps_gcs.session; rps_gcs.process -> rps_gcs.process (a node of
+    docs/architecture.md's graph)."""
+    return ".".join(module.split(".")[:2])
+
+
+def _package_graph(top: str) -> dict[str, set[str]]:
+    graph: dict[str, set[str]] = {}
+    for name, tree in MODULES.items():
+        if name.split(".")[0] != top or name == top:
+            continue
+        me = _package_of(name)
+        deps = graph.setdefault(me, set())
+        deps |= {_package_of(i) for i in _imports(name, tree)
+                 if i.split(".")[0] == top and i != top and _package_of(i) != me}
+    return graph
+
+
+def _circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected parts of ``graph`` with more than one node (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    out: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            part = []
+            while True:
+                w = stack.pop()
+                part.append(w)
+                if w == v:
+                    break
+            if len(part) > 1:
+                out.append(sorted(part))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_package_level_import_circles():
+    """No two packages (or top-level modules) of one distribution import each other, however
+    indirectly: a module-level acyclic graph can still tie packages into one knot (config <->
+    control was one: the station's sections gather the laws' parameters, the laws built on the
+    config base)."""
+    for top in ("rps_gcs", "rps_vehicle_emu"):
+        circles = _circles(_package_graph(top))
+        assert not circles, "\n".join(" <-> ".join(c) for c in circles)
+
+
+def test_the_config_base_is_a_leaf():
+    """Every package declaring parameters builds on it, so it imports nothing of rps_gcs."""
+    offenders = {name: sorted(i for i in _imports(name, tree)
+                              if i.split(".")[0] == "rps_gcs" and not i.startswith("rps_gcs.config_base"))
+                 for name, tree in MODULES.items() if name.startswith("rps_gcs.config_base")}
+    assert {n for n in MODULES if n.startswith("rps_gcs.config_base")}
+    assert not {k: v for k, v in offenders.items() if v}

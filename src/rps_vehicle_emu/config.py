@@ -7,8 +7,8 @@ from typing import Any
 
 from pydantic import Field
 
-from rps_gcs.config import ConfigError, build, load_toml
-from rps_gcs.config.model import ConfigModel
+from rps_gcs.config_base import ConfigError, build, load_toml
+from rps_gcs.config_base import ConfigModel
 from rps_vehicle_emu.vehicle.params import (Aero, Airframe, Atmosphere, CasGains, CommandLimits, InitialCondition,
                                             SpeedHold, Uncertainty, VehicleParams)
 

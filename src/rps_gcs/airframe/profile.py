@@ -6,8 +6,8 @@ from pathlib import Path
 
 from pydantic import Field
 
-from rps_gcs.config.loader import build, load_toml
-from rps_gcs.config.model import ConfigModel
+from rps_gcs.config_base import build, load_toml
+from rps_gcs.config_base import ConfigModel
 from rps_gcs.safe_files import write_atomic
 
 

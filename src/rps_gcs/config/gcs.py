@@ -7,8 +7,8 @@ from typing import Literal
 
 from pydantic import Field
 
-from rps_gcs.config.loader import ConfigError, apply_overrides, build, load_toml
-from rps_gcs.config.model import ConfigModel
+from rps_gcs.config_base import ConfigError, apply_overrides, build, load_toml
+from rps_gcs.config_base import ConfigModel
 from rps_gcs.config.schema import ControllerConfig, LinkDelays, PredictorConfig, ReferenceConfig
 from rps_gcs.control.speed_hold import SpeedHoldParams
 from rps_gcs.pilot.model import PilotModelParams

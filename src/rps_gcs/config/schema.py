@@ -6,7 +6,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from rps_gcs.config.model import ConfigModel
+from rps_gcs.config_base import ConfigModel
 from rps_gcs.control.dsmc import DsmcParams
 from rps_gcs.control.lqr import LqrParams
 from rps_gcs.control.spasm import SpasmParams

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 from pydantic import Field
 
-from rps_gcs.config.model import ConfigModel
+from rps_gcs.config_base import ConfigModel
 from rps_gcs.control.windup import pushes_past_limit
 from rps_gcs.prediction.linear_model import G_MPS2, LinearModel
 

@@ -14,7 +14,7 @@ from scipy.linalg import solve_continuous_are
 
 from pydantic import Field
 
-from rps_gcs.config.model import ConfigModel
+from rps_gcs.config_base import ConfigModel
 from rps_gcs.prediction.linear_model import G_MPS2, LinearModel
 
 

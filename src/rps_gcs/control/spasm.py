@@ -13,7 +13,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from rps_gcs.config.model import ConfigModel
+from rps_gcs.config_base import ConfigModel
 from rps_gcs.control.windup import pushes_past_limit
 from rps_gcs.prediction.linear_model import LinearModel
 

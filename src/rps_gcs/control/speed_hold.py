@@ -20,7 +20,7 @@ import math
 
 from pydantic import Field, model_validator
 
-from rps_gcs.config.model import ConfigModel
+from rps_gcs.config_base import ConfigModel
 
 
 class SpeedHoldParams(ConfigModel):

@@ -13,7 +13,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from rps_gcs.config.model import ConfigModel
+from rps_gcs.config_base import ConfigModel
 from rps_gcs.prediction.linear_model import transition
 
 ProfileKind = Literal["step", "doublet", "sweep", "hold"]

@@ -20,7 +20,7 @@ import sys
 import time
 from pathlib import Path
 
-from rps_gcs.config import ConfigError
+from rps_gcs.config_base import ConfigError
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -15,8 +15,8 @@ from typing import Any, Literal, Mapping
 
 from pydantic import Field, field_validator, model_validator
 
-from rps_gcs.config import ConfigError, apply_overrides, build, load_toml
-from rps_gcs.config.model import ConfigModel
+from rps_gcs.config_base import ConfigError, apply_overrides, build, load_toml
+from rps_gcs.config_base import ConfigModel
 from rps_vehicle_emu.config import AirframeFile, load_airframe, resolve_relative
 from rps_vehicle_emu.emu.modes import PLANE_MODES
 from rps_vehicle_emu.vehicle.params import JsbsimPlant, Uncertainty

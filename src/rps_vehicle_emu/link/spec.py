@@ -14,7 +14,7 @@ Two spellings of the same :class:`NetemSpec`:
   ``overhead_bytes``, ``limit``). Probabilities in tables are fractions in [0, 1].
 
 Every error is a :class:`ValueError` whose message starts with the offending token or key,
-so ``rps_gcs.config.loader`` reports it as file/key/reason.
+so ``rps_gcs.config_base.loader`` reports it as file/key/reason.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from rps_gcs.config.model import ConfigModel
+from rps_gcs.config_base import ConfigModel
 
 G_MPS2 = 9.80665
 
