@@ -131,6 +131,32 @@ def test_the_station_and_the_emulator_run_without_the_simulator_extras():
     assert not offenders, offenders
 
 
+# ``if TYPE_CHECKING`` imports of the project's own modules, each with its reason. A type-only
+# import is a dependency the import graph (and test_no_import_circles) does not see: a reader
+# typed as the object it reads from, usually the process. None is left; a new one needs a reason.
+TYPE_CHECKING_ALLOWED: dict[tuple[str, str], str] = {}
+
+
+def _type_checking_imports(name: str, tree: ast.Module) -> set[str]:
+    """The rps_* modules ``name`` imports only under ``if TYPE_CHECKING``."""
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            for imp in ast.walk(node):
+                if isinstance(imp, ast.Import):
+                    found |= {a.name for a in imp.names}
+                elif isinstance(imp, ast.ImportFrom):
+                    found.add("." * imp.level + (imp.module or ""))
+    return {i for i in found if i.startswith(".") or i.split(".")[0].startswith("rps_")}
+
+
+def test_no_type_checking_imports_of_the_project_itself():
+    found = {(name, imp) for name, tree in MODULES.items() for imp in _type_checking_imports(name, tree)}
+    unexplained = sorted(found - set(TYPE_CHECKING_ALLOWED))
+    assert not unexplained, "\n".join(f"{n}: if TYPE_CHECKING: import {i}" for n, i in unexplained)
+    assert len(found) <= len(TYPE_CHECKING_ALLOWED), "an allowed TYPE_CHECKING import is gone: drop it from the list"
+
+
 def _package_of(module: str) -> str:
     """rps_gcs.session.link -> rps_gcs.session; rps_gcs.process -> rps_gcs.process (a node of
     docs/architecture.md's graph)."""

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import asyncio
 import functools
+import math
 import signal
 import sys
 import time
@@ -38,22 +39,22 @@ from rps_gcs.mavlink import signing
 from rps_gcs.mavlink.endpoint import GcsEndpoint
 from rps_gcs.realtime import RealtimeMode, RealtimeRequest, enter_realtime
 from rps_gcs.session.checks import RunChecks, pilot_notices, signing_notices
-from rps_gcs.session import readiness
 from rps_gcs.session.handover import Handover
 from rps_gcs.session.health import Health
-from rps_gcs.shell.hud_feed import HudFeed
 from rps_gcs.session.intake import Intake
 from rps_gcs.session.link import LinkMonitor
 from rps_gcs.session.pilot_seat import PilotSeat
+from rps_gcs.session.readiness import found
 from rps_gcs.session.record import FlightRecord
+from rps_gcs.session.snapshot import StationSnapshot
 from rps_gcs.shell.console import Console
+from rps_gcs.shell.hud_feed import HudFeed
 from rps_gcs.shell.loops import every
 from rps_gcs.shell.outputs import Outputs
-from rps_gcs.shell.tick_record import record_tick
+from rps_gcs.shell.tick_record import tick_scalars
 from rps_gcs.shell.transport import OpenError, make_transport, open_datagrams, opened
-from rps_gcs.station import Station
-from rps_gcs.status import status_of
-from rps_gcs.summary import flight_summary
+from rps_gcs.station import Station, StationTick
+from rps_gcs.summary import RunParts, flight_summary
 
 STREAM_WATCH_S = 0.05  # how often the station looks for samples that stopped (StreamWatch)
 
@@ -106,7 +107,7 @@ async def open_pipes(proc: "GcsProcess", loop):
 
 def report_status(proc: "GcsProcess") -> None:
     """Once a second: the console's status line, and the checks of the states a run would keep silent."""
-    st = status_of(proc)
+    st = proc.snapshot(proc.now()).status()
     for text, level, key in proc.checks.link(st.t_s, proc.link.estimate):
         proc.event(text, level, key)
     proc.outputs.status(st)
@@ -145,8 +146,10 @@ class GcsProcess:
         self.record = FlightRecord(st.control_rate_hz, st.telemetry_rate_hz, st.profile_duration_s)
         self.intake = Intake(cfg, self.ep, self.station, self.link, self.handover, self.record, self.outputs)
         self.seat = PilotSeat(cfg)  # the profile, a MANUAL_CONTROL stick or the pilot model
-        self.hud = HudFeed(cfg.display.hud_rate_hz, st.failsafe_timeout_s, self.station, self.ep, self.link,
-                           self.handover.engagement, self.intake, self.outputs, alerts=lambda now: self.health.alerts())
+        self.hud = HudFeed(cfg.display.hud_rate_hz, st.failsafe_timeout_s, self.outputs.hud)
+        self.last_tick: StationTick | None = None  # the newest control tick (what the HUD shows, the pilot sees)
+        self.last_n_yc: float | None = None  # the command it sent, total g
+        self.realtime: RealtimeMode | None = None  # the real-time mode run() entered (None before)
         self.command_override = None  # (tau_s, StationTick) -> n_yc: rps-ident flies its excitation
         self.streaming = False  # command frames are going out (a real autopilot: stopped on failsafe)
         self.errors = 0  # internal errors caught by the loops
@@ -179,8 +182,13 @@ class GcsProcess:
         self._send()  # timesync answers
 
     def _view(self, gamma_rad: float) -> VehicleView:
+        v = self.intake.vehicle
         return VehicleView(self.ep.target_system, self.ep.target_component, self.intake.speed_mps, gamma_rad,
-                           self.ep.pitch_rad, self.ep.roll_rad, self.ep.airspeed_mps)
+                           v.pitch_rad, v.roll_rad, v.airspeed_mps)
+
+    def snapshot(self, now: float) -> StationSnapshot:
+        """The station at ``now``, frozen: what the HUD, the status line and the summary read."""
+        return snapshot_of(self, now)
 
     # ---- control ----------------------------------------------------------------------
     def control_tick_guarded(self) -> None:
@@ -202,7 +210,7 @@ class GcsProcess:
                 except Exception as exc2:  # noqa: BLE001 - reported, the run goes on
                     self.event(f"hand-back failed: {exc2!r}", "ERROR")
             raise
-        self.hud.after_tick(self.now())  # after the command is out; a display error is the loop's
+        self.hud.after_tick(self.now(), self.snapshot)  # after the command is out; a display error is the loop's
 
     def control_tick(self) -> None:
         t_in = self.clock()
@@ -210,12 +218,12 @@ class GcsProcess:
         # matrix product in the predictor) instead of one per scheduler-jittered interval
         period = 1.0 / self.cfg.station.control_rate_hz
         now = round(self.now() / period) * period
-        readiness.watch(self, now)
+        watch(self, now)
         if not self._engaged(now) or self.ep.target_system is None:
             return
-        self._check_failsafe(now)
+        check_failsafe(self, now)
         tau = now - self.handover.engagement.engaged_at_s
-        raw, u_pilot = self.seat.inputs(tau, self.hud.last_tick)
+        raw, u_pilot = self.seat.inputs(tau, self.last_tick)
         tick = self.station.tick(now, raw, self.link.estimate, u_pilot_g=u_pilot,  # held while the autopilot rolls out
                                  hold=self.link.failsafe or not self.handover.adapter.flying_pitch)
         n_yc = 1.0 + tick.u_g
@@ -235,25 +243,15 @@ class GcsProcess:
         e = self.handover.engagement
         if e.engaged:
             return True
-        if readiness.waiting_for(self, now):
+        if self.snapshot(now).waiting_for:
             return False
         e.engage(now)
-        found, in_failsafe = readiness.take_over(self, now)
+        words, in_failsafe = take_over(self, now)
         self.event(f"engaged: {self.cfg.controller.kind} / {self.cfg.predictor.kind} "
                    f"({self.cfg.predictor.horizon} horizon) at {self.cfg.station.control_rate_hz:g} Hz; samples "
-                   f"older than {self.age_bound_s:.2f} s are not flown (station.max_sample_age_s); {found}",
+                   f"older than {self.age_bound_s:.2f} s are not flown (station.max_sample_age_s); {words}",
                    "WARN" if in_failsafe else "INFO")
         return True
-
-    def _check_failsafe(self, now: float) -> None:
-        if not self.link.check_silence(now):
-            return
-        timeout = self.cfg.station.failsafe_timeout_s
-        if self.handover.adapter.holds_on_silence:
-            self.event(f"failsafe: telemetry silent for > {timeout} s, commanding 1 g level", "ERROR")
-        else:
-            self.event(f"failsafe: telemetry silent for > {timeout} s, stopped streaming "
-                       f"commands: the autopilot's own timeout and failsafe take over", "ERROR")
 
     def _command(self, now: float, n_yc: float, view: VehicleView, failsafe: bool) -> None:
         ad = self.handover.adapter
@@ -265,11 +263,11 @@ class GcsProcess:
         else:
             msgs = ad.command_frames(now, n_yc, view)
             self.streaming = bool(msgs)
-        self.handover.stall_notice()
+        self.handover.stall_notice(view.airspeed_mps)
         for m in msgs:
             self.ep.send(now, m)
-        if msgs and (theta_cmd := getattr(ad, "theta_cmd_rad", None)) is not None:
-            self.record.commanded_pitch(theta_cmd)
+        if msgs and ad.theta_cmd_rad is not None:
+            self.record.commanded_pitch(ad.theta_cmd_rad)
 
     def _hand_back(self) -> None:
         self.handover.hand_back(self.now(), self._view(0.0))
@@ -319,17 +317,8 @@ class GcsProcess:
                  periodic(1.0, self.outputs.flush),
                  periodic(1.0, functools.partial(report_status, self))]
         if stop_after_engaged_s is not None:
-            tasks.append(asyncio.create_task(self._stop_when_done(stop_after_engaged_s, engage_timeout_s)))
+            tasks.append(asyncio.create_task(stop_when_done(self, stop_after_engaged_s, engage_timeout_s)))
         return tasks
-
-    async def _stop_when_done(self, after_engaged_s: float, engage_timeout_s: float) -> None:
-        """Stop ``after_engaged_s`` after engagement, or when engagement never came."""
-        while not self.stop.is_set():
-            t, engaged_at = self.now(), self.handover.engagement.engaged_at_s
-            if t > engage_timeout_s if engaged_at is None else t - engaged_at >= after_engaged_s:
-                self.stop.set()
-                return
-            await asyncio.sleep(0.1)
 
     async def run(self, duration_s: float | None = None, stop_after_engaged_s: float | None = None,
                   engage_timeout_s: float = 120.0, realtime: RealtimeRequest | None = None) -> dict:
@@ -368,4 +357,85 @@ class GcsProcess:
         return summary
 
     def summary(self) -> dict:
-        return flight_summary(self)
+        return flight_summary(self.snapshot(self.now()), run_parts(self))
+
+
+def run_parts(proc: GcsProcess) -> RunParts:
+    """The parts the summary reports over the whole run."""
+    return RunParts(proc.cfg, proc.station, proc.ep, proc.link, proc.transport, proc.handover, proc.seat,
+                    proc.record, proc.health, proc.outputs, proc.intake.stream_watch.requests,
+                    proc.errors + proc.transport.errors, proc.realtime, proc.age_bound_s)
+
+
+def snapshot_of(proc: GcsProcess, now: float) -> StationSnapshot:
+    """The process's parts at ``now``, frozen into one snapshot."""
+    link, e, intake = proc.link, proc.handover.engagement, proc.intake
+    return StationSnapshot(
+        t_s=now, target_system=proc.ep.target_system, vehicle=intake.vehicle, latest=proc.station.latest,
+        latest_synced=intake.latest_synced, speed_mps=intake.speed_mps, phase=e.phase.name, engaged=e.engaged,
+        tick=proc.last_tick, n_yc_g=proc.last_n_yc, link=link.estimate, loss=link.loss(now),
+        last_arrival_s=link.last_arrival_s, flowing=link.flowing(now), clock=proc.ep.sync.best(now),
+        suspect=link.suspect, failsafe=link.failsafe, limits_known=proc.handover.ready(),
+        alerts=proc.health.alerts(), age_bound_s=proc.age_bound_s)
+
+
+def watch(proc: GcsProcess, now_s: float) -> None:
+    """Each control tick, engaged or not: the link checked, the station's health said."""
+    proc.link.assess(now_s, proc.ep.sync)
+    ad = proc.handover.adapter
+    if ad is not None and ad.pitch_taken_now():  # the roll-out is over: the reference starts here
+        words, _ = take_over(proc, now_s)
+        proc.event(f"wings level: taking pitch; {words}", "INFO")
+    latest = proc.station.latest
+    age = now_s - latest.t_meas_s if latest is not None else math.inf
+    stale = latest is not None and not age <= proc.age_bound_s
+    for text, level, key in proc.health.update(now_s, proc.handover.engagement.engaged, proc.link.failsafe,
+                                               stale, proc.link.suspect, age, proc.age_bound_s):
+        proc.event(text, level, key)
+
+
+def take_over(proc: GcsProcess, now_s: float) -> tuple[str, bool]:
+    """The reference and the pilot's command start where the vehicle is found (a bumpless
+    take-over); the words saying so, and whether it was in its own failsafe."""
+    gamma, words, in_failsafe = found(proc.station.latest, proc.intake.vehicle, now_s)
+    proc.station.take_over(gamma)
+    proc.seat.take_over(gamma, now_s)
+    return words, in_failsafe
+
+
+def record_tick(proc: GcsProcess, t_in: float, now: float, tau: float, tick: StationTick, n_yc: float) -> None:
+    """What a control tick leaves behind, after the command is out: the station's timing, the
+    flight record, the last tick, the display's series. ``t_in``: the tick's start on the process
+    clock; ``now``: its station time on the grid."""
+    t_out = proc.clock()
+    rec = proc.record
+    rec.compute_s.append(t_out - t_in)
+    latest = proc.station.latest
+    if latest is not None and latest.t_arrival_s != proc._used_arrival:  # first use of this sample
+        proc._used_arrival = latest.t_arrival_s
+        rec.sample_to_command_s.append(t_out - proc.t0 - latest.t_arrival_s)
+    rec.tick(tau, now, tick.theta_ref_rad, n_yc, tick.lambda_hat, tick.s)
+    proc.last_tick, proc.last_n_yc = tick, n_yc
+    proc.outputs.scalars(now, tick_scalars(tick, n_yc, proc.link.estimate, proc.link.loss(now)))
+
+
+def check_failsafe(proc: GcsProcess, now: float) -> None:
+    """The telemetry failsafe entered: said, with what the station does about it."""
+    if not proc.link.check_silence(now):
+        return
+    timeout = proc.cfg.station.failsafe_timeout_s
+    if proc.handover.adapter.holds_on_silence:
+        proc.event(f"failsafe: telemetry silent for > {timeout} s, commanding 1 g level", "ERROR")
+    else:
+        proc.event(f"failsafe: telemetry silent for > {timeout} s, stopped streaming "
+                   f"commands: the autopilot's own timeout and failsafe take over", "ERROR")
+
+
+async def stop_when_done(proc: GcsProcess, after_engaged_s: float, engage_timeout_s: float) -> None:
+    """Stop ``after_engaged_s`` after engagement, or when engagement never came."""
+    while not proc.stop.is_set():
+        t, engaged_at = proc.now(), proc.handover.engagement.engaged_at_s
+        if t > engage_timeout_s if engaged_at is None else t - engaged_at >= after_engaged_s:
+            proc.stop.set()
+            return
+        await asyncio.sleep(0.1)

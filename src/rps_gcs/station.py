@@ -139,6 +139,11 @@ class Station:
             self.prefilter.state[:] = (gamma_rad, 0.0)
             self.last_raw_rad = gamma_rad
 
+    def forget_latest(self) -> None:
+        """The newest sample no longer compares with the next (a new time base: the first sample
+        stamped by TIMESYNC, a restarted or another vehicle): the next one is the newest."""
+        self.latest = None
+
     def ingest(self, tm: Telemetry) -> bool:
         """Keep the newest sample by vehicle timestamp; older, duplicate or non-finite ones
         are ignored (one NaN kept as 'latest' would poison every later prediction)."""

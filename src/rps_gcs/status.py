@@ -1,17 +1,11 @@
-"""The live status of a run (what the console shows once a second), read from the process's
-parts as summary.py reads the end of the run."""
+"""The live status of a run: what the console shows once a second. A leaf (it imports nothing
+of rps_gcs): the process makes it from the tick's snapshot (rps_gcs.session.snapshot), the
+console and the outputs only read it."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
-from rps_gcs.mavlink.modes import mode_name
-from rps_gcs.session import readiness
-
-if TYPE_CHECKING:
-    from rps_gcs.process import GcsProcess
 
 
 @dataclass(frozen=True)
@@ -30,19 +24,3 @@ class Status:
     alerts: tuple[str, ...] = ()  # rps_gcs.session.health: stale telemetry, link suspect, station overloaded ...
     waiting_for: str = ""  # what engagement waits for, while it waits
     sample_age_s: float = math.nan  # the newest sample's age on the vehicle's clock
-
-
-def status_of(proc: GcsProcess) -> Status:
-    now, nan = proc.now(), math.nan
-    latest, last = proc.station.latest, proc.record.last_tick
-    est = proc.link.estimate
-    return Status(
-        t_s=now, heard=proc.ep.target_system is not None, phase=proc.handover.engagement.phase.name,
-        mode=mode_name(proc.ep.vehicle_autopilot, proc.ep.vehicle_custom_mode),
-        rtt_s=est.rtt_s if est.valid else nan, loss=proc.link.loss(now) if latest is not None else nan,
-        gamma_rad=latest.theta_rad if latest is not None else nan,
-        gamma_ref_rad=last[2] if last else nan, n_yc_g=last[3] if last else nan,
-        lambda_hat=last[4] if last else nan, failsafe=proc.link.failsafe and latest is not None,
-        alerts=proc.health.alerts(),
-        waiting_for="" if proc.handover.engagement.engaged else readiness.waiting_for(proc, now),
-        sample_age_s=readiness.sample_age_s(proc.station, now) if latest is not None else nan)

@@ -1,17 +1,48 @@
 """summary.json: what one rps-gcs run says about itself (configuration, link, vehicle, counters,
-timing, tracking). Read from the process's parts at the end of the run (and by tests)."""
+timing, tracking). Read at the end of the run (and by tests) from the final snapshot (what the
+station knew last: the link, the clock offset, the vehicle's mode) and from the parts that
+count over the whole run (``RunParts``), named and typed here, not reached through the process."""
 
 from __future__ import annotations
 
-from dataclasses import asdict
-from typing import TYPE_CHECKING
+from dataclasses import asdict, dataclass
 
-if TYPE_CHECKING:
-    from rps_gcs.process import GcsProcess
+from rps_gcs.config.gcs import GcsFile
+from rps_gcs.mavlink.endpoint import GcsEndpoint
+from rps_gcs.realtime import RealtimeMode
+from rps_gcs.session.handover import Handover
+from rps_gcs.session.health import Health
+from rps_gcs.session.link import LinkMonitor
+from rps_gcs.session.pilot_seat import PilotSeat
+from rps_gcs.session.record import FlightRecord
+from rps_gcs.session.snapshot import StationSnapshot
+from rps_gcs.shell.outputs import Outputs
+from rps_gcs.shell.transport import Transport
+from rps_gcs.station import Station
 
 
-def _configuration(proc: GcsProcess) -> dict:
-    cfg, p = proc.cfg, proc.station.predictor
+@dataclass(frozen=True)
+class RunParts:
+    """The parts whose counts and records the summary reports."""
+
+    cfg: GcsFile
+    station: Station
+    ep: GcsEndpoint
+    link: LinkMonitor
+    transport: Transport
+    handover: Handover
+    seat: PilotSeat
+    record: FlightRecord
+    health: Health
+    outputs: Outputs
+    stream_rerequests: int  # streams asked for again (rps_gcs.session.link.StreamWatch)
+    internal_errors: int  # caught by the loops, the transport's included
+    realtime: RealtimeMode | None  # None: not asked for
+    age_bound_s: float
+
+
+def _configuration(cfg: GcsFile, station: Station) -> dict:
+    p = station.predictor
     return {
         "controller": cfg.controller.kind, "predictor": cfg.predictor.kind,
         "predictor_horizon_mode": cfg.predictor.horizon,
@@ -25,65 +56,64 @@ def _configuration(proc: GcsProcess) -> dict:
     }
 
 
-def _link(proc: GcsProcess) -> dict:
-    best, est = proc.ep.sync.best(proc.now()), proc.link.estimate
+def _link(final: StationSnapshot, run: RunParts) -> dict:
+    best, est, ep = final.clock, final.link, run.ep
     return {
         "measured_rtt_s": best.rtt_s if best else None,
         "measured_uplink_s": est.uplink_s if est.valid else None,
         "measured_downlink_s": est.downlink_s if est.valid else None,
         "clock_offset_s": best.offset_s if best else None,
-        "suspect_at_end": proc.link.suspect or None,
-        "spread": proc.link.spread(),  # the trusted estimate once a second over the flight
-        "clock_offset_leaps_refused": proc.ep.sync.jumps_refused,
-        "max_horizon_s": proc.cfg.predictor.max_horizon_s,
-        "peer_changes_refused": getattr(proc.transport, "peer_changes_refused", 0),
-        "full_reads": getattr(proc.transport, "full_reads", 0),  # full 64-datagram reads: a backlog or a flood
-        "counters": asdict(proc.ep.counters),
-        "signing": ({"enabled": True, **proc.ep.signing_counters.as_dict()} if proc.ep.signing_key
+        "suspect_at_end": final.suspect or None,
+        "spread": run.link.spread(),  # the trusted estimate once a second over the flight
+        "clock_offset_leaps_refused": ep.sync.jumps_refused,
+        "max_horizon_s": run.cfg.predictor.max_horizon_s,
+        "peer_changes_refused": run.transport.peer_changes_refused,
+        "full_reads": run.transport.full_reads,  # full 64-datagram reads: a backlog or a flood
+        "counters": asdict(ep.counters),
+        "signing": ({"enabled": True, **ep.signing_counters.as_dict()} if ep.signing_key
                     else {"enabled": False}),
     }
 
 
-def _autopilot(proc: GcsProcess) -> dict:
-    ho = proc.handover
+def _autopilot(final: StationSnapshot, run: RunParts) -> dict:
+    ho = run.handover
     ad = ho.adapter
-    speed_hold = getattr(ad, "speed_hold", None)
     return {
         "adapter": ad.name if ad else None,
-        "adapter_clamped": getattr(ad, "clamped", None),
-        "adapter_rejected_non_finite": getattr(ad, "rejected_nonfinite", None),
-        "stall_protections": getattr(ad, "protections", None),
+        "adapter_clamped": ad.clamped if ad else None,
+        "adapter_rejected_non_finite": ad.rejected_nonfinite if ad else None,
+        "stall_protections": ad.protections if ad else None,
         "autopilot_params": dict(ho.params.values),
-        "speed_hold": speed_hold.p.model_dump() if speed_hold is not None else None,
+        "speed_hold": ad.speed_hold.p.model_dump() if ad and ad.speed_hold is not None else None,
         "aborted": ho.engagement.aborted,
         "engaged_at_s": ho.engagement.engaged_at_s,
-        "found_gamma_rad": proc.seat.found_rad if ho.engagement.engaged else None,  # the reference's start
-        "found_at_s": proc.seat.found_at_s,  # engagement, or the adapter taking pitch after a roll-out
-        "commanded_pitch_rad": proc.record.pitch_summary(),
-        "mode": {**ho.engagement.as_dict(), "last_seen": proc.ep.vehicle_custom_mode},
+        "found_gamma_rad": run.seat.found_rad if final.engaged else None,  # the reference's start
+        "found_at_s": run.seat.found_at_s,  # engagement, or the adapter taking pitch after a roll-out
+        "commanded_pitch_rad": run.record.pitch_summary(),
+        "mode": {**ho.engagement.as_dict(), "last_seen": final.vehicle.custom_mode},
     }
 
 
-def flight_summary(proc: GcsProcess) -> dict:
-    rec, out = proc.record, proc.outputs
+def flight_summary(final: StationSnapshot, run: RunParts) -> dict:
+    rec, out, station = run.record, run.outputs, run.station
     summary = {
-        **_configuration(proc), **_link(proc), **_autopilot(proc),
-        "lambda_hat_final": proc.station.spasm.lambda_hat if proc.station.spasm else None,
-        "unix_at_zero_s": proc.ep.unix_at_zero_s,  # the wall clock at station time 0 (events' t_s)
+        **_configuration(run.cfg, station), **_link(final, run), **_autopilot(final, run),
+        "lambda_hat_final": station.spasm.lambda_hat if station.spasm else None,
+        "unix_at_zero_s": run.ep.unix_at_zero_s,  # the wall clock at station time 0 (events' t_s)
         "ticks": rec.tick_count, "telemetry_samples": rec.sample_count, "stale_samples": rec.stale_samples,
-        "non_finite_ticks": proc.station.non_finite_ticks,
-        "sample_age_bound_s": proc.age_bound_s,
+        "non_finite_ticks": station.non_finite_ticks,
+        "sample_age_bound_s": run.age_bound_s,
         "samples_over_age": rec.samples_over_age, "backlog_dropped": rec.backlog_dropped,
-        "stream_rerequests": proc.intake.stream_watch.requests,
-        "stale_ticks": proc.station.stale_ticks,
-        "health": proc.health.as_dict(),
+        "stream_rerequests": run.stream_rerequests,
+        "stale_ticks": station.stale_ticks,
+        "health": run.health.as_dict(),
         "events": out.events, "events_coalesced": out.event_log.coalesced, "events_dropped": out.event_log.dropped,
         "output_errors": dict(out.errors), "tlog_frames_dropped": out.tlog.dropped,
         "control_tick_overruns": rec.overruns,
-        "internal_errors": proc.errors + proc.transport.errors,
-        "manual_control_received": proc.seat.manual.received,
+        "internal_errors": run.internal_errors,
+        "manual_control_received": run.seat.manual.received,
         "timing": rec.timing(),
-        "realtime": proc.realtime.as_dict() if getattr(proc, "realtime", None) is not None else None,
+        "realtime": run.realtime.as_dict() if run.realtime is not None else None,
     }
-    summary.update(rec.whole_flight(proc.handover.engagement.engaged_at_s))
+    summary.update(rec.whole_flight(run.handover.engagement.engaged_at_s))
     return summary

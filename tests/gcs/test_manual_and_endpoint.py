@@ -51,7 +51,7 @@ def test_endpoint_follows_one_vehicle_and_decodes_telemetry():
     assert isinstance(events[0], VehicleHeartbeat) and ep.target_system == 1
     other = frame(v2, c2, v2.local_position_ned_encode(10, 0, 0, 0, 100.0, 0, -10.0))
     assert ep.receive(0.1, other) == [] and ep.counters.rx_other_system == 1
-    kin = ep.receive(0.2, frame(v1, c1, v1.local_position_ned_encode(1000, 0, 0, 0, 240.0, 0, -24.0)))[0]
+    kin = ep.receive(0.2, frame(v1, c1, v1.local_position_ned_encode(1000, 0, 0, 0, 240.0, 0, -24.0)))[-1]
     assert isinstance(kin, Kinematics) and kin.gamma_rad == pytest.approx(0.0997, abs=1e-4)
     load = ep.receive(0.2, frame(v1, c1, v1.highres_imu_encode(1_000_000, 0, 0, -2 * 9.80665, 0, 0, 0, 0, 0, 0,
                                                                 0, 0, 0, 0, 0)))[0]

@@ -19,7 +19,8 @@ from rps_gcs.adapters import VehicleView  # noqa: E402
 from rps_gcs.adapters.px4 import Px4Adapter  # noqa: E402
 from rps_gcs.adapters.rps import RpsAdapter  # noqa: E402
 from rps_gcs.config.gcs import load_gcs_config  # noqa: E402
-from rps_gcs.mavlink.endpoint import GcsEndpoint, Kinematics, Load  # noqa: E402
+from rps_gcs.mavlink.endpoint import GcsEndpoint, Kinematics, Load, Position  # noqa: E402
+from rps_gcs.mavlink.vehicle import VehicleState, observe_all  # noqa: E402
 from rps_gcs.station import LinkEstimate, Station, Telemetry  # noqa: E402
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
@@ -107,16 +108,19 @@ def _frame(mav, cap, msg) -> bytes:
 def test_endpoint_drops_non_finite_telemetry_and_counts_it():
     ep = GcsEndpoint(target_system=1)
     v, c = _vehicle()
-    assert ep.receive(0.0, _frame(v, c, v.local_position_ned_encode(1000, 0, 0, 0, 240.0, 0, NAN))) == []
-    assert ep.receive(0.0, _frame(v, c, v.local_position_ned_encode(1000, 0, 0, 0, INF, 0, 0))) == []
+    # the position still draws the track; no sample comes of a non-finite velocity
+    assert ep.receive(0.0, _frame(v, c, v.local_position_ned_encode(1000, 0, 0, 0, 240.0, 0, NAN))) == [
+        Position((0.0, 0.0, 0.0))]
+    assert ep.receive(0.0, _frame(v, c, v.local_position_ned_encode(1000, 0, 0, 0, INF, 0, 0))) == [
+        Position((0.0, 0.0, 0.0))]
     assert ep.receive(0.0, _frame(v, c, v.highres_imu_encode(10, 0, 0, INF, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0))) == []
-    ep.receive(0.0, _frame(v, c, v.attitude_encode(10, 0.1, 0.2, 0, 0, 0, 0)))
-    ep.receive(0.0, _frame(v, c, v.attitude_encode(20, NAN, NAN, 0, 0, 0, 0)))
-    ep.receive(0.0, _frame(v, c, v.vfr_hud_encode(NAN, 0, 0, 0, 0, 0)))
-    assert (ep.roll_rad, ep.pitch_rad) == pytest.approx((0.1, 0.2))  # the last good attitude stays
+    events = [e for msg in (v.attitude_encode(10, 0.1, 0.2, 0, 0, 0, 0), v.attitude_encode(20, NAN, NAN, 0, 0, 0, 0),
+                            v.vfr_hud_encode(NAN, 0, 0, 0, 0, 0)) for e in ep.receive(0.0, _frame(v, c, msg))]
+    state = observe_all(VehicleState(), events)
+    assert (state.roll_rad, state.pitch_rad) == pytest.approx((0.1, 0.2))  # the last good attitude stays
     assert ep.counters.rx_non_finite == 5
     good = ep.receive(0.1, _frame(v, c, v.local_position_ned_encode(1100, 0, 0, 0, 240.0, 0, -24.0)))
-    assert isinstance(good[0], Kinematics)
+    assert isinstance(good[-1], Kinematics)
     good = ep.receive(0.1, _frame(v, c, v.highres_imu_encode(1_100_000, 0, 0, -9.8, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0)))
     assert isinstance(good[0], Load)
 

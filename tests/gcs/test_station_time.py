@@ -11,6 +11,7 @@ import pytest
 
 from rps_gcs.config.gcs import GcsFile, sample_age_bound_s
 from rps_gcs.config.schema import ControllerConfig, PredictorConfig, ReferenceConfig
+from rps_gcs.mavlink.endpoint import Retargeted
 from rps_gcs.mavlink.timesync import TimesyncEstimator
 from rps_gcs.session.health import Health
 from rps_gcs.session.link import LinkMonitor
@@ -263,8 +264,8 @@ def test_a_strangers_heartbeats_before_the_vehicle_do_not_capture_the_station():
     assert ep.target_system == 9 and not ep.target_locked  # followed provisionally
     ep.receive(2.5, _heartbeat(vehicle))
     assert ep.target_system == 9 and ep.others_heard(2.5) == [1]  # two on the link: said
-    ep.receive(5.5, _heartbeat(vehicle))  # the stranger silent for 3.5 s
-    assert ep.target_system == 1 and ep.retargeted == (9, 1) and ep.others_heard(5.5) == []
+    events = ep.receive(5.5, _heartbeat(vehicle))  # the stranger silent for 3.5 s
+    assert ep.target_system == 1 and Retargeted(9, 1) in events and ep.others_heard(5.5) == []
     ep.receive(5.6, vehicle.pair(100.0)[0])  # the vehicle streams: kept for the run
     assert ep.target_locked
     ep.receive(20.0, _heartbeat(stranger))
@@ -281,8 +282,8 @@ def test_the_first_autopilot_that_streams_is_the_vehicle():
     ep.receive(0.0, _heartbeat(stranger))
     ep.receive(0.5, _heartbeat(vehicle))
     assert ep.target_system == 9 and not ep.target_locked  # a stranger beating on: followed provisionally
-    ep.receive(0.6, vehicle.pair(100.0)[0])  # the vehicle streams (its default 1 Hz streams)
-    assert ep.target_system == 1 and ep.target_locked and ep.retargeted == (9, 1)
+    events = ep.receive(0.6, vehicle.pair(100.0)[0])  # the vehicle streams (its default 1 Hz streams)
+    assert ep.target_system == 1 and ep.target_locked and events[0] == Retargeted(9, 1)
     ep.receive(1.0, _heartbeat(stranger))
     assert ep.target_system == 1 and ep.others_heard(1.0) == [9]
 
@@ -293,9 +294,8 @@ def test_a_configured_target_is_never_replaced():
     from rps_gcs.mavlink.endpoint import GcsEndpoint
 
     ep, stranger = GcsEndpoint(target_system=1), Vehicle(sysid=9)
-    for k in range(10):
-        ep.receive(float(k), _heartbeat(stranger))
-    assert ep.target_system == 1 and ep.retargeted is None and ep.others_heard(9.0) == [9]
+    events = [e for k in range(10) for e in ep.receive(float(k), _heartbeat(stranger))]
+    assert ep.target_system == 1 and events == [] and ep.others_heard(9.0) == [9]
 
 
 def test_unsigned_beyond_loopback_is_said_at_the_start():

@@ -16,13 +16,14 @@ from hypothesis import strategies as st
 
 from badbytes import KINDS, STRANGERS, _damage, mutate, valid_frames
 from rps_gcs.mavlink.carrier import n_yc_to_pitch_rate, pitch_rate_to_n_yc
-from rps_gcs.mavlink.endpoint import (CommandAck, GcsEndpoint, Kinematics, Load, StatusText, Synced,
-                                      VehicleHeartbeat)
+from rps_gcs.mavlink.endpoint import (AirData, Attitude, CommandAck, GcsEndpoint, Kinematics, Load, ParamValue,
+                                      Position, Retargeted, StatusText, Synced, VehicleHeartbeat)
 from rps_gcs.pilot.manual import ManualControlInput
 from rps_vehicle_emu.link.spec import parse_tc
 
 FAST = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-EVENT_TYPES = (VehicleHeartbeat, Kinematics, Load, StatusText, CommandAck, Synced)
+EVENT_TYPES = (VehicleHeartbeat, Kinematics, Load, StatusText, CommandAck, Synced, ParamValue, Attitude, AirData,
+               Position, Retargeted)
 VEHICLE_FRAMES = valid_frames(1)
 GCS_FRAMES = valid_frames(255)
 STRANGER_FRAMES = [f for s in STRANGERS for f in valid_frames(s)]

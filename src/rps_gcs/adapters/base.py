@@ -73,6 +73,12 @@ class AdapterBase:
     # False while the autopilot flies pitch itself (the ardupilot adapter's roll-out after
     # engaging): the station then holds level 1 g, and takes the reference up when it turns True
     flying_pitch = True
+    # what the summary reports of an adapter; None: this adapter has no such part
+    theta_cmd_rad: float | None = None  # the pitch it last commanded (a pitch-angle carrier)
+    clamped: int | None = None  # commands cut by its limits
+    rejected_nonfinite: int | None = None  # ticks with a non-finite input
+    protections: int | None = None  # times its stall protection took over
+    speed_hold = None  # rps_gcs.control.speed_hold.SpeedHold: its throttle loop, if it flies one
 
     def pitch_taken_now(self) -> bool:
         """True once, on the tick the adapter took pitch over (never for one that always has it)."""

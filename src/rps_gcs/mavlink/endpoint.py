@@ -14,8 +14,10 @@ from LOCAL_POSITION_NED (m/s; GLOBAL_POSITION_INT cm/s as fallback); normal load
 n_y = -zacc / g from HIGHRES_IMU (m/s^2; SCALED_IMU mG as fallback) — the body-axis specific
 force, as on real hardware (RAW_IMU, which ArduPilot fills in mG, as the last fallback);
 airspeed from VFR_HUD or |v|; for the display only, altitude (VFR_HUD.alt, m), heading
-(ATTITUDE.yaw) and the local position (LOCAL_POSITION_NED x, y, z, m). What to send is the
-autopilot adapter's business (rps_gcs.adapters); this object only encodes, signs and counts.
+(ATTITUDE.yaw) and the local position (LOCAL_POSITION_NED x, y, z, m). It keeps none of them:
+they come out as events (``Attitude``, ``AirData``, ``Position``, ``VehicleHeartbeat``) that
+``rps_gcs.mavlink.vehicle`` folds into the vehicle's state. What to send is the autopilot
+adapter's business (rps_gcs.adapters); this object only decodes, encodes, signs and counts.
 
 With a signing key every frame sent is signed and every frame received must carry a valid,
 fresh signature; rejected frames are counted by reason in ``signing_counters``.
@@ -57,6 +59,34 @@ class VehicleHeartbeat:
     autopilot: int
     custom_mode: int
     base_mode: int
+    system_status: int = 0
+
+
+@dataclass(frozen=True)
+class Attitude:
+    pitch_rad: float
+    roll_rad: float
+    yaw_rad: float | None  # None: not finite (the last good heading stays)
+
+
+@dataclass(frozen=True)
+class AirData:
+    airspeed_mps: float | None  # None below 1 m/s (no airspeed sensor, or not flying)
+    altitude_m: float | None  # None: not finite (the last good altitude stays)
+
+
+@dataclass(frozen=True)
+class Position:
+    ned_m: tuple[float, float, float]  # LOCAL_POSITION_NED x, y, z
+
+
+@dataclass(frozen=True)
+class Retargeted:
+    """A provisional target replaced by the one that streams: everything measured of the old
+    one is gone (its clock offset here; the session's samples in the intake)."""
+
+    was: int
+    now: int
 
 
 @dataclass(frozen=True)
@@ -99,7 +129,7 @@ class Synced:
 
 
 @dataclass
-class Counters:
+class EndpointCounters:
     rx_bytes: int = 0
     rx_frames: int = 0
     rx_bad: int = 0
@@ -128,20 +158,14 @@ class GcsEndpoint:
         self.tx = mavlink.MAVLink(self._cap, srcSystem=sysid, srcComponent=compid)
         self.rx = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.rx.robust_parsing = True
-        self.sysid, self.compid = sysid, compid
         self.target_system, self.target_component = target_system, 1
         self.autopilots: dict[int, tuple[float, int]] = {}  # sysid -> last HEARTBEAT's time, component
         self.target_locked = target_system is not None  # a configured target never changes
-        self.retargeted: tuple[int, int] | None = None  # (was, now): a provisional target replaced
+        self._retargeted: list[Retargeted] = []  # said in the next receive()'s events, in order
         self.sync = TimesyncEstimator()
-        self.counters = Counters()
-        self.airspeed_mps = self.pitch_rad = None  # float | None until VFR_HUD / ATTITUDE
-        self.roll_rad = self.yaw_rad = 0.0
-        self.altitude_m: float | None = None  # VFR_HUD.alt (MSL for ArduPilot and PX4)
-        self.position_ned_m: tuple[float, float, float] | None = None  # LOCAL_POSITION_NED
-        self.rx_raw: list[bytes] = []  # every received frame's bytes, for the tlog
+        self.counters = EndpointCounters()
+        self._rx_raw: list[bytes] = []  # every received frame's bytes, for the tlog (take_received)
         self.from_target = False  # the last receive() held a valid frame from the target system
-        self.vehicle_autopilot = self.vehicle_custom_mode = self.vehicle_state = None  # the target's HEARTBEAT
         self.signing_key = signing_key
         self.unix_at_zero_s = unix_at_zero_s  # wall clock at now_s = 0, for signing timestamps
         self.signing_counters = signing.SigningCounters()
@@ -173,10 +197,24 @@ class GcsEndpoint:
                 ev = self._dispatch(now_s, m)
             except Exception:  # a frame with a valid CRC but nonsense content
                 self.counters.rx_bad += 1
-                continue
-            if ev is not None:
-                events.append(ev)
+                ev = None
+            events += self._retargeted  # before the frame's own events: they are the new target's
+            self._retargeted = []
+            events += ev if isinstance(ev, tuple) else () if ev is None else (ev,)
         return events
+
+    def take_received(self) -> list[bytes]:
+        """The bytes of every valid frame received since the last call (the tlog's)."""
+        raw, self._rx_raw = self._rx_raw, []
+        return raw
+
+    def sample_sources(self, kinematics: str | None, load: str | None) -> None:
+        """The messages samples are built from (the adapter's choice; None: by preference order)."""
+        self.kinematics_source, self.load_source = kinematics, load
+
+    def restart_clock(self) -> None:
+        """The vehicle's clock is new (it restarted): its TIMESYNC offset is measured afresh."""
+        self.sync = TimesyncEstimator()
 
     def _dispatch(self, now_s: float, m):
         kind = m.get_type()
@@ -194,7 +232,7 @@ class GcsEndpoint:
         # garbage cannot grow the table without bound
         key = "UNKNOWN" if kind.startswith("UNKNOWN") else kind
         self.counters.by_type[key] = self.counters.by_type.get(key, 0) + 1
-        self.rx_raw.append(bytes(m.get_msgbuf()))
+        self._rx_raw.append(bytes(m.get_msgbuf()))
         src = m.get_srcSystem()
         if kind == "HEARTBEAT":
             if m.type == mavlink.MAV_TYPE_GCS or m.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
@@ -202,9 +240,6 @@ class GcsEndpoint:
             self.autopilots[src] = (now_s, m.get_srcComponent())
             if not self.target_locked:  # target_system = 0: the first autopilot heard, provisionally
                 self._retarget(choose_target(self.autopilots, self.target_system, now_s))
-            if src == self.target_system:
-                self.vehicle_autopilot, self.vehicle_custom_mode, self.vehicle_state = m.autopilot, m.custom_mode, \
-                    m.system_status
         if kind in TELEMETRY and not self.target_locked and src in self.autopilots:
             self._retarget(src)  # the first autopilot that streams is the vehicle, for the whole run
             self.target_locked = True
@@ -220,15 +255,15 @@ class GcsEndpoint:
         if new is not None and new != was:
             self.target_system, self.target_component = new, self.autopilots[new][1]
             if was is not None:
-                self.retargeted = (was, new)
-                self.sync, self.vehicle_autopilot, self.vehicle_custom_mode = TimesyncEstimator(), None, None
+                self._retargeted.append(Retargeted(was, new))
+                self.sync = TimesyncEstimator()
 
     def others_heard(self, now_s: float) -> list[int]:
         """The autopilots other than the followed one heard within ``AUTOPILOT_TTL_S``."""
         return [a for a in live_autopilots(self.autopilots, now_s) if a != self.target_system]
 
     def _on_heartbeat(self, now_s, m):
-        return VehicleHeartbeat(now_s, m.get_srcSystem(), m.autopilot, m.custom_mode, m.base_mode)
+        return VehicleHeartbeat(now_s, m.get_srcSystem(), m.autopilot, m.custom_mode, m.base_mode, m.system_status)
 
     def _skip(self, kind: str, source: str | None, preferred: tuple[str, ...]) -> bool:
         if source is not None:
@@ -236,11 +271,11 @@ class GcsEndpoint:
         return any(self.counters.by_type.get(p) for p in preferred)
 
     def _on_local_position_ned(self, now_s, m):
-        if _finite(m.x, m.y, m.z):  # the display's track, whichever message makes the samples
-            self.position_ned_m = (m.x, m.y, m.z)
-        if self._skip("LOCAL_POSITION_NED", self.kinematics_source, ()):
-            return None
-        return self._kinematics(now_s, m.time_boot_ms * 1e-3, m.vx, m.vy, m.vz)
+        # the display's track, whichever message makes the samples
+        position = Position((m.x, m.y, m.z)) if _finite(m.x, m.y, m.z) else None
+        kin = (None if self._skip("LOCAL_POSITION_NED", self.kinematics_source, ())
+               else self._kinematics(now_s, m.time_boot_ms * 1e-3, m.vx, m.vy, m.vz))
+        return tuple(e for e in (position, kin) if e is not None)
 
     def _on_global_position_int(self, now_s, m):
         if self._skip("GLOBAL_POSITION_INT", self.kinematics_source, ("LOCAL_POSITION_NED",)):
@@ -295,19 +330,13 @@ class GcsEndpoint:
         if not _finite(m.pitch, m.roll):  # keep the last good attitude
             self.counters.rx_non_finite += 1
             return None
-        self.pitch_rad, self.roll_rad = m.pitch, m.roll
-        if _finite(m.yaw):
-            self.yaw_rad = m.yaw
-        return None
+        return Attitude(m.pitch, m.roll, m.yaw if _finite(m.yaw) else None)
 
     def _on_vfr_hud(self, now_s, m):
         if not _finite(m.airspeed):
             self.counters.rx_non_finite += 1
             return None
-        self.airspeed_mps = m.airspeed if m.airspeed > 1.0 else None
-        if _finite(m.alt):
-            self.altitude_m = m.alt
-        return None
+        return AirData(m.airspeed if m.airspeed > 1.0 else None, m.alt if _finite(m.alt) else None)
 
     def _on_timesync(self, now_s, m):
         if m.tc1 == 0:  # the vehicle asks (ArduPilot does): answer with our time

@@ -113,16 +113,17 @@ class Handover:
         else:
             self.event("disengage: no mode to hand back; the autopilot's command timeout takes over")
 
-    def stall_notice(self) -> None:
-        """Say when the adapter's stall protection takes over and when it lets go."""
+    def stall_notice(self, airspeed_mps: float | None) -> None:
+        """Say when the adapter's stall protection takes over and when it lets go (at the
+        vehicle's last measured ``airspeed_mps``)."""
         env = self.envelope
         now_protecting = env is not None and env.protecting
         if now_protecting == self.protecting:
             return
         self.protecting = now_protecting
         if now_protecting:
-            self.event(f"STALL PROTECTION: airspeed {self.ep.airspeed_mps:.1f} m/s below "
+            self.event(f"STALL PROTECTION: airspeed {airspeed_mps:.1f} m/s below "
                        f"{env.stall_guard_mps:.1f} m/s: wings level, nose down, full thrust", "ERROR")
         else:
-            self.event(f"stall protection ended: airspeed {self.ep.airspeed_mps:.1f} m/s; the station flies again",
+            self.event(f"stall protection ended: airspeed {airspeed_mps:.1f} m/s; the station flies again",
                        "WARN")

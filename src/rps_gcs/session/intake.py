@@ -14,10 +14,11 @@ from __future__ import annotations
 
 import math
 
-from rps_gcs.mavlink.endpoint import (Assembler, GcsEndpoint, Kinematics, Load, ParamValue, StatusText, Synced,
-                                      VehicleHeartbeat)
+from rps_gcs.mavlink.endpoint import (Assembler, GcsEndpoint, Kinematics, Load, ParamValue, Retargeted, StatusText,
+                                      Synced, VehicleHeartbeat)
 from rps_gcs.config.gcs import sample_age_bound_s
 from rps_gcs.mavlink.modes import mode_name
+from rps_gcs.mavlink.vehicle import VehicleState, observe
 from rps_gcs.session.handover import Handover
 from rps_gcs.session.health import LATE_BOUND_S
 from rps_gcs.session.link import LinkMonitor, StreamWatch
@@ -47,6 +48,8 @@ class Intake:
         self._future_seen = 0
         self._others_said: tuple[int, ...] = ()
         self.latest_synced = False  # the newest sample's age comes from the TIMESYNC offset
+        self.vehicle = VehicleState()  # what the followed vehicle last said about itself
+        self._retargeted: Retargeted | None = None  # the endpoint followed another vehicle this batch
         self.stream_watch = StreamWatch(cfg.station.telemetry_rate_hz)
 
     def receive(self, now_s: float, data: bytes, addr, stream: bool, transport, late_s: float = 0.0) -> None:
@@ -61,8 +64,8 @@ class Intake:
             events = self.ep.receive(t_arr, data, stream=stream)
             if self.ep.from_target:
                 transport.heard_target(t_arr, addr)  # only the vehicle we follow may become the peer
-            if self.ep.rx_raw:
-                raw, self.ep.rx_raw = self.ep.rx_raw, []
+            raw = self.ep.take_received()
+            if raw:
                 self.outputs.frames(raw)
             for ev in events:
                 if isinstance(ev, (Kinematics, Load)):
@@ -77,16 +80,16 @@ class Intake:
 
     def _systems(self, now_s: float) -> None:
         """A provisional target replaced, and other autopilots on the link, said (once per set)."""
-        if self.ep.retargeted is not None:
-            was, now = self.ep.retargeted
-            self.ep.retargeted = None
+        if self._retargeted is not None:
+            was, now = self._retargeted.was, self._retargeted.now
+            self._retargeted = None
             self.outputs.event(f"vehicle sysid {was} streamed no telemetry: now following sysid {now}, "
                                "which does (station.target_system fixes the choice)", "WARN")
             self._restart_session()
             if self.handover.cfg.kind == "auto":
                 self.handover.adapter = None  # chosen again from the new vehicle's HEARTBEAT
             self.handover.vehicle_mode = None
-            self.ep.kinematics_source = self.ep.load_source = None
+            self.ep.sample_sources(None, None)
             self.telemetry_requested = False
         others = tuple(self.ep.others_heard(now_s))
         if others and others != self._others_said:
@@ -113,6 +116,7 @@ class Intake:
                 self.record.backlog_dropped += 1
 
     def handle(self, now_s: float, ev) -> None:
+        self.vehicle = observe(self.vehicle, ev)
         if isinstance(ev, (Kinematics, Load)):
             pair = self._half_sample(ev)
             if pair is not None:
@@ -125,6 +129,8 @@ class Intake:
             self._heartbeat(now_s, ev)
         elif isinstance(ev, ParamValue):
             self.handover.param(ev)
+        elif isinstance(ev, Retargeted):
+            self._retargeted = ev  # said, and the session restarted, once the batch is read
 
     def _half_sample(self, ev) -> tuple | None:
         if self.last_vehicle_t is not None and ev.t_vehicle_s < self.last_vehicle_t - RESTART_JUMP_S:
@@ -139,7 +145,7 @@ class Intake:
         """One sample that arrived at ``now_s`` (read at ``read_s``, later when it waited)."""
         synced = self.ep.sync.best(now_s) is not None  # stamped on the vehicle's clock, or one downlink back
         if synced and not self.latest_synced:
-            self.station.latest = None  # two time bases do not compare: the first synced sample is the newest
+            self.station.forget_latest()  # two time bases do not compare: the first synced sample is the newest
         t_meas = self.link.stamp(self.ep.sync, now_s, t_vehicle_s)
         if self.link.arrived(now_s):  # the link is alive whatever order samples come in
             self.outputs.event("telemetry regained: normal control resumes")
@@ -148,7 +154,7 @@ class Intake:
         # the longitudinal model's load is the body load's vertical-plane part, V gamma_dot =
         # g (n cos(phi) - cos(gamma)): in a banked turn (an autopilot's loiter before engaging)
         # n_z ~ 1/cos(phi) is not a climb
-        roll = self.ep.roll_rad if self.ep.roll_rad is not None and math.isfinite(self.ep.roll_rad) else 0.0
+        roll = self.vehicle.roll_rad if math.isfinite(self.vehicle.roll_rad) else 0.0
         if not self.station.ingest(Telemetry(t_meas, now_s, gamma_rad, n_y_g * math.cos(roll))):
             self.record.stale_samples += 1
             return  # duplicate or older than what we have: recognised by its timestamp
@@ -162,7 +168,7 @@ class Intake:
         self.handover.heartbeat(ev)
         ad = self.handover.adapter
         if self.ep.kinematics_source is None:
-            self.ep.kinematics_source, self.ep.load_source = ad.kinematics_msg, ad.load_msg
+            self.ep.sample_sources(ad.kinematics_msg, ad.load_msg)
         # pair the halves of one sample within the adapter's tolerance, or half a telemetry
         # period when that is wider (an autopilot whose streams are out of phase still pairs)
         rate_hz = self.cfg.station.telemetry_rate_hz
@@ -194,8 +200,9 @@ class Intake:
 
     def _restart_session(self) -> None:
         """Everything measured against the vehicle's clock is gone (a restart, another vehicle)."""
-        self.station.latest, self.latest_synced = None, False
-        self.ep.sync = type(self.ep.sync)()
+        self.station.forget_latest()
+        self.latest_synced = False
+        self.ep.restart_clock()
         self.asm = Assembler(self.asm.tol_s)
         self.last_vehicle_t = None
         self.link.reset()

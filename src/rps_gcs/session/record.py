@@ -94,7 +94,6 @@ class FlightRecord:
         self.jitter_s = Ring(TIMING_SAMPLES)  # control tick start - its deadline
         self.sample_to_command_s = Ring(TIMING_SAMPLES)  # telemetry datagram in -> command out
         self.overruns = 0  # control ticks that started after the next one was due
-        self.last_tick: tuple | None = None  # (tau, now, theta_ref, n_yc, lambda_hat, s) of the newest tick
         self.windows = FlightWindows(profile_duration_s)  # the flight after the profile
         self.samples_over_age = 0  # samples older than the age bound when read: not flown
         self.backlog_dropped = 0  # samples read in one wake-up behind a newer one: not flown
@@ -115,9 +114,8 @@ class FlightRecord:
     def tick(self, tau_s: float, now_s: float, theta_ref_rad: float, n_yc_g: float, lambda_hat: float,
              s: float) -> None:
         self.tick_count += 1
-        self.last_tick = (tau_s, now_s, theta_ref_rad, n_yc_g, lambda_hat, s)  # the live console's
         if self.in_window(tau_s):
-            self.ticks.append(self.last_tick)
+            self.ticks.append((tau_s, now_s, theta_ref_rad, n_yc_g, lambda_hat, s))
         self.windows.tick(tau_s, theta_ref_rad, n_yc_g)
 
     def commanded_pitch(self, theta_rad: float) -> None:

@@ -88,6 +88,8 @@ class Transport:
         self.endpoint, self.on_bytes, self.event, self.stop = endpoint, on_bytes, event, stop
         self.on_batch = on_batch or (lambda batch: [on_bytes(d, a, False) for d, a, _ in batch])
         self.errors = 0  # writes/reads the OS refused
+        self.full_reads = 0  # wake-ups that found a full slice waiting (a backlog or a flood; datagrams)
+        self.peer_changes_refused = 0  # udpin: another address claiming to be the vehicle
 
     async def open(self, loop) -> None:
         raise NotImplementedError
@@ -112,10 +114,8 @@ class UdpTransport(Transport):
         self.sock: socket.socket | None = None
         self._loop = None
         self.stamped = False  # the kernel stamps each datagram's arrival (SO_TIMESTAMPNS)
-        self.full_reads = 0  # wake-ups that found a full slice waiting (a backlog or a flood)
         self.peer: tuple[str, int] | None = None  # udpin: where the followed vehicle talks from
         self._peer_heard_s = float("-inf")
-        self.peer_changes_refused = 0
 
     async def open(self, loop) -> None:
         c = self.endpoint
