@@ -224,3 +224,32 @@ def test_the_config_base_is_a_leaf():
                  for name, tree in MODULES.items() if name.startswith("rps_gcs.config_base")}
     assert {n for n in MODULES if n.startswith("rps_gcs.config_base")}
     assert not {k: v for k, v in offenders.items() if v}
+
+
+def test_the_live_readers_read_a_snapshot_not_the_process():
+    """Status is a leaf (its readers need nothing else); the status line, the HUD, the console
+    and the summary read the station's snapshot and never import the process they describe."""
+    status = {i for i in _imports("rps_gcs.status", MODULES["rps_gcs.status"]) if i.split(".")[0] == "rps_gcs"}
+    assert not status, status
+    readers = ("rps_gcs.status", "rps_gcs.summary", "rps_gcs.session.snapshot", "rps_gcs.shell.hud_feed",
+               "rps_gcs.shell.console", "rps_gcs.shell.outputs", "rps_gcs.session.readiness")
+    offenders = {r: "rps_gcs.process" for r in readers if "rps_gcs.process" in _imports(r, MODULES[r])}
+    assert not offenders, offenders
+
+
+# classes of the same name in two places of the code base, still to be given names of their own
+SHARED_CLASS_NAMES = {"Endpoint", "Outputs", "Scenario", "SpeedHold", "Timing", "VehicleSection", "_Capture",
+                      "_Columns"}
+
+
+def test_no_two_classes_share_a_name():
+    """A name says which thing it is: the station's sample (rps_gcs.station.Telemetry) is not the
+    emulator's TelemetryComposer, the endpoint's counters not the emulator's, the station's
+    Intake not the emulator's CommandVerdict."""
+    where: dict[str, set[str]] = {}
+    for name, tree in MODULES.items():
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ClassDef):
+                where.setdefault(node.name, set()).add(name)
+    shared = {k: sorted(v) for k, v in where.items() if len(v) > 1 and k not in SHARED_CLASS_NAMES}
+    assert not shared, shared

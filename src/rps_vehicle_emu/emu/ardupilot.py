@@ -30,7 +30,7 @@ import math
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from rps_vehicle_emu.emu.command_intake import Intake, addressing_refusal, clamp, whole_param
+from rps_vehicle_emu.emu.command_intake import CommandVerdict, addressing_refusal, clamp, whole_param
 from rps_vehicle_emu.emu.mavlink_vehicle import MavlinkVehicle
 from rps_vehicle_emu.emu.modes import FIXED_WING_MODES, GUIDED, PLANE_MODES, Mode, plane_base_mode
 from rps_vehicle_emu.emu.param_protocol import Param
@@ -55,16 +55,16 @@ def euler_pitch(q: list[float]) -> float:
     return math.asin(max(-1.0, min(1.0, 2.0 * (w * y - x * z))))
 
 
-def pitch_target(m, plane_mode: int, lo_rad: float, hi_rad: float) -> Intake:
+def pitch_target(m, plane_mode: int, lo_rad: float, hi_rad: float) -> CommandVerdict:
     """ArduPlane's ANGLE semantics for SET_ATTITUDE_TARGET: only in GUIDED, the pitch of q
     when the inverted type_mask takes it, clipped to [PTCH_LIM_MIN_DEG, PTCH_LIM_MAX_DEG]."""
     if plane_mode != GUIDED:
-        return Intake(reject="not_guided")  # ArduPlane: "don't screw up failsafes"
+        return CommandVerdict(reject="not_guided")  # ArduPlane: "don't screw up failsafes"
     _, take_pitch, _ = taken_axes(m.type_mask)
     if not take_pitch:
-        return Intake(reject="pitch_not_taken")
+        return CommandVerdict(reject="pitch_not_taken")
     if not all(math.isfinite(v) for v in m.q) or abs(sum(v * v for v in m.q) - 1.0) > 0.1:
-        return Intake(reject="bad_quaternion")
+        return CommandVerdict(reject="bad_quaternion")
     return clamp(euler_pitch(list(m.q)), lo_rad, hi_rad)
 
 
@@ -156,7 +156,7 @@ class ArduPlaneVehicle(MavlinkVehicle):
         c = self.counters
         lo, hi = math.radians(self.params["PTCH_LIM_MIN_DEG"]), math.radians(self.params["PTCH_LIM_MAX_DEG"])
         why = addressing_refusal(m, self.sysid, self.compid, self.gcs_sysid)
-        intake = pitch_target(m, self.plane_mode, lo, hi) if why is None else Intake(reject=why)
+        intake = pitch_target(m, self.plane_mode, lo, hi) if why is None else CommandVerdict(reject=why)
         if intake.reject is not None:
             return c.reject(intake.reject)
         c.commands_clamped += intake.clamped

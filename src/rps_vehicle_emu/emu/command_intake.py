@@ -19,7 +19,7 @@ from rps_vehicle_emu.vehicle.model import GAMMA, V
 
 
 @dataclass(frozen=True)
-class Intake:
+class CommandVerdict:
     """What to do with one attitude target: fly ``value`` (clamped to the limits when
     ``clamped``), or count it as rejected for ``reject``."""
 
@@ -37,22 +37,22 @@ def addressing_refusal(m, sysid: int, compid: int, gcs_sysid: int) -> str | None
     return None
 
 
-def clamp(value: float, lo: float, hi: float) -> Intake:
+def clamp(value: float, lo: float, hi: float) -> CommandVerdict:
     if lo <= value <= hi:
-        return Intake(value)
-    return Intake(min(max(value, lo), hi), clamped=True)
+        return CommandVerdict(value)
+    return CommandVerdict(min(max(value, lo), hi), clamped=True)
 
 
-def rate_target(m, x, limits: CommandLimits) -> Intake:
+def rate_target(m, x, limits: CommandLimits) -> CommandVerdict:
     """The rps carrier: body pitch rate q -> n_yc = (V/g) q + cos(gamma) at the vehicle's
     current V and gamma (``x``), clamped to the structural limits."""
     if m.type_mask & mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE:
-        return Intake(reject="pitch_rate_ignored")
+        return CommandVerdict(reject="pitch_rate_ignored")
     q = m.body_pitch_rate
     if not math.isfinite(q):
-        return Intake(reject="non_finite")
+        return CommandVerdict(reject="non_finite")
     if not (math.isfinite(x[V]) and x[V] > 1.0 and math.isfinite(x[GAMMA])):
-        return Intake(reject="vehicle_state")
+        return CommandVerdict(reject="vehicle_state")
     return clamp(pitch_rate_to_n_yc(q, x[V], x[GAMMA]), limits.n_yc_min_g, limits.n_yc_max_g)
 
 

@@ -37,7 +37,7 @@ from rps_vehicle_emu.emu.counters import Counters
 from rps_vehicle_emu.emu.modes import BASE_MODE, SYSTEM_STATUS, FsEvent, Mode, next_mode
 from rps_vehicle_emu.emu.param_protocol import Param, ParamProtocol, rps_param_table
 from rps_vehicle_emu.emu.streams import EPS_S, STREAMS, StreamSchedule
-from rps_vehicle_emu.emu.telemetry import Telemetry
+from rps_vehicle_emu.emu.telemetry import TelemetryComposer
 from rps_vehicle_emu.emu.wire import Wire
 from rps_vehicle_emu.vehicle.vehicle import Vehicle, VehicleSample
 
@@ -68,7 +68,7 @@ class MavlinkVehicle:
         self.from_gcs = False  # the last datagram held a valid frame of our station (the shell's peer rule)
         self._rate_hz = 1.0 / vehicle.dt_s
         self.wire = Wire(self.counters, self.sysid, self.compid, boot_unix_s, signing_key)
-        self.telemetry = Telemetry(vehicle, self.wire.tx, self.counters, cfg.position, boot_unix_s)
+        self.telemetry = TelemetryComposer(vehicle, self.wire.tx, self.counters, cfg.position, boot_unix_s)
         table = self._param_table()
         self.params: dict[str, float] = {p.name: 0.0 for p in table}
         self._init_param_values()

@@ -27,7 +27,7 @@ CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT | mavlink.MAV_PROTOC
 HIGHRES_FIELDS = 0b1_1110_0011_1111
 
 
-class Telemetry:
+class TelemetryComposer:
     """Builds every stream but HEARTBEAT (the mode's: the personality builds it) from the
     vehicle's current sample. ``tx`` is the wire's encoder; ``position`` the config's
     [position]; ``load_permille`` is set by the shell (CPU load) for SYS_STATUS."""
