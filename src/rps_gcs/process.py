@@ -144,7 +144,7 @@ class GcsProcess:
         self.health = Health()
         self.handover = Handover(cfg.adapter, self.ep, self.event)
         self.record = FlightRecord(st.control_rate_hz, st.telemetry_rate_hz, st.profile_duration_s)
-        self.intake = Intake(cfg, self.ep, self.station, self.link, self.handover, self.record, self.outputs)
+        self.intake = Intake(cfg, self.ep, self.station, self.link, self.handover, self.event)
         self.seat = PilotSeat(cfg)  # the profile, a MANUAL_CONTROL stick or the pilot model
         self.hud = HudFeed(cfg.display.hud_rate_hz, st.failsafe_timeout_s, self.outputs.hud)
         self.last_tick: StationTick | None = None  # the newest control tick (what the HUD shows, the pilot sees)
@@ -168,7 +168,7 @@ class GcsProcess:
             self.outputs.frames(frames)  # after the frames are out: a file error must not stop commanding
 
     def on_datagram(self, data: bytes, addr, stream: bool = False) -> None:
-        self.intake.receive(self.now(), data, addr, stream, self.transport)
+        take_in(self, self.now(), [(data, addr, 0.0)], stream)
         self._send()  # timesync answers
 
     def on_datagrams(self, batch: list) -> None:
@@ -176,7 +176,7 @@ class GcsProcess:
         now = self.now()
         self.health.late(now, max(late for _, _, late in batch), "datagram reads")
         try:
-            self.intake.receive_batch(now, batch, False, self.transport)
+            take_in(self, now, batch, False)
         except Exception as exc:  # noqa: BLE001 - a bug must be visible and must not stop the reads
             self._loop_error(self.on_datagrams, exc)
         self._send()  # timesync answers
@@ -363,8 +363,26 @@ class GcsProcess:
 def run_parts(proc: GcsProcess) -> RunParts:
     """The parts the summary reports over the whole run."""
     return RunParts(proc.cfg, proc.station, proc.ep, proc.link, proc.transport, proc.handover, proc.seat,
-                    proc.record, proc.health, proc.outputs, proc.intake.stream_watch.requests,
+                    proc.record, proc.intake.counts, proc.health, proc.outputs, proc.intake.stream_watch.requests,
                     proc.errors + proc.transport.errors, proc.realtime, proc.age_bound_s)
+
+
+def take_in(proc: GcsProcess, now: float, batch: list, stream: bool) -> None:
+    """What the vehicle sent (``batch``: data, address, seconds each waited in the kernel) taken
+    in: the frames into the tlog, the samples taken into the flight record and the display."""
+    rec = proc.record
+    for _, _, late_s in batch:
+        rec.read_late_s.append(late_s)
+    try:
+        taken = proc.intake.receive_batch(now, batch, stream, proc.transport)
+    finally:
+        raw = proc.ep.take_received()
+        if raw:
+            proc.outputs.frames(raw)
+    engaged = proc.handover.engagement.engaged_at_s
+    for s in taken:
+        rec.sample(None if engaged is None else s.t_arrival_s - engaged, s.t_meas_s, s.gamma_rad, s.n_y_g, engaged)
+        proc.outputs.scalars(s.t_arrival_s, {"fpa/delayed": math.degrees(s.gamma_rad), "ny/delayed": s.n_y_g - 1.0})
 
 
 def snapshot_of(proc: GcsProcess, now: float) -> StationSnapshot:

@@ -12,6 +12,7 @@ from rps_gcs.mavlink.endpoint import GcsEndpoint
 from rps_gcs.realtime import RealtimeMode
 from rps_gcs.session.handover import Handover
 from rps_gcs.session.health import Health
+from rps_gcs.session.intake import IntakeCounts
 from rps_gcs.session.link import LinkMonitor
 from rps_gcs.session.pilot_seat import PilotSeat
 from rps_gcs.session.record import FlightRecord
@@ -33,6 +34,7 @@ class RunParts:
     handover: Handover
     seat: PilotSeat
     record: FlightRecord
+    received: IntakeCounts  # samples received but not flown
     health: Health
     outputs: Outputs
     stream_rerequests: int  # streams asked for again (rps_gcs.session.link.StreamWatch)
@@ -100,10 +102,10 @@ def flight_summary(final: StationSnapshot, run: RunParts) -> dict:
         **_configuration(run.cfg, station), **_link(final, run), **_autopilot(final, run),
         "lambda_hat_final": station.spasm.lambda_hat if station.spasm else None,
         "unix_at_zero_s": run.ep.unix_at_zero_s,  # the wall clock at station time 0 (events' t_s)
-        "ticks": rec.tick_count, "telemetry_samples": rec.sample_count, "stale_samples": rec.stale_samples,
+        "ticks": rec.tick_count, "telemetry_samples": rec.sample_count, "stale_samples": run.received.stale_samples,
         "non_finite_ticks": station.non_finite_ticks,
         "sample_age_bound_s": run.age_bound_s,
-        "samples_over_age": rec.samples_over_age, "backlog_dropped": rec.backlog_dropped,
+        "samples_over_age": run.received.samples_over_age, "backlog_dropped": run.received.backlog_dropped,
         "stream_rerequests": run.stream_rerequests,
         "stale_ticks": station.stale_ticks,
         "health": run.health.as_dict(),

@@ -98,7 +98,7 @@ def test_a_spoofer_ahead_in_time_does_not_starve_the_real_telemetry(tmp_path):
             stamp = t[0] - ONE_WAY_S - OFFSET_S
             for fr in v.pair(stamp + 0.5) + v.pair(stamp):
                 proc.on_datagram(fr, None)
-        assert proc.record.stale_samples == 0 and proc.record.sample_count == 100
+        assert proc.intake.counts.stale_samples == 0 and proc.record.sample_count == 100
         assert proc.ep.counters.rx_future_stamped == 200
         assert len([e for e in proc.outputs.events if "future" in e["text"]]) <= 2  # coalesced
         assert not any("restarted" in e["text"] for e in proc.outputs.events)

@@ -228,14 +228,14 @@ def test_a_backlog_is_counted_and_only_its_newest_sample_flown(tmp_path):
         fresh = [(fr, None, 0.02 - 0.002 * k) for k in range(10)
                  for fr in v.pair(t[0] - 0.02 + 0.002 * k - ONE_WAY_S - OFFSET_S)]
         proc.on_datagrams(fresh)
-        assert proc.record.sample_count == 10 and proc.record.backlog_dropped == 0
+        assert proc.record.sample_count == 10 and proc.intake.counts.backlog_dropped == 0
         # the station was descheduled for 5 s: 250 samples waited in the kernel, the newest 20 ms;
         # the last five waited no longer than the backlog bound (0.1 s) and are flown as they came
         t[0] = 8.0
         backlog = [(fr, None, 5.0 - 0.02 * k) for k in range(250)
                    for fr in v.pair(t[0] - 5.0 + 0.02 * k - ONE_WAY_S - OFFSET_S)]
         proc.on_datagrams(backlog)
-        assert proc.record.backlog_dropped == 245 and proc.record.sample_count == 15
+        assert proc.intake.counts.backlog_dropped == 245 and proc.record.sample_count == 15
         newest = proc.station.latest
         assert newest.t_arrival_s == pytest.approx(8.0 - 0.02, abs=1e-6)  # timed when it came, not when read
         assert t[0] - newest.t_meas_s == pytest.approx(ONE_WAY_S + 0.02, abs=2e-3)

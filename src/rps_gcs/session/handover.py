@@ -42,6 +42,13 @@ class Handover:
         return self.adapter is not None and not (self.cfg.engage and self.missing_params())
 
     # ---- from the vehicle ---------------------------------------------------------------
+    def new_vehicle(self) -> None:
+        """Another vehicle is followed: its mode is not known yet, and with ``adapter.kind =
+        "auto"`` its adapter is chosen again from its HEARTBEAT."""
+        if self.cfg.kind == "auto":
+            self.adapter = None
+        self.vehicle_mode = None
+
     def heartbeat(self, ev: VehicleHeartbeat) -> None:
         if ev.custom_mode != self.vehicle_mode:
             if self.vehicle_mode is not None:

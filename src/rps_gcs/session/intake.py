@@ -1,7 +1,8 @@
 """Everything the vehicle sends, turned into the station's view of it: MAVLink events from the
 endpoint, the two halves of each sample paired, the vehicle clock moved onto the station's by
 TIMESYNC, a vehicle restart recognised, the autopilot's heartbeats and parameters passed to the
-hand-over. No I/O of its own: the bytes come from a transport, notices go to the outputs.
+hand-over. No I/O of its own: the bytes come from a transport, notices go to the ``event``
+callback, and what it took (``Taken``) is returned for the process to record and show.
 
 It never works through a backlog as if it were fresh: a wake-up hands over everything the
 socket held (``receive_batch``), each datagram with how long it waited in the kernel, so every
@@ -13,6 +14,8 @@ recorded, only counted (``backlog_dropped``): the newest of the batch is."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Callable
 
 from rps_gcs.mavlink.endpoint import (Assembler, GcsEndpoint, Kinematics, Load, ParamValue, Retargeted, StatusText,
                                       Synced, VehicleHeartbeat)
@@ -22,7 +25,6 @@ from rps_gcs.mavlink.vehicle import VehicleState, observe
 from rps_gcs.session.handover import Handover
 from rps_gcs.session.health import LATE_BOUND_S
 from rps_gcs.session.link import LinkMonitor, StreamWatch
-from rps_gcs.session.record import FlightRecord
 from rps_gcs.station import Station, Telemetry
 
 # a datagram that waited in the kernel longer than this was read behind: the station's
@@ -33,16 +35,51 @@ REFUSED = (("rx_non_finite", "non-finite telemetry values dropped"),
            ("rx_future_stamped", "telemetry stamped in the future (by TIMESYNC) refused"))
 
 
+EventFn = Callable[..., None]  # (text, level="INFO", key=None)
+
+
+@dataclass(frozen=True)
+class PairedSample:
+    """Both halves of one vehicle sample, as they arrived (``waited_s`` in the kernel before
+    the station read them)."""
+
+    t_arrival_s: float
+    t_vehicle_s: float
+    gamma_rad: float
+    n_y_g: float
+    speed_mps: float
+    waited_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class Taken:
+    """A sample the station took as its newest: what the flight record and the display keep."""
+
+    t_arrival_s: float
+    t_meas_s: float  # its vehicle stamp on the station's clock
+    gamma_rad: float
+    n_y_g: float  # as measured (the station flies its vertical-plane part)
+
+
+@dataclass
+class IntakeCounts:
+    """The samples received but not flown, by reason (the summary's)."""
+
+    stale_samples: int = 0  # not newer than the station's newest: a duplicate or reordered
+    samples_over_age: int = 0  # older than the age bound when read: taken, but the tick holds
+    backlog_dropped: int = 0  # read in one wake-up behind a newer one
+
+
 class Intake:
     def __init__(self, cfg, ep: GcsEndpoint, station: Station, link: LinkMonitor, handover: Handover,
-                 record: FlightRecord, outputs):
+                 event: EventFn):
         self.cfg, self.ep, self.station, self.link = cfg, ep, station, link
-        self.handover, self.record, self.outputs = handover, record, outputs
+        self.handover, self.event = handover, event
+        self.counts = IntakeCounts()
         self.asm = Assembler()
         self.last_vehicle_t: float | None = None
         self.speed_mps = cfg.predictor.V_mps  # the newest sample's speed (the model's until one came)
         self.telemetry_requested = False
-        self.engaged_at_s = lambda: handover.engagement.engaged_at_s
         self._reported: dict[str, int] = {}  # refused-input counts already announced
         self.age_bound_s = sample_age_bound_s(cfg)
         self._future_seen = 0
@@ -52,117 +89,115 @@ class Intake:
         self._retargeted: Retargeted | None = None  # the endpoint followed another vehicle this batch
         self.stream_watch = StreamWatch(cfg.station.telemetry_rate_hz)
 
-    def receive(self, now_s: float, data: bytes, addr, stream: bool, transport, late_s: float = 0.0) -> None:
-        self.receive_batch(now_s, [(data, addr, late_s)], stream, transport)
+    def receive(self, now_s: float, data: bytes, addr, stream: bool, transport, late_s: float = 0.0) -> list[Taken]:
+        return self.receive_batch(now_s, [(data, addr, late_s)], stream, transport)
 
-    def receive_batch(self, now_s: float, batch, stream: bool, transport) -> None:
-        """What one wake-up read: ``batch`` of (bytes, address, seconds it waited in the kernel)."""
-        pending = []  # the samples paired in this batch: (arrival, t_vehicle, gamma, n_y, speed)
+    def receive_batch(self, now_s: float, batch, stream: bool, transport) -> list[Taken]:
+        """What one wake-up read: ``batch`` of (bytes, address, seconds it waited in the kernel);
+        returns the samples taken. The frames' bytes stay with the endpoint (``take_received``)."""
+        pending: list[PairedSample] = []  # the samples paired in this batch
         for data, addr, late_s in batch:
             t_arr = now_s - late_s
-            self.record.read_late_s.append(late_s)
             events = self.ep.receive(t_arr, data, stream=stream)
             if self.ep.from_target:
                 transport.heard_target(t_arr, addr)  # only the vehicle we follow may become the peer
-            raw = self.ep.take_received()
-            if raw:
-                self.outputs.frames(raw)
             for ev in events:
                 if isinstance(ev, (Kinematics, Load)):
                     pair = self._half_sample(ev)
                     if pair is not None:
-                        pending.append((t_arr, *pair, late_s))
+                        pending.append(PairedSample(t_arr, *pair, late_s))
                 else:
                     self.handle(t_arr, ev)
-        self._samples(now_s, pending)
+        taken = self._samples(now_s, pending)
         self._report_refused(now_s)
         self._systems(now_s)
+        return taken
 
     def _systems(self, now_s: float) -> None:
         """A provisional target replaced, and other autopilots on the link, said (once per set)."""
         if self._retargeted is not None:
             was, now = self._retargeted.was, self._retargeted.now
             self._retargeted = None
-            self.outputs.event(f"vehicle sysid {was} streamed no telemetry: now following sysid {now}, "
-                               "which does (station.target_system fixes the choice)", "WARN")
+            self.event(f"vehicle sysid {was} streamed no telemetry: now following sysid {now}, "
+                       "which does (station.target_system fixes the choice)", "WARN")
             self._restart_session()
-            if self.handover.cfg.kind == "auto":
-                self.handover.adapter = None  # chosen again from the new vehicle's HEARTBEAT
-            self.handover.vehicle_mode = None
+            self.handover.new_vehicle()
             self.ep.sample_sources(None, None)
             self.telemetry_requested = False
         others = tuple(self.ep.others_heard(now_s))
         if others and others != self._others_said:
             which = "the vehicle" if self.ep.target_locked else "provisionally (it streams nothing yet)"
-            self.outputs.event(f"another autopilot on the link: sysid {', '.join(map(str, others))} besides sysid "
-                               f"{self.ep.target_system}, followed {which}; its frames are ignored: set "
-                               "station.target_system to fix the choice, sign the link to shut strangers out",
-                               "WARN", key="others")
+            self.event(f"another autopilot on the link: sysid {', '.join(map(str, others))} besides sysid "
+                       f"{self.ep.target_system}, followed {which}; its frames are ignored: set "
+                       "station.target_system to fix the choice, sign the link to shut strangers out",
+                       "WARN", key="others")
         self._others_said = others
 
-    def _samples(self, now_s: float, pending: list) -> None:
-        """Every sample of a batch times the link; of a backlog only the newest is flown.
-        ``pending``: (arrival, t_vehicle, gamma, n_y, speed, seconds waited in the kernel)."""
+    def _samples(self, now_s: float, pending: list[PairedSample]) -> list[Taken]:
+        """Every sample of a batch times the link; of a backlog only the newest is flown."""
         if not pending:
-            return
-        newest = max(pending, key=lambda p: p[1])
+            return []
+        newest = max(pending, key=lambda p: p.t_vehicle_s)
+        taken = []
         for p in pending:
-            if p is newest or p[5] <= BACKLOG_WAIT_S:
-                self.sample(*p[:5], read_s=now_s)
+            if p is newest or p.waited_s <= BACKLOG_WAIT_S:
+                t = self.sample(p.t_arrival_s, p.t_vehicle_s, p.gamma_rad, p.n_y_g, p.speed_mps, read_s=now_s)
+                taken += [t] if t is not None else []
             else:
-                if self.link.arrived(p[0]):
-                    self.outputs.event("telemetry regained: normal control resumes")
-                self.link.stamp(self.ep.sync, p[0], p[1])
-                self.record.backlog_dropped += 1
+                if self.link.arrived(p.t_arrival_s):
+                    self.event("telemetry regained: normal control resumes")
+                self.link.stamp(self.ep.sync, p.t_arrival_s, p.t_vehicle_s)
+                self.counts.backlog_dropped += 1
+        return taken
 
-    def handle(self, now_s: float, ev) -> None:
+    def handle(self, now_s: float, ev) -> list[Taken]:
+        """One event of the endpoint's at ``now_s``; returns the sample it completed, if taken."""
         self.vehicle = observe(self.vehicle, ev)
         if isinstance(ev, (Kinematics, Load)):
             pair = self._half_sample(ev)
-            if pair is not None:
-                self._samples(now_s, [(now_s, *pair, 0.0)])
-        elif isinstance(ev, Synced):
+            return self._samples(now_s, [PairedSample(now_s, *pair)]) if pair is not None else []
+        if isinstance(ev, Synced):
             self.link.synced(self.ep.sync, now_s)
         elif isinstance(ev, StatusText):
-            self.outputs.event(f"vehicle: {ev.text}", "WARN" if ev.severity <= 4 else "INFO")
+            self.event(f"vehicle: {ev.text}", "WARN" if ev.severity <= 4 else "INFO")
         elif isinstance(ev, VehicleHeartbeat):
             self._heartbeat(now_s, ev)
         elif isinstance(ev, ParamValue):
             self.handover.param(ev)
         elif isinstance(ev, Retargeted):
             self._retargeted = ev  # said, and the session restarted, once the batch is read
+        return []
 
     def _half_sample(self, ev) -> tuple | None:
         if self.last_vehicle_t is not None and ev.t_vehicle_s < self.last_vehicle_t - RESTART_JUMP_S:
-            self.outputs.event(f"vehicle clock went back {self.last_vehicle_t:.1f} s -> {ev.t_vehicle_s:.1f} s: "
-                               "vehicle restarted", "WARN")
+            self.event(f"vehicle clock went back {self.last_vehicle_t:.1f} s -> {ev.t_vehicle_s:.1f} s: "
+                       "vehicle restarted", "WARN")
             self._restart_session()
         self.last_vehicle_t = max(self.last_vehicle_t or ev.t_vehicle_s, ev.t_vehicle_s)
         return self.asm.add(ev)
 
     def sample(self, now_s: float, t_vehicle_s: float, gamma_rad: float, n_y_g: float, speed_mps: float,
-               read_s: float | None = None) -> None:
-        """One sample that arrived at ``now_s`` (read at ``read_s``, later when it waited)."""
+               read_s: float | None = None) -> Taken | None:
+        """One sample that arrived at ``now_s`` (read at ``read_s``, later when it waited): what
+        the station took, or None for one not newer than its newest."""
         synced = self.ep.sync.best(now_s) is not None  # stamped on the vehicle's clock, or one downlink back
         if synced and not self.latest_synced:
             self.station.forget_latest()  # two time bases do not compare: the first synced sample is the newest
         t_meas = self.link.stamp(self.ep.sync, now_s, t_vehicle_s)
         if self.link.arrived(now_s):  # the link is alive whatever order samples come in
-            self.outputs.event("telemetry regained: normal control resumes")
+            self.event("telemetry regained: normal control resumes")
         if (read_s if read_s is not None else now_s) - t_meas > self.age_bound_s:
-            self.record.samples_over_age += 1  # ingested (it is the newest) but never flown: the tick holds
+            self.counts.samples_over_age += 1  # ingested (it is the newest) but never flown: the tick holds
         # the longitudinal model's load is the body load's vertical-plane part, V gamma_dot =
         # g (n cos(phi) - cos(gamma)): in a banked turn (an autopilot's loiter before engaging)
         # n_z ~ 1/cos(phi) is not a climb
         roll = self.vehicle.roll_rad if math.isfinite(self.vehicle.roll_rad) else 0.0
         if not self.station.ingest(Telemetry(t_meas, now_s, gamma_rad, n_y_g * math.cos(roll))):
-            self.record.stale_samples += 1
-            return  # duplicate or older than what we have: recognised by its timestamp
+            self.counts.stale_samples += 1
+            return None  # duplicate or older than what we have: recognised by its timestamp
         self.speed_mps = speed_mps
         self.latest_synced = synced
-        engaged = self.engaged_at_s()
-        self.record.sample(None if engaged is None else now_s - engaged, t_meas, gamma_rad, n_y_g, engaged)
-        self.outputs.scalars(now_s, {"fpa/delayed": math.degrees(gamma_rad), "ny/delayed": n_y_g - 1.0})
+        return Taken(now_s, t_meas, gamma_rad, n_y_g)
 
     def _heartbeat(self, now_s: float, ev: VehicleHeartbeat) -> None:
         self.handover.heartbeat(ev)
@@ -177,8 +212,8 @@ class Intake:
             self.asm = Assembler(tol)
         if not self.telemetry_requested:  # the first heartbeat of *our* vehicle (others do not count)
             self.telemetry_requested = True
-            self.outputs.event(f"vehicle sysid {ev.sysid} (autopilot {ev.autopilot}, mode {mode_name(ev.autopilot, ev.custom_mode)}) "
-                               f"heard; adapter {ad.name}; requesting telemetry")
+            self.event(f"vehicle sysid {ev.sysid} (autopilot {ev.autopilot}, mode {mode_name(ev.autopilot, ev.custom_mode)}) "
+                       f"heard; adapter {ad.name}; requesting telemetry")
             self.ep.request_intervals(rate_hz, ad.wanted, now_s)
             self.handover.request_params(now_s)  # at once: the limits are a round trip away
 
@@ -193,9 +228,9 @@ class Intake:
         if not self.stream_watch.due(now_s, last, rtt, self.link.typical_interval_s):
             return False
         self.ep.request_intervals(self.cfg.station.telemetry_rate_hz, ad.wanted, now_s)
-        self.outputs.event(f"telemetry stopped {now_s - last:.2f} s ago: asked the vehicle for its streams again "
-                           f"(a lost request, a rebooted vehicle, or another sender's SET_MESSAGE_INTERVAL: "
-                           f"unsigned MAVLink lets anyone change them)", "WARN", key="stream_rerequests")
+        self.event(f"telemetry stopped {now_s - last:.2f} s ago: asked the vehicle for its streams again "
+                   f"(a lost request, a rebooted vehicle, or another sender's SET_MESSAGE_INTERVAL: "
+                   f"unsigned MAVLink lets anyone change them)", "WARN", key="stream_rerequests")
         return True
 
     def _restart_session(self) -> None:
@@ -214,13 +249,13 @@ class Intake:
         for _ in range(min(c.rx_future_stamped - self._future_seen, 8)):
             self.link.future_stamped(now_s)
         self._future_seen = c.rx_future_stamped
-        n = self.record.backlog_dropped
+        n = self.counts.backlog_dropped
         if n and n != self._reported.get("backlog_dropped"):
             self._reported["backlog_dropped"] = n
-            self.outputs.event(f"backlog: samples read more than {BACKLOG_WAIT_S * 1e3:.0f} ms after they came "
-                               f"were not flown (the newest of each read is): {n} so far", "WARN", key="backlog")
+            self.event(f"backlog: samples read more than {BACKLOG_WAIT_S * 1e3:.0f} ms after they came "
+                       f"were not flown (the newest of each read is): {n} so far", "WARN", key="backlog")
         for name, what in REFUSED:
             n = getattr(c, name)
             if n and n != self._reported.get(name):
                 self._reported[name] = n
-                self.outputs.event(f"{what}: {n} so far", "WARN", key=name)
+                self.event(f"{what}: {n} so far", "WARN", key=name)

@@ -88,15 +88,12 @@ class FlightRecord:
         self.samples: deque = deque(maxlen=int(window_s * telemetry_rate_hz))
         self.tick_count = 0
         self.sample_count = 0
-        self.stale_samples = 0
         self._pitch = [float("inf"), float("-inf"), 0]  # min, max, n of the commanded pitch
         self.compute_s = Ring(TIMING_SAMPLES)  # tick start -> command handed to the socket
         self.jitter_s = Ring(TIMING_SAMPLES)  # control tick start - its deadline
         self.sample_to_command_s = Ring(TIMING_SAMPLES)  # telemetry datagram in -> command out
         self.overruns = 0  # control ticks that started after the next one was due
         self.windows = FlightWindows(profile_duration_s)  # the flight after the profile
-        self.samples_over_age = 0  # samples older than the age bound when read: not flown
-        self.backlog_dropped = 0  # samples read in one wake-up behind a newer one: not flown
         self.read_late_s = Ring(TIMING_SAMPLES)  # datagram in the kernel -> read by the station
 
     def in_window(self, tau_s: float | None) -> bool:
