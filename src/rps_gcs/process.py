@@ -9,7 +9,9 @@ n_yc looks like on the wire) → endpoint → transport → outputs. The parts:
 - ``session.link``: arrivals, loss, the telemetry failsafe, the one link-delay estimate;
 - ``session.handover`` / ``session.engagement``: adapter choice, limits, mode hand-over;
 - ``session.record`` and ``summary``: what the run reports; ``shell.outputs``: what it writes;
-- ``session.pilot_seat``: who flies (profile, stick, pilot model); ``shell.hud_feed``: the HUD.
+- ``session.pilot_seat``: who flies (profile, stick, pilot model); ``shell.hud_feed``: the HUD;
+- ``session.snapshot``: the station at one instant, frozen (``snapshot_of``): what the HUD, the
+  status line, the engagement check and the summary read, never the process's parts.
 
 A real autopilot (adapter ``ardupilot`` or ``px4``) is never commanded 1 g by the station when
 telemetry stops: the station stops streaming so the autopilot's own timeout and failsafe act.

@@ -8,7 +8,7 @@ and back (the mode change). The GcsProcess shell is the only caller.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 
 @dataclass(frozen=True)
@@ -33,6 +33,12 @@ class Adapter(Protocol):
     load_msg: str  # the message n_y comes from (HIGHRES_IMU, SCALED_IMU, RAW_IMU)
     mode_delay_s: float  # stream commands this long before asking for the mode (PX4 offboard rule)
     flying_pitch: bool  # False while the autopilot still flies pitch itself (a roll-out first)
+    # what the summary reports (None where the adapter has no such part: AdapterBase's defaults)
+    theta_cmd_rad: float | None
+    clamped: int | None
+    rejected_nonfinite: int | None
+    protections: int | None
+    speed_hold: Any
 
     def pitch_taken_now(self) -> bool:
         """True once, on the tick the adapter took pitch over from the autopilot."""

@@ -170,7 +170,8 @@ class GcsEndpoint:
         self.unix_at_zero_s = unix_at_zero_s  # wall clock at now_s = 0, for signing timestamps
         self.signing_counters = signing.SigningCounters()
         # the message each sample is built from, when the adapter says (None: by preference order)
-        self.kinematics_source = self.load_source = None  # str | None: the message names
+        self.kinematics_source: str | None = None
+        self.load_source: str | None = None
         if signing_key is not None:
             signing.enable(self.tx, signing_key, unix_at_zero_s, sign_outgoing=True)
             signing.enable(self.rx, signing_key, unix_at_zero_s, sign_outgoing=False)
@@ -271,8 +272,7 @@ class GcsEndpoint:
         return any(self.counters.by_type.get(p) for p in preferred)
 
     def _on_local_position_ned(self, now_s, m):
-        # the display's track, whichever message makes the samples
-        position = Position((m.x, m.y, m.z)) if _finite(m.x, m.y, m.z) else None
+        position = Position((m.x, m.y, m.z)) if _finite(m.x, m.y, m.z) else None  # the track, always
         kin = (None if self._skip("LOCAL_POSITION_NED", self.kinematics_source, ())
                else self._kinematics(now_s, m.time_boot_ms * 1e-3, m.vx, m.vy, m.vz))
         return tuple(e for e in (position, kin) if e is not None)

@@ -168,7 +168,7 @@ class Intake:
             self._retargeted = ev  # said, and the session restarted, once the batch is read
         return []
 
-    def _half_sample(self, ev) -> tuple | None:
+    def _half_sample(self, ev) -> tuple[float, float, float, float] | None:
         if self.last_vehicle_t is not None and ev.t_vehicle_s < self.last_vehicle_t - RESTART_JUMP_S:
             self.event(f"vehicle clock went back {self.last_vehicle_t:.1f} s -> {ev.t_vehicle_s:.1f} s: "
                        "vehicle restarted", "WARN")
