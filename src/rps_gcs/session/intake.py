@@ -89,9 +89,6 @@ class Intake:
         self._retargeted: Retargeted | None = None  # the endpoint followed another vehicle this batch
         self.stream_watch = StreamWatch(cfg.station.telemetry_rate_hz)
 
-    def receive(self, now_s: float, data: bytes, addr, stream: bool, transport, late_s: float = 0.0) -> list[Taken]:
-        return self.receive_batch(now_s, [(data, addr, late_s)], stream, transport)
-
     def receive_batch(self, now_s: float, batch, stream: bool, transport) -> list[Taken]:
         """What one wake-up read: ``batch`` of (bytes, address, seconds it waited in the kernel);
         returns the samples taken. The frames' bytes stay with the endpoint (``take_received``)."""
