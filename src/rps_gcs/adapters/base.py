@@ -8,7 +8,7 @@ and back (the mode change). The GcsProcess shell is the only caller.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 
 @dataclass(frozen=True)
@@ -33,6 +33,12 @@ class Adapter(Protocol):
     load_msg: str  # the message n_y comes from (HIGHRES_IMU, SCALED_IMU, RAW_IMU)
     mode_delay_s: float  # stream commands this long before asking for the mode (PX4 offboard rule)
     flying_pitch: bool  # False while the autopilot still flies pitch itself (a roll-out first)
+    # what the summary reports (None where the adapter has no such part: AdapterBase's defaults)
+    theta_cmd_rad: float | None
+    clamped: int | None
+    rejected_nonfinite: int | None
+    protections: int | None
+    speed_hold: Any
 
     def pitch_taken_now(self) -> bool:
         """True once, on the tick the adapter took pitch over from the autopilot."""
@@ -73,6 +79,12 @@ class AdapterBase:
     # False while the autopilot flies pitch itself (the ardupilot adapter's roll-out after
     # engaging): the station then holds level 1 g, and takes the reference up when it turns True
     flying_pitch = True
+    # what the summary reports of an adapter; None: this adapter has no such part
+    theta_cmd_rad: float | None = None  # the pitch it last commanded (a pitch-angle carrier)
+    clamped: int | None = None  # commands cut by its limits
+    rejected_nonfinite: int | None = None  # ticks with a non-finite input
+    protections: int | None = None  # times its stall protection took over
+    speed_hold = None  # rps_gcs.control.speed_hold.SpeedHold: its throttle loop, if it flies one
 
     def pitch_taken_now(self) -> bool:
         """True once, on the tick the adapter took pitch over (never for one that always has it)."""

@@ -88,16 +88,12 @@ class FlightRecord:
         self.samples: deque = deque(maxlen=int(window_s * telemetry_rate_hz))
         self.tick_count = 0
         self.sample_count = 0
-        self.stale_samples = 0
         self._pitch = [float("inf"), float("-inf"), 0]  # min, max, n of the commanded pitch
         self.compute_s = Ring(TIMING_SAMPLES)  # tick start -> command handed to the socket
         self.jitter_s = Ring(TIMING_SAMPLES)  # control tick start - its deadline
         self.sample_to_command_s = Ring(TIMING_SAMPLES)  # telemetry datagram in -> command out
         self.overruns = 0  # control ticks that started after the next one was due
-        self.last_tick: tuple | None = None  # (tau, now, theta_ref, n_yc, lambda_hat, s) of the newest tick
         self.windows = FlightWindows(profile_duration_s)  # the flight after the profile
-        self.samples_over_age = 0  # samples older than the age bound when read: not flown
-        self.backlog_dropped = 0  # samples read in one wake-up behind a newer one: not flown
         self.read_late_s = Ring(TIMING_SAMPLES)  # datagram in the kernel -> read by the station
 
     def in_window(self, tau_s: float | None) -> bool:
@@ -115,9 +111,8 @@ class FlightRecord:
     def tick(self, tau_s: float, now_s: float, theta_ref_rad: float, n_yc_g: float, lambda_hat: float,
              s: float) -> None:
         self.tick_count += 1
-        self.last_tick = (tau_s, now_s, theta_ref_rad, n_yc_g, lambda_hat, s)  # the live console's
         if self.in_window(tau_s):
-            self.ticks.append(self.last_tick)
+            self.ticks.append((tau_s, now_s, theta_ref_rad, n_yc_g, lambda_hat, s))
         self.windows.tick(tau_s, theta_ref_rad, n_yc_g)
 
     def commanded_pitch(self, theta_rad: float) -> None:
