@@ -35,8 +35,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from rps_gcs.airframe.profile import AirframeProfile
+from rps_gcs.constants import G_MPS2
 
-G_MPS2 = 9.80665
 
 
 @dataclass(frozen=True)

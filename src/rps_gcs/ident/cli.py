@@ -26,6 +26,7 @@ from pathlib import Path  # noqa: E402
 
 from rps_gcs.config import ConfigError  # noqa: E402
 from rps_gcs.safe_files import write_atomic  # noqa: E402
+from rps_gcs.constants import G_MPS2  # noqa: E402
 
 # (duration [s], sign): three doublets of different widths, rests between them
 PATTERN = ((1.5, 1), (3.0, -1), (1.5, 1), (4.0, 0), (0.75, -1), (1.5, 1), (0.75, -1), (4.0, 0),
@@ -33,7 +34,6 @@ PATTERN = ((1.5, 1), (3.0, -1), (1.5, 1), (4.0, 0), (0.75, -1), (1.5, 1), (0.75,
 PATTERN_S = sum(d for d, _ in PATTERN)
 MAX_AMPLITUDE_G = 0.5
 HOLD_S = 6.0  # the excitation's pull back to level flight
-G_MPS2 = 9.80665
 
 
 def excitation_g(tau_s: float, amplitude_g: float, start_s: float) -> float:

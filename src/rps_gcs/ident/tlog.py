@@ -15,10 +15,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from rps_gcs.constants import G_MPS2
 
 os.environ.setdefault("MAVLINK20", "1")
 
-G_MPS2 = 9.80665
 
 
 @dataclass

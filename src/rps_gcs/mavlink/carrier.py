@@ -14,8 +14,8 @@ The exact n_yc also goes in NAMED_VALUE_FLOAT "NYC" for logs; receivers must not
 from __future__ import annotations
 
 import math
+from rps_gcs.constants import G_MPS2
 
-G_MPS2 = 9.80665
 
 # SET_ATTITUDE_TARGET.type_mask: ignore roll rate (1), yaw rate (4), throttle (64), attitude (128):
 # only the body pitch rate is a demand.

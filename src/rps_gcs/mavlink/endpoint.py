@@ -33,8 +33,8 @@ from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 from rps_gcs.mavlink import signing  # noqa: E402
 from rps_gcs.mavlink.finite import finite as _finite, has_non_finite_field  # noqa: E402
 from rps_gcs.mavlink.timesync import SyncSample, TimesyncEstimator  # noqa: E402
+from rps_gcs.constants import G_MPS2
 
-G_MPS2 = 9.80665
 
 # telemetry the station asks for with MAV_CMD_SET_MESSAGE_INTERVAL
 WANTED = (mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mavlink.MAVLINK_MSG_ID_HIGHRES_IMU,

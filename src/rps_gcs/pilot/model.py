@@ -34,8 +34,8 @@ from typing import Literal
 from pydantic import Field
 
 from rps_gcs.config.model import ConfigModel
+from rps_gcs.constants import G_MPS2
 
-G_MPS2 = 9.80665
 
 
 class PilotModelParams(ConfigModel):

@@ -10,8 +10,7 @@ from typing import Literal
 from pydantic import Field
 
 from rps_gcs.config.model import ConfigModel
-
-G_MPS2 = 9.80665
+from rps_gcs.constants import G_MPS2
 
 
 class Airframe(ConfigModel):
