@@ -19,10 +19,11 @@ from collections import deque
 from dataclasses import dataclass
 
 from rps_gcs.config.schema import ControllerConfig, PredictorConfig, ReferenceConfig
+from rps_gcs.control.direct import DirectGains, direct_step
 from rps_gcs.control.dsmc import Dsmc
 from rps_gcs.control.lqr import Lqr
 from rps_gcs.control.spasm import Spasm
-from rps_gcs.pilot.reference import Prefilter, raw_command
+from rps_gcs.pilot.reference import Prefilter, ProfileGains, profile_command
 from rps_gcs.prediction.factory import make_predictor
 from rps_gcs.prediction.history import CommandHistory
 from rps_gcs.prediction.implicit import ImplicitPredictor, solve_fixed_point
@@ -119,6 +120,8 @@ class Station:
                                         assumed_uplink_s + vd)
         self.history = CommandHistory(0.0, keep_s=max(5.0, 4 * (assumed_uplink_s + assumed_downlink_s)))
         self.prefilter = Prefilter(reference.prefilter, self.dt_s)
+        self.profile = ProfileGains.of(reference.profile)
+        self.direct = DirectGains.of(self.model.V_mps, controller.direct_gain_g_per_rad)
         self.spasm = (Spasm(controller.spasm, self.model, controller.n_yc_min_g, controller.n_yc_max_g)
                       if controller.kind == "spasm" else None)
         self.lqr = Lqr(controller.lqr, self.model) if controller.kind == "lqr" else None
@@ -161,7 +164,7 @@ class Station:
         the configured delays, and a non-finite prediction or control output commands u = 0
         for this tick (``non_finite`` set, ``non_finite_ticks`` counted). ``u_pilot_g``: with
         controller ``direct``, a pilot model's own n_yc - 1 replaces the proportional stand-in."""
-        raw = raw_command(self.ref_cfg.profile, now_s) if raw_rad is None else raw_rad
+        raw = profile_command(self.profile, now_s) if raw_rad is None else raw_rad
         bad = not math.isfinite(raw)
         raw = self.last_raw_rad if bad else raw
         self.last_raw_rad = raw
@@ -189,7 +192,7 @@ class Station:
         else:
             if isinstance(self.predictor, ImplicitPredictor):
                 pred = self._implicit(theta_m, ny_m, ref)
-            u, s, lam = self._command(pred, *ref, u_pilot_g=u_pilot_g)
+            u, s, lam = self.command(pred, *ref, u_pilot_g=u_pilot_g)
         self.aims.record(now_s + uplink, theta_c)
         if not math.isfinite(u):  # min(max(nan, lo), hi) is nan: it must not reach the history
             bad, u = True, 0.0
@@ -224,8 +227,8 @@ class Station:
         aim = self.aims.at(self.latest.t_meas_s) if self.latest is not None else None
         return None if aim is None else self.latest.theta_rad - aim
 
-    def _command(self, pred: Prediction, theta_c: float, theta_c_dot: float, theta_c_ddot: float,
-                 u_pilot_g: float | None = None) -> tuple[float, float, float]:
+    def command(self, pred: Prediction, theta_c: float, theta_c_dot: float, theta_c_ddot: float,
+                u_pilot_g: float | None = None) -> tuple[float, float, float]:
         """(u unlimited, s, lambda_hat) of the configured controller at a prediction; advances its state."""
         nan, kind = float("nan"), self.ctrl_cfg.kind
         if kind == "spasm":
@@ -241,8 +244,7 @@ class Station:
         if u_pilot_g is not None:  # direct, flown by a pilot model (rps_gcs.pilot.model)
             return u_pilot_g, nan, nan
         # direct: a pilot model (gain on the displayed error) flies n_yc, no station loop
-        return (self.model.V_mps / 9.80665 * theta_c_dot
-                + self.ctrl_cfg.direct_gain_g_per_rad * (theta_c - pred.theta_rad)), nan, nan
+        return direct_step(self.direct, pred.theta_rad, theta_c, theta_c_dot), nan, nan
 
     def _implicit(self, theta_m: float, ny_m: float, ref: tuple[float, float, float]) -> Prediction:
         """Eq. (12) read implicitly: the prediction at the (limited) command the controller
@@ -251,7 +253,7 @@ class Station:
 
         def command_of(u: float) -> float:
             self.spasm, self.lqr, self.dsmc = (copy.copy(c) for c in saved)
-            return self._command(self.predictor.at(theta_m, ny_m, u), *ref)[0]
+            return self.command(self.predictor.at(theta_m, ny_m, u), *ref)[0]
 
         try:
             u = solve_fixed_point(command_of, self.ctrl_cfg.n_yc_min_g, self.ctrl_cfg.n_yc_max_g)

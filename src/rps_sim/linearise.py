@@ -172,7 +172,7 @@ def controller_rows(station: Station, x_op: np.ndarray, theta_c: float, lambda_h
         st = copy.deepcopy(station)
         if attr is not None:
             setattr(getattr(st, attr[0]), attr[1], float(z[0]))
-        u = st._command(Prediction(float(xh[0]), float(xh[1]), 0.0), theta_c, 0.0, 0.0)[0]
+        u = st.command(Prediction(float(xh[0]), float(xh[1]), 0.0), theta_c, 0.0, 0.0)[0]
         z_next = np.array([getattr(getattr(st, attr[0]), attr[1])]) if attr is not None else np.zeros(0)
         return u, z_next
 

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rps_gcs.control.spasm import Spasm, SpasmParams, project
+from rps_gcs.control.spasm import Spasm, SpasmParams, project, tanh
 from rps_gcs.prediction.linear_model import LinearModel
 
 MODEL = LinearModel.paper(246.0, 0.28, 0.05)
@@ -67,3 +67,14 @@ def test_invalid_params_are_rejected():
         SpasmParams(lambda_min=0.5, lambda_max=0.4)
     with pytest.raises(ValueError, match="epsilon"):
         SpasmParams(epsilon=0.0)
+
+
+def test_the_laws_tanh_is_libms_to_round_off():
+    """spasm.tanh (one exp; both engines run it) against math.tanh: within 2 ulp of 1 everywhere,
+    exactly +-1 where tanh rounds to it, NaN for NaN."""
+    x = np.concatenate([np.linspace(-25.0, 25.0, 20001), np.geomspace(1e-300, 30.0, 2000),
+                        -np.geomspace(1e-300, 30.0, 2000), [0.0, -0.0, np.inf, -np.inf, 19.5, -19.5]])
+    err = np.array([abs(tanh(float(v)) - math.tanh(float(v))) for v in x])
+    assert err.max() <= 4.5e-16
+    assert tanh(21.0) == 1.0 == tanh(math.inf) and tanh(-21.0) == -1.0
+    assert math.isnan(tanh(math.nan))

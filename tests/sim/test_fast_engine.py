@@ -298,19 +298,6 @@ def test_rk4_stage_air_is_libm_to_round_off():
             assert np.all(np.abs(a - b) <= 1e-15 * np.maximum(np.abs(b), 1e-3)), (h0, g0, dh, dg)  # a few ulp
 
 
-def test_the_kernels_tanh_is_libms_to_round_off():
-    """station.tanh (one exp) against math.tanh: within 2 ulp of 1 everywhere, exactly +-1 where
-    tanh rounds to it, NaN for NaN."""
-    from rps_sim.fast.station import tanh
-
-    x = np.concatenate([np.linspace(-25.0, 25.0, 20001), np.geomspace(1e-300, 30.0, 2000),
-                        -np.geomspace(1e-300, 30.0, 2000), [0.0, -0.0, np.inf, -np.inf, 19.5, -19.5]])
-    err = np.array([abs(tanh(float(v)) - math.tanh(float(v))) for v in x])
-    assert err.max() <= 4.5e-16
-    assert tanh(21.0) == 1.0 == tanh(math.inf) and tanh(-21.0) == -1.0
-    assert math.isnan(tanh(math.nan))
-
-
 def test_step_entry_remembers_the_closed_form_bit_for_bit():
     """history.step_entry's memory (MEMO_N keys a lane): each duration's values are the closed form's
     own bits whether computed or remembered, through more keys than it holds (slots reused); the

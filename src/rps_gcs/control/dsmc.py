@@ -22,12 +22,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from pydantic import Field
 
 from rps_gcs.config.model import ConfigModel
+from rps_gcs.constants import G_MPS2
 from rps_gcs.control.windup import pushes_past_limit
-from rps_gcs.prediction.linear_model import G_MPS2, LinearModel
+from rps_gcs.prediction.linear_model import LinearModel
 
 
 class DsmcParams(ConfigModel):
@@ -46,29 +48,67 @@ class DsmcOutput:
     integral: float
 
 
+class DsmcGains(NamedTuple):
+    """Every number dsmc_step reads, as floats (the fast engine compiles the same step on them)."""
+
+    c: float
+    k_i: float
+    kappa: float
+    eta: float
+    V_over_g_s: float
+    T_s: float
+    u_min_g: float
+    u_max_g: float
+
+    @classmethod
+    def of(cls, p: DsmcParams, model: LinearModel, u_min_g: float, u_max_g: float) -> "DsmcGains":
+        return cls(p.c, p.k_i, p.kappa, p.eta, model.V_mps / G_MPS2, model.T_s, u_min_g, u_max_g)
+
+
+class DsmcState(NamedTuple):
+    integral: float  # of the angle error [rad s]
+
+
+def dsmc_step(g: DsmcGains, st: DsmcState, theta_hat: float, n_y_hat: float, theta_c: float, theta_c_dot: float,
+              theta_c_ddot: float, dt_s: float) -> tuple[float, float, DsmcState]:
+    """(u unlimited, s, next state): the command for this tick from the predicted state and the
+    previewed reference. Arithmetic only (the fast engine compiles it: rps_sim.fast.laws)."""
+    h = dt_s
+    e = theta_hat - theta_c
+    n_c = g.V_over_g_s * theta_c_dot + math.cos(theta_c) - 1.0
+    n_c_dot = g.V_over_g_s * theta_c_ddot - math.sin(theta_c) * theta_c_dot
+    e_dot = (n_y_hat + 1.0 - math.cos(theta_hat)) / g.V_over_g_s - theta_c_dot
+    s = g.c * e + (n_y_hat - n_c) + g.k_i * st.integral
+    q = 1.0 - math.exp(-g.kappa * h)
+    phi = max(2.0 * g.eta * h / (1.0 - q), 1e-9)
+    beta = 1.0 - math.exp(-h / g.T_s)  # share of a step in u that n_y follows within one tick
+    # s_{k+1} - s_k on the model: beta (u - n_y) + h (c e_dot + k_i e - n_c_dot) = -q s - h eta sat(s/phi)
+    reach = -q * s - h * g.eta * max(-1.0, min(1.0, s / phi))
+    u = n_y_hat + (reach - h * (g.c * e_dot + g.k_i * e - n_c_dot)) / beta
+    integral = st.integral
+    if not pushes_past_limit(u, e, g.u_min_g, g.u_max_g) and math.isfinite(e):  # anti-windup
+        integral += e * h
+    return u, s, DsmcState(integral)
+
+
 class Dsmc:
     def __init__(self, params: DsmcParams, model: LinearModel, u_min_g: float, u_max_g: float):
         self.p = params
-        self.V_over_g_s = model.V_mps / G_MPS2
-        self.T_s = model.T_s
         self.u_min_g, self.u_max_g = u_min_g, u_max_g
-        self.integral = 0.0
+        self.gains = DsmcGains.of(params, model, u_min_g, u_max_g)
+        self.state = DsmcState(0.0)
+
+    @property
+    def integral(self) -> float:
+        return self.state.integral
+
+    @integral.setter
+    def integral(self, value: float) -> None:
+        self.state = DsmcState(value)
 
     def update(self, theta_hat: float, n_y_hat: float, theta_c: float, theta_c_dot: float,
                dt_s: float, theta_c_ddot: float = 0.0) -> DsmcOutput:
         """The command for this tick from the predicted state and the previewed reference."""
-        p, h = self.p, dt_s
-        e = theta_hat - theta_c
-        n_c = self.V_over_g_s * theta_c_dot + math.cos(theta_c) - 1.0
-        n_c_dot = self.V_over_g_s * theta_c_ddot - math.sin(theta_c) * theta_c_dot
-        e_dot = (n_y_hat + 1.0 - math.cos(theta_hat)) / self.V_over_g_s - theta_c_dot
-        s = p.c * e + (n_y_hat - n_c) + p.k_i * self.integral
-        q = 1.0 - math.exp(-p.kappa * h)
-        phi = max(2.0 * p.eta * h / (1.0 - q), 1e-9)
-        beta = 1.0 - math.exp(-h / self.T_s)  # share of a step in u that n_y follows within one tick
-        # s_{k+1} - s_k on the model: beta (u - n_y) + h (c e_dot + k_i e - n_c_dot) = -q s - h eta sat(s/phi)
-        reach = -q * s - h * p.eta * max(-1.0, min(1.0, s / phi))
-        u = n_y_hat + (reach - h * (p.c * e_dot + p.k_i * e - n_c_dot)) / beta
-        if not pushes_past_limit(u, e, self.u_min_g, self.u_max_g) and math.isfinite(e):  # anti-windup
-            self.integral += e * h
-        return DsmcOutput(u, s, self.integral)
+        u, s, self.state = dsmc_step(self.gains, self.state, theta_hat, n_y_hat, theta_c, theta_c_dot, theta_c_ddot,
+                                     dt_s)
+        return DsmcOutput(u, s, self.state.integral)

@@ -8,6 +8,7 @@ scipy's continuous algebraic Riccati solver; weights are in the config (docs/res
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from scipy.linalg import solve_continuous_are
@@ -15,7 +16,8 @@ from scipy.linalg import solve_continuous_are
 from pydantic import Field
 
 from rps_gcs.config.model import ConfigModel
-from rps_gcs.prediction.linear_model import G_MPS2, LinearModel
+from rps_gcs.constants import G_MPS2
+from rps_gcs.prediction.linear_model import LinearModel
 
 
 class LqrParams(ConfigModel):
@@ -41,11 +43,47 @@ class LqrOutput:
     integral: float
 
 
+class LqrGains(NamedTuple):
+    """Every number lqr_step reads (the fast engine compiles the same step on them)."""
+
+    k_theta: float
+    k_n_y: float
+    k_integral: float
+    V_over_g_s: float
+
+    @classmethod
+    def of(cls, p: LqrParams, model: LinearModel) -> "LqrGains":
+        k1, k2, k3 = (float(k) for k in lqr_gain(p, model))
+        return cls(k1, k2, k3, model.V_mps / G_MPS2)
+
+
+class LqrState(NamedTuple):
+    integral: float  # of the angle error [rad s]
+
+
+def lqr_step(g: LqrGains, st: LqrState, theta_hat: float, n_y_hat: float, theta_c: float, theta_c_dot: float,
+             dt_s: float) -> tuple[float, LqrState]:
+    """(u unlimited, next state). Arithmetic only (the fast engine compiles it)."""
+    n_ff = g.V_over_g_s * theta_c_dot
+    e = theta_hat - theta_c
+    u = n_ff - g.k_theta * e - g.k_n_y * (n_y_hat - n_ff) - g.k_integral * st.integral
+    return u, LqrState(st.integral + e * dt_s)
+
+
 class Lqr:
     def __init__(self, params: LqrParams, model: LinearModel):
-        self.K = lqr_gain(params, model)
+        self.gains = LqrGains.of(params, model)
+        self.K = np.array(self.gains[:3])
         self.model = model
-        self.integral = 0.0
+        self.state = LqrState(0.0)
+
+    @property
+    def integral(self) -> float:
+        return self.state.integral
+
+    @integral.setter
+    def integral(self, value: float) -> None:
+        self.state = LqrState(value)
 
     def closed_loop_poles(self) -> np.ndarray:
         A, B = self.model.A, self.model.B
@@ -55,9 +93,5 @@ class Lqr:
 
     def update(self, theta_hat: float, n_y_hat: float, theta_c: float, theta_c_dot: float,
                dt_s: float) -> LqrOutput:
-        n_ff = self.model.V_mps / G_MPS2 * theta_c_dot
-        e = theta_hat - theta_c
-        k1, k2, k3 = self.K
-        u = n_ff - k1 * e - k2 * (n_y_hat - n_ff) - k3 * self.integral
-        self.integral += e * dt_s
-        return LqrOutput(u, self.integral)
+        u, self.state = lqr_step(self.gains, self.state, theta_hat, n_y_hat, theta_c, theta_c_dot, dt_s)
+        return LqrOutput(u, self.state.integral)

@@ -8,13 +8,13 @@ propagates the prefilter tau ahead assuming the pilot holds the stick where it i
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 from pydantic import Field, model_validator
 
 from rps_gcs.config.model import ConfigModel
-from rps_gcs.prediction.linear_model import transition
+from rps_gcs.prediction.linear_model import StepGains, linear_step, transition
 
 ProfileKind = Literal["step", "doublet", "sweep", "hold"]
 
@@ -35,24 +35,64 @@ class ProfileParams(ConfigModel):
         return self
 
 
+PROFILE_KINDS: tuple[ProfileKind, ...] = ("hold", "step", "doublet", "sweep")  # ProfileGains.kind's codes
+
+
+class ProfileGains(NamedTuple):
+    """A profile's numbers as floats (``kind``: its index in PROFILE_KINDS), for profile_command."""
+
+    kind: float
+    amplitude_rad: float
+    start_s: float
+    width_s: float
+    sweep_f0_hz: float
+    sweep_f1_hz: float
+    sweep_duration_s: float
+
+    @classmethod
+    def of(cls, p: ProfileParams) -> "ProfileGains":
+        return cls(float(PROFILE_KINDS.index(p.kind)), p.amplitude_rad, p.start_s, p.width_s, p.sweep_f0_hz,
+                   p.sweep_f1_hz, p.sweep_duration_s)
+
+
+def profile_command(g: ProfileGains, t_s: float) -> float:
+    """The pilot's unfiltered theta_c at station time t (rad). Arithmetic only (the fast engine
+    compiles it: rps_sim.fast.laws)."""
+    if g.kind == 0.0 or t_s < g.start_s:  # hold
+        return 0.0
+    tau = t_s - g.start_s
+    if g.kind == 1.0:  # step
+        return g.amplitude_rad
+    if g.kind == 2.0:  # doublet
+        return g.amplitude_rad if tau < g.width_s else -g.amplitude_rad if tau < 2 * g.width_s else 0.0
+    if tau > g.sweep_duration_s:
+        return 0.0
+    k = (g.sweep_f1_hz - g.sweep_f0_hz) / g.sweep_duration_s  # linear chirp
+    return g.amplitude_rad * math.sin(2 * math.pi * (g.sweep_f0_hz * tau + 0.5 * k * tau * tau))
+
+
 def raw_command(p: ProfileParams, t_s: float) -> float:
     """The pilot's unfiltered theta_c at station time t (rad)."""
-    if p.kind == "hold" or t_s < p.start_s:
-        return 0.0
-    tau = t_s - p.start_s
-    if p.kind == "step":
-        return p.amplitude_rad
-    if p.kind == "doublet":
-        return p.amplitude_rad if tau < p.width_s else -p.amplitude_rad if tau < 2 * p.width_s else 0.0
-    if tau > p.sweep_duration_s:
-        return 0.0
-    k = (p.sweep_f1_hz - p.sweep_f0_hz) / p.sweep_duration_s  # linear chirp
-    return p.amplitude_rad * math.sin(2 * math.pi * (p.sweep_f0_hz * tau + 0.5 * k * tau * tau))
+    return profile_command(ProfileGains.of(p), t_s)
 
 
 class PrefilterParams(ConfigModel):
     zeta: float = Field(1.0, gt=0, description="damping ratio of the second-order prefilter")
     omega_n_radps: float = Field(0.928, gt=0, description="natural frequency of the prefilter")
+
+
+class PrefilterGains(NamedTuple):
+    """The prefilter's ZOH step at the control period and its second row (for x_c_ddot)."""
+
+    step: StepGains
+    a10: float
+    a11: float
+    b1: float
+
+
+def prefilter_accel(g: PrefilterGains, raw: float, x_c: float, x_c_dot: float) -> float:
+    """x_c_ddot at the state (x_c, x_c_dot) with the raw command ``raw``."""
+    return g.a10 * x_c + g.a11 * x_c_dot + g.b1 * raw
 
 
 class Prefilter:
@@ -63,9 +103,10 @@ class Prefilter:
         self.A = np.array([[0.0, 1.0], [-w * w, -2.0 * z * w]])
         self.B = np.array([0.0, w * w])
         Phi, Theta = transition(self.A, dt_s)
-        self._phi, self._gam = Phi, Theta @ self.B
+        self.gains = PrefilterGains(StepGains.of(Phi, Theta @ self.B), float(self.A[1, 0]), float(self.A[1, 1]),
+                                    float(self.B[1]))
         self.state = np.zeros(2)
-        self._preview: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._preview: dict[int, StepGains] = {}
 
     @property
     def x_c(self) -> float:
@@ -76,18 +117,21 @@ class Prefilter:
         return float(self.state[1])
 
     def step(self, raw: float) -> None:
-        self.state = self._phi @ self.state + self._gam * raw
+        self.state = np.array(linear_step(self.gains.step, float(self.state[0]), float(self.state[1]), raw))
 
     def accel(self, raw: float, x_c: float, x_c_dot: float) -> float:
         """x_c_ddot at the state (x_c, x_c_dot) with the raw command ``raw``."""
-        return float(self.A[1, 0] * x_c + self.A[1, 1] * x_c_dot + self.B[1] * raw)
+        return prefilter_accel(self.gains, raw, x_c, x_c_dot)
+
+    def preview_gains(self, tau_s: float) -> StepGains:
+        """The step tau_s ahead with the raw command held (tau_s rounded to 1 µs, remembered)."""
+        key = round(tau_s * 1e6)
+        got = self._preview.get(key)
+        if got is None:
+            Phi, Theta = transition(self.A, key * 1e-6)
+            got = self._preview[key] = StepGains.of(Phi, Theta @ self.B)
+        return got
 
     def preview(self, raw: float, tau_s: float) -> tuple[float, float]:
         """(x_c, x_c_dot) tau_s ahead if the raw command stays at ``raw``."""
-        key = round(tau_s * 1e6)
-        if key not in self._preview:
-            Phi, Theta = transition(self.A, key * 1e-6)
-            self._preview[key] = (Phi, Theta @ self.B)
-        Phi, gam = self._preview[key]
-        x = Phi @ self.state + gam * raw
-        return float(x[0]), float(x[1])
+        return linear_step(self.preview_gains(tau_s), float(self.state[0]), float(self.state[1]), raw)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import bisect
 
+PRUNE_AFTER = 64  # record() prunes once more than this many entries lie before the cut (amortised)
+
 
 class CommandHistory:
     """Commands u_k sent at station times t_k; u_k holds until t_{k+1}. Old entries beyond
@@ -20,7 +22,7 @@ class CommandHistory:
         self._t.append(t_s)
         self._u.append(u)
         cut = bisect.bisect_right(self._t, t_s - self.keep_s) - 1
-        if cut > 64:  # amortised pruning; keep the entry in force at the cut
+        if cut > PRUNE_AFTER:  # amortised pruning; keep the entry in force at the cut
             del self._t[1:cut]
             del self._u[1:cut]
             self._t[0] = float("-inf")

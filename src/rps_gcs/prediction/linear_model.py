@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from scipy.linalg import expm
 
-G_MPS2 = 9.80665
+from rps_gcs.constants import G_MPS2
 
 
 @dataclass(frozen=True)
@@ -47,6 +48,26 @@ def transition(A: np.ndarray, tau_s: float) -> tuple[np.ndarray, np.ndarray]:
     M[:n, n:] = np.eye(n)
     E = expm(M * tau_s)
     return E[:n, :n].copy(), E[:n, n:].copy()
+
+
+class StepGains(NamedTuple):
+    """One exact step of a two-state linear system: x' = Phi x + gam u."""
+
+    phi00: float
+    phi01: float
+    phi10: float
+    phi11: float
+    gam0: float
+    gam1: float
+
+    @classmethod
+    def of(cls, phi: np.ndarray, gam: np.ndarray) -> "StepGains":
+        return cls(*(float(v) for v in phi.ravel()), float(gam[0]), float(gam[1]))
+
+
+def linear_step(g: StepGains, x0: float, x1: float, u: float) -> tuple[float, float]:
+    """Phi x + gam u. Arithmetic only (the fast engine compiles it)."""
+    return g.phi00 * x0 + g.phi01 * x1 + g.gam0 * u, g.phi10 * x0 + g.phi11 * x1 + g.gam1 * u
 
 
 class StepCache:
@@ -104,3 +125,9 @@ class RunCache:
             self._runs[key] = entry
         powers, w_rev = entry
         return powers[n], w_rev[n - 1::-1]
+
+    def table(self, dt_s: float, n: int) -> tuple[list[np.ndarray], np.ndarray]:
+        """(Phi(dt)^k for k = 0..size, W_rev) with size >= n: the whole entry get() reads
+        (W_rev[k] = Phi^k Theta B, newest step first)."""
+        self.get(dt_s, n)
+        return self._runs[round(dt_s * 1e6)]

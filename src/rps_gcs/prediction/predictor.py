@@ -13,7 +13,7 @@ from typing import Literal
 from rps_gcs.prediction.history import CommandHistory
 import numpy as np
 
-from rps_gcs.prediction.linear_model import LinearModel, RunCache, StepCache, transition
+from rps_gcs.prediction.linear_model import LinearModel, RunCache, StepCache, StepGains, linear_step, transition
 
 PredictorKind = Literal["paper", "history", "none"]
 
@@ -39,9 +39,9 @@ class Predictor:
         self.Phi, self.Theta = transition(model.A, horizon_s)
         if not (np.isfinite(self.Phi).all() and np.isfinite(self.Theta).all()):
             raise ValueError(f"the model gives a non-finite Phi/Theta over {horizon_s} s (T_bar_s, V_mps?)")
-        self._gamma = self.Theta @ model.B
-        self._steps = StepCache(model)
-        self._runs = RunCache(model)
+        self.paper_step = StepGains.of(self.Phi, self.Theta @ model.B)  # eq. (12)'s x -> Phi x + Theta B u
+        self.step_cache = StepCache(model)
+        self.run_cache = RunCache(model)
 
     def predict(self, theta_rad: float, n_y_g: float, age_s: float, now_s: float,
                 history: CommandHistory, uplink_s: float | None = None) -> Prediction:
@@ -56,12 +56,10 @@ class Predictor:
             # Eq. (12): x(t) and u(t), the command acting on the vehicle when x was measured,
             # i.e. the one sent an uplink delay before the measurement; fixed Phi, Theta.
             u = history.value_at(t_meas - up)
-            P, g = self.Phi, self._gamma
-            return Prediction(P[0, 0] * theta_rad + P[0, 1] * n_y_g + g[0] * u,
-                              P[1, 0] * theta_rad + P[1, 1] * n_y_g + g[1] * u, self.horizon_s)
+            return Prediction(*linear_step(self.paper_step, theta_rad, n_y_g, u), self.horizon_s)
         # History: integrate the model from the measurement instant to now + uplink with the
         # commands that act on the vehicle in that window (sent one uplink delay earlier).
-        x = propagate(np.array([theta_rad, n_y_g]), history.segments(t_meas - up, now_s), self._steps, self._runs)
+        x = propagate(np.array([theta_rad, n_y_g]), history.segments(t_meas - up, now_s), self.step_cache, self.run_cache)
         return Prediction(float(x[0]), float(x[1]), age_s + up)
 
 

@@ -20,9 +20,8 @@ import math
 import numpy as np
 from numba import njit
 
+from rps_gcs.prediction.history import PRUNE_AFTER
 from rps_sim.fast.layout import A00, A01, A11, B0, B1, RUN_KEY, STEP_QUANTUM
-
-PRUNE_AFTER = 64  # CommandHistory.record's amortised pruning threshold
 
 
 @njit(cache=True, inline="always")

@@ -1,7 +1,8 @@
 """numba's on-disk cache (``cache=True``) is checked per source file: a kernel whose own file did not
 change is loaded as compiled, even when a kernel it calls from another file did (then it runs the
-old callee). So the cache of this package is kept as one unit: when any kernel source changes,
-every cached kernel of the package is dropped and compiled again."""
+old callee). So the cache of this package is kept as one unit: when any kernel source changes
+(this package's, or an rps_gcs law module the kernels compile: laws.LAW_MODULES), every cached
+kernel of the package is dropped and compiled again."""
 
 from __future__ import annotations
 
@@ -13,8 +14,11 @@ STAMP = "kernel_sources.sha256"
 
 
 def sources_digest() -> str:
+    from rps_sim.fast.laws import LAW_MODULES
+
     h = hashlib.sha256()
-    for path in sorted(HERE.glob("*.py")):
+    paths = sorted(HERE.glob("*.py")) + [Path(m.__file__) for m in LAW_MODULES]
+    for path in paths:
         h.update(path.name.encode() + b"\0" + path.read_bytes())
     return h.hexdigest()
 

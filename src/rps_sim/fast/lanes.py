@@ -34,11 +34,11 @@ from numba import njit
 from rps_sim.fast.layout import (DT, EPS, N_STEPS, PLANT_FIRST_ORDER, PLANT_KIND, SPT, SPTM,
                                              VEH_HI, VEH_LO)
 from rps_sim.fast.history import WIN_SIZE, window_init
-from rps_sim.fast.loop import init_station, left_envelope, sample, telemetry_sends
+from rps_sim.fast.loop import left_envelope, sample, telemetry_sends
 from rps_sim.fast.plant import (FMA, LANES, N_ROWS, OSC_RESYNC, R_OSC, R_U, R_X, first_order_step,
                                             init_lanes, lanes_step, osc_at)
 from rps_sim.fast.raw import view
-from rps_sim.fast.station import N_STATE, ingest, tick
+from rps_sim.fast.station import N_STATE, ingest, init_station, tick
 
 
 @njit(cache=True, inline="always")

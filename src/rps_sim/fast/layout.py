@@ -1,179 +1,97 @@
-"""Where each number sits in the fast engine's parameter vector and output rows.
+"""Where each number sits in the fast engine's parameter vector ``P``, its station state ``S`` and
+its output rows, generated from names: a scalar slot per name in the strings below, and for each
+station law a block of its gains NamedTuple's fields (rps_sim.fast.laws loads and stores them by
+the same layout). A field added to a law's gains gets its slot here without an edit.
 
-Plain integers so numba folds them as constants.
+The slots are plain module integers, so numba folds them as constants.
 """
 
+from __future__ import annotations
+
+import typing
+
+from rps_gcs.control.direct import DirectGains
+from rps_gcs.control.dsmc import DsmcGains, DsmcState
+from rps_gcs.control.lqr import LqrGains, LqrState
+from rps_gcs.control.spasm import SpasmGains, SpasmState
+from rps_gcs.pilot.reference import PrefilterGains, ProfileGains
+from rps_gcs.prediction.linear_model import StepGains
+
+
+def flat_size(nt: type) -> int:
+    """How many floats a (possibly nested) NamedTuple of floats holds."""
+    hints = typing.get_type_hints(nt)
+    return sum(flat_size(hints[f]) if is_namedtuple(hints[f]) else 1 for f in nt._fields)
+
+
+def is_namedtuple(t) -> bool:
+    return isinstance(t, type) and issubclass(t, tuple) and hasattr(t, "_fields")
+
+
+class Slots:
+    """Consecutive indices: one per name, or a block per NamedTuple."""
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.blocks: dict[str, tuple[int, type]] = {}
+
+    def names(self, names: str) -> dict[str, int]:
+        out = {}
+        for name in names.split():
+            out[name] = self.n
+            self.n += 1
+        return out
+
+    def block(self, name: str, nt: type) -> int:
+        start = self.n
+        self.blocks[name] = (start, nt)
+        self.n += flat_size(nt)
+        return start
+
+
+PARAMS = Slots()
 # plant: the nonlinear model's constants (make_dynamics binds the same ones)
-M_KG = 0
-S_M2 = 1
-CBAR_M = 2
-IYY = 3
-G = 4
-MG = 5
-RHO0 = 6
-H0 = 7
-HS = 8
-T0K = 9
-LAPSE = 10
-GR = 11
-K_NY = 12
-K_ALPHA = 13
-K_Q = 14
-DE_LIM = 15
-DVA = 16
-DVW = 17
-DAA = 18
-DAW = 19
-DGA = 20
-DGW = 21
-DQA = 22
-DQW = 23
-DNA = 24
-DNW = 25
-USE_D = 26
-HOLD = 27
-KP = 28
-KI = 29
-TAU_E = 30
-FMAX = 31
-V_REF = 32
-F_TRIM = 33
-SIN_G_TRIM = 34
-CL0 = 35
-CL_A = 36
-CL_DE = 37
-CL_MA = 38
-CL_A2 = 39
-CL_ADE = 40
-CL_MAA = 41
-CL_MADE = 42
-CD0 = 43
-CD_A = 44
-CD_DE = 45
-CD_MA = 46
-CD_MAA = 47
-CD_MADE = 48
-CD_MA2 = 49
-CM0 = 50
-CM_A = 51
-CM_DE = 52
-CM_A2 = 53
-CM_ADE = 54
-CM_MAA = 55
-CM_MADE = 56
-X0 = 57
-X1 = 58
-X2 = 59
-X3 = 60
-X4 = 61
-X5 = 62
-X6 = 63
-X7 = 64
-N_YC0 = 65
-PLANT_KIND = 66
-FO_T = 67
-FO_V = 68
-FO_H0 = 69
-FO_AMP = 70
-FO_W = 71
-
+globals().update(PARAMS.names("""
+    M_KG S_M2 CBAR_M IYY G MG RHO0 H0 HS T0K LAPSE GR K_NY K_ALPHA K_Q DE_LIM
+    DVA DVW DAA DAW DGA DGW DQA DQW DNA DNW USE_D HOLD KP KI TAU_E FMAX V_REF F_TRIM SIN_G_TRIM
+    CL0 CL_A CL_DE CL_MA CL_A2 CL_ADE CL_MAA CL_MADE CD0 CD_A CD_DE CD_MA CD_MAA CD_MADE CD_MA2
+    CM0 CM_A CM_DE CM_A2 CM_ADE CM_MAA CM_MADE X0 X1 X2 X3 X4 X5 X6 X7 N_YC0 PLANT_KIND
+    FO_T FO_V FO_H0 FO_AMP FO_W
+"""))
 # loop: rates, limits, envelope
-DT = 72
-N_STEPS = 73
-SPT = 74
-SPTM = 75
-VEH_LO = 76
-VEH_HI = 77
-V_MIN = 78
-V_MAX = 79
-ENV_GAMMA = 80
-ENV_ALPHA = 81
-ENV_NY = 82
-EPS = 83
+globals().update(PARAMS.names("DT N_STEPS SPT SPTM VEH_LO VEH_HI V_MIN V_MAX ENV_GAMMA ENV_ALPHA ENV_NY EPS"))
+# station: rates and delays, the model, the history predictor's keys, the controller's kind and limits
+globals().update(PARAMS.names("""
+    CTRL_DT CTRL_KIND PRED_KIND PREVIEW UPLINK_S DOWNLINK_S VEH_DELAY PRED_HORIZON PRED_UPLINK
+    A00 A01 A10 A11 B0 B1 HIST_KEEP RUN_KEY STEP_QUANTUM U_LO U_HI
+"""))
+# the station's laws: each block holds its gains NamedTuple's fields in order
+PAPER = PARAMS.block("paper", StepGains)  # predictor.paper_step
+PREFILTER = PARAMS.block("prefilter", PrefilterGains)
+PREVIEW_STEP = PARAMS.block("preview", StepGains)  # Prefilter.preview_gains at the known horizon
+PROFILE = PARAMS.block("profile", ProfileGains)
+SPASM = PARAMS.block("spasm", SpasmGains)
+SPASM_INIT = PARAMS.block("spasm_init", SpasmState)  # SpasmState.initial
+LQR = PARAMS.block("lqr", LqrGains)
+DSMC = PARAMS.block("dsmc", DsmcGains)
+DIRECT = PARAMS.block("direct", DirectGains)
+N_PARAMS = PARAMS.n
 
-# station: predictor, model, prefilter, preview, profile
-CTRL_DT = 84
-CTRL_KIND = 85
-PRED_KIND = 86
-PREVIEW = 87
-UPLINK_S = 88
-DOWNLINK_S = 89
-VEH_DELAY = 90
-PRED_HORIZON = 91
-PRED_UPLINK = 92
-PHI00 = 93
-PHI01 = 94
-PHI10 = 95
-PHI11 = 96
-PGAM0 = 97
-PGAM1 = 98
-A00 = 99
-A01 = 100
-A10 = 101
-A11 = 102
-B0 = 103
-B1 = 104
-PF_A10 = 105
-PF_A11 = 106
-PF_B1 = 107
-PF_PHI00 = 108
-PF_PHI01 = 109
-PF_PHI10 = 110
-PF_PHI11 = 111
-PF_GAM0 = 112
-PF_GAM1 = 113
-PV_PHI00 = 114
-PV_PHI01 = 115
-PV_PHI10 = 116
-PV_PHI11 = 117
-PV_GAM0 = 118
-PV_GAM1 = 119
-PROF_KIND = 120
-PROF_AMP = 121
-PROF_START = 122
-PROF_WIDTH = 123
-PROF_F0 = 124
-PROF_F1 = 125
-PROF_DUR = 126
-HIST_KEEP = 127
-RUN_KEY = 128
-STEP_QUANTUM = 129
+STATE = Slots()
+# the station's state vector S: the prefilter, the last finite raw command, the latest telemetry,
+# the command history's extent, then each law's state
+globals().update(STATE.names("ST_PF0 ST_PF1 ST_LAST_RAW ST_HAS_LATEST ST_LT_MEAS ST_LT_ARR ST_LTHETA ST_LNY "
+                             "ST_HBASE ST_HN"))
+ST_SPASM = STATE.block("spasm", SpasmState)
+ST_LQR = STATE.block("lqr", LqrState)
+ST_DSMC = STATE.block("dsmc", DsmcState)
+N_STATE = STATE.n
 
-# controllers
-U_LO = 130
-U_HI = 131
-DIRECT_GAIN = 132
-MODEL_V = 133
-SP_GAMMA = 134
-SP_C = 135
-SP_ETA = 136
-SP_EPS = 137
-SP_KS = 138
-SP_LMIN = 139
-SP_LMAX = 140
-SP_LINIT = 141
-SP_SURFACE = 142
-SP_VG = 143
-SP_A11 = 144
-SP_A12 = 145
-LQR_K1 = 146
-LQR_K2 = 147
-LQR_K3 = 148
-LQR_VG = 149
-DS_C = 150
-DS_KI = 151
-DS_KAPPA = 152
-DS_ETA = 153
-DS_VG = 154
-DS_T = 155
-
-N_PARAMS = 156
 
 # codes
 PLANT_NONLINEAR, PLANT_FIRST_ORDER = 0, 1
 CTRL_SPASM, CTRL_LQR, CTRL_DSMC, CTRL_DIRECT = 0, 1, 2, 3
 PRED_PAPER, PRED_HISTORY, PRED_NONE = 0, 1, 2
-PROFILE_CODES = {"hold": 0, "step": 1, "doublet": 2, "sweep": 3}
 STOP_NONE, STOP_NAN, STOP_ENVELOPE = 0, 1, 2
 STOP_NAMES = (None, "nan", "envelope")
 
@@ -183,31 +101,5 @@ TICK_FIELDS = ("t_s", "theta_ref_rad", "theta_c_rad", "theta_c_dot_radps", "raw_
                "u_unlimited_g", "u_g", "non_finite")
 TRUTH_FIELDS = ("t_s", "V_mps", "alpha_rad", "gamma_rad", "q_radps", "H_m", "pitch_rad", "n_y_g", "elevator_rad",
                 "thrust_n", "n_yc_g", "mach")
-T_T_S = 0
-T_THETA_REF_RAD = 1
-T_THETA_C_RAD = 2
-T_THETA_C_DOT_RADPS = 3
-T_RAW_COMMAND_RAD = 4
-T_THETA_DELAYED_RAD = 5
-T_N_Y_DELAYED_G = 6
-T_TELEMETRY_AGE_S = 7
-T_THETA_PRED_RAD = 8
-T_N_Y_PRED_G = 9
-T_HORIZON_S = 10
-T_S = 11
-T_LAMBDA_HAT = 12
-T_U_UNLIMITED_G = 13
-T_U_G = 14
-T_NON_FINITE = 15
-S_T_S = 0
-S_V_MPS = 1
-S_ALPHA_RAD = 2
-S_GAMMA_RAD = 3
-S_Q_RADPS = 4
-S_H_M = 5
-S_PITCH_RAD = 6
-S_N_Y_G = 7
-S_ELEVATOR_RAD = 8
-S_THRUST_N = 9
-S_N_YC_G = 10
-S_MACH = 11
+globals().update({"T_" + f.upper(): i for i, f in enumerate(TICK_FIELDS)})
+globals().update({"S_" + f.upper(): i for i, f in enumerate(TRUTH_FIELDS)})

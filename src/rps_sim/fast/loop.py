@@ -1,5 +1,5 @@
 """The pieces of lockstep.run's instant that lanes.lanes_kernel calls per scenario: the envelope
-check, the samples, the station's initial state and the telemetry count.
+check, the samples and the telemetry count.
 """
 
 from __future__ import annotations
@@ -8,11 +8,9 @@ import math
 
 from numba import njit
 
-from rps_sim.fast.layout import (DNA, ENV_ALPHA, ENV_GAMMA, ENV_NY, N_STEPS, PLANT_FIRST_ORDER, PLANT_KIND,
-                                             SP_LINIT, SP_LMAX, SP_LMIN, SPTM, STOP_ENVELOPE, STOP_NAN, V_MAX,
-                                             V_MIN)
+from rps_sim.fast.layout import (DNA, ENV_ALPHA, ENV_GAMMA, ENV_NY, N_STEPS, PLANT_FIRST_ORDER, PLANT_KIND, SPTM,
+                                 STOP_ENVELOPE, STOP_NAN, V_MAX, V_MIN)
 from rps_sim.fast.plant import sample_first_order, sample_nonlinear
-from rps_sim.fast.station import ST_INSIDE, ST_LAM
 
 
 @njit(cache=True, inline="always")
@@ -34,14 +32,6 @@ def sample(P, x, n_yc, t, osc, out, r):
         sample_first_order(P, x, n_yc, t, out, r)
     else:
         sample_nonlinear(P, x, n_yc, t, P[DNA] * osc[4], out, r)
-
-
-@njit(cache=True, inline="always")
-def init_station(P, S):
-    """The station state S at the run's start."""
-    S[:] = 0.0
-    S[ST_LAM] = P[SP_LINIT]
-    S[ST_INSIDE] = 1.0 if P[SP_LMIN] <= P[SP_LINIT] <= P[SP_LMAX] else 0.0
 
 
 @njit(cache=True, inline="always")

@@ -18,11 +18,12 @@ from rps_sim import lockstep
 from rps_sim.config import SimConfig
 import rps_sim.fast.layout as L
 from rps_sim.fast.history import empty_tables
+from rps_sim.fast.laws import flatten
 from rps_sim.links import link_plan
 from rps_sim.schedule import LinkSchedule
 from rps_vehicle_emu.vehicle.first_order import FirstOrderVehicle
 from rps_vehicle_emu.vehicle.model import CD_TERMS, CL_TERMS, CM_TERMS, ResolvedUncertainty, scaled_aero
-from rps_vehicle_emu.vehicle.params import G_MPS2
+from rps_gcs.constants import G_MPS2
 
 _TABLES: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # by model and control period
 _STATIONS: dict[tuple, tuple] = {}  # by the station's config (_station_part)
@@ -83,53 +84,44 @@ def _loop(P: np.ndarray, cfg: SimConfig, dt: float) -> None:
     P[L.ENV_GAMMA], P[L.ENV_ALPHA], P[L.ENV_NY], P[L.EPS] = env["gamma_rad"], env["alpha_rad"], env["n_y_g"], EPS_S
 
 
+def _block(P: np.ndarray, name: str, value: tuple) -> None:
+    """A law's gains (a NamedTuple of its type) into its block of P."""
+    start, nt = L.PARAMS.blocks[name]
+    assert isinstance(value, nt), (name, type(value))
+    flat = flatten(value)
+    P[start:start + len(flat)] = flat
+
+
 def _predictor(P: np.ndarray, st: Station) -> None:
     pr, m, pf = st.predictor, st.model, st.prefilter
     P[L.CTRL_DT] = st.dt_s
     P[L.PRED_KIND] = {"paper": L.PRED_PAPER, "history": L.PRED_HISTORY, "none": L.PRED_NONE}[pr.kind]
     P[L.UPLINK_S], P[L.DOWNLINK_S], P[L.VEH_DELAY] = st.uplink_s, st.downlink_s, st.vehicle_delay_s
     P[L.PRED_HORIZON], P[L.PRED_UPLINK] = pr.horizon_s, pr.uplink_s
-    P[L.PHI00:L.PHI11 + 1] = pr.Phi.ravel()
-    P[L.PGAM0:L.PGAM1 + 1] = pr._gamma  # Theta @ B
+    _block(P, "paper", pr.paper_step)
     P[L.A00:L.A11 + 1] = m.A.ravel()
     P[L.B0:L.B1 + 1] = m.B
-    P[L.PF_A10], P[L.PF_A11], P[L.PF_B1] = pf.A[1, 0], pf.A[1, 1], pf.B[1]
-    P[L.PF_PHI00:L.PF_PHI11 + 1] = pf._phi.ravel()
-    P[L.PF_GAM0:L.PF_GAM1 + 1] = pf._gam
-    tau = st.uplink_s + st.vehicle_delay_s  # the preview Station.tick asks for (known horizon)
-    pf.preview(0.0, tau)
-    phi, gam = pf._preview[round(tau * 1e6)]
-    P[L.PV_PHI00:L.PV_PHI11 + 1] = phi.ravel()
-    P[L.PV_GAM0:L.PV_GAM1 + 1] = gam
+    _block(P, "prefilter", pf.gains)
+    _block(P, "preview", pf.preview_gains(st.uplink_s + st.vehicle_delay_s))  # the known horizon's
     P[L.PREVIEW] = 0.0 if st.ref_cfg.preview == "hold" else 1.0
-    prof = st.ref_cfg.profile
-    P[L.PROF_KIND] = L.PROFILE_CODES[prof.kind]
-    P[L.PROF_AMP:L.PROF_DUR + 1] = (prof.amplitude_rad, prof.start_s, prof.width_s, prof.sweep_f0_hz,
-                                    prof.sweep_f1_hz, prof.sweep_duration_s)
+    _block(P, "profile", st.profile)
     P[L.HIST_KEEP] = st.history.keep_s
     P[L.RUN_KEY] = round(st.dt_s * 1e6)
-    P[L.STEP_QUANTUM] = pr._steps.quantum_s
+    P[L.STEP_QUANTUM] = pr.step_cache.quantum_s
 
 
 def _controller(P: np.ndarray, st: Station) -> None:
     c = st.ctrl_cfg
     P[L.CTRL_KIND] = {"spasm": L.CTRL_SPASM, "lqr": L.CTRL_LQR, "dsmc": L.CTRL_DSMC, "direct": L.CTRL_DIRECT}[c.kind]
-    P[L.U_LO], P[L.U_HI], P[L.DIRECT_GAIN], P[L.MODEL_V] = (c.n_yc_min_g, c.n_yc_max_g, c.direct_gain_g_per_rad,
-                                                            st.model.V_mps)
+    P[L.U_LO], P[L.U_HI] = c.n_yc_min_g, c.n_yc_max_g
+    _block(P, "direct", st.direct)
     if st.spasm is not None:
-        sp, p = st.spasm, st.spasm.p
-        P[L.SP_GAMMA:L.SP_LINIT + 1] = (p.gamma_adapt, p.c, p.eta, p.epsilon, p.k_s, p.lambda_min, p.lambda_max,
-                                        sp.lambda_hat)
-        P[L.SP_SURFACE] = 1.0 if p.surface == "reference_load" else 0.0
-        P[L.SP_VG], P[L.SP_A11], P[L.SP_A12] = sp.V_over_g_s, sp.A11, sp.A12
-    else:  # lambda_hat stays NaN-free but unused
-        P[L.SP_LMIN], P[L.SP_LMAX] = 0.0, 1.0
+        _block(P, "spasm", st.spasm.gains)
+        _block(P, "spasm_init", st.spasm.state)
     if st.lqr is not None:
-        P[L.LQR_K1:L.LQR_K3 + 1] = st.lqr.K
-        P[L.LQR_VG] = st.lqr.model.V_mps / G_MPS2
+        _block(P, "lqr", st.lqr.gains)
     if st.dsmc is not None:
-        d = st.dsmc
-        P[L.DS_C:L.DS_T + 1] = d.p.c, d.p.k_i, d.p.kappa, d.p.eta, d.V_over_g_s, d.T_s
+        _block(P, "dsmc", st.dsmc.gains)
 
 
 def tables(st: Station) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -140,14 +132,14 @@ def tables(st: Station) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if pr.kind != "history":
         return empty_tables()
     m = st.model
-    key = (m.A.tobytes(), m.B.tobytes(), st.dt_s, st.history.keep_s, pr._steps.quantum_s)
+    steps = pr.step_cache
+    key = (m.A.tobytes(), m.B.tobytes(), st.dt_s, st.history.keep_s, steps.quantum_s)
     got = _TABLES.get(key)  # run_batch's threads share the memo: read once, never after a clear
     if got is None:
         n_max = int(st.history.keep_s / st.dt_s) + 80  # the longest run the pruned history can hold
-        pr._runs.get(st.dt_s, n_max)
-        powers, w_rev = pr._runs._runs[round(st.dt_s * 1e6)]
-        step_key = round(st.dt_s / pr._steps.quantum_s)
-        step = [float(step_key), *pr._steps.get(step_key * pr._steps.quantum_s)]
+        powers, w_rev = pr.run_cache.table(st.dt_s, n_max)
+        step_key = round(st.dt_s / steps.quantum_s)
+        step = [float(step_key), *steps.get(step_key * steps.quantum_s)]
         got = _TABLES[key] = (np.array(powers), np.array(w_rev), np.array([step], dtype=np.float64))
     return got
 

@@ -1,0 +1,106 @@
+"""The station's laws as the fast engine runs them: the very step functions of rps_gcs (written
+once, arithmetic only), compiled by numba, their gains and state loaded from and stored into the
+kernel's vectors by layout.py's blocks.
+
+numba compiles a call only to a compiled callee: the helpers a step calls (HELPERS) are registered
+so that numba compiles each call to one as that function's own body. A law that calls a
+function missing here fails to compile, loudly; a field added to a law's gains NamedTuple is
+carried by the generated loaders without an edit here.
+"""
+
+from __future__ import annotations
+
+import inspect
+import typing
+
+from numba import njit
+from numba.extending import overload
+
+from rps_gcs.control import direct, dsmc, lqr, spasm, windup
+from rps_gcs.pilot import reference
+from rps_gcs.prediction import linear_model
+from rps_sim.fast import layout as L
+
+HELPERS = (windup.pushes_past_limit, spasm.project, spasm.tanh, linear_model.linear_step)
+# the source files of the laws compiled here (jit_cache: the kernel's cache depends on them)
+LAW_MODULES = (windup, spasm, dsmc, lqr, direct, reference, linear_model)
+
+
+def _as_compiled(fn) -> None:
+    """numba compiles a call to the plain function ``fn`` as ``fn`` itself."""
+    ns = {"fn": fn}
+    exec(f"def typer({', '.join(inspect.signature(fn).parameters)}):\n    return fn\n", ns)  # noqa: S102
+    ns["typer"].__signature__ = inspect.signature(fn)  # numba compares the two, annotations included
+    overload(fn)(ns["typer"])  # compiled on its own and inlined by LLVM (numba's IR inlining warns here)
+
+
+for _fn in HELPERS:
+    _as_compiled(_fn)
+
+spasm_step = njit(inline="always")(spasm.spasm_step)
+dsmc_step = njit(inline="always")(dsmc.dsmc_step)
+lqr_step = njit(inline="always")(lqr.lqr_step)
+direct_step = njit(inline="always")(direct.direct_step)
+profile_command = njit(inline="always")(reference.profile_command)
+prefilter_accel = njit(inline="always")(reference.prefilter_accel)
+linear_step = njit(inline="always")(linear_model.linear_step)
+
+
+def _nested(nt: type, start: int, ns: dict, counter: list[int]) -> str:
+    hints = typing.get_type_hints(nt)
+    ns[nt.__name__] = nt
+    args = []
+    for f in nt._fields:
+        if L.is_namedtuple(hints[f]):
+            args.append(_nested(hints[f], start, ns, counter))
+        else:
+            args.append(f"V[{start + counter[0]}]")
+            counter[0] += 1
+    return f"{nt.__name__}({', '.join(args)})"
+
+
+def loader(nt: type, start: int):
+    """A compiled V -> nt(V[start], V[start + 1], ...) (nested NamedTuples in field order)."""
+    ns: dict = {}
+    src = f"def load(V):\n    return {_nested(nt, start, ns, [0])}\n"
+    exec(compile(src, f"<load {nt.__name__} at {start}>", "exec"), ns)  # noqa: S102
+    return njit(inline="always")(ns["load"])
+
+
+def storer(nt: type, start: int):
+    """A compiled (V, value) -> None writing a flat NamedTuple of floats into V[start...]."""
+    n = len(nt._fields)
+    body = "\n".join(f"    V[{start + i}] = x[{i}]" for i in range(n)) or "    pass"
+    ns: dict = {}
+    exec(compile(f"def store(V, x):\n{body}\n", f"<store {nt.__name__} at {start}>", "exec"), ns)  # noqa: S102
+    return njit(inline="always")(ns["store"])
+
+
+def flatten(value) -> list[float]:
+    """A (nested) NamedTuple of floats as the flat list its block holds."""
+    out: list[float] = []
+    for v in value:
+        out.extend(flatten(v) if isinstance(v, tuple) else [float(v)])
+    return out
+
+
+def _block_loader(slots: L.Slots, name: str):
+    start, nt = slots.blocks[name]
+    return loader(nt, start)
+
+
+load_paper = _block_loader(L.PARAMS, "paper")
+load_prefilter = _block_loader(L.PARAMS, "prefilter")
+load_preview = _block_loader(L.PARAMS, "preview")
+load_profile = _block_loader(L.PARAMS, "profile")
+load_spasm = _block_loader(L.PARAMS, "spasm")
+load_spasm_init = _block_loader(L.PARAMS, "spasm_init")
+load_lqr = _block_loader(L.PARAMS, "lqr")
+load_dsmc = _block_loader(L.PARAMS, "dsmc")
+load_direct = _block_loader(L.PARAMS, "direct")
+load_spasm_state = _block_loader(L.STATE, "spasm")
+load_lqr_state = _block_loader(L.STATE, "lqr")
+load_dsmc_state = _block_loader(L.STATE, "dsmc")
+store_spasm_state = storer(spasm.SpasmState, L.ST_SPASM)
+store_lqr_state = storer(lqr.LqrState, L.ST_LQR)
+store_dsmc_state = storer(dsmc.DsmcState, L.ST_DSMC)
