@@ -26,8 +26,15 @@ HELPERS = (windup.pushes_past_limit, spasm.project, spasm.tanh, linear_model.lin
 LAW_MODULES = (windup, spasm, dsmc, lqr, direct, reference, linear_model)
 
 
-def _as_compiled(fn) -> None:
-    """numba compiles a call to the plain function ``fn`` as ``fn`` itself."""
+_COMPILED: set = set()
+
+
+def compile_calls_to(fn) -> None:
+    """numba compiles a call to the plain function ``fn`` (from a compiled function) as ``fn``
+    itself; once per function."""
+    if fn in _COMPILED:
+        return
+    _COMPILED.add(fn)
     ns = {"fn": fn}
     exec(f"def typer({', '.join(inspect.signature(fn).parameters)}):\n    return fn\n", ns)  # noqa: S102
     ns["typer"].__signature__ = inspect.signature(fn)  # numba compares the two, annotations included
@@ -35,7 +42,7 @@ def _as_compiled(fn) -> None:
 
 
 for _fn in HELPERS:
-    _as_compiled(_fn)
+    compile_calls_to(_fn)
 
 spasm_step = njit(inline="always")(spasm.spasm_step)
 dsmc_step = njit(inline="always")(dsmc.dsmc_step)
