@@ -122,13 +122,14 @@ def _campaign(argv: list[str]) -> int:
     ap.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
     ap.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786, instead of a LocalCluster")
-    ap.add_argument("--batch-size", type=int, default=10, help="scenarios per Dask task (default 10)")
+    ap.add_argument("--batch-size", type=int, default=None,
+                    help="scenarios per Dask task (default: 8 tasks a worker, in multiples of 8, 8 to 200)")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="a fixed override for every scenario, added to the spec's set (so to its hash)")
     a = ap.parse_args(argv)
     from rps_sim.campaign.run import run_campaign
 
-    if a.workers < 1 or a.batch_size < 1:
+    if a.workers < 1 or (a.batch_size is not None and a.batch_size < 1):
         raise ValueError(f"--{'workers' if a.workers < 1 else 'batch-size'}: must be >= 1")
     out = check_out_dir(a.out)
     s = run_campaign(_config(a.spec), out, a.workers, a.scheduler, a.batch_size, extra_set=a.sets)

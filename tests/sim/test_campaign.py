@@ -394,3 +394,15 @@ def test_a_campaign_runs_on_a_real_dask_scheduler_and_worker(tmp_path):
                 p.wait(timeout=5)
         for f in logs:
             f.close()
+
+
+def test_the_auto_batch_size_fills_whole_lane_groups_and_every_worker():
+    from rps_sim.campaign.run import BATCH_MAX, BATCH_QUANTUM, TASKS_PER_WORKER, auto_batch_size
+    from rps_sim.fast.lanes import LANES
+
+    assert BATCH_QUANTUM == LANES
+    assert auto_batch_size(1000, 2) == 64 and auto_batch_size(3, 2) == BATCH_QUANTUM
+    assert auto_batch_size(10**6, 2) == BATCH_MAX
+    for n, w in ((1000, 2), (400, 2), (37, 1), (5000, 4)):
+        b = auto_batch_size(n, w)
+        assert b % BATCH_QUANTUM == 0 and (b == BATCH_MAX or -(-n // b) <= TASKS_PER_WORKER * w)

@@ -140,10 +140,27 @@ def table_meta(loaded: LoadedSpec) -> dict[str, Any]:
                       "config_key": a.is_config_key} for a in s.axis]}
 
 
+TASKS_PER_WORKER = 8  # enough tasks that the workers finish together
+BATCH_QUANTUM = 8  # the fast engine steps this many scenarios at once (fast.lanes.LANES)
+BATCH_MAX = 200
+
+
+def auto_batch_size(n_todo: int, n_workers: int) -> int:
+    """Scenarios per Dask task when none is given: the scenarios over TASKS_PER_WORKER tasks a
+    worker, in whole lane groups, within [BATCH_QUANTUM, BATCH_MAX]. Small tasks pay the
+    scheduling and transfer per task (10 a task missed the Case II Monte Carlo's rate), a few
+    large ones leave a worker idle at the end."""
+    per_task = -(-max(n_todo, 1) // (TASKS_PER_WORKER * max(n_workers, 1)))
+    lanes = -(-per_task // BATCH_QUANTUM) * BATCH_QUANTUM
+    return min(max(lanes, BATCH_QUANTUM), BATCH_MAX)
+
+
 def run_campaign(spec_path: str | Path, out: str | Path, workers: int = 2, scheduler: str | None = None,
-                 batch_size: int = 10, client=None, progress_stream=None, extra_set: list[str] = ()) -> dict[str, Any]:
+                 batch_size: int | None = None, client=None, progress_stream=None,
+                 extra_set: list[str] = ()) -> dict[str, Any]:
     """Run (or resume) a campaign; writes DIR/parts/, DIR/results.parquet, DIR/campaign.json
-    and returns campaign.json's content. ``extra_set``: overrides added to the spec's ``set``."""
+    and returns campaign.json's content. ``extra_set``: overrides added to the spec's ``set``;
+    ``batch_size``: scenarios per Dask task, None: auto_batch_size for the cluster's workers."""
     t0 = time.perf_counter()
     loaded = load_spec(spec_path, list(extra_set))
     out = Path(out)
@@ -159,6 +176,7 @@ def run_campaign(spec_path: str | Path, out: str | Path, workers: int = 2, sched
     if todo:  # everything done already: no cluster is started
         with open_client(client, scheduler, workers) as (c, where):
             n_workers = len(c.scheduler_info()["workers"])
+            batch_size = batch_size or auto_batch_size(len(todo), n_workers)
             started = time.perf_counter()
             with CampaignProgress(len(scenarios), len(scenarios) - len(todo), progress_stream,
                                   label=loaded.spec.name or loaded.path.stem) as progress:
@@ -173,7 +191,7 @@ def run_campaign(spec_path: str | Path, out: str | Path, workers: int = 2, sched
 
 
 def _summary(loaded: LoadedSpec, n: int, resumed: int, ran: dict[str, Any], table, where: str, n_workers: int,
-             batch_size: int) -> dict[str, Any]:
+             batch_size: int | None) -> dict[str, Any]:
     statuses = Counter(table.column("status").to_pylist()) if table.num_rows else Counter()
     run_wall = ran["run_wall_s"]
     return {
