@@ -59,12 +59,13 @@ MODELS: dict[str, type[ConfigModel]] = {
 }
 # fields a law does not read on the fast path, each with the word supports() names it by (refused),
 # or why it does not move a known-horizon simulation (not read there)
-REFUSED = {"controller.spasm.k_i": "k_i", "predictor.horizon": "horizon"}
+REFUSED = {"predictor.horizon": "horizon"}
 NOT_READ = {
     "predictor.uplink_delay_s": "the simulation's assumed delays: covered by the golden runs, None by default",
     "predictor.downlink_delay_s": "as uplink_delay_s",
     "predictor.max_horizon_s": "bounds the measured horizon only",
-    "controller.lqr": "a sub-model: its own section", "controller.spasm": "a sub-model", "controller.dsmc": "a sub-model",
+    "controller.lqr": "a sub-model: its own section", "controller.spasm": "a sub-model",
+    "controller.dsmc": "a sub-model",
     "reference.profile": "a sub-model", "reference.prefilter": "a sub-model",
 }
 

@@ -59,7 +59,8 @@ class Predictor:
             return Prediction(*linear_step(self.paper_step, theta_rad, n_y_g, u), self.horizon_s)
         # History: integrate the model from the measurement instant to now + uplink with the
         # commands that act on the vehicle in that window (sent one uplink delay earlier).
-        x = propagate(np.array([theta_rad, n_y_g]), history.segments(t_meas - up, now_s), self.step_cache, self.run_cache)
+        segs = history.segments(t_meas - up, now_s)
+        x = propagate(np.array([theta_rad, n_y_g]), segs, self.step_cache, self.run_cache)
         return Prediction(float(x[0]), float(x[1]), age_s + up)
 
 

@@ -101,10 +101,14 @@ def _samples(p, j, W, t_veh, send, control, truth3, nt, row, sent, n_sent):
 
 @njit(cache=True, inline="always")
 def _work_arrays(wj, n_max):
-    """A lane's row of ``work`` as (rt, ru, seg_d, seg_u): the station's command history (record r
-    is tick r) and the history predictor's segment buffers, for a run of n_max ticks."""
+    """A lane's row of ``work`` (WORK_ROWS * n_max + WORK_EXTRA floats) as station.tick's ``mem``,
+    (rt, ru, seg_d, seg_u, aim_t, aim_v): the station's command history (record r is tick r), the
+    history predictor's segment buffers and the aims (one a tick at most), for n_max ticks."""
     return (wj[:n_max + 1], wj[n_max + 1:2 * n_max + 2], wj[2 * n_max + 2:3 * n_max + 5],
-            wj[3 * n_max + 5:4 * n_max + 8])
+            wj[3 * n_max + 5:4 * n_max + 8], wj[4 * n_max + 8:5 * n_max + 9], wj[5 * n_max + 9:6 * n_max + 10])
+
+
+WORK_ROWS, WORK_EXTRA = 6, 10
 
 
 @njit(cache=True, inline="always")
@@ -131,10 +135,9 @@ def _control_tick(p, j, t, S, win, work, sent, ticks3, truth3, down_t, down_p, d
         s = down_p[a + di[j]]
         ingest(S[j], sent[j, s, 0], down_t[a + di[j]], sent[j, s, 1], sent[j, s, 2])
         di[j] += 1
-    rt, ru, seg_d, seg_u = _work_arrays(work[j], ticks3.shape[1])
     ta, tb, tc = tab_off[j, 0], tab_off[j, 1], tab_off[j, 2]
-    tick(p, S[j], win[j], rt, ru, pow_all[ta:ta + tab_off[j, 3]], w_all[tb:tb + tab_off[j, 4]],
-         step_all[tc:tc + tab_off[j, 5]], seg_d, seg_u, t, ticks3[j], nt[j])
+    tabs = (pow_all[ta:ta + tab_off[j, 3]], w_all[tb:tb + tab_off[j, 4]], step_all[tc:tc + tab_off[j, 5]])
+    tick(p, S[j], win[j], _work_arrays(work[j], ticks3.shape[1]), tabs, t, ticks3[j], nt[j])
     nt[j] += 1
     return left_envelope(p, truth3[j], nt[j] - 1)
 
@@ -146,7 +149,7 @@ def lanes_kernel(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all
     N_STEPS, SPT, SPTM), each on its slices of pack.stack's inputs, into ticks[i] and truth[i]
     ([>= n, rows, fields]; rows filled: n_rows[i], stop codes: stops[i])."""
     n, n_ticks = P.shape[0], ticks.shape[1]
-    work, sent, row, win, S = (np.empty((n, 4 * n_ticks + 8)), np.empty((n, telemetry_sends(P[0]), 3)),
+    work, sent, row, win, S = (np.empty((n, WORK_ROWS * n_ticks + WORK_EXTRA)), np.empty((n, telemetry_sends(P[0]), 3)),
                                np.empty((1, 12)), np.empty((n, WIN_SIZE)), np.empty((n, N_STATE)))
     counters = np.zeros((4, LANES), np.int64)
     lanes_body(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all, step_all, tab_off, ticks, truth,

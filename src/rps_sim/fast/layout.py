@@ -63,7 +63,7 @@ globals().update(PARAMS.names("DT N_STEPS SPT SPTM VEH_LO VEH_HI V_MIN V_MAX ENV
 # station: rates and delays, the model, the history predictor's keys, the controller's kind and limits
 globals().update(PARAMS.names("""
     CTRL_DT CTRL_KIND PRED_KIND PREVIEW UPLINK_S DOWNLINK_S VEH_DELAY PRED_HORIZON PRED_UPLINK
-    A00 A01 A10 A11 B0 B1 HIST_KEEP RUN_KEY STEP_QUANTUM U_LO U_HI
+    A00 A01 A10 A11 B0 B1 HIST_KEEP RUN_KEY STEP_QUANTUM U_LO U_HI AIMS_KEEP
 """))
 # the station's laws: each block holds its gains NamedTuple's fields in order
 PAPER = PARAMS.block("paper", StepGains)  # predictor.paper_step
@@ -79,9 +79,9 @@ N_PARAMS = PARAMS.n
 
 STATE = Slots()
 # the station's state vector S: the prefilter, the last finite raw command, the latest telemetry,
-# the command history's extent, then each law's state
+# the command history's extent, the aims' extent (station.Aims), then each law's state
 globals().update(STATE.names("ST_PF0 ST_PF1 ST_LAST_RAW ST_HAS_LATEST ST_LT_MEAS ST_LT_ARR ST_LTHETA ST_LNY "
-                             "ST_HBASE ST_HN"))
+                             "ST_HBASE ST_HN ST_AIM_HEAD ST_AIM_N"))
 ST_SPASM = STATE.block("spasm", SpasmState)
 ST_LQR = STATE.block("lqr", LqrState)
 ST_DSMC = STATE.block("dsmc", DsmcState)

@@ -106,6 +106,7 @@ def _predictor(P: np.ndarray, st: Station) -> None:
     P[L.PREVIEW] = 0.0 if st.ref_cfg.preview == "hold" else 1.0
     _block(P, "profile", st.profile)
     P[L.HIST_KEEP] = st.history.keep_s
+    P[L.AIMS_KEEP] = st.aims.keep_s
     P[L.RUN_KEY] = round(st.dt_s * 1e6)
     P[L.STEP_QUANTUM] = pr.step_cache.quantum_s
 

@@ -3,8 +3,10 @@ latest telemetry, the predictor (paper, history, none) and the controllers (spas
 direct). The laws are rps_gcs's own step functions (laws.py), on the gains pack.py reads from a
 Station; this file holds only the tick's sequence and the known-delay telemetry.
 
-The station's mutable state is the float64 vector ``S`` (layout.STATE) plus the command history
-arrays (history.py).
+The station's mutable state is the float64 vector ``S`` (layout.STATE) plus ``mem``, the arrays
+(rt, ru, seg_d, seg_u, aim_t, aim_v): the command history (history.py), the history predictor's
+segment buffers and the aims (station.Aims: what each tick aimed at, by when its command acts),
+each physical array never shifted, the kept part from an index in S on.
 """
 
 from __future__ import annotations
@@ -15,10 +17,10 @@ from numba import njit
 
 from rps_sim.fast import laws
 from rps_sim.fast.history import propagate, propagate_window, record, segments, value_at, window_append
-from rps_sim.fast.layout import (CTRL_DSMC, CTRL_DT, CTRL_KIND, CTRL_LQR, CTRL_SPASM, DOWNLINK_S, HIST_KEEP,
-                                 N_STATE, PRED_HISTORY, PRED_HORIZON, PRED_KIND, PRED_NONE, PREVIEW, ST_HAS_LATEST,
-                                 ST_HBASE, ST_HN, ST_LAST_RAW, ST_LNY, ST_LT_ARR, ST_LT_MEAS, ST_LTHETA, ST_PF0,
-                                 ST_PF1, ST_SPASM, U_HI, U_LO, UPLINK_S, VEH_DELAY)
+from rps_sim.fast.layout import (AIMS_KEEP, CTRL_DSMC, CTRL_DT, CTRL_KIND, CTRL_LQR, CTRL_SPASM, DOWNLINK_S,
+                                 HIST_KEEP, N_STATE, PRED_HISTORY, PRED_HORIZON, PRED_KIND, PRED_NONE, PREVIEW,
+                                 ST_AIM_HEAD, ST_AIM_N, ST_HAS_LATEST, ST_HBASE, ST_HN, ST_LAST_RAW, ST_LNY, ST_LT_ARR,
+                                 ST_LT_MEAS, ST_LTHETA, ST_PF0, ST_PF1, ST_SPASM, U_HI, U_LO, UPLINK_S, VEH_DELAY)
 
 __all__ = ["N_STATE", "ingest", "init_station", "tick"]
 
@@ -50,12 +52,14 @@ def telemetry(P, S, now):
 
 
 @njit(cache=True, inline="always")
-def predict(P, S, win, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, theta, n_y, age, now, up):
+def predict(P, S, win, mem, tabs, theta, n_y, age, now, up):
     """Predictor.predict: (theta, n_y, horizon); the history form through the kept run sum
     (history.propagate_window) when the window allows, else segment by segment."""
     kind = P[PRED_KIND]
     if kind == PRED_NONE:
         return theta, n_y, 0.0
+    rt, ru, seg_d, seg_u = mem[0], mem[1], mem[2], mem[3]
+    run_pow, run_w, step_tab = tabs
     base, n = int(S[ST_HBASE]), int(S[ST_HN])
     t_meas = now - age
     if kind != PRED_HISTORY:  # paper: eq. (12) with the command acting at the measurement
@@ -70,12 +74,46 @@ def predict(P, S, win, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, theta, n_
 
 
 @njit(cache=True, inline="always")
-def command(P, S, th, ny, tc, tcd, tcdd):
+def aims_record(P, S, aim_t, aim_v, acts_at, theta_c):
+    """Aims.record: the aims are records [head, n) of aim_t/aim_v."""
+    head, n = int(S[ST_AIM_HEAD]), int(S[ST_AIM_N])
+    if n == head or acts_at > aim_t[n - 1]:
+        aim_t[n], aim_v[n] = acts_at, theta_c
+        n += 1
+    while n - head > 1 and aim_t[head + 1] < acts_at - P[AIMS_KEEP]:
+        head += 1
+    S[ST_AIM_HEAD], S[ST_AIM_N] = head, n
+
+
+@njit(cache=True, inline="always")
+def aims_at(S, aim_t, aim_v, t):
+    """Aims.at(t): (found, the aim in force at t); t never decreases."""
+    head, n = int(S[ST_AIM_HEAD]), int(S[ST_AIM_N])
+    while n - head > 1 and aim_t[head + 1] <= t:
+        head += 1
+    S[ST_AIM_HEAD] = head
+    if n > head and aim_t[head] <= t:
+        return True, aim_v[head]
+    return False, 0.0
+
+
+@njit(cache=True, inline="always")
+def measured_error(S, aim_t, aim_v):
+    """Station._measured_error: (found, the newest sample's angle error against its instant's aim)."""
+    if S[ST_HAS_LATEST] == 0.0:
+        return False, 0.0
+    found, aim = aims_at(S, aim_t, aim_v, S[ST_LT_MEAS])
+    return found, S[ST_LTHETA] - aim
+
+
+@njit(cache=True, inline="always")
+def command(P, S, mem, th, ny, tc, tcd, tcdd):
     """Station.command: (u unlimited, s, lambda_hat), the configured law's state moved in S."""
     kind, h = P[CTRL_KIND], P[CTRL_DT]
     if kind == CTRL_SPASM:
-        u, s, lam, _xi, st = laws.spasm_step(laws.load_spasm(P), laws.load_spasm_state(S), th, ny, tc, tcd, tcdd, h,
-                                             0.0, False)
+        g = laws.load_spasm(P)
+        use, e_measured = measured_error(S, mem[4], mem[5]) if g.k_i > 0 else (False, 0.0)
+        u, s, lam, _xi, st = laws.spasm_step(g, laws.load_spasm_state(S), th, ny, tc, tcd, tcdd, h, e_measured, use)
         laws.store_spasm_state(S, st)
         return u, s, lam
     if kind == CTRL_LQR:
@@ -101,10 +139,11 @@ def reference(P, S, raw):
 
 
 @njit(cache=True, forceinline=True, fastmath={"contract"}, error_model="numpy")
-def tick(P, S, win, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, now, out, r):
+def tick(P, S, win, mem, tabs, now, out, r):
     """Station.tick(now) (profile pilot, known horizon, no hold) into row ``r`` of ``out`` (StationTick's
     order; rows by index, not as views: a view per tick costs reference counting). ``win``: the
-    history predictor's kept run sum (history.window_init)."""
+    history predictor's kept run sum (history.window_init); ``mem``: the arrays above; ``tabs``: the
+    history predictor's (run_pow, run_w, step_tab)."""
     raw = laws.profile_command(laws.load_profile(P), now)
     bad = not math.isfinite(raw)
     raw = S[ST_LAST_RAW] if bad else raw
@@ -112,7 +151,7 @@ def tick(P, S, win, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, now, out, r)
     theta_ref, theta_ref_dot, tc, tcd, tcdd = reference(P, S, raw)
     up = P[UPLINK_S] + P[VEH_DELAY]
     theta_m, ny_m, age = telemetry(P, S, now)
-    th, ny, horizon = predict(P, S, win, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, theta_m, ny_m, age, now, up)
+    th, ny, horizon = predict(P, S, win, mem, tabs, theta_m, ny_m, age, now, up)
     s, lam = math.nan, math.nan
     pred_ok = math.isfinite(th) and math.isfinite(ny)
     bad = bad or not pred_ok
@@ -120,14 +159,17 @@ def tick(P, S, win, rt, ru, run_pow, run_w, step_tab, seg_d, seg_u, now, out, r)
         u = 0.0
         lam = S[ST_SPASM] if P[CTRL_KIND] == CTRL_SPASM else lam  # SpasmState.lambda_hat
     else:
-        u, s, lam = command(P, S, th, ny, tc, tcd, tcdd)
+        u, s, lam = command(P, S, mem, th, ny, tc, tcd, tcdd)
+    if P[CTRL_KIND] == CTRL_SPASM and laws.load_spasm(P).k_i > 0:  # only the integral reads the aims
+        aims_record(P, S, mem[4], mem[5], now + up, tc)
     if not math.isfinite(u):
         bad, u = True, 0.0
     u_lim = min(max(u, P[U_LO]), P[U_HI])
+    rt, ru = mem[0], mem[1]
     base, n = record(rt, ru, int(S[ST_HBASE]), int(S[ST_HN]), now, u_lim, P[HIST_KEEP])
     S[ST_HBASE], S[ST_HN] = base, n
     if P[PRED_KIND] == PRED_HISTORY:
-        window_append(P, win, run_pow, run_w, rt, ru, n)
+        window_append(P, win, tabs[0], tabs[1], rt, ru, n)
     S[ST_PF0], S[ST_PF1] = laws.linear_step(laws.load_prefilter(P).step, S[ST_PF0], S[ST_PF1], raw)
     if not pred_ok:
         th, ny = theta_m, ny_m

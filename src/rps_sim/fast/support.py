@@ -24,8 +24,6 @@ def supports(cfg: SimConfig) -> str | None:
         return f"pilot.source {f.pilot.source!r}: the pilot model has no kernel"
     if f.controller.kind not in ("spasm", "lqr", "dsmc", "direct"):
         return f"controller.kind {f.controller.kind!r}: no kernel"
-    if f.controller.kind == "spasm" and f.controller.spasm.k_i != 0.0:
-        return "controller.spasm.k_i: SPASM's integral action has no kernel"
     if f.reference.preview not in ("hold", "now"):
         return f"reference.preview {f.reference.preview!r}: no kernel"
     if f.reference.profile.kind not in ("hold", "step", "doublet", "sweep"):
