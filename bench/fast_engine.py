@@ -80,7 +80,7 @@ def compile_times() -> None:
 
 def case_speed(runs: int) -> None:
     from rps_sim.config import load_sim_config
-    from rps_sim.fast.engine import simulate
+    from rps_sim.fast.single_run import simulate
     from rps_sim.fast.pack import prepare
     from rps_sim.lockstep import run
 
@@ -136,7 +136,7 @@ SPLIT = ([], ["predictor.kind=paper"], ["predictor.kind=none"], ["uncertainty.en
 
 def split_speed(reps: int = 15) -> None:
     from rps_sim.config import load_sim_config
-    from rps_sim.fast.engine import simulate
+    from rps_sim.fast.single_run import simulate
     from rps_sim.fast.pack import prepare
 
     for sets in SPLIT:

@@ -45,7 +45,7 @@ def _run(argv: list[str]) -> int:
                     help="auto: the fast (numba) engine where it covers the config, else the reference loop")
     a = ap.parse_args(argv)
     from rps_sim.config import load_sim_config
-    from rps_sim.engine import simulate
+    from rps_sim.simulation import simulate
     from rps_sim.metrics import compute
 
     out = check_out_dir(a.out)  # before the run: an unwritable --out is said at once, not after it

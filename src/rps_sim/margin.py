@@ -27,7 +27,7 @@ from dataclasses import dataclass, replace
 
 from rps_gcs.metrics import N_YC_P2P_LIMIT_G
 from rps_sim.config import load_sim_config
-from rps_sim.engine import simulate
+from rps_sim.simulation import simulate
 from rps_sim.metrics import compute
 
 CRITERIA = ("settled", "stable", "linear", "long")

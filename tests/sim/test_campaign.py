@@ -18,7 +18,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from rps_gcs.config import ConfigError
-from rps_sim.campaign import engine
+from rps_sim.campaign import chunks
 from rps_sim.campaign.expr import Expr, ExprError, Tie
 from rps_sim.campaign.run import CampaignDirError, run_campaign
 from rps_sim.campaign.scenarios import build_scenarios
@@ -153,11 +153,11 @@ def test_the_chunk_runner_turns_a_raising_scenario_into_its_row(monkeypatch):
             raise RuntimeError("boom at 0.3 s")
         return [{"status": "settled", "duration_s": c.file.sim.duration_s} for c in cfgs]
 
-    monkeypatch.setattr(engine, "run_batch", engine_that_fails_on_0_3)
+    monkeypatch.setattr(chunks, "run_batch", engine_that_fails_on_0_3)
     from rps_sim.config import load_sim_config
 
     items = [(i, load_sim_config(CASE2, [f"link.uplink_delay_s={d}"]), None) for i, d in enumerate((0.1, 0.3, 0.5))]
-    out = engine.run_chunk(items + [(3, None, "config: x: bad")])
+    out = chunks.run_chunk(items + [(3, None, "config: x: bad")])
     assert [o["scenario"] for o in out] == [0, 1, 2, 3]
     assert [o["error"] for o in out] == [None, "RuntimeError: boom at 0.3 s", None, "config: x: bad"]
     assert out[0]["metrics"]["status"] == "settled" and out[1]["metrics"] is None

@@ -1,6 +1,6 @@
 """The golden lockstep outputs (tests/sim/golden, written by golden_cases.py from the reference
 engine): every case file by every variant, re-run on the reference engine and on the engine
-``auto`` picks, equal within the engines' stated tolerance (rps_sim.engine: 1e-9)."""
+``auto`` picks, equal within the engines' stated tolerance (rps_sim.simulation: 1e-9)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from rps_sim import lockstep
-from rps_sim.engine import simulate
+from rps_sim.simulation import simulate
 import golden_cases as G
 
 TOL = 1e-9

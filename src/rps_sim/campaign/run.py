@@ -1,6 +1,6 @@
 """The campaign's shell: the Dask cluster, the chunks, the progress line and the files.
 
-Chunks of ``batch_size`` scenarios are Dask tasks (``engine.run_chunk``); each finished chunk is
+Chunks of ``batch_size`` scenarios are Dask tasks (``chunks.run_chunk``); each finished chunk is
 a Parquet part at once (table.py), so a killed campaign loses only the chunks in flight and the
 same command resumes it. DIR/spec.json pins the directory to one spec (its hash): another spec's
 results are refused, not mixed.
@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any, Iterator
 
 from rps_gcs.safe_files import write_atomic
-from rps_sim.campaign import engine
+from rps_sim.campaign import chunks
 from rps_sim.campaign.progress import CampaignProgress
 from rps_sim.campaign.scenarios import Scenario, build_scenarios
 from rps_sim.campaign.spec import LoadedSpec, load_spec
@@ -90,8 +90,8 @@ def _submit(client, loaded: LoadedSpec, todo: list[Scenario], batch_size: int) -
     futures = {}
     for k in range(0, len(todo), batch_size):
         chunk = todo[k:k + batch_size]
-        items = engine.prepare(str(loaded.base_path), chunk)
-        futures[client.submit(engine.run_chunk, items, pure=False, key=f"rps-campaign-{tag}-{chunk[0].index}")] = chunk
+        items = chunks.prepare(str(loaded.base_path), chunk)
+        futures[client.submit(chunks.run_chunk, items, pure=False, key=f"rps-campaign-{tag}-{chunk[0].index}")] = chunk
     return futures
 
 
@@ -197,7 +197,7 @@ def _summary(loaded: LoadedSpec, n: int, resumed: int, ran: dict[str, Any], tabl
     return {
         "spec_file": str(loaded.path.resolve()), "spec": loaded.normalised(), "spec_hash": loaded.spec_hash,
         "base": str(loaded.base_path), "versions": _versions(), "python": platform.python_version(),
-        "engine": f"{engine.run_batch.__module__}.{engine.run_batch.__name__}",
+        "engine": f"{chunks.run_batch.__module__}.{chunks.run_batch.__name__}",
         "scenario_count": n, "scenarios_in_table": table.num_rows, "scenarios_run": ran["ran"],
         "scenarios_resumed": resumed, "failed_chunks": ran["failed_chunks"], "statuses": dict(sorted(statuses.items())),
         "scenario_seconds_simulated": ran["sim_s"], "run_wall_s": run_wall,

@@ -7,7 +7,7 @@ from rps_sim.fast.jit_cache import drop_stale_cache
 drop_stale_cache()  # before any kernel is loaded from numba's cache (jit_cache.py says why)
 
 from rps_sim.fast.batch import run_batch  # noqa: E402
-from rps_sim.fast.engine import run  # noqa: E402
+from rps_sim.fast.single_run import run  # noqa: E402
 from rps_sim.fast.support import supports  # noqa: E402
 
 __all__ = ["run", "run_batch", "supports"]

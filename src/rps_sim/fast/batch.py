@@ -23,7 +23,7 @@ import numpy as np
 import rps_sim.fast.layout as L
 from rps_sim.config import SimConfig
 from rps_sim.fast.lanes import LANES, keep_columns, lanes_kernel
-from rps_sim.fast.pack import Scenario, prepare, stack
+from rps_sim.fast.pack import PackedRun, prepare, stack
 from rps_sim.fast.support import supports
 
 # what metrics.compute reads: tick columns, then truth columns
@@ -51,7 +51,7 @@ class _Columns:
     truth_array = array
 
 
-def _lane_key(sc: Scenario) -> tuple:
+def _lane_key(sc: PackedRun) -> tuple:
     """What the scenarios of one lanes_kernel group share (their tick count follows)."""
     return tuple(float(sc.P[k]) for k in (L.PLANT_KIND, L.DT, L.N_STEPS, L.SPT, L.SPTM))
 
@@ -69,7 +69,7 @@ def _lane_buffers(n_ticks: int) -> tuple[np.ndarray, np.ndarray]:
     return held
 
 
-def simulate_lanes(scs: list[Scenario]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def simulate_lanes(scs: list[PackedRun]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(ticks, truth, rows filled, stop codes) of the scenarios (<= LANES of them, one _lane_key), on
     lanes_kernel: lane j is scs[j]; ticks and truth are this thread's buffers, good until its next call."""
     assert 0 < len(scs) <= LANES and len({_lane_key(s) for s in scs}) == 1
@@ -79,7 +79,7 @@ def simulate_lanes(scs: list[Scenario]) -> tuple[np.ndarray, np.ndarray, np.ndar
     return ticks, truth, n_rows, stops
 
 
-def simulate_batch(scs: list[Scenario]) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+def simulate_batch(scs: list[PackedRun]) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """(kept columns [n, 5, rows], rows filled, stop codes, kernel wall seconds), on this thread: the
     scenarios in lane groups of one _lane_key. A scenario's columns past its rows filled are not set."""
     n_max = max(s.n_ticks for s in scs)

@@ -1,7 +1,7 @@
 """lockstep.run's loop as one numba kernel, for up to LANES scenarios at once: the same order within
 an instant (sample into the downlink; on a control tick, deliveries, Station.tick, the truth sample
 and the envelope check; uplink deliveries; one plant step), the links read from their delivery
-schedules. ``engine.run`` gives it one scenario, ``run_batch`` groups of LANES.
+schedules. ``single_run.run`` gives it one scenario, ``run_batch`` groups of LANES.
 
 The scenarios of a group share the plant and station rates and the run's length (their
 parameters, links and uncertainties differ), so their plants step at the same instants: one RK4

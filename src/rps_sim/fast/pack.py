@@ -33,7 +33,7 @@ INERT_WHEN_FIXED = {"timesync_hz"}  # TIMESYNC packets share a FIFO fixed delay 
 
 
 @dataclass
-class Scenario:
+class PackedRun:
     """One run's inputs, ready for the kernel."""
 
     cfg: SimConfig
@@ -205,8 +205,8 @@ def fixed_delay_counters(cfg: SimConfig) -> dict:
     return {"uplink": {"sent": n_up, "delivered": n_up, **zero}, "downlink": {"sent": n_down, "delivered": n_down, **zero}}
 
 
-def prepare(cfg: SimConfig, schedules: tuple[LinkSchedule, LinkSchedule] | None = None) -> Scenario:
-    """The reference objects of lockstep.run (same seed, same order), read into a Scenario
+def prepare(cfg: SimConfig, schedules: tuple[LinkSchedule, LinkSchedule] | None = None) -> PackedRun:
+    """The reference objects of lockstep.run (same seed, same order), read into a PackedRun
     (``schedules``: hand-made deliveries instead of the config's link, no counters then)."""
     f = cfg.file
     unc = ResolvedUncertainty.resolve(f.uncertainty, np.random.default_rng(f.sim.seed))
@@ -224,10 +224,10 @@ def prepare(cfg: SimConfig, schedules: tuple[LinkSchedule, LinkSchedule] | None 
             plan = link_plan(cfg, vehicle.dt_s)
             schedules, counters = (plan.uplink, plan.downlink), plan.counters
     n_ticks = int(P[L.N_STEPS]) // int(P[L.SPT]) + 1
-    return Scenario(cfg, P, schedules[0], schedules[1], tabs, station, unc, n_ticks, counters)
+    return PackedRun(cfg, P, schedules[0], schedules[1], tabs, station, unc, n_ticks, counters)
 
 
-def stack(scs: list[Scenario]):
+def stack(scs: list[PackedRun]):
     """The scenarios' inputs as lanes_kernel takes them (before its output arrays): flat arrays with
     offsets, the tables shared by identity."""
     up_off = np.cumsum([0] + [len(s.up) for s in scs])

@@ -10,13 +10,13 @@ import numpy as np
 import rps_sim.fast.layout as L
 from rps_sim.config import SimConfig
 from rps_sim.fast.lanes import lanes_kernel
-from rps_sim.fast.pack import Scenario, prepare, stack
+from rps_sim.fast.pack import PackedRun, prepare, stack
 from rps_sim.fast.result import FastResult
 from rps_sim.fast.support import supports
 from rps_sim.schedule import LinkSchedule
 
 
-def _kernel(sc: Scenario, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int, float]:
+def _kernel(sc: PackedRun, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int, float]:
     """lanes_kernel on this one scenario with the parameters P: (ticks, truth, rows, stop code, wall s)."""
     ticks = np.zeros((1, sc.n_ticks, len(L.TICK_FIELDS)))
     truth = np.zeros((1, sc.n_ticks, len(L.TRUTH_FIELDS)))
@@ -27,7 +27,7 @@ def _kernel(sc: Scenario, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, i
     return ticks[0], truth[0], int(n_rows[0]), int(stops[0]), time.perf_counter() - wall0
 
 
-def warm_up(sc: Scenario) -> float:
+def warm_up(sc: PackedRun) -> float:
     """Load (or compile) the kernel for this scenario's argument types on a zero-step copy, so that
     the loop's timing leaves the one-time JIT cost out; returns its wall seconds."""
     P = sc.P.copy()
@@ -35,7 +35,7 @@ def warm_up(sc: Scenario) -> float:
     return _kernel(sc, P)[-1]
 
 
-def simulate(sc: Scenario) -> tuple[np.ndarray, np.ndarray, str | None, float]:
+def simulate(sc: PackedRun) -> tuple[np.ndarray, np.ndarray, str | None, float]:
     """(tick rows, truth rows, stopped_early, wall seconds of the loop) of a prepared scenario."""
     warm_up(sc)
     ticks, truth, n, stop, wall = _kernel(sc, sc.P)

@@ -21,7 +21,7 @@ def simulate(cfg: SimConfig, engine: str = "auto"):
 
     reason = supports(cfg)
     if reason is None:
-        from rps_sim.fast.engine import run
+        from rps_sim.fast.single_run import run
 
         return run(cfg), "fast"
     if engine == "fast":
