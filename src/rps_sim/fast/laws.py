@@ -91,23 +91,8 @@ def flatten(value) -> list[float]:
     return out
 
 
-def _block_loader(slots: L.Slots, name: str):
-    start, nt = slots.blocks[name]
-    return loader(nt, start)
-
-
-load_paper = _block_loader(L.PARAMS, "paper")
-load_prefilter = _block_loader(L.PARAMS, "prefilter")
-load_preview = _block_loader(L.PARAMS, "preview")
-load_profile = _block_loader(L.PARAMS, "profile")
-load_spasm = _block_loader(L.PARAMS, "spasm")
-load_spasm_init = _block_loader(L.PARAMS, "spasm_init")
-load_lqr = _block_loader(L.PARAMS, "lqr")
-load_dsmc = _block_loader(L.PARAMS, "dsmc")
-load_direct = _block_loader(L.PARAMS, "direct")
-load_spasm_state = _block_loader(L.STATE, "spasm")
-load_lqr_state = _block_loader(L.STATE, "lqr")
-load_dsmc_state = _block_loader(L.STATE, "dsmc")
-store_spasm_state = storer(spasm.SpasmState, L.ST_SPASM)
-store_lqr_state = storer(lqr.LqrState, L.ST_LQR)
-store_dsmc_state = storer(dsmc.DsmcState, L.ST_DSMC)
+# load_<block>(P) for every block of the parameter layout (gains), load_<block>_state(S) and
+# store_<block>_state(S, state) for every block of the station state: generated, as the layout is
+globals().update({f"load_{name}": loader(nt, start) for name, (start, nt) in L.PARAMS.blocks.items()})
+globals().update({f"load_{name}_state": loader(nt, start) for name, (start, nt) in L.STATE.blocks.items()})
+globals().update({f"store_{name}_state": storer(nt, start) for name, (start, nt) in L.STATE.blocks.items()})
