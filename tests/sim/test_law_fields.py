@@ -12,8 +12,10 @@ layout and loaders alone, end to end, with no edit to the engine.
 
 from __future__ import annotations
 
+import ast
 import math
 import typing
+from pathlib import Path
 from typing import Literal, NamedTuple, get_args, get_origin
 
 import numpy as np
@@ -221,3 +223,32 @@ def test_a_new_law_parameter_reaches_a_compiled_kernel_through_the_generated_lay
         assert kernel(P, 0.15) == pytest.approx(want, abs=1e-12)
         got.append(kernel(P, 0.15))
     assert got[1] - got[0] == pytest.approx(0.7)
+
+
+SRC = Path(__file__).resolve().parents[2] / "src"
+NAMEDTUPLE_API = {"_replace", "_fields", "_asdict", "_make"}
+
+
+def test_the_simulator_reads_no_private_attribute_of_another_object():
+    """rps_sim reads what rps_gcs and the emulator expose: no ``obj._name`` but its own (self, cls)."""
+    found = []
+    for path in sorted((SRC / "rps_sim").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if (isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__")
+                    and node.attr not in NAMEDTUPLE_API
+                    and not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls"))):
+                found.append(f"{path.relative_to(SRC)}:{node.lineno}: {ast.unparse(node)}")
+    assert not found, "\n".join(found)
+
+
+def test_the_kernels_laws_are_rps_gcs_functions_compiled():
+    """Each compiled law in fast.laws wraps a function of an rps_gcs module (the one the Python
+    classes call); fast/ itself defines no law arithmetic under a law's name."""
+    compiled = {n: getattr(laws, n) for n in ("spasm_step", "dsmc_step", "lqr_step", "direct_step", "profile_command",
+                                              "prefilter_accel", "linear_step")}
+    for name, dispatcher in compiled.items():
+        assert dispatcher.py_func.__module__.startswith("rps_gcs."), name
+        assert dispatcher.py_func.__name__ == name
+    kernel_defs = {node.name for path in (SRC / "rps_sim" / "fast").glob("*.py") if path.name != "laws.py"
+                   for node in ast.walk(ast.parse(path.read_text())) if isinstance(node, ast.FunctionDef)}
+    assert not kernel_defs & (set(compiled) | {"spasm", "dsmc", "lqr", "tanh", "raw_command"})
