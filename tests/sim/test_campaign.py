@@ -18,7 +18,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from rps_gcs.config import ConfigError
-from rps_sim.campaign import engine
+from rps_sim.campaign import chunks
 from rps_sim.campaign.expr import Expr, ExprError, Tie
 from rps_sim.campaign.run import CampaignDirError, run_campaign
 from rps_sim.campaign.scenarios import build_scenarios
@@ -153,11 +153,11 @@ def test_the_chunk_runner_turns_a_raising_scenario_into_its_row(monkeypatch):
             raise RuntimeError("boom at 0.3 s")
         return [{"status": "settled", "duration_s": c.file.sim.duration_s} for c in cfgs]
 
-    monkeypatch.setattr(engine, "run_batch", engine_that_fails_on_0_3)
+    monkeypatch.setattr(chunks, "run_batch", engine_that_fails_on_0_3)
     from rps_sim.config import load_sim_config
 
     items = [(i, load_sim_config(CASE2, [f"link.uplink_delay_s={d}"]), None) for i, d in enumerate((0.1, 0.3, 0.5))]
-    out = engine.run_chunk(items + [(3, None, "config: x: bad")])
+    out = chunks.run_chunk(items + [(3, None, "config: x: bad")])
     assert [o["scenario"] for o in out] == [0, 1, 2, 3]
     assert [o["error"] for o in out] == [None, "RuntimeError: boom at 0.3 s", None, "config: x: bad"]
     assert out[0]["metrics"]["status"] == "settled" and out[1]["metrics"] is None
@@ -394,3 +394,15 @@ def test_a_campaign_runs_on_a_real_dask_scheduler_and_worker(tmp_path):
                 p.wait(timeout=5)
         for f in logs:
             f.close()
+
+
+def test_the_auto_batch_size_fills_whole_lane_groups_and_every_worker():
+    from rps_sim.campaign.run import BATCH_MAX, BATCH_QUANTUM, TASKS_PER_WORKER, auto_batch_size
+    from rps_sim.fast.lanes import LANES
+
+    assert BATCH_QUANTUM == LANES
+    assert auto_batch_size(1000, 2) == 64 and auto_batch_size(3, 2) == BATCH_QUANTUM
+    assert auto_batch_size(10**6, 2) == BATCH_MAX
+    for n, w in ((1000, 2), (400, 2), (37, 1), (5000, 4)):
+        b = auto_batch_size(n, w)
+        assert b % BATCH_QUANTUM == 0 and (b == BATCH_MAX or -(-n // b) <= TASKS_PER_WORKER * w)

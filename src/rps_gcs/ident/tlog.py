@@ -16,8 +16,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from rps_gcs.constants import G_MPS2
 
-G_MPS2 = 9.80665
 
 
 @dataclass

@@ -11,8 +11,6 @@ from pydantic import Field
 
 from rps_gcs.config_base import ConfigModel
 
-G_MPS2 = 9.80665
-
 
 class Airframe(ConfigModel):
     mass_kg: float = Field(gt=0)
