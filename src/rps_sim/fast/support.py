@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from rps_gcs.prediction.linear_model import G_MPS2
+from rps_gcs.constants import G_MPS2
 from rps_sim.config import SimConfig
 
 

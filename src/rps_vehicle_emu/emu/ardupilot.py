@@ -36,7 +36,7 @@ from rps_vehicle_emu.emu.modes import FIXED_WING_MODES, GUIDED, PLANE_MODES, Mod
 from rps_vehicle_emu.emu.param_protocol import Param
 from rps_vehicle_emu.emu.streams import EPS_S
 from rps_vehicle_emu.vehicle.model import ALPHA, GAMMA, V
-from rps_vehicle_emu.vehicle.params import G_MPS2
+from rps_gcs.constants import G_MPS2
 
 # ArduPilot's default telemetry does not include these (HIGHRES_IMU needs a build option)
 NOT_STREAMABLE = {mavlink.MAVLINK_MSG_ID_HIGHRES_IMU}

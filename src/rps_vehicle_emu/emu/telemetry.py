@@ -13,7 +13,7 @@ from rps_vehicle_emu.emu.counters import Counters
 from rps_vehicle_emu.emu.wire import INT16, INT32, _int, _ms, _us
 from rps_vehicle_emu.vehicle.atmosphere import R_AIR_JPKGK, density_kgpm3
 from rps_vehicle_emu.vehicle.model import GAMMA, H, V, coefficients, scaled_aero
-from rps_vehicle_emu.vehicle.params import G_MPS2
+from rps_gcs.constants import G_MPS2
 from rps_vehicle_emu.vehicle.vehicle import Vehicle, VehicleSample
 
 EARTH_RADIUS_M = 6_371_000.0

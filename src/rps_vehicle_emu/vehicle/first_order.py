@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
-from rps_vehicle_emu.vehicle.params import G_MPS2
+from rps_gcs.constants import G_MPS2
 from rps_vehicle_emu.vehicle.vehicle import VehicleSample
 
 

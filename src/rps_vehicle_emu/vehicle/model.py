@@ -26,7 +26,8 @@ from dataclasses import dataclass
 from typing import Callable
 
 from rps_vehicle_emu.vehicle.atmosphere import density_kgpm3, speed_of_sound_mps
-from rps_vehicle_emu.vehicle.params import G_MPS2, Aero, Uncertainty, VehicleParams
+from rps_gcs.constants import G_MPS2
+from rps_vehicle_emu.vehicle.params import Aero, Uncertainty, VehicleParams
 
 V, ALPHA, GAMMA, Q, H, Z_CAS, THRUST, EV_INT = range(8)
 STATE_NAMES = ("V_mps", "alpha_rad", "gamma_rad", "q_radps", "H_m", "z_cas_rad", "thrust_n", "ev_int_m")

@@ -9,7 +9,8 @@ from scipy.optimize import fsolve
 
 from rps_vehicle_emu.vehicle.atmosphere import density_kgpm3, speed_of_sound_mps
 from rps_vehicle_emu.vehicle.model import N_STATES, ResolvedUncertainty, SpeedReference, coefficients, scaled_aero
-from rps_vehicle_emu.vehicle.params import G_MPS2, VehicleParams
+from rps_gcs.constants import G_MPS2
+from rps_vehicle_emu.vehicle.params import VehicleParams
 
 
 class TrimError(RuntimeError):
