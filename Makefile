@@ -109,12 +109,12 @@ screenshot: $(BASE_STAMP)
 	@test -f $(OUT)/run.rrd || $(MAKE) demo
 	@test -f /usr/share/vulkan/icd.d/lvp_icd.x86_64.json || \
 	  (echo "make screenshot: needs Mesa's software Vulkan (Debian/Ubuntu: sudo apt-get install mesa-vulkan-drivers)"; exit 2)
-	$(BIN)/python bench/screenshot.py $(OUT)/run.rrd $(SHOT) --crops
+	$(BIN)/python -m tools.screenshot $(OUT)/run.rrd $(SHOT) --crops
 
 # A live flight's web viewer in headless Chromium (pip install -e '.[browser]' and a Chromium,
 # e.g. Debian's apt-get install chromium); refreshes docs/img/web_viewer.png
 web-shot: $(TEST_STAMP)
-	$(BIN)/python bench/web_viewer_shot.py --out docs/img/web_viewer.png
+	$(BIN)/python -m tools.web_viewer_shot --out docs/img/web_viewer.png
 
 # The JSON Schema of every config file kind, from the models (docs/configuration.md)
 config-schema: $(BASE_STAMP)
@@ -122,7 +122,7 @@ config-schema: $(BASE_STAMP)
 
 # The packaged copies of configs/ (the defaults when --config is absent); a test checks they match
 sync-configs:
-	$(PYTHON) bench/sync_configs.py
+	$(PYTHON) -m tools.sync_configs
 
 clean:
 	rm -rf out .pytest_cache

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -24,9 +23,9 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 
+from _repo import ROOT  # the repository root, put on sys.path: tests.support
 from rps_sim.campaign.run import run_campaign
-
-ROOT = Path(__file__).resolve().parents[1]
+from tests.support.ports import free_port
 BIN = Path(sys.executable).parent
 
 
@@ -38,17 +37,11 @@ def bench_spec(directory: Path, n: int, duration_s: float) -> Path:
     return spec
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def start_pair(workers: int, logdir: Path) -> tuple[str, list[subprocess.Popen]]:
     """A dask scheduler and ``workers`` single-threaded workers on 127.0.0.1, ready."""
     from distributed import Client
 
-    port = _free_port()
+    port = free_port("tcp")
     address = f"tcp://127.0.0.1:{port}"
     log = open(logdir / f"dask-{port}.log", "w")
     procs = [subprocess.Popen([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),

@@ -25,8 +25,8 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from hostile_live import HOST, emu, exit_stats, free_port, gcs, paced, sigint_and_time, summary, wait_bound  # noqa: E402
+from hostile_live import emu, exit_stats, gcs, paced, sigint_and_time  # a sibling; it puts the root on sys.path
+from tests.support.procs import HOST, free_port, summary, wait_bound
 
 FLIGHT_S = 40.0
 FLOOD_AT_S, FLOOD_S, FLOOD_HZ, JUNK_BYTES = 8.0, 12.0, 2000.0, 65_000

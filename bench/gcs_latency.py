@@ -17,21 +17,19 @@ import argparse
 import json
 import signal
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import psutil
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests" / "integration"))
-from procs import free_udp_port, start_emu, start_gcs, stop  # noqa: E402
+import _repo  # noqa: F401  (the repository root on sys.path: tests.support)
+from tests.support.procs import free_port, start_emu, start_gcs, stop
 
 
 def flight(out: Path, duration: float, sets: list[str], link: str = "delay 0ms", extra: tuple[str, ...] = ()) -> dict:
     """One flight; ``extra``: arguments for both processes (e.g. ``--realtime``)."""
-    port = free_udp_port()
+    port = free_port()
     gcs = start_gcs(out, port, duration, *sets, extra=extra)
     time.sleep(0.3)
     emu = start_emu(out / "emu.log", port, duration + 5, link, link, extra=extra)

@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -38,105 +37,35 @@ from pymavlink.dialects.v20 import common as mv  # noqa: E402
 
 from rps_gcs.mavlink.finite import has_non_finite_field  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = ROOT / "configs"
-HOST = "127.0.0.1"
-PY = sys.executable
+from _repo import ROOT  # noqa: E402  (the repository root, put on sys.path: tests.support)
+from tests.support.procs import (HOST, emu_ready_port, emu_stats, free_port, start_emu, start_gcs,  # noqa: E402
+                                 start_netem, stop, summary, wait_bound, wait_exit)
+
 SET_ATTITUDE_TARGET_ID = 82
+SIGINT_WAIT_S = 15.0  # a process that has not exited this long after its SIGINT is killed (None)
 
 
 # ------------------------------------------------------------------------------ processes
-def free_port(kind: int = socket.SOCK_DGRAM) -> int:
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind((HOST, 0))
-        return s.getsockname()[1]
-
-
-def start(name: str, args: list[str], log: Path) -> subprocess.Popen:
-    log.parent.mkdir(parents=True, exist_ok=True)
-    p = subprocess.Popen([PY, "-m", *args], stdout=log.open("w"), stderr=subprocess.STDOUT, cwd=ROOT)
-    p.name = name
-    p.log = log
-    return p
-
-
+# (tests/support/procs.py starts and stops them; these are this bench's settings for them)
 def emu(log: Path, gcs: str, duration_s: float, *extra: str, uplink: str = "delay 250ms",
         downlink: str = "delay 250ms") -> subprocess.Popen:
-    return start("rps-emu", ["rps_vehicle_emu.emu.cli", "--json", "--config", str(CONFIGS / "emu.toml"), "--gcs", gcs,
-                             "--duration", str(duration_s), "--uplink", uplink, "--downlink", downlink,
-                             "--set", "stats.interval_s=0", *extra], log)
+    """rps-emu with its config's seed and no periodic stats lines (unless ``extra`` sets them)."""
+    return start_emu(log, gcs, duration_s, uplink, downlink, None, extra=("--set", "stats.interval_s=0", *extra),
+                     cwd=ROOT)
 
 
 def gcs(out: Path, connect: str, duration_s: float, *extra: str) -> subprocess.Popen:
-    out.mkdir(parents=True, exist_ok=True)
-    return start("rps-gcs", ["rps_gcs.cli", "--config", str(CONFIGS / "gcs.toml"), "--connect", connect,
-                             "--out", str(out), "--duration", str(duration_s), "--viewer", "none", *extra],
-                 out / "gcs.out")
+    """rps-gcs without a viewer."""
+    return start_gcs(out, connect, duration_s, extra=("--viewer", "none", *extra), cwd=ROOT)
 
 
-def wait_bound(p: subprocess.Popen, port: int, kind: str = "udp", timeout_s: float = 30.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    for _ in range(int(timeout_s / 0.05) + 1):
-        if p.poll() is not None:
-            raise RuntimeError(f"{p.name} exited {p.returncode} before binding {port}: {p.log.read_text()[-2000:]}")
-        try:
-            conns = psutil.Process(p.pid).net_connections(kind=kind)
-            if any(c.laddr and c.laddr.port == port and (kind == "udp" or c.status == psutil.CONN_LISTEN)
-                   for c in conns):
-                return
-        except psutil.Error:
-            pass
-        if time.monotonic() > deadline:
-            break
-        time.sleep(0.05)
-    raise TimeoutError(f"{p.name}: port {port} not bound in {timeout_s} s")
-
-
-def emu_ready_port(p: subprocess.Popen, timeout_s: float = 30.0) -> int:
-    """The emulator's bound port from its 'ready' line (udpout binds an ephemeral port)."""
-    deadline = time.monotonic() + timeout_s
-    for _ in range(int(timeout_s / 0.05) + 1):
-        for ln in p.log.read_text().splitlines():
-            if ln.startswith("{") and '"ready"' in ln:
-                return json.loads(ln)["bound_port"]
-        if p.poll() is not None or time.monotonic() > deadline:
-            break
-        time.sleep(0.05)
-    raise TimeoutError(f"{p.name}: no ready line")
-
-
-def sigint_and_time(*procs: subprocess.Popen, timeout_s: float = 15.0) -> dict[str, float | None]:
-    """SIGINT each; seconds until it exited (None: killed after timeout_s)."""
-    t0 = {}
-    for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-            t0[p] = time.monotonic()
-    out = {}
-    for p in procs:
-        if p not in t0:
-            out[p.name] = 0.0
-            continue
-        try:
-            p.wait(timeout=max(0.1, timeout_s - (time.monotonic() - t0[p])))
-            out[p.name] = round(time.monotonic() - t0[p], 2)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(timeout=5)
-            out[p.name] = None
-    return out
-
-
-def wait_exit(p: subprocess.Popen, timeout_s: float) -> None:
-    try:
-        p.wait(timeout=timeout_s)
-    except subprocess.TimeoutExpired:
-        sigint_and_time(p)
+def sigint_and_time(*procs: subprocess.Popen) -> dict[str, float | None]:
+    """SIGINT each; seconds until it exited, by name (None: killed after SIGINT_WAIT_S)."""
+    return stop(*procs, timeout_s=SIGINT_WAIT_S)
 
 
 def exit_stats(log: Path) -> dict:
-    lines = [ln for ln in log.read_text().splitlines() if ln.startswith("{") and '"exit"' in ln]
-    return json.loads(lines[-1]) if lines else {}
+    return emu_stats(log) or {}
 
 
 def netem_stats(log: Path) -> dict | None:
@@ -157,10 +86,6 @@ def stats_gap(log: Path) -> float | None:
     """Longest gap between the emulator's 1 s stats lines: how long its loop stalled."""
     t = [ln["t_s"] for ln in emu_stats_lines(log)]
     return round(max(b - a for a, b in zip(t, t[1:])), 2) if len(t) > 1 else None
-
-
-def summary(out: Path) -> dict:
-    return json.loads((out / "summary.json").read_text())
 
 
 # ------------------------------------------------------------------------------ frames
@@ -403,7 +328,7 @@ def case_replay(base: Path) -> dict:
     res: dict = {}
 
     # a1: station over TCP to a tcpin emulator; its frames replayed on 3 fresh connections
-    pt = free_port(socket.SOCK_STREAM)
+    pt = free_port("tcp")
     e = emu(base / "a1_emu.log", f"tcpin:{HOST}:{pt}", 40, *sign, "--signing-state", str(state))
     wait_bound(e, pt, "tcp")
     g = gcs(base / "a1_gcs", f"tcp:{HOST}:{pt}", 9.0, *sign)
@@ -442,7 +367,7 @@ def case_replay(base: Path) -> dict:
     # a3: restarted emulators, no station: everything copied, replayed (oldest first)
     for name, kind, state_arg in (("restart_udp", "udpin", str(state)), ("restart_tcp", "tcpin", str(state)),
                                   ("control_restart_udp_no_state", "udpin", "none")):
-        port = free_port(socket.SOCK_STREAM if kind == "tcpin" else socket.SOCK_DGRAM)
+        port = free_port("tcp" if kind == "tcpin" else "udp")
         log = base / f"a3_{name}.log"
         e = emu(log, f"{kind}:{HOST}:{port}", 30, *sign, "--signing-state", state_arg)
         wait_bound(e, port, "tcp" if kind == "tcpin" else "udp")
@@ -581,9 +506,8 @@ def case_junk_flood(base: Path) -> dict:
     e = emu(base / "emu.log", f"udpin:{HOST}:{pe}", 200, "--set", "stats.interval_s=1", uplink=limit,
             downlink="delay 250ms")
     wait_bound(e, pe)
-    n = start("rps-netem", ["rps_vehicle_emu.link.cli", "--listen", f"udp:{HOST}:{pn}", "--forward",
-                            f"udp:{HOST}:{pe}", "--uplink", limit, "--downlink", "", "--stats-interval", "0",
-                            "--duration", "200"], base / "netem.log")
+    n = start_netem(base / "netem.log", f"udp:{HOST}:{pn}", f"udp:{HOST}:{pe}", limit, "", "--stats-interval", "0",
+                    "--duration", "200", cwd=ROOT)
     wait_bound(n, pn)
     g = gcs(base / "gcs", f"udpout:{HOST}:{pn}", 200.0, "--set", "link.uplink_delay_s=2.0")
     rss = RssSampler([n, e, g], 0.5, 120.0)

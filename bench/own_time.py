@@ -26,9 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests" / "integration"))
-from procs import free_udp_port, start_emu, start_gcs, stop, wait_udp_bound  # noqa: E402
+from _repo import ROOT  # the repository root, put on sys.path: tests.support
+from tests.support.procs import free_port, start_emu, start_gcs, stop, wait_bound
 
 
 def loadavg() -> str:
@@ -43,11 +42,11 @@ def fly(out: Path, minutes: float, hogs: int) -> dict:
         stress = subprocess.Popen(["stress-ng", "--cpu", str(hogs), "--quiet"], stdout=subprocess.DEVNULL,
                                   stderr=subprocess.DEVNULL)
     duration_s = minutes * 60.0
-    port = free_udp_port()
+    port = free_port()
     t0, load0 = time.strftime("%H:%M:%S", time.gmtime()), loadavg()
     gcs = start_gcs(out, port, duration_s)
     try:
-        wait_udp_bound(gcs, port, 60.0)
+        wait_bound(gcs, port, timeout_s=60.0)
         emu = start_emu(out / "emu.log", port, duration_s + 30.0)
         gcs.wait(timeout=duration_s + 300.0)
     finally:

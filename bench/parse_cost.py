@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/parse_cost.py [--n 20000] [--seed 12]
 
-The mix of tests/reliability/badbytes.py (the live bad-bytes test's flood: random bytes, bit
+The mix of tests/support/badbytes.py (the live bad-bytes test's flood: random bytes, bit
 flips, truncations, bad CRC or length, unknown ids, oversized, mixed v1/v2, strangers' valid
 frames, empty) fed one datagram at a time to ``GcsEndpoint.receive`` as the station reads them;
 the wall time of each call by kind. Prints a JSON line.
@@ -15,14 +15,10 @@ import json
 import sys
 import time
 from collections import defaultdict
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests" / "reliability"))
-
-from badbytes import bad_datagrams  # noqa: E402
-
-from rps_gcs.mavlink.endpoint import GcsEndpoint  # noqa: E402
+import _repo  # noqa: F401  (the repository root on sys.path: tests.support)
+from rps_gcs.mavlink.endpoint import GcsEndpoint
+from tests.support.badbytes import bad_datagrams
 
 
 def main() -> int:

@@ -25,7 +25,6 @@ from pathlib import Path
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 from rps_gcs.pilot.reference import Prefilter, PrefilterParams, ProfileParams, raw_command  # noqa: E402
 
 GUIDED = 15

@@ -27,8 +27,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
-from rps_gcs.pilot.reference import Prefilter, PrefilterParams  # noqa: E402
+from rps_gcs.pilot.reference import Prefilter, PrefilterParams
 
 DT_S, RATE_HZ, A_RAD, SPAN_S, HOLD_S = 0.005, 20.0, 0.08, 30.0, 8.0
 TRIM_ERROR_RAD = 0.01

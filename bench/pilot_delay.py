@@ -128,8 +128,7 @@ def live(duration_s: float = 30.0) -> None:
     0.5 s + 0.5 s link, once per marker (bench/gcs_latency.py's flight)."""
     import tempfile
 
-    sys.path.insert(0, str(ROOT / "bench"))
-    from gcs_latency import flight
+    from gcs_latency import flight  # a sibling: bench/ is on sys.path when this script runs
 
     with tempfile.TemporaryDirectory() as tmp:
         for look in LOOKS:

@@ -29,12 +29,10 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "bench"))
-sys.path.insert(0, str(ROOT / "tests" / "integration"))
-from gcs_latency import flight  # noqa: E402
-from link_scheduling import Receiver, RelayProc, pace  # noqa: E402
-from procs import CONFIGS, free_udp_port, start_emu, stop  # noqa: E402
+import _repo  # noqa: F401  (the repository root on sys.path: tests.support)
+from gcs_latency import flight
+from link_scheduling import Receiver, RelayProc, pace
+from tests.support.procs import CONFIGS, free_port, start_emu, stop
 
 RT = ("--realtime", "20")
 HOG_LOOP = "while True: pass"
@@ -118,7 +116,7 @@ print("GC " + json.dumps({g: {"n": len(v), "max_ms": round(1e3 * v[-1], 3) if v 
 def gc_pauses(freeze: bool, duration_s: float) -> dict:
     """rps-gcs at 200 Hz, real-time mode, with or without gc.freeze: the collector's pauses."""
     with tempfile.TemporaryDirectory() as tmp:
-        out, port = Path(tmp), free_udp_port()
+        out, port = Path(tmp), free_port()
         args = [sys.executable, "-c", GC_WRAPPER, "freeze" if freeze else "nofreeze", "--config",
                 str(CONFIGS / "gcs.toml"), "--connect", f"udpin:127.0.0.1:{port}", "--out", str(out),
                 "--duration", str(duration_s), "--set", "station.control_rate_hz=200",

@@ -16,9 +16,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests" / "reliability"))
-
+import _repo  # noqa: E402,F401  (the repository root on sys.path: tests.support)
 from rps_gcs.display.rerun_display import read_series  # noqa: E402
 
 
@@ -93,7 +91,7 @@ def main() -> int:
     ap.add_argument("--out", default="docs/img/reliability")
     ap.add_argument("--work", default="out/reliability")
     a = ap.parse_args()
-    from test_reliability_link_and_faults import finish_switching, fly_hostile, fly_switching
+    from tests.support.flights import finish_switching, fly_hostile, fly_switching
 
     out, work = Path(a.out), Path(a.work)
     out.mkdir(parents=True, exist_ok=True)

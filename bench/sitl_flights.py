@@ -26,8 +26,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 HARNESS = ROOT / "tests" / "sitl" / "harness.py"
-sys.path.insert(0, str(ROOT / "bench"))
-from pi_tuning import A_RAD, DEAD_S, tune  # noqa: E402
+from pi_tuning import A_RAD, DEAD_S, tune  # a sibling: bench/ is on sys.path when this script runs
 
 # (label, station, extra --set for rps-gcs)
 VARIANTS = {"rps": ("rps", []), "rps-now": ("rps", ["reference.preview=now"]), "pi": ("pi", []),

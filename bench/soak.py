@@ -18,8 +18,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests" / "reliability"))
+import _repo  # noqa: E402,F401  (the repository root on sys.path: tests.support)
 
 
 def main() -> int:
@@ -28,7 +27,7 @@ def main() -> int:
     ap.add_argument("--out", default="docs/img/reliability/soak.png")
     ap.add_argument("--work", default="out/soak")
     a = ap.parse_args()
-    from test_reliability_soak_short import last_third_slope, soak
+    from tests.support.flights import last_third_slope, soak
 
     rows, s = soak(Path(a.work), a.minutes * 60.0)
     t = rows[:, 0]

@@ -10,13 +10,15 @@ TAG names the output folder (/tmp/rps-soak-pair-TAG); the rest are rps-gcs --set
 from __future__ import annotations
 
 import json
-import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+import _repo  # noqa: F401  (the repository root on sys.path: tests.support)
+from tests.support.ports import free_port
 
 BIN = Path(sys.executable).parent
 SETS = ["station.telemetry_rate_hz=100", "reference.profile.kind=doublet", "reference.profile.amplitude_rad=0.2",
@@ -32,10 +34,7 @@ def anon_kib(pid: int) -> int:
 
 def main() -> None:
     tag, secs, extra = sys.argv[1], float(sys.argv[2]), sys.argv[3:]
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
+    port = free_port()
     out = Path(f"/tmp/rps-soak-pair-{tag}")
     cmd = [str(BIN / "rps-gcs"), "--connect", f"udpin:127.0.0.1:{port}", "--out", str(out), "--duration", str(secs)]
     for x in SETS + extra:

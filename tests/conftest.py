@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from busy_host import host_delay, register as register_busy_host  # noqa: F401  (host_delay: a fixture)
+from tests.support.busy_host import host_delay, register as register_busy_host  # noqa: F401  (host_delay: a fixture)
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
@@ -43,7 +43,7 @@ WARM_WAIT_S = 150.0  # then a test compiles what it needs itself, as without the
 
 
 def pytest_configure(config):
-    # a failing live test's report says how busy the host was (tests/busy_host.py)
+    # a failing live test's report says how busy the host was (tests/support/busy_host.py)
     register_busy_host(config)
     config._rps_t0 = time.monotonic()
 
@@ -81,12 +81,12 @@ def _fast_cache_is_warm() -> bool:
 
 def pytest_sessionstart(session):
     """The controller (not an xdist worker) compiles the fast engine's kernels in the background
-    while the first files, real-time flights, run (tests/numba_warmup.py says why)."""
+    while the first files, real-time flights, run (tools/numba_warmup.py says why)."""
     if hasattr(session.config, "workerinput") or WARM_DONE_ENV in os.environ or _fast_cache_is_warm():
         return
     done = Path(tempfile.mkdtemp(prefix="rps-numba-warmup-")) / "done"
     session.config._rps_numba_warmup = subprocess.Popen(
-        [sys.executable, str(ROOT / "tests" / "numba_warmup.py"), str(done)],
+        [sys.executable, "-m", "tools.numba_warmup", str(done)], cwd=ROOT,
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     os.environ[WARM_DONE_ENV], os.environ[WARM_PID_ENV] = str(done), str(session.config._rps_numba_warmup.pid)
 

@@ -103,12 +103,9 @@ def test_no_import_circles():
 
 
 def test_the_architecture_page_shows_the_current_package_graph():
-    import importlib.util
+    from tools import architecture as arch
 
-    spec = importlib.util.spec_from_file_location("architecture", SRC.parent / "bench" / "architecture.py")
-    arch = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(arch)
-    assert arch.mermaid() in arch.DOC.read_text(), "run: .venv/bin/python bench/architecture.py --write"
+    assert arch.mermaid() in arch.DOC.read_text(), "run: .venv/bin/python -m tools.architecture --write"
 
 
 EXTRAS_ONLY = {"numba", "dask", "distributed", "matplotlib", "pyarrow", "rps_sim"}

@@ -1,16 +1,14 @@
 """The packaged configs (the defaults when --config is absent) are copies of configs/ that cannot
 drift, and every tool finds its default from any directory."""
 
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
 
+from tools import sync_configs as sync
+
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
-spec = importlib.util.spec_from_file_location("sync_configs", ROOT / "bench" / "sync_configs.py")
-sync = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(sync)
 
 
 def test_every_config_has_an_identical_packaged_copy_and_nothing_else_is_packaged():

@@ -16,20 +16,15 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import common as mv
 
-from busy_host import arrival_s, realtime, stamp_arrivals
 from rps_gcs.mavlink.carrier import TYPE_MASK_PITCH_RATE_ONLY
+from tests.support.busy_host import arrival_s, realtime, stamp_arrivals
+from tests.support.ports import free_port
 
 pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "configs" / "emu.toml"
 VENV_BIN = Path(sys.executable).parent
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def start_emu(gcs: str, *args: str) -> subprocess.Popen:
@@ -239,7 +234,7 @@ def test_config_error_names_file_key_reason_and_exits_2(tmp_path):
 @pytest.mark.skipif(not (VENV_BIN / "mavproxy.py").exists() and not shutil.which("mavproxy.py"),
                     reason="MAVProxy not installed")
 def test_mavproxy_connects_and_forwards_our_telemetry(tmp_path):
-    master_port = free_udp_port()
+    master_port = free_port()
     out = UdpGcs()
     mavproxy = str(VENV_BIN / "mavproxy.py") if (VENV_BIN / "mavproxy.py").exists() else "mavproxy.py"
     mp = subprocess.Popen([sys.executable, mavproxy, f"--master=udpin:127.0.0.1:{master_port}",
@@ -268,7 +263,7 @@ def test_mavsdk_connects_as_ground_station_and_reads_attitude():
     from mavsdk.asyncio import Configuration, Mavsdk
     from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
-    port = free_udp_port()
+    port = free_port()
 
     async def session():
         config = Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION)
@@ -294,15 +289,9 @@ def test_mavsdk_connects_as_ground_station_and_reads_attitude():
     assert 0.0 < angles.pitch_deg < 5.0 and abs(angles.roll_deg) < 0.01
 
 
-def _free_tcp_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_tcpin_and_udpin_connection_strings_answer():
     """tcpin: listen, frame the TCP byte stream; udpin: bind, reply to the last sender."""
-    tcp_port, udp_port = _free_tcp_port(), free_udp_port()
+    tcp_port, udp_port = free_port("tcp"), free_port()
     procs = [start_emu(f"tcpin:127.0.0.1:{tcp_port}", "--uplink", "delay 0ms", "--downlink", "delay 0ms"),
              start_emu(f"udpin:127.0.0.1:{udp_port}", "--uplink", "delay 0ms", "--downlink", "delay 0ms")]
     gcs = UdpGcs()

@@ -1,6 +1,5 @@
 """The display module: a pure blueprint, a recording that reads back, a web viewer on loopback only."""
 
-import socket
 import time
 import urllib.request
 
@@ -9,12 +8,7 @@ import pytest
 import rerun.blueprint as rrb
 
 from rps_gcs.display.rerun_display import Display, blueprint, read_series
-
-
-def free_tcp_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from tests.support.ports import free_port
 
 
 def test_blueprint_is_a_pure_value():
@@ -38,7 +32,7 @@ def test_live_and_bulk_logging_read_back(tmp_path):
 
 
 def test_web_viewer_serves_on_loopback_only(tmp_path):
-    web, grpc = free_tcp_port(), free_tcp_port()
+    web, grpc = free_port("tcp"), free_port("tcp")
     d = Display(tmp_path / "w.rrd", viewer="web", web_port=web, grpc_port=grpc)
     try:
         status = None
@@ -63,14 +57,9 @@ def test_a_minute_of_the_stations_logging_fits_100_mb_an_hour(tmp_path):
     """What rps-gcs logs in a minute with the shipped display config (10 scalars at the 50 Hz
     control rate, the HUD drawn at 25 Hz and kept at display.record_hud_rate_hz, a few events):
     every scalar row is kept, and the file stays under 100 MB per hour of flight."""
-    import sys
-    from pathlib import Path
-
     from rps_gcs.config.gcs import DisplayConfig
     from rps_gcs.display.rerun_display import read_strips2d
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
-    from hud_cost import synthetic_frame
+    from tests.support.hud_frames import synthetic_frame
 
     cfg, path, names = DisplayConfig(), tmp_path / "m.rrd", [f"ctrl/x{i}" for i in range(10)]
     with Display(path, write_footer=False, record_hud_rate_hz=cfg.record_hud_rate_hz) as d:

@@ -16,12 +16,11 @@ from pathlib import Path
 
 import pytest
 
-from procs import CONFIGS, free_udp_port, realtime, stop, wait_udp_bound
-
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
 from rps_gcs.mavlink import signing  # noqa: E402
+from tests.support.procs import CONFIGS, free_port, realtime, stop, wait_bound  # noqa: E402
 
 STEP = ("--set", "reference.profile.amplitude_rad=0.15")  # 8.6 deg: pitch stays inside PTCH_LIM_MAX_DEG
 
@@ -52,14 +51,8 @@ def emu_exit_stats(log: Path) -> dict:
     return json.loads(lines[-1])
 
 
-def free_tcp_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_ardupilot_adapter_flies_the_arduplane_personality_through_case2(tmp_path):
-    port = free_udp_port()
+    port = free_port()
     g = gcs(tmp_path, f"udpin:127.0.0.1:{port}", 20.0, "--engage", *STEP)
     time.sleep(0.3)
     e = emu(tmp_path / "emu.log", f"udpout:127.0.0.1:{port}", 22.0, "--personality", "ardupilot")
@@ -97,7 +90,7 @@ def test_ardupilot_adapter_flies_the_arduplane_personality_through_case2(tmp_pat
 def test_station_stop_lets_the_guided_timeout_fall_back(tmp_path):
     """No --engage, the vehicle already in GUIDED: the station streams, exits, and does not
     touch the mode; ~GUID_TIMEOUT later the personality falls back to level 1 g."""
-    port = free_udp_port()
+    port = free_port()
     g = gcs(tmp_path, f"udpin:127.0.0.1:{port}", 4.0, *STEP)
     time.sleep(0.3)
     e = emu(tmp_path / "emu.log", f"udpout:127.0.0.1:{port}", 20.0, "--personality", "ardupilot",
@@ -145,7 +138,7 @@ def test_station_stop_lets_the_guided_timeout_fall_back(tmp_path):
                     reason="MAVProxy not installed")
 def test_station_flies_the_emulator_through_mavproxy(tmp_path):
     mavproxy = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mavproxy.py")
-    p_master, p_out = free_udp_port(), free_udp_port()
+    p_master, p_out = free_port(), free_port()
     router = subprocess.Popen([sys.executable, mavproxy, f"--master=udpin:127.0.0.1:{p_master}",
                                f"--out=udpout:127.0.0.1:{p_out}", "--daemon", "--non-interactive",
                                "--streamrate=-1", f"--state-basedir={tmp_path}", "--default-modules=",
@@ -156,7 +149,7 @@ def test_station_flies_the_emulator_through_mavproxy(tmp_path):
     try:
         # the station's 16 s count from its own start: it starts once the router listens, so the
         # router's start-up on a busy host (MAVProxy runs at normal priority) is not taken from them
-        wait_udp_bound(router, p_master, 30.0)
+        wait_bound(router, p_master, timeout_s=30.0)
         g = gcs(tmp_path, f"udpin:127.0.0.1:{p_out}", 16.0, "--set", "station.profile_duration_s=14")
         time.sleep(0.3)
         e = emu(tmp_path / "emu.log", f"udpout:127.0.0.1:{p_master}", 20.0)
@@ -175,7 +168,7 @@ def test_signed_session_over_tcp_flies(tmp_path):
     key_file = tmp_path / "key.txt"
     key_file.write_text("rps integration passphrase\n")
     key_file.chmod(0o600)  # a key others can read is refused
-    port = free_tcp_port()
+    port = free_port("tcp")
     e = emu(tmp_path / "emu.log", f"tcpin:127.0.0.1:{port}", 16.0, "--personality", "ardupilot",
             "--signing-key-file", str(key_file))
     time.sleep(0.8)
@@ -200,13 +193,13 @@ def test_forged_unsigned_and_replayed_commands_are_rejected_and_counted(tmp_path
     key_file.write_text("the vehicle's key\n")
     key_file.chmod(0o600)
     key = signing.load_key(key_file)
-    port = free_udp_port()
+    port = free_port()
     # 30 s: a bound (it is stopped once the frames are in); a fixed 4 s ran out on a busy host
     # while the wrong-key station below started (0 commands seen)
     e = emu(tmp_path / "emu.log", f"udpin:127.0.0.1:{port}", 30.0, "--personality", "ardupilot",
             "--set", "ardupilot.initial_mode=15", "--signing-key-file", str(key_file), link="delay 10ms")
     # and a station with the wrong key listening to it
-    p2 = free_udp_port()
+    p2 = free_port()
     wrong = tmp_path / "wrong.txt"
     wrong.write_text("not the key\n")
     wrong.chmod(0o600)
@@ -216,10 +209,10 @@ def test_forged_unsigned_and_replayed_commands_are_rejected_and_counted(tmp_path
     g = gcs(tmp_path / "gcs", f"udpin:127.0.0.1:{p2}", 30.0, "--signing-key-file", str(wrong))
     e2 = None
     try:
-        wait_udp_bound(g, p2, 30.0)
+        wait_bound(g, p2, timeout_s=30.0)
         e2 = emu(tmp_path / "emu2.log", f"udpout:127.0.0.1:{p2}", 4.0, "--personality", "ardupilot",
                  "--signing-key-file", str(key_file), link="delay 10ms")
-        wait_udp_bound(e, port)  # a condition, not a fixed sleep: the frames below must not be lost
+        wait_bound(e, port)  # a condition, not a fixed sleep: the frames below must not be lost
         from rps_gcs.adapters import VehicleView
         from rps_gcs.adapters.ardupilot import ArduPilotAdapter
         from rps_gcs.mavlink.endpoint import GcsEndpoint

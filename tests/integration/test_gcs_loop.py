@@ -11,8 +11,8 @@ import time
 import numpy as np
 import pytest
 
-from procs import free_udp_port, realtime, start_emu, start_gcs, stop, wait_for_line
 from rps_gcs.display.rerun_display import DEG, read_series
+from tests.support.procs import free_port, realtime, start_emu, start_gcs, stop, wait_for_line
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
@@ -75,7 +75,7 @@ def test_recording_tlog_and_summary_agree(case2_flights):
 
 
 def test_emulator_restart_is_flagged_and_flight_resumes(tmp_path):
-    port = free_udp_port()
+    port = free_port()
     # Paced by what the station says, not by fixed sleeps from the Popen: on a busy host the
     # processes' start-up took longer than the 6 s this once waited before the kill (the station
     # had never heard the first vehicle, so no failsafe). Real-time where permitted (realtime()).
@@ -107,7 +107,7 @@ def test_emulator_restart_is_flagged_and_flight_resumes(tmp_path):
 
 
 def test_station_killed_engages_vehicle_failsafe(tmp_path):
-    port = free_udp_port()
+    port = free_port()
     gcs = start_gcs(tmp_path, port, 30.0)
     time.sleep(0.3)
     emu = start_emu(tmp_path / "emu.log", port, 30, "delay 50ms", "delay 50ms")

@@ -13,16 +13,15 @@ import time
 
 import pytest
 
-from procs import CONFIGS, free_udp_port, realtime, stop
-
 from rps_gcs.airframe import load_profile
 from rps_gcs.ident.tlog import read_tlog, timing
+from tests.support.procs import CONFIGS, free_port, realtime, stop
 
 pytestmark = pytest.mark.slow
 
 
 def test_ident_flies_the_emulator_through_the_link_and_writes_a_profile(tmp_path):
-    port = free_udp_port()
+    port = free_port()
     ident = subprocess.Popen(
         [sys.executable, "-m", "rps_gcs.ident", "fly", "--config", str(CONFIGS / "gcs.toml"), "--connect",
          f"udpin:127.0.0.1:{port}", "--out", str(tmp_path / "ident"), "--profile-out", str(tmp_path / "p.toml"),

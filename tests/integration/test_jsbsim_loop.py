@@ -9,7 +9,7 @@ import json
 
 import pytest
 
-from procs import finish, fly
+from tests.support.procs import finish, fly
 
 pytest.importorskip("jsbsim")
 

@@ -7,8 +7,8 @@ import subprocess
 import sys
 import time
 
-from procs import CONFIGS, free_udp_port, realtime, start_emu, stop, wait_udp_bound
 from rps_gcs.display.rerun_display import DEG, read_series
+from tests.support.procs import CONFIGS, free_port, realtime, start_emu, stop, wait_bound
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
@@ -23,7 +23,7 @@ class _Cap:
 
 
 def test_stick_back_climbs(tmp_path):
-    port, pilot_port = free_udp_port(), free_udp_port()
+    port, pilot_port = free_port(), free_port()
     gcs = subprocess.Popen([sys.executable, "-m", "rps_gcs.cli", "--config", str(CONFIGS / "gcs.toml"),
                             "--connect", f"udpin:127.0.0.1:{port}", "--out", str(tmp_path), "--duration", "12",
                             "--pilot", f"udpin:127.0.0.1:{pilot_port}", "--set", "pilot.source=manual_control",
@@ -37,7 +37,7 @@ def test_stick_back_climbs(tmp_path):
     try:
         # the 10 s of stick begin once the station listens for it: its start-up on a busy host
         # takes seconds that its --duration does not count (a loaded run received 0 of ~100)
-        wait_udp_bound(gcs, pilot_port, 30.0)
+        wait_bound(gcs, pilot_port, timeout_s=30.0)
         t_end = time.monotonic() + 10.0
         for _ in range(200):  # 10 Hz for at most 10 s
             if time.monotonic() > t_end:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from procs import CONFIGS, free_udp_port, start_gcs, stop
+from tests.support.procs import CONFIGS, free_port, start_gcs, stop
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
 
@@ -78,7 +78,7 @@ def _finish_netem(proc: subprocess.Popen) -> tuple[dict, str]:
 def _emu(tmp_path: Path, prefix: tuple[str, ...], *extra: str) -> tuple[subprocess.Popen, Path]:
     log = tmp_path / "emu.log"
     cmd = [*prefix, sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--json", "--config", str(CONFIGS / "emu.toml"),
-           "--gcs", f"udpout:127.0.0.1:{free_udp_port()}", "--duration", "3", "--set", "stats.interval_s=0", *extra]
+           "--gcs", f"udpout:127.0.0.1:{free_port()}", "--duration", "3", "--set", "stats.interval_s=0", *extra]
     return subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT), log
 
 
@@ -102,7 +102,7 @@ def _wait_for(predicate, timeout_s: float = 30.0) -> bool:
 def _gcs(tmp_path: Path, prefix: tuple[str, ...], *extra: str) -> tuple[dict, str]:
     """A station with no vehicle for 3 s: the control loop still ticks and times itself."""
     out = tmp_path / "gcs"
-    proc = start_gcs(out, free_udp_port(), 3.0, extra=extra, prefix=prefix)
+    proc = start_gcs(out, free_port(), 3.0, extra=extra, prefix=prefix)
     try:
         assert proc.wait(timeout=90) == 1  # it ran its 3 s; exit 1 says no vehicle was ever heard
     finally:

@@ -25,8 +25,9 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
-from procs import (FrameCapture, finish, free_udp_port, start_emu, start_gcs, stop, wait_for_line,  # noqa: E402
-                   wait_udp_bound)
+from tests.support.frames import FrameCapture  # noqa: E402
+from tests.support.procs import finish, free_port, start_emu, start_gcs, stop, wait_bound, wait_for_line  # noqa: E402
+
 
 pytestmark = pytest.mark.slow
 
@@ -86,9 +87,9 @@ class OldVehicle:
 
 @pytest.mark.parametrize("age_s", [2.0, 30.0, 300.0])
 def test_samples_stamped_long_ago_are_never_flown(tmp_path, age_s):
-    port = free_udp_port()
+    port = free_port()
     gcs = start_gcs(tmp_path, port, 8.0)
-    wait_udp_bound(gcs, port)
+    wait_bound(gcs, port)
     vehicle = OldVehicle(port, age_s)
     try:
         vehicle.run(6.0)
@@ -116,9 +117,9 @@ def finish_alone(gcs, timeout_s: float) -> dict:
 def test_a_station_descheduled_mid_flight_flies_no_stale_sample(tmp_path):
     from rps_gcs.display.rerun_display import read_series
 
-    port = free_udp_port()
+    port = free_port()
     gcs = start_gcs(tmp_path, port, 16.0)
-    wait_udp_bound(gcs, port)
+    wait_bound(gcs, port)
     gcs.emu = start_emu(tmp_path / "emu.log", port, 22.0)
     try:
         assert wait_for_line(tmp_path / "gcs.out", "engaged:", 30.0), (tmp_path / "gcs.out").read_text()
@@ -201,9 +202,9 @@ class ForgingRelay(threading.Thread):
 
 @pytest.mark.parametrize("shift_s", [3.0, -3.0])
 def test_a_forged_timesync_is_link_suspect_within_2_s(tmp_path, shift_s):
-    port = free_udp_port()
+    port = free_port()
     gcs = start_gcs(tmp_path, port, 20.0)
-    wait_udp_bound(gcs, port)
+    wait_bound(gcs, port)
     relay = ForgingRelay(port, shift_s, duration_s=40.0)
     relay.start()
     gcs.emu = start_emu(tmp_path / "emu.log", relay.port, 30.0)  # the emulator talks to the relay

@@ -18,8 +18,10 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
-from busy_host import realtime  # noqa: E402
-from procs import FrameCapture, finish, free_udp_port, start_emu, start_gcs, wait_udp_bound  # noqa: E402
+from tests.support.busy_host import realtime  # noqa: E402
+from tests.support.frames import FrameCapture  # noqa: E402
+from tests.support.procs import finish, free_port, start_emu, start_gcs, wait_bound  # noqa: E402
+
 
 pytestmark = pytest.mark.slow
 
@@ -51,9 +53,9 @@ def _slow_every_stream(port: int) -> None:
 
 
 def test_a_stranger_who_slows_the_telemetry_costs_the_station_a_round_trip_not_a_second(tmp_path):
-    port = free_udp_port()
+    port = free_port()
     gcs = start_gcs(tmp_path, port, 16.0, extra=realtime())
-    wait_udp_bound(gcs, port)
+    wait_bound(gcs, port)
     gcs.emu = start_emu(tmp_path / "emu.log", port, 60.0, extra=realtime())
     try:
         vport = _vehicle_port(gcs.emu.pid)

@@ -16,16 +16,10 @@ from pathlib import Path
 import psutil
 import pytest
 
-from tests.integration.procs import free_udp_port
+from tests.support.procs import free_port
 
 pytestmark = pytest.mark.slow
 BIN = Path(sys.executable).parent
-
-
-def free_tcp_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def port_free(port: int) -> bool:
@@ -63,7 +57,7 @@ def server_of(pid: int) -> psutil.Process | None:
 def start_station(tmp_path: Path, web: int, grpc: int, connect: str | None = None) -> tuple[subprocess.Popen,
                                                                                             psutil.Process]:
     log = tmp_path / "gcs.log"
-    gcs = subprocess.Popen([str(BIN / "rps-gcs"), "--connect", connect or f"udpin:127.0.0.1:{free_udp_port()}",
+    gcs = subprocess.Popen([str(BIN / "rps-gcs"), "--connect", connect or f"udpin:127.0.0.1:{free_port()}",
                             "--out", str(tmp_path / "out"), "--viewer", "web", "--set", f"display.web_port={web}",
                             "--set", f"display.grpc_port={grpc}", "--duration", "120"],
                            stdout=log.open("w"), stderr=subprocess.STDOUT, start_new_session=True)
@@ -80,7 +74,7 @@ def assert_server_gone(server: psutil.Process, web: int, grpc: int) -> None:
 
 @pytest.fixture
 def ports():
-    return free_tcp_port(), free_tcp_port()
+    return free_port("tcp"), free_port("tcp")
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL], ids=["ctrl-c", "sigterm", "sigkill"])

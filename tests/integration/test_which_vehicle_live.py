@@ -19,7 +19,9 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
-from procs import FrameCapture, finish, free_udp_port, start_emu, start_gcs, stop, wait_udp_bound  # noqa: E402
+from tests.support.frames import FrameCapture  # noqa: E402
+from tests.support.procs import finish, free_port, start_emu, start_gcs, stop, wait_bound  # noqa: E402
+
 
 pytestmark = pytest.mark.slow
 
@@ -38,9 +40,9 @@ def stranger_heartbeats(port: int, count: int, period_s: float = 1.0) -> None:
 
 
 def test_heartbeats_before_the_vehicle_starts_do_not_capture_the_station(tmp_path):
-    port = free_udp_port()
+    port = free_port()
     gcs = start_gcs(tmp_path, port, 20.0)
-    wait_udp_bound(gcs, port)
+    wait_bound(gcs, port)
     stranger_heartbeats(port, 3)
     gcs.emu = start_emu(tmp_path / "emu.log", port, 25.0)
     try:
@@ -54,9 +56,9 @@ def test_heartbeats_before_the_vehicle_starts_do_not_capture_the_station(tmp_pat
 
 
 def test_a_second_autopilot_on_the_link_is_said_and_the_vehicle_flown(tmp_path):
-    port = free_udp_port()
+    port = free_port()
     gcs = start_gcs(tmp_path, port, 14.0)
-    wait_udp_bound(gcs, port)
+    wait_bound(gcs, port)
     stranger = threading.Thread(target=stranger_heartbeats, args=(port, 12, 1.0), daemon=True)
     stranger.start()  # beating from before the vehicle starts until after the station stops
     time.sleep(1.5)

@@ -20,7 +20,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from busy_host import arrival_s, realtime, stamp_arrivals
+from tests.support.busy_host import arrival_s, realtime, stamp_arrivals
+
 
 # Alone (make test's second part): the delays are held to +-2 ms of the spec; a fresh clone's run of
 # 2026-12-15 beside the first files and the background compile saw the first 4 of 300 packets 4-14 ms

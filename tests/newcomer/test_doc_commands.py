@@ -10,7 +10,6 @@ was not part of the block). Blocks that need SITL, PX4 or make are skipped (list
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import re
 import shlex
@@ -22,11 +21,9 @@ from pathlib import Path
 
 import pytest
 
+from tests.support.browser import interrupt
+
 ROOT = Path(__file__).resolve().parents[2]
-_spec = importlib.util.spec_from_file_location("web_viewer_shot", ROOT / "bench" / "web_viewer_shot.py")
-_shot = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(_shot)
-_interrupt = _shot.interrupt  # a user's Ctrl-C to the process group, SIGKILL if it hangs
 BIN = Path(sys.executable).parent
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 TOOLS = ("rps-gcs", "rps-emu", "rps-netem", "rps-sim", "rps-ident")
@@ -136,7 +133,7 @@ def test_doc_commands_run_as_written_from_another_directory(request, tmp_path, w
             if is_server(cmd):
                 time.sleep(SERVER_WAIT_S)
                 if _words(cmd)[:2] == ["rps-ident", "fly"]:  # a flight that ends: the next one takes its port
-                    _interrupt(p)
+                    interrupt(p)
             else:
                 p.wait(timeout=FINITE_TIMEOUT_S)
         if any(is_server(cmd) for cmd, _, _ in started):  # a block of finite commands is done
@@ -150,7 +147,7 @@ def test_doc_commands_run_as_written_from_another_directory(request, tmp_path, w
     finally:
         running = {id(p) for _, p, _ in started if p.poll() is None or p.returncode in (-2, 130)}
         for _, p, _ in started:
-            _interrupt(p)
+            interrupt(p)  # a user's Ctrl-C to the process group, SIGKILL if it hangs
     failures = [f"{cmd}: {why}" for cmd, p, log in started
                 if (why := _verdict(cmd, p.returncode, log.read_text(), id(p) in running))]
     assert not failures, "\n".join(failures)

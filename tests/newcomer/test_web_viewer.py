@@ -9,26 +9,15 @@ measures it and docs/performance.md has the figures. Skipped without playwright 
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
+from tests.support import hud_lag as lag
+from tests.support.browser import chromium
 
-
-def _bench(name: str):
-    sys.path.insert(0, str(ROOT / "bench"))
-    spec = importlib.util.spec_from_file_location(name, ROOT / "bench" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-shot, lag = _bench("web_viewer_shot"), _bench("hud_lag")
 # a screenshot slower than this: Chromium itself is starved (16-120 s a shot were measured at load
 # averages of 8-16 on 2 cores, docs/performance.md), and what it shows says nothing of rps
 SLOW_BROWSER_S = 5.0
@@ -36,7 +25,7 @@ SLOW_BROWSER_S = 5.0
 
 def _needs_a_browser():
     pytest.importorskip("playwright.sync_api", reason="no playwright: make install installs it (the [browser] extra)")
-    if shot.chromium() is None and not list(Path.home().glob(".cache/ms-playwright/chromium*")):
+    if chromium() is None and not list(Path.home().glob(".cache/ms-playwright/chromium*")):
         pytest.skip("no Chromium on PATH: make browser installs Debian's (or set CHROMIUM=/path)")
 
 

@@ -13,8 +13,10 @@ import time
 
 import pytest
 
-from badbytes import bad_datagrams
-from fleet import Sender, emu_stats, free_udp_port, realtime, start_station, start_vehicle, stop, summary, udp_port_of
+from tests.support.badbytes import bad_datagrams
+from tests.support.links import Sender
+from tests.support.procs import emu_stats, free_port, realtime, start_emu, start_gcs, stop, summary, udp_port_of
+
 
 pytestmark = [pytest.mark.slow, pytest.mark.exclusive]
 
@@ -43,18 +45,18 @@ ON_TIME_P99_MS = 5.0
 
 
 def _flight_std(out, duration):
-    port = free_udp_port()
-    gcs = start_station(out, f"udpin:127.0.0.1:{port}", duration, *KNOWN_TARGET, extra=RT)
+    port = free_port()
+    gcs = start_gcs(out, f"udpin:127.0.0.1:{port}", duration, *KNOWN_TARGET, extra=RT)
     time.sleep(0.3)
-    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{port}", duration + VEHICLE_MORE_S, LINK, LINK, extra=RT)
+    emu = start_emu(out / "emu.log", f"udpout:127.0.0.1:{port}", duration + VEHICLE_MORE_S, LINK, LINK, extra=RT)
     return gcs, emu
 
 
 def _flight_reversed(out, duration):
-    port = free_udp_port()
-    emu = start_vehicle(out / "emu.log", f"udpin:127.0.0.1:{port}", duration + VEHICLE_MORE_S, LINK, LINK, extra=RT)
+    port = free_port()
+    emu = start_emu(out / "emu.log", f"udpin:127.0.0.1:{port}", duration + VEHICLE_MORE_S, LINK, LINK, extra=RT)
     time.sleep(0.3)
-    gcs = start_station(out, f"udpout:127.0.0.1:{port}", duration, *KNOWN_TARGET, extra=RT)
+    gcs = start_gcs(out, f"udpout:127.0.0.1:{port}", duration, *KNOWN_TARGET, extra=RT)
     return gcs, emu
 
 
@@ -161,15 +163,15 @@ def test_station_telemetry_loss_is_only_the_bad_datagrams(fuzzed_flights):
 def _leaks_to_stranger(listener_is_station: bool, tmp_path) -> int:
     """Fly 4 s; a stranger sends garbage at 1 kHz for 0.5 s to the udpin side; count the frames
     the stranger receives back."""
-    port = free_udp_port()
+    port = free_port()
     if listener_is_station:
-        gcs = start_station(tmp_path, f"udpin:127.0.0.1:{port}", 8.0)
+        gcs = start_gcs(tmp_path, f"udpin:127.0.0.1:{port}", 8.0)
         time.sleep(0.3)
-        emu = start_vehicle(tmp_path / "emu.log", f"udpout:127.0.0.1:{port}", 12.0)
+        emu = start_emu(tmp_path / "emu.log", f"udpout:127.0.0.1:{port}", 12.0)
     else:
-        emu = start_vehicle(tmp_path / "emu.log", f"udpin:127.0.0.1:{port}", 12.0)
+        emu = start_emu(tmp_path / "emu.log", f"udpin:127.0.0.1:{port}", 12.0)
         time.sleep(0.3)
-        gcs = start_station(tmp_path, f"udpout:127.0.0.1:{port}", 8.0)
+        gcs = start_gcs(tmp_path, f"udpout:127.0.0.1:{port}", 8.0)
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     s.bind(("127.0.0.1", 0))
     s.settimeout(0.1)

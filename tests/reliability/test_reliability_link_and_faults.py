@@ -15,59 +15,12 @@ import time
 import numpy as np
 import pytest
 
-from fleet import (SwitchingRelay, emu_stats, free_udp_port, realtime, start_station, start_vehicle, stop, summary,
-                   wait_for_line)
 from rps_gcs.display.rerun_display import read_series
 from rps_gcs.tlog import TlogWriter  # noqa: F401  (the tlog format the station writes)
+from tests.support.flights import ENGAGE_LIMIT_S, RT, finish_switching, fly_hostile, fly_switching
+from tests.support.procs import emu_stats, free_port, start_emu, start_gcs, stop, summary, wait_for_line
 
 pytestmark = pytest.mark.slow
-
-# ``rate 1mbit`` keeps netem's queue FIFO (as a radio modem's), so the ±200 ms jitter does not
-# also reorder almost every packet; without it the station never engages (finding 6)
-HOSTILE = "delay 250ms 200ms loss gemodel 6% 14% 100% 0% duplicate 5% reorder 10% rate 1mbit"
-OUTAGE_AFTER_ENGAGED_S, OUTAGE_S = 3.0, 2.0  # in the manoeuvre: the step begins 1 s after engaging
-# Every flight here in the real-time mode where permitted (busy_host.realtime): they time failsafes,
-# an outage and a delay change; beside two CPU hogs at normal priority they did not hold.
-RT = realtime()
-# From Popen to engaged: the processes' start-up (imports, at normal priority) and the engagement.
-# A loaded run (load 12 on 2 cores) saw a station start listening ~7 s after its Popen and the
-# 12 s this wait allowed ran out while it still waited for its vehicle; the flight's timing is bounded by
-# its --duration, which counts from the station's start, not by this.
-ENGAGE_LIMIT_S = 30.0
-# the vehicles' runs are bounds (stopped after their stations, whose start-up can take longer)
-VEHICLE_MORE_S = 60.0
-
-
-def wait_engaged(out, limit_s: float = ENGAGE_LIMIT_S) -> bool:
-    """Bounded wait for the station's "engaged" event in its log."""
-    deadline = time.monotonic() + limit_s
-    while time.monotonic() < deadline:
-        log = out / "gcs.out"
-        if log.exists() and "engaged:" in log.read_text(errors="replace"):
-            return True
-        time.sleep(0.1)
-    return False
-
-
-def fly_hostile(out, duration_s: float = 18.0) -> dict:
-    port = free_udp_port()
-    gcs = start_station(out, f"udpin:127.0.0.1:{port}", duration_s, extra=RT)
-    time.sleep(0.3)
-    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{port}", duration_s + VEHICLE_MORE_S, HOSTILE, HOSTILE, 3, extra=RT)
-    t_start = time.monotonic()
-    try:
-        assert wait_engaged(out), "the station never engaged on the hostile link"
-        time.sleep(OUTAGE_AFTER_ENGAGED_S)
-        emu.send_signal(signal.SIGSTOP)
-        t_stop = time.monotonic() - t_start
-        time.sleep(OUTAGE_S)
-        emu.send_signal(signal.SIGCONT)
-        gcs.wait(timeout=duration_s + 20)
-    finally:
-        emu.send_signal(signal.SIGCONT)
-        stop(gcs, emu)
-    return {"summary": summary(out), "emu": emu_stats(out / "emu.log"), "t_stop_s": t_stop}
-
 
 @pytest.fixture(scope="module")
 def hostile(tmp_path_factory):
@@ -103,31 +56,6 @@ def test_both_failsafes_engage_and_clear_and_are_recorded(hostile):
     lost = links["downlink"]["lost"] / links["downlink"]["sent"]
     assert 0.15 < lost < 0.45  # the Gilbert–Elliott loss did bite
     assert links["downlink"]["duplicated"] > 0 and links["downlink"]["reordered"] > 0
-
-
-def fly_switching(out, horizon: str, duration_s: float = 20.0, switch=(5.0, 11.0)):
-    """Station (udpin) <- relay -> emulator (udpout, no impairment of its own)."""
-    port = free_udp_port()
-    a, b = switch
-    relay = SwitchingRelay(port, lambda t: 0.40 if a <= t < b else 0.15)
-    sets = ["link.uplink_delay_s=0.15", "link.downlink_delay_s=0.15", f"predictor.horizon={horizon}",
-            "reference.profile.kind=doublet", "reference.profile.amplitude_rad=0.2",
-            "reference.profile.width_s=5.0"]
-    gcs = start_station(out, f"udpin:127.0.0.1:{port}", duration_s, *sets, extra=RT)
-    time.sleep(0.3)
-    relay.start()
-    emu = start_vehicle(out / "emu.log", f"udpout:127.0.0.1:{relay.vehicle_port}", duration_s + VEHICLE_MORE_S,
-                        "delay 0ms", "delay 0ms", 1, extra=RT)
-    return gcs, emu, relay
-
-
-def finish_switching(run, timeout_s=90):  # a bound: start-up on a busy host took tens of s
-    gcs, emu, relay = run
-    try:
-        gcs.wait(timeout=timeout_s)
-    finally:
-        stop(gcs, emu)
-        relay.stop()
 
 
 @pytest.fixture(scope="module")
@@ -183,14 +111,14 @@ def test_station_killed_and_restarted_rejoins(tmp_path):
     a new station on the same port takes the vehicle back (its failsafe clears)."""
     from pymavlink import mavutil
 
-    port = free_udp_port()
+    port = free_port()
     first, second = tmp_path / "first", tmp_path / "second"
-    gcs = start_station(first, f"udpin:127.0.0.1:{port}", 30.0, extra=RT)
+    gcs = start_gcs(first, f"udpin:127.0.0.1:{port}", 30.0, extra=RT)
     time.sleep(0.3)
     # 90 s: an upper bound, it is stopped at the end. It was 40 s, and a loaded run's second
     # station (started 1.5 s after the kill) took ~20 s to start, so the vehicle's run ended 6 s
     # into that station's flight ("telemetry silent" at 7.2 s, final error 0.088 rad)
-    emu = start_vehicle(tmp_path / "emu.log", f"udpout:127.0.0.1:{port}", 90.0, extra=RT)
+    emu = start_emu(tmp_path / "emu.log", f"udpout:127.0.0.1:{port}", 90.0, extra=RT)
     gcs2 = None
     try:
         # fly ~3 s of the manoeuvre (a loaded machine takes seconds just to start the processes)
@@ -199,7 +127,7 @@ def test_station_killed_and_restarted_rejoins(tmp_path):
         gcs.send_signal(signal.SIGKILL)
         gcs.wait(timeout=5)
         time.sleep(1.5)  # > the vehicle's 1 s failsafe timeout
-        gcs2 = start_station(second, f"udpin:127.0.0.1:{port}", 12.0, extra=RT)
+        gcs2 = start_gcs(second, f"udpin:127.0.0.1:{port}", 12.0, extra=RT)
         gcs2.wait(timeout=70)  # its start-up (above) and its 12 s
     finally:
         stop(gcs, gcs2, emu)

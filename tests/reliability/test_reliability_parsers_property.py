@@ -14,12 +14,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from badbytes import KINDS, STRANGERS, _damage, mutate, valid_frames
 from rps_gcs.mavlink.carrier import n_yc_to_pitch_rate, pitch_rate_to_n_yc
 from rps_gcs.mavlink.endpoint import (CommandAck, GcsEndpoint, Kinematics, Load, StatusText, Synced,
                                       VehicleHeartbeat)
 from rps_gcs.pilot.manual import ManualControlInput
 from rps_vehicle_emu.link.spec import parse_tc
+from tests.support.badbytes import KINDS, STRANGERS, _damage, mutate, valid_frames
 
 FAST = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 EVENT_TYPES = (VehicleHeartbeat, Kinematics, Load, StatusText, CommandAck, Synced)
@@ -39,7 +39,7 @@ def _datagrams(seed_frames):
 def vehicle_core():
     from rps_vehicle_emu.emu.config import load_emu_config
     from rps_vehicle_emu.emu.personalities import make_emulated_vehicle
-    from tests_paths import CONFIGS
+    from tests.support import CONFIGS
 
     cfg = load_emu_config(CONFIGS / "emu.toml")
     return lambda: make_emulated_vehicle(cfg.file, cfg.airframe)

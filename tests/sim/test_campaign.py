@@ -23,6 +23,7 @@ from rps_sim.campaign.expr import Expr, ExprError, Tie
 from rps_sim.campaign.run import CampaignDirError, run_campaign
 from rps_sim.campaign.scenarios import build_scenarios
 from rps_sim.campaign.spec import load_spec
+from tests.support.ports import free_port
 
 ROOT = Path(__file__).resolve().parents[2]
 CASE2 = ROOT / "configs" / "case2.toml"
@@ -343,12 +344,6 @@ def test_the_shipped_campaigns_read_and_are_sized_as_documented(name, count):
 
 # --- a real scheduler and worker --------------------------------------------------------------
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _wait_for_port(port: int, procs, timeout_s: float = 60.0) -> None:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -364,7 +359,7 @@ def _wait_for_port(port: int, procs, timeout_s: float = 60.0) -> None:
 
 @pytest.mark.slow
 def test_a_campaign_runs_on_a_real_dask_scheduler_and_worker(tmp_path):
-    port = _free_port()
+    port = free_port("tcp")
     address = f"tcp://127.0.0.1:{port}"
     env = os.environ | {"DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
     logs = [open(tmp_path / f"{n}.log", "w") for n in ("scheduler", "worker")]

@@ -30,8 +30,8 @@ import time
 from pathlib import Path
 
 os.environ.setdefault("MAVLINK20", "1")
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+# harness.py beside this file: on sys.path as this script's folder, or as a test file's under pytest
 from harness import Observer, flight_metrics, load_rows, run_in_private_netns, start, stop  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]

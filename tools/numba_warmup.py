@@ -1,5 +1,5 @@
 """Fills numba's on-disk cache of the fast engine (src/rps_sim/fast/__pycache__) before
-the tests that run it: ``python tests/numba_warmup.py DONE_FILE`` runs a 2 s Case II through
+the tests that run it: ``python -m tools.numba_warmup DONE_FILE`` runs a 2 s Case II through
 ``run`` and ``run_batch``, compiling the one kernel both use (lanes.lanes_kernel: 30-47 s of CPU in a fresh clone),
 then writes DONE_FILE, also when it failed (the tests then compile what they need themselves).
 

@@ -1,6 +1,6 @@
 """Render a recording in the Rerun viewer, headless, into a PNG (make screenshot).
 
-    .venv/bin/python bench/screenshot.py out/demo/run.rrd docs/img/quickened_display.png [--crops]
+    .venv/bin/python -m tools.screenshot out/demo/run.rrd docs/img/quickened_display.png [--crops]
 
 With ``--crops`` (the layout "both": HUD top left, 3D view under it) it also writes the HUD and
 the 3D view alone beside the PNG (``hud.png``, ``world_3d.png``) and fails if the HUD region

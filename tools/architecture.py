@@ -1,7 +1,7 @@
 """The package graph of src/ as Mermaid (docs/architecture.md embeds it; a test keeps it current).
 
-    .venv/bin/python bench/architecture.py            # print the graph
-    .venv/bin/python bench/architecture.py --write    # rewrite the block in docs/architecture.md
+    .venv/bin/python -m tools.architecture            # print the graph
+    .venv/bin/python -m tools.architecture --write    # rewrite the block in docs/architecture.md
 
 A node is a package (or a top-level module) of rps_gcs / rps_vehicle_emu; an arrow A --> B says
 some module of A imports B (lazy imports count, ``if TYPE_CHECKING`` ones do not)."""
@@ -15,7 +15,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src"
 DOC = ROOT / "docs" / "architecture.md"
-BEGIN, END = "<!-- graph:begin (bench/architecture.py --write) -->", "<!-- graph:end -->"
+BEGIN, END = "<!-- graph:begin (python -m tools.architecture --write) -->", "<!-- graph:end -->"
 
 
 def _node(module: str) -> str:

@@ -1,81 +1,18 @@
-"""Process plumbing for the reliability tests and bench/reliability_*.py (127.0.0.1 only).
-
-Station and emulator launchers that take any connection string (tests/integration/procs.py
-fixes the station to udpin), the emulator's final stats line, the UDP port a process bound
-(psutil), a rate-limited bad-datagram sender, and ``SwitchingRelay``: a test-only UDP relay
-whose one-way delay follows a schedule and which can black out both directions.
-"""
+"""Test-only UDP peers on 127.0.0.1: a rate-limited sender of (bad) datagrams, and
+``SwitchingRelay``, a relay between a vehicle and a station whose one-way delay follows a schedule
+and which can black out both directions (rps-netem's model is fixed for a run)."""
 
 from __future__ import annotations
 
 import heapq
-import json
 import os
 import selectors
 import socket
-import subprocess
-import sys
 import threading
 import time
-from pathlib import Path
 
-import psutil
-
-ROOT = Path(__file__).resolve().parents[2]
-CONFIGS = ROOT / "configs"
-sys.path.insert(0, str(ROOT / "tests" / "integration"))
-from procs import can_realtime, free_udp_port, realtime, stop, wait_for_line  # noqa: E402,F401  (one copy of the process helpers)
-
-
-def start_station(out: Path, connect: str, duration_s: float, *sets: str,
-                  extra: tuple[str, ...] = ()) -> subprocess.Popen:
-    """``extra``: more rps-gcs arguments (``realtime()``: the real-time mode where permitted)."""
-    args = [sys.executable, "-m", "rps_gcs.cli", "--config", str(CONFIGS / "gcs.toml"), "--connect", connect,
-            "--out", str(out), "--duration", str(duration_s), *extra]
-    for s in sets:
-        args += ["--set", s]
-    out.mkdir(parents=True, exist_ok=True)
-    return subprocess.Popen(args, stdout=(out / "gcs.out").open("w"), stderr=subprocess.STDOUT)
-
-
-def start_vehicle(log: Path, gcs: str, duration_s: float, uplink: str = "delay 250ms",
-                  downlink: str = "delay 250ms", seed: int = 1, *sets: str,
-                  extra: tuple[str, ...] = ()) -> subprocess.Popen:
-    args = [sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--json", "--config", str(CONFIGS / "emu.toml"), "--gcs", gcs,
-            "--duration", str(duration_s), "--uplink", uplink, "--downlink", downlink, "--seed", str(seed), *extra]
-    for s in sets:
-        args += ["--set", s]
-    log.parent.mkdir(parents=True, exist_ok=True)
-    return subprocess.Popen(args, stdout=log.open("w"), stderr=subprocess.STDOUT)
-
-
-def udp_port_of(proc: subprocess.Popen, timeout_s: float = 10.0) -> int:
-    """The 127.0.0.1 UDP port a child bound (the emulator's udpout socket is ephemeral)."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        for c in psutil.Process(proc.pid).net_connections(kind="udp"):
-            if c.laddr and c.laddr.ip == "127.0.0.1":
-                return c.laddr.port
-        time.sleep(0.05)
-    raise TimeoutError(f"pid {proc.pid} bound no UDP socket in {timeout_s} s")
-
-
-def emu_stats(log: Path, event: str = "exit") -> dict | None:
-    """The emulator's last JSON stats line of kind ``event`` (it prints one at exit)."""
-    last = None
-    for line in log.read_text().splitlines():
-        if line.startswith("{"):
-            try:
-                d = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            if d.get("event") == event:
-                last = d
-    return last
-
-
-def summary(out: Path) -> dict:
-    return json.loads((out / "summary.json").read_text())
+from tests.support.busy_host import can_realtime
+from tests.support.ports import HOST
 
 
 class Sender(threading.Thread):
@@ -87,7 +24,7 @@ class Sender(threading.Thread):
         self.addr, self.datagrams, self.rate_hz, self.deadline_s = addr, datagrams, rate_hz, deadline_s
         self.sent = 0
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
+        self.sock.bind((HOST, 0))
 
     def run(self) -> None:
         # This thread only (Linux policies are per thread) at SCHED_FIFO 10 where permitted: at
@@ -130,11 +67,11 @@ class SwitchingRelay(threading.Thread):
         self.delay_at = delay_at
         self.blackouts = blackouts
         self.vehicle_side = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.vehicle_side.bind(("127.0.0.1", 0))
+        self.vehicle_side.bind((HOST, 0))
         self.station_side = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.station_side.bind(("127.0.0.1", 0))
+        self.station_side.bind((HOST, 0))
         self.vehicle_port = self.vehicle_side.getsockname()[1]
-        self.station_addr = ("127.0.0.1", station_port)
+        self.station_addr = (HOST, station_port)
         self.vehicle_addr: tuple[str, int] | None = None
         self._heap: list = []
         self._seq = 0
