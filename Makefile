@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 OUT    ?= out/demo
 EMU    ?= emu.toml
 
-.PHONY: install browser test test-sitl demo sim-demo bench bench-sitl screenshot web-shot config-schema sync-configs clean
+.PHONY: install browser test test-durations test-sitl demo sim-demo bench bench-sitl screenshot web-shot config-schema sync-configs clean
 
 # Two installs, each with its stamp: what the tools need (the package with its [jsbsim] extra, 8 MB,
 # for `make demo EMU=emu_jsbsim.toml`), and that plus what only the tests use (the [test] and
@@ -74,14 +74,18 @@ PART1 = $(BIN)/python -m pytest -q -n $(WORKERS) --dist loadfile --no-loadscope-
 PART2 = $(BIN)/python -m pytest -q -m "exclusive or sitl"
 COUNTS = out/make-test
 test: $(TEST_STAMP)
-	@mkdir -p $(COUNTS); rm -f $(COUNTS)/part1 $(COUNTS)/part2; \
-	echo '$(PART1)'; RPS_TEST_COUNTS=$(COUNTS)/part1 $(PART1); s1=$$?; \
-	echo '$(PART2)'; RPS_TEST_COUNTS=$(COUNTS)/part2 $(PART2); s2=$$?; \
+	@mkdir -p $(COUNTS); rm -f $(COUNTS)/part1 $(COUNTS)/part2 $(COUNTS)/part*-durations.json; \
+	echo '$(PART1)'; RPS_TEST_COUNTS=$(COUNTS)/part1 RPS_TEST_DURATIONS=$(COUNTS)/part1-durations.json $(PART1); s1=$$?; \
+	echo '$(PART2)'; RPS_TEST_COUNTS=$(COUNTS)/part2 RPS_TEST_DURATIONS=$(COUNTS)/part2-durations.json $(PART2); s2=$$?; \
 	c1=$$(cat $(COUNTS)/part1 2>/dev/null || echo "no summary, pytest exit $$s1"); \
 	c2=$$(cat $(COUNTS)/part2 2>/dev/null || echo "no summary, pytest exit $$s2"); \
 	if [ $$s1 -eq 0 ] && [ $$s2 -eq 0 ]; then verdict=passed; else verdict=FAILED; fi; \
 	echo "make test: part 1: $$c1; part 2: $$c2 — $$verdict"; \
 	[ $$verdict = passed ]
+
+# tests/durations.json (the order of make test's files, tests/conftest.py) from the last make test's records
+test-durations:
+	$(PYTHON) -m tools.test_durations $(COUNTS)/part1-durations.json $(COUNTS)/part2-durations.json
 
 # Only the ArduPlane SITL flights (needs ARDUPLANE_BIN, ARDUPLANE_DEFAULTS and root for unshare -n)
 test-sitl: $(TEST_STAMP)

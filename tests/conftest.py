@@ -1,4 +1,5 @@
 import importlib.util
+import json
 import os
 import shutil
 import subprocess
@@ -18,25 +19,14 @@ FAST = ROOT / "src" / "rps_sim" / "fast"
 
 os.environ.setdefault("RERUN", "on")
 
-# make test's first part gives whole files to two workers (--dist loadfile --no-loadscope-reorder),
-# in collection order: these real-time flights first, longest first (seconds on a 2-core machine,
-# measured), then the rest in the order xdist's default would give them (the files with the most
-# tests first). With that default these one- and two-test files started last (the web viewer,
-# 52 s, was the run's last file).
-LONG_FILES_FIRST = (
-    "tests/newcomer/test_doc_commands.py",  # 130 s (its rps-sim blocks last: by then the engine is compiled)
-    "tests/integration/test_station_time_live.py",  # ~110 s: six flights (issue 26)
-    "tests/integration/test_ardupilot.py",  # 76 s
-    "tests/reliability/test_reliability_soak_short.py",  # 63 s (memory, not time: beside the others)
-    "tests/reliability/test_reliability_link_and_faults.py",  # 68 s
-    # make test's second part: the flood first after the switching pair, as before 2026-12-15 (it
-    # failed in 2 of 3 fresh clones' runs when the relay's tests, moved there, ran just before it)
-    "tests/reliability/test_reliability_bad_bytes_live.py",
-    "tests/newcomer/test_web_viewer.py",  # 52 s
-    "tests/integration/test_ident.py",  # 48 s
-    "tests/integration/test_jsbsim_loop.py",  # 30 s
-    "tests/integration/test_which_vehicle_live.py",  # ~50 s: two flights
-)
+# The order files are handed out in: make test's first part gives whole files to two workers
+# (--dist loadfile --no-loadscope-reorder) in collection order, so a long file started last ends
+# the run late. Files are sorted by their selected tests' measured seconds, longest first (the
+# real-time flights), then by their number of selected tests (xdist's own default). The seconds
+# are tests/durations.json: each make test records what every test took (RPS_TEST_DURATIONS)
+# and `make test-durations` turns the last run's records into that table (tools/test_durations.py).
+DURATIONS = ROOT / "tests" / "durations.json"
+SECONDS: Counter[str] = Counter()  # this session's, by node id (pytest_runtest_logreport)
 
 WARM_DONE_ENV, WARM_PID_ENV = "RPS_TEST_NUMBA_WARM_DONE", "RPS_TEST_NUMBA_WARM_PID"
 WARM_WAIT_S = 150.0  # then a test compiles what it needs itself, as without the warm-up
@@ -48,12 +38,23 @@ def pytest_configure(config):
     config._rps_t0 = time.monotonic()
 
 
+def pytest_runtest_logreport(report):
+    """Each test's seconds (setup, call and teardown: a module fixture's in its first test), for
+    RPS_TEST_DURATIONS; the controller sees every worker's reports."""
+    SECONDS[report.nodeid] += report.duration
+
+
 def pytest_terminal_summary(terminalreporter, exitstatus, config):
     """make test runs pytest twice and says both parts' counts on its last line: each run
     writes its own (pytest's summary words, e.g. "843 passed, 2 failed, 3 skipped in 512.3s")
-    to the file RPS_TEST_COUNTS names. The controller only (an xdist worker has no summary)."""
+    to the file RPS_TEST_COUNTS names, and what each test took to the file RPS_TEST_DURATIONS
+    names (JSON, node id -> seconds). The controller only (an xdist worker has no summary)."""
+    if hasattr(config, "workerinput"):
+        return
+    if path := os.environ.get("RPS_TEST_DURATIONS"):
+        Path(path).write_text(json.dumps({k: round(v, 3) for k, v in sorted(SECONDS.items())}, indent=0) + "\n")
     path = os.environ.get("RPS_TEST_COUNTS")
-    if not path or hasattr(config, "workerinput"):
+    if not path:
         return
     parts, _ = terminalreporter.build_summary_stats_line()
     words = ", ".join(text for text, _ in parts if not text.endswith("deselected")) or "no tests ran"
@@ -61,10 +62,17 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
     Path(path).write_text(f"{words} in {int(elapsed // 60)}:{int(elapsed % 60):02d}\n")
 
 
+@pytest.hookimpl(trylast=True)
 def pytest_collection_modifyitems(config, items):
-    rank = {path: i for i, path in enumerate(LONG_FILES_FIRST)}
-    per_file = Counter(item.nodeid.split("::")[0] for item in items)
-    items.sort(key=lambda item: (rank.get(path := item.nodeid.split("::")[0], len(rank)), -per_file[path]))
+    """The selected tests (trylast: after -m and -k took theirs), file by file: the files whose
+    tests took longest first, then those with the most tests (DURATIONS says why)."""
+    seconds = json.loads(DURATIONS.read_text()) if DURATIONS.exists() else {}
+    file_s, per_file = Counter(), Counter()
+    for item in items:
+        path = item.nodeid.split("::")[0]
+        file_s[path] += seconds.get(item.nodeid, 0.0)
+        per_file[path] += 1
+    items.sort(key=lambda item: (-file_s[path := item.nodeid.split("::")[0]], -per_file[path]))
 
 
 def _fast_cache_is_warm() -> bool:
