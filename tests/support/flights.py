@@ -73,7 +73,7 @@ def fly_switching(out, horizon: str, duration_s: float = 20.0, switch=(5.0, 11.0
     time.sleep(0.3)
     relay.start()
     emu = start_emu(out / "emu.log", f"udpout:127.0.0.1:{relay.vehicle_port}", duration_s + VEHICLE_MORE_S,
-                        "delay 0ms", "delay 0ms", 1, extra=RT)
+                    "delay 0ms", "delay 0ms", 1, extra=RT)
     return gcs, emu, relay
 
 
@@ -104,8 +104,8 @@ def soak(out, duration_s: float, telemetry_hz: float = 100.0):
     # a doublet (back to level flight after 11 s): a held 0.35 rad climb for 30 min would leave
     # the atmosphere (126 km); the metrics window is the default 30 s profile
     gcs = start_gcs(out, f"udpin:127.0.0.1:{port}", duration_s, f"station.telemetry_rate_hz={telemetry_hz}",
-                        "reference.profile.kind=doublet", "reference.profile.amplitude_rad=0.2",
-                        "reference.profile.width_s=5.0", extra=realtime())
+                    "reference.profile.kind=doublet", "reference.profile.amplitude_rad=0.2",
+                    "reference.profile.width_s=5.0", extra=realtime())
     time.sleep(0.3)
     # both real-time where permitted: the soak counts telemetry samples (> 80 % of 100 Hz); beside
     # two CPU hogs at normal priority a station got 2 672 in 57 s, its share of a core too small
