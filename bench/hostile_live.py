@@ -32,13 +32,13 @@ import time
 from pathlib import Path
 
 os.environ.setdefault("MAVLINK20", "1")
-import psutil  # noqa: E402
-from pymavlink.dialects.v20 import common as mv  # noqa: E402
+import psutil
+from pymavlink.dialects.v20 import common as mv
 
-from rps_gcs.mavlink.finite import has_non_finite_field  # noqa: E402
+from rps_gcs.mavlink.finite import has_non_finite_field
 
-from _repo import ROOT  # noqa: E402  (the repository root, put on sys.path: tests.support)
-from tests.support.procs import (HOST, emu_ready_port, emu_stats, free_port, start_emu, start_gcs,  # noqa: E402
+from _repo import ROOT  # the repository root, put on sys.path: tests.support
+from tests.support.procs import (HOST, emu_ready_port, emu_stats, free_port, start_emu, start_gcs,
                                  start_netem, stop, summary, wait_bound, wait_exit)
 
 SET_ATTITUDE_TARGET_ID = 82

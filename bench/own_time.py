@@ -24,7 +24,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 from _repo import ROOT  # the repository root, put on sys.path: tests.support
 from tests.support.procs import free_port, start_emu, start_gcs, stop, wait_bound

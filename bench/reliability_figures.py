@@ -14,10 +14,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-import _repo  # noqa: E402,F401  (the repository root on sys.path: tests.support)
-from rps_gcs.display.rerun_display import read_series  # noqa: E402
+import _repo  # noqa: F401  (the repository root on sys.path: tests.support)
+from rps_gcs.display.rerun_display import read_series
 
 
 def _markers(ax, events):

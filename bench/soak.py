@@ -16,9 +16,9 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-import _repo  # noqa: E402,F401  (the repository root on sys.path: tests.support)
+import _repo  # noqa: F401  (the repository root on sys.path: tests.support)
 
 
 def main() -> int:

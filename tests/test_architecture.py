@@ -126,3 +126,127 @@ def test_the_station_and_the_emulator_run_without_the_simulator_extras():
         if found:
             offenders[name] = sorted(found)
     assert not offenders, offenders
+
+
+# ``if TYPE_CHECKING`` imports of the project's own modules, each with its reason. A type-only
+# import is a dependency the import graph (and test_no_import_circles) does not see: a reader
+# typed as the object it reads from, usually the process. None is left; a new one needs a reason.
+TYPE_CHECKING_ALLOWED: dict[tuple[str, str], str] = {}
+
+
+def _type_checking_imports(name: str, tree: ast.Module) -> set[str]:
+    """The rps_* modules ``name`` imports only under ``if TYPE_CHECKING``."""
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            for imp in ast.walk(node):
+                if isinstance(imp, ast.Import):
+                    found |= {a.name for a in imp.names}
+                elif isinstance(imp, ast.ImportFrom):
+                    found.add("." * imp.level + (imp.module or ""))
+    return {i for i in found if i.startswith(".") or i.split(".")[0].startswith("rps_")}
+
+
+def test_no_type_checking_imports_of_the_project_itself():
+    found = {(name, imp) for name, tree in MODULES.items() for imp in _type_checking_imports(name, tree)}
+    unexplained = sorted(found - set(TYPE_CHECKING_ALLOWED))
+    assert not unexplained, "\n".join(f"{n}: if TYPE_CHECKING: import {i}" for n, i in unexplained)
+    assert len(found) <= len(TYPE_CHECKING_ALLOWED), "an allowed TYPE_CHECKING import is gone: drop it from the list"
+
+
+def _package_of(module: str) -> str:
+    """rps_gcs.session.link -> rps_gcs.session; rps_gcs.process -> rps_gcs.process (a node of
+    docs/architecture.md's graph)."""
+    return ".".join(module.split(".")[:2])
+
+
+def _package_graph(top: str) -> dict[str, set[str]]:
+    graph: dict[str, set[str]] = {}
+    for name, tree in MODULES.items():
+        if name.split(".")[0] != top or name == top:
+            continue
+        me = _package_of(name)
+        deps = graph.setdefault(me, set())
+        deps |= {_package_of(i) for i in _imports(name, tree)
+                 if i.split(".")[0] == top and i != top and _package_of(i) != me}
+    return graph
+
+
+def _circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected parts of ``graph`` with more than one node (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    out: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            part = []
+            while True:
+                w = stack.pop()
+                part.append(w)
+                if w == v:
+                    break
+            if len(part) > 1:
+                out.append(sorted(part))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_package_level_import_circles():
+    """No two packages (or top-level modules) of one distribution import each other, however
+    indirectly: a module-level acyclic graph can still tie packages into one knot (config <->
+    control was one: the station's sections gather the laws' parameters, the laws built on the
+    config base)."""
+    for top in ("rps_gcs", "rps_vehicle_emu"):
+        circles = _circles(_package_graph(top))
+        assert not circles, "\n".join(" <-> ".join(c) for c in circles)
+
+
+def test_the_config_base_is_a_leaf():
+    """Every package declaring parameters builds on it, so it imports nothing of rps_gcs."""
+    offenders = {name: sorted(i for i in _imports(name, tree)
+                              if i.split(".")[0] == "rps_gcs" and not i.startswith("rps_gcs.config_base"))
+                 for name, tree in MODULES.items() if name.startswith("rps_gcs.config_base")}
+    assert {n for n in MODULES if n.startswith("rps_gcs.config_base")}
+    assert not {k: v for k, v in offenders.items() if v}
+
+
+def test_the_live_readers_read_a_snapshot_not_the_process():
+    """Status is a leaf (its readers need nothing else); the status line, the HUD, the console
+    and the summary read the station's snapshot and never import the process they describe."""
+    status = {i for i in _imports("rps_gcs.status", MODULES["rps_gcs.status"]) if i.split(".")[0] == "rps_gcs"}
+    assert not status, status
+    readers = ("rps_gcs.status", "rps_gcs.summary", "rps_gcs.session.snapshot", "rps_gcs.shell.hud_feed",
+               "rps_gcs.shell.console", "rps_gcs.shell.outputs", "rps_gcs.session.readiness")
+    offenders = {r: "rps_gcs.process" for r in readers if "rps_gcs.process" in _imports(r, MODULES[r])}
+    assert not offenders, offenders
+
+
+# classes of the same name in two places of the code base, still to be given names of their own
+SHARED_CLASS_NAMES = {"Endpoint", "Outputs", "Scenario", "SpeedHold", "Timing", "VehicleSection", "_Capture",
+                      "_Columns"}
+
+
+def test_no_two_classes_share_a_name():
+    """A name says which thing it is: the station's sample (rps_gcs.station.Telemetry) is not the
+    emulator's TelemetryComposer, the endpoint's counters not the emulator's, the station's
+    Intake not the emulator's CommandVerdict."""
+    where: dict[str, set[str]] = {}
+    for name, tree in MODULES.items():
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ClassDef):
+                where.setdefault(node.name, set()).add(name)
+    shared = {k: sorted(v) for k, v in where.items() if len(v) > 1 and k not in SHARED_CLASS_NAMES}
+    assert not shared, shared

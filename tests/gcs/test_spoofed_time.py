@@ -7,9 +7,9 @@ import os
 from pathlib import Path
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from rps_gcs.mavlink.endpoint import GcsEndpoint, Kinematics, Load  # noqa: E402
+from rps_gcs.mavlink.endpoint import GcsEndpoint, Kinematics, Load
 
 OFFSET_S = -100.0  # station clock - vehicle clock (the vehicle booted 100 s before the station)
 ONE_WAY_S = 0.25
@@ -98,7 +98,7 @@ def test_a_spoofer_ahead_in_time_does_not_starve_the_real_telemetry(tmp_path):
             stamp = t[0] - ONE_WAY_S - OFFSET_S
             for fr in v.pair(stamp + 0.5) + v.pair(stamp):
                 proc.on_datagram(fr, None)
-        assert proc.record.stale_samples == 0 and proc.record.sample_count == 100
+        assert proc.intake.counts.stale_samples == 0 and proc.record.sample_count == 100
         assert proc.ep.counters.rx_future_stamped == 200
         assert len([e for e in proc.outputs.events if "future" in e["text"]]) <= 2  # coalesced
         assert not any("restarted" in e["text"] for e in proc.outputs.events)

@@ -17,10 +17,10 @@ from pathlib import Path
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil  # noqa: E402
+from pymavlink import mavutil
 
-from rps_gcs.mavlink import signing  # noqa: E402
-from tests.support.procs import CONFIGS, free_port, realtime, stop, wait_bound  # noqa: E402
+from rps_gcs.mavlink import signing
+from tests.support.procs import CONFIGS, free_port, realtime, stop, wait_bound
 
 STEP = ("--set", "reference.profile.amplitude_rad=0.15")  # 8.6 deg: pitch stays inside PTCH_LIM_MAX_DEG
 

@@ -23,10 +23,10 @@ import numpy as np
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from tests.support.frames import FrameCapture  # noqa: E402
-from tests.support.procs import finish, free_port, start_emu, start_gcs, stop, wait_bound, wait_for_line  # noqa: E402
+from tests.support.frames import FrameCapture
+from tests.support.procs import finish, free_port, start_emu, start_gcs, stop, wait_bound, wait_for_line
 
 
 pytestmark = pytest.mark.slow

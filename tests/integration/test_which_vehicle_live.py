@@ -17,10 +17,10 @@ import time
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from tests.support.frames import FrameCapture  # noqa: E402
-from tests.support.procs import finish, free_port, start_emu, start_gcs, stop, wait_bound  # noqa: E402
+from tests.support.frames import FrameCapture
+from tests.support.procs import finish, free_port, start_emu, start_gcs, stop, wait_bound
 
 
 pytestmark = pytest.mark.slow

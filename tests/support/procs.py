@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 from tests.support import CONFIGS
-from tests.support.busy_host import can_realtime, realtime  # noqa: F401  (re-exported: the flag the launches pass)
+from tests.support.busy_host import can_realtime, realtime  # re-exported (__all__): the flag launches pass
 from tests.support.ports import HOST, free_port
 
 __all__ = ["CONFIGS", "HOST", "can_realtime", "emu_ready_port", "emu_stats", "finish", "fly", "free_port",

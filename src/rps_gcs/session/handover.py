@@ -42,6 +42,13 @@ class Handover:
         return self.adapter is not None and not (self.cfg.engage and self.missing_params())
 
     # ---- from the vehicle ---------------------------------------------------------------
+    def new_vehicle(self) -> None:
+        """Another vehicle is followed: its mode is not known yet, and with ``adapter.kind =
+        "auto"`` its adapter is chosen again from its HEARTBEAT."""
+        if self.cfg.kind == "auto":
+            self.adapter = None
+        self.vehicle_mode = None
+
     def heartbeat(self, ev: VehicleHeartbeat) -> None:
         if ev.custom_mode != self.vehicle_mode:
             if self.vehicle_mode is not None:
@@ -113,16 +120,17 @@ class Handover:
         else:
             self.event("disengage: no mode to hand back; the autopilot's command timeout takes over")
 
-    def stall_notice(self) -> None:
-        """Say when the adapter's stall protection takes over and when it lets go."""
+    def stall_notice(self, airspeed_mps: float | None) -> None:
+        """Say when the adapter's stall protection takes over and when it lets go (at the
+        vehicle's last measured ``airspeed_mps``)."""
         env = self.envelope
         now_protecting = env is not None and env.protecting
         if now_protecting == self.protecting:
             return
         self.protecting = now_protecting
         if now_protecting:
-            self.event(f"STALL PROTECTION: airspeed {self.ep.airspeed_mps:.1f} m/s below "
+            self.event(f"STALL PROTECTION: airspeed {airspeed_mps:.1f} m/s below "
                        f"{env.stall_guard_mps:.1f} m/s: wings level, nose down, full thrust", "ERROR")
         else:
-            self.event(f"stall protection ended: airspeed {self.ep.airspeed_mps:.1f} m/s; the station flies again",
+            self.event(f"stall protection ended: airspeed {airspeed_mps:.1f} m/s; the station flies again",
                        "WARN")
