@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 OUT    ?= out/demo
 EMU    ?= emu.toml
 
-.PHONY: install browser lint test test-sitl demo sim-demo bench bench-sitl screenshot web-shot config-schema sync-configs clean
+.PHONY: install browser lint test test-durations test-sitl demo sim-demo bench bench-sitl screenshot web-shot config-schema sync-configs clean
 
 # Two installs, each with its stamp: what the tools need (the package with its [jsbsim] extra, for
 # `make demo EMU=emu_jsbsim.toml`), and that plus what only the tests use (the [test] and [browser]
@@ -81,16 +81,20 @@ lint: $(TEST_STAMP)
 	$(LINT)
 
 test: $(TEST_STAMP)
-	@mkdir -p $(COUNTS); rm -f $(COUNTS)/part1 $(COUNTS)/part2; \
+	@mkdir -p $(COUNTS); rm -f $(COUNTS)/part1 $(COUNTS)/part2 $(COUNTS)/part*-durations.json; \
 	echo '$(LINT)'; $(LINT); s0=$$?; \
-	echo '$(PART1)'; RPS_TEST_COUNTS=$(COUNTS)/part1 $(PART1); s1=$$?; \
-	echo '$(PART2)'; RPS_TEST_COUNTS=$(COUNTS)/part2 $(PART2); s2=$$?; \
+	echo '$(PART1)'; RPS_TEST_COUNTS=$(COUNTS)/part1 RPS_TEST_DURATIONS=$(COUNTS)/part1-durations.json $(PART1); s1=$$?; \
+	echo '$(PART2)'; RPS_TEST_COUNTS=$(COUNTS)/part2 RPS_TEST_DURATIONS=$(COUNTS)/part2-durations.json $(PART2); s2=$$?; \
 	c1=$$(cat $(COUNTS)/part1 2>/dev/null || echo "no summary, pytest exit $$s1"); \
 	c2=$$(cat $(COUNTS)/part2 2>/dev/null || echo "no summary, pytest exit $$s2"); \
 	if [ $$s0 -eq 0 ]; then c0=clean; else c0="FAILED (make lint)"; fi; \
 	if [ $$s0 -eq 0 ] && [ $$s1 -eq 0 ] && [ $$s2 -eq 0 ]; then verdict=passed; else verdict=FAILED; fi; \
 	echo "make test: lint: $$c0; part 1: $$c1; part 2: $$c2 — $$verdict"; \
 	[ $$verdict = passed ]
+
+# tests/durations.json (the order of make test's files, tests/conftest.py) from the last make test's records
+test-durations:
+	$(PYTHON) -m tools.test_durations $(COUNTS)/part1-durations.json $(COUNTS)/part2-durations.json
 
 # Only the ArduPlane SITL flights (needs ARDUPLANE_BIN, ARDUPLANE_DEFAULTS and root for unshare -n)
 test-sitl: $(TEST_STAMP)
@@ -118,12 +122,12 @@ screenshot: $(BASE_STAMP)
 	@test -f $(OUT)/run.rrd || $(MAKE) demo
 	@test -f /usr/share/vulkan/icd.d/lvp_icd.x86_64.json || \
 	  (echo "make screenshot: needs Mesa's software Vulkan (Debian/Ubuntu: sudo apt-get install mesa-vulkan-drivers)"; exit 2)
-	$(BIN)/python bench/screenshot.py $(OUT)/run.rrd $(SHOT) --crops
+	$(BIN)/python -m tools.screenshot $(OUT)/run.rrd $(SHOT) --crops
 
 # A live flight's web viewer in headless Chromium (pip install -e '.[browser]' and a Chromium,
 # e.g. Debian's apt-get install chromium); refreshes docs/img/web_viewer.png
 web-shot: $(TEST_STAMP)
-	$(BIN)/python bench/web_viewer_shot.py --out docs/img/web_viewer.png
+	$(BIN)/python -m tools.web_viewer_shot --out docs/img/web_viewer.png
 
 # The JSON Schema of every config file kind, from the models (docs/configuration.md)
 config-schema: $(BASE_STAMP)
@@ -131,7 +135,7 @@ config-schema: $(BASE_STAMP)
 
 # The packaged copies of configs/ (the defaults when --config is absent); a test checks they match
 sync-configs:
-	$(PYTHON) bench/sync_configs.py
+	$(PYTHON) -m tools.sync_configs
 
 clean:
 	rm -rf out .pytest_cache .ruff_cache .mypy_cache
