@@ -17,7 +17,8 @@ import numpy as np
 
 from rps_gcs.control.linear_margin import delay_margin_s
 from rps_gcs.control.lqr import Lqr, LqrParams
-from rps_gcs.prediction.linear_model import G_MPS2, LinearModel
+from rps_gcs.constants import G_MPS2
+from rps_gcs.prediction.linear_model import LinearModel
 from rps_sim.config import load_sim_config
 from rps_sim.lockstep import run
 from rps_sim.margin import delay_margin

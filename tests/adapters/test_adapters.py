@@ -11,7 +11,8 @@ from rps_gcs.adapters import VehicleView, kind_for_autopilot, make_adapter
 from rps_gcs.adapters.ardupilot import (GUIDED, TYPE_MASK_ROLL_PITCH_ANGLE, ArduPilotAdapter, PitchLimits,
                                         ardupilot_taken_axes)
 from rps_gcs.adapters.px4 import MAIN_MODE_OFFBOARD, TYPE_MASK_RATES_THRUST, Px4Adapter, main_mode
-from rps_gcs.mavlink.carrier import G_MPS2, n_yc_to_pitch_rate
+from rps_gcs.constants import G_MPS2
+from rps_gcs.mavlink.carrier import n_yc_to_pitch_rate
 from rps_vehicle_emu.emu.ardupilot import euler_pitch, taken_axes
 
 V = VehicleView(1, 1, 246.0, 0.05, 0.08, 0.0)

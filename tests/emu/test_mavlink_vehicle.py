@@ -11,7 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mv
 
-from rps_gcs.mavlink.carrier import G_MPS2, TYPE_MASK_PITCH_RATE_ONLY, n_yc_to_pitch_rate, pitch_rate_to_n_yc
+from rps_gcs.constants import G_MPS2
+from rps_gcs.mavlink.carrier import TYPE_MASK_PITCH_RATE_ONLY, n_yc_to_pitch_rate, pitch_rate_to_n_yc
 from rps_vehicle_emu.emu.config import load_emu_config
 from rps_vehicle_emu.emu.modes import FAILSAFE_TRANSITIONS, FsEvent, Mode
 from rps_vehicle_emu.emu.personalities import make_emulated_vehicle

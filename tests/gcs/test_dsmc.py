@@ -14,7 +14,8 @@ import pytest
 from rps_gcs.config.schema import ControllerConfig, PredictorConfig, ReferenceConfig
 from rps_gcs.control.dsmc import Dsmc, DsmcParams
 from rps_gcs.pilot.reference import ProfileParams
-from rps_gcs.prediction.linear_model import G_MPS2, LinearModel, transition
+from rps_gcs.constants import G_MPS2
+from rps_gcs.prediction.linear_model import LinearModel, transition
 from rps_gcs.station import Station, Telemetry
 
 V, T, H = 246.0, 0.28, 0.01  # the paper's airspeed and lag, the 100 Hz control period

@@ -5,7 +5,7 @@ say how far they may move). Numbers and commands: docs/results.md."""
 import numpy as np
 import pytest
 
-from rps_gcs.prediction.linear_model import G_MPS2
+from rps_gcs.constants import G_MPS2
 from rps_sim.config import load_sim_config
 from rps_sim.lockstep import run
 from rps_sim.margin import status_at

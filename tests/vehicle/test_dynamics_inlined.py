@@ -13,7 +13,8 @@ from rps_vehicle_emu.vehicle.atmosphere import density_kgpm3, speed_of_sound_mps
 from rps_vehicle_emu.vehicle.model import (ALPHA, EV_INT, GAMMA, H, Q, THRUST, V, ResolvedUncertainty,
                                            SpeedReference, cas_elevator_rad, coefficients, make_dynamics,
                                            scaled_aero)
-from rps_vehicle_emu.vehicle.params import G_MPS2, Aero, SpeedHold, VehicleParams
+from rps_gcs.constants import G_MPS2
+from rps_vehicle_emu.vehicle.params import Aero, SpeedHold, VehicleParams
 
 N_DRAWS = 2000
 
