@@ -1,7 +1,7 @@
 """Engaging ArduPlane out of a banked LOITER: roll only (wings level, pitch and throttle left to
 ArduPlane) until the measured bank has been level for ROLL_OUT_HOLD_S, then pitch and thrust from
 the station, the pitch starting at the measured one. The station holds level 1 g meanwhile and
-restarts its reference at the flight-path angle found when pitch is taken (readiness.watch)."""
+restarts its reference at the flight-path angle found when pitch is taken (process.watch)."""
 
 from __future__ import annotations
 
