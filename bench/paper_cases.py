@@ -38,7 +38,7 @@ def one(job):
 
 def margin(job):
     label, sets = job
-    r = delay_margin(str(ROOT / "configs" / "case2.toml"), sets, max_s=2.0, step_s=0.1, tol_s=0.01)
+    r = delay_margin(str(ROOT / "configs" / "case2.toml"), sets, max_s=2.0, step_s=0.1, tol_s=0.01, criterion="settled")
     return label, sets, r
 
 

@@ -37,7 +37,7 @@ def metrics(job):
 
 def margin(job):
     sets, = job
-    return delay_margin(str(ROOT / "configs" / "case2.toml"), list(sets), max_s=2.0, step_s=0.1, tol_s=0.01)
+    return delay_margin(str(ROOT / "configs" / "case2.toml"), list(sets), max_s=2.0, step_s=0.1, tol_s=0.01, criterion="settled")
 
 
 def delays(total_s: float) -> list[str]:

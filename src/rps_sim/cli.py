@@ -77,22 +77,28 @@ def _run(argv: list[str]) -> int:
     return 0
 
 
+CRITERION_MEANS = {"linear": "the linearised sampled loop", "long": "a long run's envelope",
+                   "settled": "one run's last 5 s", "stable": "one run's last 5 s, slow settles allowed"}
+
+
 def _margin(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(prog="rps-sim margin", description="The total link delay a loop tolerates "
                                  "(rps_sim.margin; docs/results.md, Delay margins).")
     ap.add_argument("config", help="a simulation config, e.g. configs/case2.toml (the packaged ones by name)")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="override one config value, repeatable (e.g. --set controller.kind=lqr)")
-    ap.add_argument("--max-delay", type=float, default=2.0, help="largest total delay tried [s]")
-    ap.add_argument("--step", type=float, default=0.1, help="coarse scan step [s]")
+    ap.add_argument("--max-delay", type=float, default=3.0, help="largest total delay tried [s] (default 3)")
+    ap.add_argument("--step", type=float, default=0.25, help="coarse scan step [s] (default 0.25; bisection "
+                    "to 0.01 s)")
     ap.add_argument("--fixed-predictor", action="store_true",
                     help="hold the predictor at the config's nominal delays (predictor.*_delay_s, else "
                          "link.*_delay_s, --set applied) while the true link sweeps: the margin to a "
                          "mis-estimated delay")
-    ap.add_argument("--criterion", choices=("settled", "stable", "linear", "long"), default="settled",
-                    help="settled: the run's status (last 5 s); stable: a calm command with a slow angle error "
-                         "counts too; linear: the spectral radius of the linearised sampled loop; long: the "
-                         "envelope of a long run (--long-s) decays")
+    ap.add_argument("--criterion", choices=("settled", "stable", "linear", "long"), default="linear",
+                    help="linear (default): the spectral radius of the loop linearised at trim and sampled at "
+                         "the station rate (docs/results.md, Margins as stability); long: the envelope of a "
+                         "long run (--long-s) decays; settled / stable: one run's last 5 s look calm (a slow "
+                         "settle fails them: not a stability margin)")
     ap.add_argument("--long-s", type=float, default=120.0, help="run length of --criterion long [s]")
     ap.add_argument("--json", action="store_true", help="print the result as JSON")
     a = ap.parse_args(argv)
@@ -113,10 +119,10 @@ def _margin(argv: list[str]) -> int:
         for d, st in r.trace:
             print(f"  total delay {d:.3f} s: {st}")
         after = ("stable at the grid's end" if r.at_grid_end else
-                 f"first failure at {r.first_failure_s} s: {r.first_failure_status}")
+                 f"first failure at {r.first_failure_s:.3f} s: {r.first_failure_status}")
         held = ("" if r.predictor_s is None else
                 f", the predictor held at {r.predictor_s[0]:g} s up + {r.predictor_s[1]:g} s down")
-        print(f"delay margin ({a.criterion}{held}): {r.label} ({after})")
+        print(f"delay margin (criterion {a.criterion}: {CRITERION_MEANS[a.criterion]}{held}): {r.label} ({after})")
     return 0
 
 

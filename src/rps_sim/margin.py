@@ -94,7 +94,7 @@ def status_at(config: str, overrides: list[str], total_s: float, up_share: float
 
 
 def delay_margin(config: str, overrides: list[str] = (), max_s: float = 2.0, step_s: float = 0.1,
-                 tol_s: float = 0.01, follow_predictor: bool = True, criterion: str = "settled",
+                 tol_s: float = 0.01, follow_predictor: bool = True, criterion: str = "linear",
                  long_s: float = LONG_S) -> MarginResult:
     if criterion not in CRITERIA:
         raise ValueError(f"criterion must be one of {', '.join(CRITERIA)}, got {criterion!r}")

@@ -81,7 +81,8 @@ def test_bad_config_exits_2_naming_file_key_reason(tmp_path, configs_dir):
 
 def test_margin_command_brackets_the_failure(configs_dir):
     p = rps_sim("margin", configs_dir / "case2.toml", "--set", "controller.kind=lqr", "--set", "predictor.kind=none",
-                "--set", "sim.duration_s=20", "--max-delay", "1.5", "--step", "0.5", "--json", timeout=280)
+                "--set", "sim.duration_s=20", "--max-delay", "1.5", "--step", "0.5", "--criterion", "settled", "--json",
+                timeout=280)
     assert p.returncode == 0, p.stderr
     r = json.loads(p.stdout)
     assert r["margin_s"] is not None and r["first_failure_s"] is not None
@@ -94,7 +95,7 @@ def test_fixed_predictor_holds_the_nominal_delay_while_the_link_sweeps(configs_d
     """case2 leaves predictor.*_delay_s unset: --fixed-predictor once still followed the link,
     so DSMC looked stable at 1.5 s either way. Held at the nominal 0.25 + 0.25 s, it is not."""
     common = ["margin", configs_dir / "case2.toml", "--set", "controller.kind=dsmc", "--max-delay", "1.5",
-              "--step", "1.5", "--json"]
+              "--step", "1.5", "--criterion", "settled", "--json"]
     known = rps_sim(*common)
     held = rps_sim(*common, "--fixed-predictor")
     assert known.returncode == 0 and held.returncode == 0, known.stderr + held.stderr
@@ -115,3 +116,15 @@ def test_fixed_predictor_keeps_a_predictor_delay_the_config_sets(configs_dir):
     sets = delay_sets([], 2.0, 0.5, (0.25, 0.25))
     assert "link.uplink_delay_s=1.0" in sets and "predictor.uplink_delay_s=0.25" in sets
     assert "predictor.downlink_delay_s=1.0" in delay_sets([], 2.0, 0.5, None)
+
+
+def test_margin_default_is_the_linear_criterion_and_says_so(configs_dir):
+    """The README's command gives the stability margin docs/results.md trusts (the linearised
+    sampled loop: 2.31 s for the default LQR without a predictor), names its criterion and
+    rounds the delays it prints."""
+    p = rps_sim("margin", configs_dir / "case2.toml", "--set", "controller.kind=lqr", "--set", "predictor.kind=none",
+                timeout=280)
+    assert p.returncode == 0, p.stderr
+    last = p.stdout.strip().splitlines()[-1]
+    assert last.startswith("delay margin (criterion linear: the linearised sampled loop): 2.31"), last
+    assert "first failure at 2.320 s" in last

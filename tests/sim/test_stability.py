@@ -54,7 +54,7 @@ def test_a_margin_at_the_grids_end_is_a_lower_bound(capsys):
     assert r.at_grid_end and r.margin_s == 1.0 and r.label == "≥ 1.00 s"
     assert cli.main(["margin", CASE2, *sum((["--set", s] for s in FIRST_ORDER_LQR), []), "--max-delay", "0.5",
                      "--step", "0.5", "--criterion", "linear"]) == 0
-    assert "delay margin (linear): ≥ 0.50 s" in capsys.readouterr().out
+    assert "delay margin (criterion linear: the linearised sampled loop): ≥ 0.50 s" in capsys.readouterr().out
 
 
 def test_an_unknown_criterion_is_refused():
