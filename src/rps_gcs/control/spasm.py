@@ -185,7 +185,7 @@ class Spasm:
         """The command for this tick, from the predicted state; then lambda_hat moves by one
         Euler step of the projected adaptive law. ``e_measured``: the angle error the integral
         integrates (the station's newest measured one), default the predicted error."""
-        use = e_measured is not None
+        e_i = 0.0 if e_measured is None else e_measured
         u, s, lam, xi, self.state = spasm_step(self.gains, self.state, theta_hat, n_y_hat, theta_c, theta_c_dot,
-                                               theta_c_ddot, dt_s, e_measured if use else 0.0, use)
+                                               theta_c_ddot, dt_s, e_i, e_measured is not None)
         return SpasmOutput(u, s, lam, xi)

@@ -62,7 +62,8 @@ class StepGains(NamedTuple):
 
     @classmethod
     def of(cls, phi: np.ndarray, gam: np.ndarray) -> "StepGains":
-        return cls(*(float(v) for v in phi.ravel()), float(gam[0]), float(gam[1]))
+        (p00, p01), (p10, p11) = phi
+        return cls(float(p00), float(p01), float(p10), float(p11), float(gam[0]), float(gam[1]))
 
 
 def linear_step(g: StepGains, x0: float, x1: float, u: float) -> tuple[float, float]:
