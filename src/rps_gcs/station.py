@@ -175,7 +175,7 @@ class Station:
         self.last_raw_rad = raw
         pf = self.prefilter
         theta_ref, theta_ref_dot = pf.x_c, pf.x_c_dot
-        use_measured = self.measured_horizon and self._trusted(measured)
+        use_measured = self.measured_horizon and self.trusts(measured)
         uplink = (measured.uplink_s if use_measured else self.uplink_s) + self.vehicle_delay_s
         if self.ref_cfg.preview == "hold":
             theta_c, theta_c_dot = pf.preview(raw, uplink)
@@ -210,7 +210,7 @@ class Station:
         return StationTick(now_s, theta_ref, theta_c, theta_c_dot, raw, theta_m, ny_m, age, theta_p,
                            ny_p, pred.horizon_s, s, lam, u, u_lim, bad, sample_age, stale)
 
-    def _trusted(self, measured: "LinkEstimate | None") -> bool:
+    def trusts(self, measured: "LinkEstimate | None") -> bool:
         """A measured link the horizon may follow: measured, consistent, finite, within the bound."""
         return (measured is not None and measured.valid and not measured.suspect
                 and math.isfinite(measured.uplink_s) and math.isfinite(measured.downlink_s)

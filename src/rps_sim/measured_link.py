@@ -37,6 +37,11 @@ class MeasuredIntake:
     def estimate(self) -> LinkEstimate:
         return self.link.estimate
 
+    @property
+    def replies_taken(self) -> int:
+        """How many TIMESYNC replies have been handled (the estimate moves only with them and samples)."""
+        return self._reply_i
+
     def take(self, now_s: float, samples: list[tuple[float, object]]) -> None:
         """Replies due by ``now_s`` and ``samples`` ((arrival, VehicleSample), in arrival order),
         merged by arrival time (a sample before a reply at the same instant)."""

@@ -39,11 +39,13 @@ def _cfg(case: str, *sets: str):
 def assert_same_run(ref, fast) -> None:
     assert fast.stopped_early == ref.stopped_early
     assert len(fast.tick_rows) == len(ref.ticks)
-    assert not ref.array("stale").any()  # the simulators run without the station's age bound
+    # the simulators run without the station's age bound: only a measured horizon over its bound holds
+    assert not ref.array("stale").any() or ref.config.file.predictor.horizon == "measured"
     for name in L.TICK_FIELDS:
         a, b = ref.array(name).astype(float), fast.array(name).astype(float)
         assert np.array_equal(np.isnan(a), np.isnan(b)), name
-        ok = ~np.isnan(a)
+        assert np.array_equal(a[np.isinf(a)], b[np.isinf(a)]), name  # sample_age_s before any sample
+        ok = np.isfinite(a)
         assert np.max(np.abs(a[ok] - b[ok]), initial=0.0) <= TOL, name
     for f in dataclasses.fields(VehicleSample):
         assert np.max(np.abs(ref.truth_array(f.name) - fast.truth_array(f.name))) <= TOL, f.name
@@ -90,6 +92,14 @@ VARIANTS = {
     "first_order": ("case2", "vehicle.model=first_order"),
     "vehicle_delay": ("case2", "predictor.vehicle_delay_s=0.05", "predictor.kind=paper"),
     "random_uncertainty": ("case2", "uncertainty.mode=random", "sim.seed=7"),
+    "measured": ("case2", "predictor.horizon=measured"),
+    "measured_jitter_loss": ("case2", "predictor.horizon=measured", "link.uplink_netem=delay 250ms 30ms loss 5%",
+                             "link.downlink_netem=delay 250ms 60ms loss 2%"),
+    "measured_paper_preview_now": ("case2", "predictor.horizon=measured", "predictor.kind=paper",
+                                   "reference.preview=now", "link.uplink_netem=delay 250ms 20ms",
+                                   "link.downlink_netem=delay 250ms 40ms"),
+    "measured_over_its_bound": ("case2", "predictor.horizon=measured", "predictor.max_horizon_s=0.55",
+                                "link.uplink_netem=delay 250ms 100ms", "link.downlink_netem=delay 250ms 100ms"),
 }
 
 
@@ -212,7 +222,7 @@ def test_a_scenario_gives_the_same_numbers_alone_or_in_any_lane_group():
 def test_a_part_filled_lane_group_of_variants_matches_the_reference():
     """Controllers, predictors, references and an impaired link side by side, fewer than LANES."""
     names = ["lqr", "dsmc", "direct", "paper", "none", "reference_load", "preview_now", "doublet", "sweep",
-             "hold", "vehicle_delay", "random_uncertainty"]
+             "hold", "vehicle_delay", "random_uncertainty", "measured_jitter_loss", "measured_over_its_bound"]
     cfgs = [_cfg(VARIANTS[n][0], "sim.duration_s=6", *VARIANTS[n][1:]) for n in names]
     cfgs.append(_cfg("case2", "sim.duration_s=6", "link.uplink_netem=delay 250ms 20ms loss 5%",
                      "link.downlink_netem=delay 250ms 30ms duplicate 2% reorder 5%"))
@@ -228,7 +238,6 @@ def test_a_part_filled_lane_group_of_variants_matches_the_reference():
     (("predictor.kind=smith",), "smith"),
     (("predictor.kind=filtered_smith",), "filtered_smith"),
     (("predictor.kind=paper_implicit",), "paper_implicit"),
-    (("predictor.horizon=measured",), "measured"),
     (("pilot.source=model",), "pilot"),
 ])
 def test_supports_names_the_reason_for_a_fallback(sets, word):
@@ -417,7 +426,5 @@ def test_the_d_i_oscillator_gives_the_sines_the_reference_evaluates():
 
 
 def test_the_output_rows_follow_the_reference_records_field_order():
-    # the control law's fields; the own-time checks after them are not computed by the kernel
-    names = tuple(f.name for f in dataclasses.fields(StationTick))
-    assert L.TICK_FIELDS == names[:len(L.TICK_FIELDS)] and names[len(L.TICK_FIELDS):] == ("sample_age_s", "stale")
+    assert L.TICK_FIELDS == tuple(f.name for f in dataclasses.fields(StationTick))
     assert L.TRUTH_FIELDS == tuple(f.name for f in dataclasses.fields(VehicleSample))

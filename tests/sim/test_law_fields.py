@@ -61,7 +61,7 @@ MODELS: dict[str, type[ConfigModel]] = {
 }
 # fields a law does not read on the fast path, each with the word supports() names it by (refused),
 # or why it does not move a known-horizon simulation (not read there)
-REFUSED = {"predictor.horizon": "horizon"}
+REFUSED: dict[str, str] = {}
 NOT_READ = {
     "predictor.uplink_delay_s": "the simulation's assumed delays: covered by the golden runs, None by default",
     "predictor.downlink_delay_s": "as uplink_delay_s",
@@ -104,7 +104,8 @@ def _same(ref, fast) -> float:
     for n in layout.TICK_FIELDS:
         a, b = np.asarray(ref.array(n), dtype=float), np.asarray(fast.array(n), dtype=float)
         assert np.array_equal(np.isnan(a), np.isnan(b)), n
-        ok = ~np.isnan(a)
+        assert np.array_equal(a[np.isinf(a)], b[np.isinf(a)]), n  # sample_age_s before any sample
+        ok = np.isfinite(a)
         err = max(err, float(np.max(np.abs(a[ok] - b[ok]), initial=0.0)))
     return err
 

@@ -111,8 +111,9 @@ def _chunk(cfgs: list[SimConfig]) -> tuple[list[dict], dict]:
     out = []
     for j, sc in enumerate(scs):
         cols = {name: kept[j, k, :n_rows[j]] for k, name in enumerate(KEPT_NAMES)}
+        measured = sc.measured.estimates[n_rows[j] - 1] if sc.measured is not None and n_rows[j] else None
         out.append(compute(_Columns(sc.cfg, cols, sc.unc, L.STOP_NAMES[stops[j]], share, sc.station.predictor,
-                                    sc.link_counters)))
+                                    sc.link_counters, measured)))
     return out, {"prepare_s": t1 - t0, "kernel_s": kernel_s, "metrics_s": time.perf_counter() - t2}
 
 

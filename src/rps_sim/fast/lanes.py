@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from rps_sim.fast.layout import (DT, EPS, N_STEPS, PLANT_FIRST_ORDER, PLANT_KIND, SPT, SPTM,
+from rps_sim.fast.layout import (DT, EPS, MEASURED, N_STEPS, PLANT_FIRST_ORDER, PLANT_KIND, SPT, SPTM,
                                              VEH_HI, VEH_LO)
 from rps_sim.fast.history import WIN_SIZE, window_init
 from rps_sim.fast.loop import left_envelope, sample, telemetry_sends
@@ -127,24 +127,29 @@ def _deliver_commands(p, j, t, W, work, n_ticks, up_t, up_p, up_off, ui):
 
 @njit(cache=True, inline="always")
 def _control_tick(p, j, t, S, win, work, sent, ticks3, truth3, down_t, down_p, down_off, pow_all, w_all, step_all,
-                  tab_off, di, nt):
+                  tab_off, down_tm, link_all, link_off, di, nt):
     """Scenario j's control tick at t, its truth sample already in truth3[j, nt[j]]: its downlink
-    deliveries, Station.tick; returns the envelope check's stop code."""
+    deliveries (each sample stamped by its vehicle time, or with the measured horizon by the
+    station's TIMESYNC-corrected time down_tm), Station.tick (with the measured horizon, on the
+    tick's link row, link_all[link_off[j] + tick]); returns the envelope check's stop code."""
     a, b = down_off[j], down_off[j + 1]
+    measured = p[MEASURED] != 0.0
     while a + di[j] < b and down_t[a + di[j]] <= t + p[EPS]:
         s = down_p[a + di[j]]
-        ingest(S[j], sent[j, s, 0], down_t[a + di[j]], sent[j, s, 1], sent[j, s, 2])
+        t_meas = down_tm[a + di[j]] if measured else sent[j, s, 0]
+        ingest(S[j], t_meas, down_t[a + di[j]], sent[j, s, 1], sent[j, s, 2])
         di[j] += 1
     ta, tb, tc = tab_off[j, 0], tab_off[j, 1], tab_off[j, 2]
     tabs = (pow_all[ta:ta + tab_off[j, 3]], w_all[tb:tb + tab_off[j, 4]], step_all[tc:tc + tab_off[j, 5]])
-    tick(p, S[j], win[j], _work_arrays(work[j], ticks3.shape[1]), tabs, t, ticks3[j], nt[j])
+    lrow = link_all[link_off[j] + (nt[j] if measured else 0)]
+    tick(p, S[j], win[j], _work_arrays(work[j], ticks3.shape[1]), tabs, lrow, t, ticks3[j], nt[j])
     nt[j] += 1
     return left_envelope(p, truth3[j], nt[j] - 1)
 
 
 @njit(cache=True, nogil=True)
 def lanes_kernel(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all, step_all, tab_off,
-                 ticks, truth, n_rows, stops):
+                 down_tm, link_all, link_off, ticks, truth, n_rows, stops):
     """lockstep.run's loop for the group's scenarios i < P.shape[0] <= LANES (one PLANT_KIND, DT,
     N_STEPS, SPT, SPTM), each on its slices of pack.stack's inputs, into ticks[i] and truth[i]
     ([>= n, rows, fields]; rows filled: n_rows[i], stop codes: stops[i])."""
@@ -152,18 +157,19 @@ def lanes_kernel(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all
     work, sent, row, win, S = (np.empty((n, WORK_ROWS * n_ticks + WORK_EXTRA)), np.empty((n, telemetry_sends(P[0]), 3)),
                                np.empty((1, 12)), np.empty((n, WIN_SIZE)), np.empty((n, N_STATE)))
     counters = np.zeros((4, LANES), np.int64)
-    lanes_body(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all, step_all, tab_off, ticks, truth,
-               n_rows, stops, work, sent, row, win, S, counters)
+    lanes_body(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all, step_all, tab_off, down_tm, link_all,
+               link_off, ticks, truth, n_rows, stops, work, sent, row, win, S, counters)
 
 
 @njit(cache=True, nogil=True, fastmath=FMA, error_model="numpy")
 def lanes_body(P_, up_t_, up_p_, up_off_, down_t_, down_p_, down_off_, pow_all_, w_all_, step_all_, tab_off_,
-               ticks_, truth_, n_rows_, stops_, work_, sent_, row_, win_, S_, counters_):
+               down_tm_, link_all_, link_off_, ticks_, truth_, n_rows_, stops_, work_, sent_, row_, win_, S_, counters_):
     """lanes_kernel's body on buffers it owns for the call (the body runs on raw.view views of them)."""
     n = P_.shape[0]
     P, up_t, up_p, up_off, down_t, down_p, down_off = (view(P_), view(up_t_), view(up_p_), view(up_off_),
                                                        view(down_t_), view(down_p_), view(down_off_))
     pow_all, w_all, step_all, tab_off = view(pow_all_), view(w_all_), view(step_all_), view(tab_off_)
+    down_tm, link_all, link_off = view(down_tm_), view(link_all_), view(link_off_)
     ticks3, truth3, n_rows, stops = view(ticks_), view(truth_), view(n_rows_), view(stops_)
     work, sent, row, win, S = view(work_), view(sent_), view(row_), view(win_), view(S_)
     counters = view(counters_)
@@ -195,7 +201,7 @@ def lanes_body(P_, up_t_, up_p_, up_off_, down_t_, down_p_, down_off_, pow_all_,
             _samples(p, j, W, t_veh, send, control, truth3, nt, row, sent, n_sent)
             if control:
                 stop = _control_tick(p, j, t, S, win, work, sent, ticks3, truth3, down_t, down_p, down_off, pow_all,
-                                     w_all, step_all, tab_off, di, nt)
+                                     w_all, step_all, tab_off, down_tm, link_all, link_off, di, nt)
                 if stop:
                     stops[j], live[j] = stop, 0
                     n_live -= 1

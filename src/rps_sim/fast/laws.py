@@ -92,7 +92,9 @@ def flatten(value) -> list[float]:
 
 
 # load_<block>(P) for every block of the parameter layout (gains), load_<block>_state(S) and
-# store_<block>_state(S, state) for every block of the station state: generated, as the layout is
+# store_<block>_state(S, state) for every block of the station state, load_link_<block>(row) for
+# every block of a measured link's row: generated, as the layout is
 globals().update({f"load_{name}": loader(nt, start) for name, (start, nt) in L.PARAMS.blocks.items()})
 globals().update({f"load_{name}_state": loader(nt, start) for name, (start, nt) in L.STATE.blocks.items()})
+globals().update({f"load_link_{name}": loader(nt, start) for name, (start, nt) in L.LINK.blocks.items()})
 globals().update({f"store_{name}_state": storer(nt, start) for name, (start, nt) in L.STATE.blocks.items()})

@@ -62,7 +62,7 @@ globals().update(PARAMS.names("""
 globals().update(PARAMS.names("DT N_STEPS SPT SPTM VEH_LO VEH_HI V_MIN V_MAX ENV_GAMMA ENV_ALPHA ENV_NY EPS"))
 # station: rates and delays, the model, the history predictor's keys, the controller's kind and limits
 globals().update(PARAMS.names("""
-    CTRL_DT CTRL_KIND PRED_KIND PREVIEW UPLINK_S DOWNLINK_S VEH_DELAY PRED_HORIZON PRED_UPLINK
+    CTRL_DT CTRL_KIND PRED_KIND PREVIEW UPLINK_S DOWNLINK_S VEH_DELAY PRED_HORIZON PRED_UPLINK MEASURED MAX_HORIZON
     A00 A01 A10 A11 B0 B1 HIST_KEEP RUN_KEY STEP_QUANTUM U_LO U_HI AIMS_KEEP
 """))
 # the station's laws: each block holds its gains NamedTuple's fields in order
@@ -87,6 +87,13 @@ ST_LQR = STATE.block("lqr", LqrState)
 ST_DSMC = STATE.block("dsmc", DsmcState)
 N_STATE = STATE.n
 
+LINK = Slots()
+# a measured-horizon run's link row per control tick (fast.measured): the measured link trusted
+# (1.0) or not, the uplink predicted across (vehicle dead time included), the preview's step for it
+globals().update(LINK.names("LINK_USE LINK_UP"))
+LINK_PREVIEW = LINK.block("preview", StepGains)
+LINK_ROW = LINK.n
+
 
 # codes
 PLANT_NONLINEAR, PLANT_FIRST_ORDER = 0, 1
@@ -98,7 +105,7 @@ STOP_NAMES = (None, "nan", "envelope")
 # output rows: the StationTick fields and the VehicleSample fields, in their order
 TICK_FIELDS = ("t_s", "theta_ref_rad", "theta_c_rad", "theta_c_dot_radps", "raw_command_rad", "theta_delayed_rad",
                "n_y_delayed_g", "telemetry_age_s", "theta_pred_rad", "n_y_pred_g", "horizon_s", "s", "lambda_hat",
-               "u_unlimited_g", "u_g", "non_finite")
+               "u_unlimited_g", "u_g", "non_finite", "sample_age_s", "stale")
 TRUTH_FIELDS = ("t_s", "V_mps", "alpha_rad", "gamma_rad", "q_radps", "H_m", "pitch_rad", "n_y_g", "elevator_rad",
                 "thrust_n", "n_yc_g", "mach")
 globals().update({"T_" + f.upper(): i for i, f in enumerate(TICK_FIELDS)})

@@ -19,6 +19,7 @@ from rps_sim.config import SimConfig
 import rps_sim.fast.layout as L
 from rps_sim.fast.history import empty_tables
 from rps_sim.fast.laws import flatten
+from rps_sim.fast.measured import MeasuredLink, measured_link
 from rps_sim.links import link_plan
 from rps_sim.schedule import LinkSchedule
 from rps_vehicle_emu.vehicle.first_order import FirstOrderVehicle
@@ -45,6 +46,7 @@ class PackedRun:
     unc: ResolvedUncertainty
     n_ticks: int
     link_counters: dict  # as lockstep's links.LinkPlan.counters
+    measured: MeasuredLink | None = None  # the measured horizon's link, per delivery and per tick
 
 
 def _plant_nonlinear(P: np.ndarray, v) -> None:
@@ -98,6 +100,7 @@ def _predictor(P: np.ndarray, st: Station) -> None:
     P[L.PRED_KIND] = {"paper": L.PRED_PAPER, "history": L.PRED_HISTORY, "none": L.PRED_NONE}[pr.kind]
     P[L.UPLINK_S], P[L.DOWNLINK_S], P[L.VEH_DELAY] = st.uplink_s, st.downlink_s, st.vehicle_delay_s
     P[L.PRED_HORIZON], P[L.PRED_UPLINK] = pr.horizon_s, pr.uplink_s
+    P[L.MEASURED], P[L.MAX_HORIZON] = float(st.measured_horizon), st.max_horizon_s
     _block(P, "paper", pr.paper_step)
     P[L.A00:L.A11 + 1] = m.A.ravel()
     P[L.B0:L.B1 + 1] = m.B
@@ -216,6 +219,15 @@ def prepare(cfg: SimConfig, schedules: tuple[LinkSchedule, LinkSchedule] | None 
     (_plant_first_order if isinstance(vehicle, FirstOrderVehicle) else _plant_nonlinear)(P, vehicle)
     _loop(P, cfg, vehicle.dt_s)
     counters: dict = {}  # hand-made schedules carry none
+    n_ticks = int(P[L.N_STEPS]) // int(P[L.SPT]) + 1
+    measured = None
+    if station.measured_horizon:  # the TIMESYNC exchange too: the very plan lockstep.run drives
+        if schedules is not None:
+            raise ValueError("the measured horizon needs the config's link plan (its TIMESYNC), not hand-made schedules")
+        plan = link_plan(cfg, vehicle.dt_s)
+        schedules, counters = (plan.uplink, plan.downlink), plan.counters
+        measured = measured_link(station, plan, f.sim.telemetry_rate_hz, vehicle.dt_s, n_ticks, int(P[L.SPT]),
+                                 int(P[L.SPTM]))
     if schedules is None:
         schedules = fixed_delay_schedules(cfg, vehicle.dt_s)
         if schedules is not None:
@@ -223,8 +235,7 @@ def prepare(cfg: SimConfig, schedules: tuple[LinkSchedule, LinkSchedule] | None 
         else:  # netem links: the very plan lockstep.run drives (sim.links.link_plan)
             plan = link_plan(cfg, vehicle.dt_s)
             schedules, counters = (plan.uplink, plan.downlink), plan.counters
-    n_ticks = int(P[L.N_STEPS]) // int(P[L.SPT]) + 1
-    return PackedRun(cfg, P, schedules[0], schedules[1], tabs, station, unc, n_ticks, counters)
+    return PackedRun(cfg, P, schedules[0], schedules[1], tabs, station, unc, n_ticks, counters, measured)
 
 
 def stack(scs: list[PackedRun]):
@@ -245,4 +256,21 @@ def stack(scs: list[PackedRun]):
     return (np.stack([s.P for s in scs]),
             np.concatenate([s.up.deliver_t_s for s in scs]), np.concatenate([s.up.packet for s in scs]), up_off,
             np.concatenate([s.down.deliver_t_s for s in scs]), np.concatenate([s.down.packet for s in scs]),
-            down_off, cat[0], cat[1], cat[2], tab_off)
+            down_off, cat[0], cat[1], cat[2], tab_off, *_stack_measured(scs))
+
+
+def _stack_measured(scs: list[PackedRun]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(down_tm, link_all, link_off) for lanes_kernel: each delivery's measured stamp (NaN, unread,
+    for a known horizon), the measured scenarios' link rows and one unread row after them, and
+    where each scenario's rows start (the unread row for a known horizon)."""
+    ms = [s.measured for s in scs]
+    down_tm = np.concatenate([m.down_t_meas if m is not None else np.full(len(s.down), np.nan)
+                              for s, m in zip(scs, ms, strict=True)])
+    rows = [m.rows for m in ms if m is not None]
+    link_all = np.concatenate(rows + [np.zeros((1, L.LINK_ROW))])
+    starts = np.cumsum([0] + [len(r) for r in rows])
+    link_off, k = np.empty(len(scs), dtype=np.int64), 0
+    for j, m in enumerate(ms):
+        link_off[j] = starts[k] if m is not None else starts[-1]
+        k += m is not None
+    return down_tm, link_all, link_off

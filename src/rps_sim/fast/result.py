@@ -11,41 +11,38 @@ import numpy as np
 
 from rps_gcs.station import StationTick
 from rps_sim.config import SimConfig
-from rps_sim.fast.layout import T_NON_FINITE, TICK_FIELDS, TRUTH_FIELDS
+from rps_sim.fast.layout import T_NON_FINITE, T_SAMPLE_AGE_S, T_STALE, TICK_FIELDS, TRUTH_FIELDS
 from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
 from rps_vehicle_emu.vehicle.vehicle import VehicleSample
 
 _TICK_COL = {name: i for i, name in enumerate(TICK_FIELDS)}
-# StationTick's fields the kernel does not compute: the station's own-time checks, off in
-# simulation (no age bound; the fast engine flies no measured horizon), as StationTick's defaults
-_UNCOMPUTED = {"sample_age_s": float("nan"), "stale": False}
+_BOOL_COLS = (T_NON_FINITE, T_STALE)
 _TRUTH_COL = {name: i for i, name in enumerate(TRUTH_FIELDS)}
 
 
 @dataclass
 class FastResult:
     config: SimConfig
-    tick_rows: np.ndarray  # float64[n, 16], StationTick's field order
+    tick_rows: np.ndarray  # float64[n, 18], StationTick's field order
     truth_rows: np.ndarray  # float64[n, 12], VehicleSample's field order
     resolved_uncertainty: ResolvedUncertainty
     stopped_early: str | None
     sim_wall_s: float
     predictor: object
     link_counters: dict = field(default_factory=dict)  # SimResult's, where the link plan gives them
-    measured_link: object = None  # the measured horizon falls back to the reference loop
+    measured_link: object = None  # the station's final measured LinkEstimate (horizon "measured")
 
     def array(self, name: str) -> np.ndarray:
-        if name in _UNCOMPUTED:
-            return np.full(len(self.tick_rows), _UNCOMPUTED[name])
         col = self.tick_rows[:, _TICK_COL[name]]
-        return col.astype(bool) if _TICK_COL[name] == T_NON_FINITE else col.copy()
+        return col.astype(bool) if _TICK_COL[name] in _BOOL_COLS else col.copy()
 
     def truth_array(self, name: str) -> np.ndarray:
         return self.truth_rows[:, _TRUTH_COL[name]].copy()
 
     @cached_property
     def ticks(self) -> list[StationTick]:
-        return [StationTick(*row[:T_NON_FINITE].tolist(), bool(row[T_NON_FINITE])) for row in self.tick_rows]
+        return [StationTick(*row[:T_NON_FINITE].tolist(), bool(row[T_NON_FINITE]), float(row[T_SAMPLE_AGE_S]),
+                            bool(row[T_STALE])) for row in self.tick_rows]
 
     @cached_property
     def truth(self) -> list[VehicleSample]:

@@ -50,4 +50,6 @@ def run(cfg: SimConfig, schedules: tuple[LinkSchedule, LinkSchedule] | None = No
         raise ValueError(f"fast engine: {reason}")
     sc = prepare(cfg, schedules)
     ticks, truth, stopped, wall = simulate(sc)
-    return FastResult(cfg, ticks, truth, sc.unc, stopped, wall, sc.station.predictor, link_counters=sc.link_counters)
+    measured = sc.measured.estimates[len(ticks) - 1] if sc.measured is not None and len(ticks) else None
+    return FastResult(cfg, ticks, truth, sc.unc, stopped, wall, sc.station.predictor, link_counters=sc.link_counters,
+                      measured_link=measured)

@@ -1,5 +1,5 @@
 """Station.tick as a numba kernel, in Station.tick's order: profile, prefilter and its preview, the
-latest telemetry, the predictor (paper, history, none) and the controllers (spasm, lqr, dsmc,
+latest telemetry (its age known or measured), the predictor (paper, history, none) and the controllers (spasm, lqr, dsmc,
 direct). The laws are rps_gcs's own step functions (laws.py), on the gains pack.py reads from a
 Station; this file holds only the tick's sequence and the known-delay telemetry.
 
@@ -18,9 +18,10 @@ from numba import njit
 from rps_sim.fast import laws
 from rps_sim.fast.history import propagate, propagate_window, record, segments, value_at, window_append
 from rps_sim.fast.layout import (AIMS_KEEP, CTRL_DSMC, CTRL_DT, CTRL_KIND, CTRL_LQR, CTRL_SPASM, DOWNLINK_S,
-                                 HIST_KEEP, N_STATE, PRED_HISTORY, PRED_HORIZON, PRED_KIND, PRED_NONE, PREVIEW,
-                                 ST_AIM_HEAD, ST_AIM_N, ST_HAS_LATEST, ST_HBASE, ST_HN, ST_LAST_RAW, ST_LNY, ST_LT_ARR,
-                                 ST_LT_MEAS, ST_LTHETA, ST_PF0, ST_PF1, ST_SPASM, U_HI, U_LO, UPLINK_S, VEH_DELAY)
+                                 HIST_KEEP, LINK_UP, LINK_USE, MAX_HORIZON, MEASURED, N_STATE, PRED_HISTORY,
+                                 PRED_HORIZON, PRED_KIND, PRED_NONE, PREVIEW, ST_AIM_HEAD, ST_AIM_N, ST_HAS_LATEST,
+                                 ST_HBASE, ST_HN, ST_LAST_RAW, ST_LNY, ST_LT_ARR, ST_LT_MEAS, ST_LTHETA, ST_PF0,
+                                 ST_PF1, ST_SPASM, U_HI, U_LO, UPLINK_S, VEH_DELAY)
 
 __all__ = ["N_STATE", "ingest", "init_station", "tick"]
 
@@ -43,11 +44,15 @@ def ingest(S, t_meas, t_arr, theta, n_y):
 
 
 @njit(cache=True, inline="always")
-def telemetry(P, S, now):
-    """Station._telemetry in known-delay mode: (theta, incremental n_y, age)."""
+def telemetry(P, S, now, use_measured):
+    """Station._telemetry: (theta, incremental n_y, age), the age from the sample's own stamp when
+    the measured link is used, else the configured downlink plus the time since its arrival."""
     if S[ST_HAS_LATEST] == 0.0:
         return 0.0, 0.0, P[DOWNLINK_S]
-    age = P[DOWNLINK_S] + (now - S[ST_LT_ARR])
+    if use_measured:
+        age = max(now - S[ST_LT_MEAS], 0.0)
+    else:
+        age = P[DOWNLINK_S] + (now - S[ST_LT_ARR])
     return S[ST_LTHETA], S[ST_LNY] - 1.0, age if math.isfinite(age) else P[DOWNLINK_S]
 
 
@@ -128,34 +133,40 @@ def command(P, S, mem, th, ny, tc, tcd, tcdd):
 
 
 @njit(cache=True, inline="always")
-def reference(P, S, raw):
-    """(theta_ref, theta_ref_dot, theta_c, theta_c_dot, theta_c_ddot) before the prefilter steps."""
+def reference(P, S, raw, lrow):
+    """(theta_ref, theta_ref_dot, theta_c, theta_c_dot, theta_c_ddot) before the prefilter steps; the
+    preview's step from the tick's link row with the measured horizon, else the known one's."""
     x0, x1 = S[ST_PF0], S[ST_PF1]
     if P[PREVIEW] == 0.0:
-        tc, tcd = laws.linear_step(laws.load_preview(P), x0, x1, raw)
+        g = laws.load_link_preview(lrow) if P[MEASURED] != 0.0 else laws.load_preview(P)
+        tc, tcd = laws.linear_step(g, x0, x1, raw)
     else:
         tc, tcd = x0, x1
     return x0, x1, tc, tcd, laws.prefilter_accel(laws.load_prefilter(P), raw, tc, tcd)
 
 
 @njit(cache=True, forceinline=True, fastmath={"contract"}, error_model="numpy")
-def tick(P, S, win, mem, tabs, now, out, r):
-    """Station.tick(now) (profile pilot, known horizon, no hold) into row ``r`` of ``out`` (StationTick's
-    order; rows by index, not as views: a view per tick costs reference counting). ``win``: the
-    history predictor's kept run sum (history.window_init); ``mem``: the arrays above; ``tabs``: the
-    history predictor's (run_pow, run_w, step_tab)."""
+def tick(P, S, win, mem, tabs, lrow, now, out, r):
+    """Station.tick(now) (profile pilot, no hold) into row ``r`` of ``out`` (StationTick's order; rows
+    by index, not as views: a view per tick costs reference counting). ``win``: the history
+    predictor's kept run sum (history.window_init); ``mem``: the arrays above; ``tabs``: the history
+    predictor's (run_pow, run_w, step_tab); ``lrow``: with the measured horizon, this tick's link row
+    (layout.LINK_*, fast.measured), else unread."""
     raw = laws.profile_command(laws.load_profile(P), now)
     bad = not math.isfinite(raw)
     raw = S[ST_LAST_RAW] if bad else raw
     S[ST_LAST_RAW] = raw
-    theta_ref, theta_ref_dot, tc, tcd, tcdd = reference(P, S, raw)
-    up = P[UPLINK_S] + P[VEH_DELAY]
-    theta_m, ny_m, age = telemetry(P, S, now)
+    theta_ref, theta_ref_dot, tc, tcd, tcdd = reference(P, S, raw, lrow)
+    use_measured = P[MEASURED] != 0.0 and lrow[LINK_USE] != 0.0
+    up = lrow[LINK_UP] if P[MEASURED] != 0.0 else P[UPLINK_S] + P[VEH_DELAY]
+    theta_m, ny_m, age = telemetry(P, S, now, use_measured)
+    sample_age = now - S[ST_LT_MEAS] if S[ST_HAS_LATEST] != 0.0 else math.inf
+    stale = use_measured and not age + up <= P[MAX_HORIZON]  # no age bound in simulation
     th, ny, horizon = predict(P, S, win, mem, tabs, theta_m, ny_m, age, now, up)
     s, lam = math.nan, math.nan
     pred_ok = math.isfinite(th) and math.isfinite(ny)
     bad = bad or not pred_ok
-    if not pred_ok:
+    if stale or not pred_ok:
         u = 0.0
         lam = S[ST_SPASM] if P[CTRL_KIND] == CTRL_SPASM else lam  # SpasmState.lambda_hat
     else:
@@ -176,3 +187,4 @@ def tick(P, S, win, mem, tabs, now, out, r):
     out[r, 0], out[r, 1], out[r, 2], out[r, 3], out[r, 4], out[r, 5] = now, theta_ref, tc, tcd, raw, theta_m
     out[r, 6], out[r, 7], out[r, 8], out[r, 9], out[r, 10], out[r, 11] = ny_m, age, th, ny, horizon, s
     out[r, 12], out[r, 13], out[r, 14], out[r, 15] = lam, u, u_lim, 1.0 if bad else 0.0
+    out[r, 16], out[r, 17] = sample_age, 1.0 if stale else 0.0

@@ -15,8 +15,6 @@ def supports(cfg: SimConfig) -> str | None:
         return f"vehicle.model {f.vehicle.model!r}: only 'nonlinear' and 'first_order' have kernels"
     if f.predictor.kind not in ("history", "paper", "none"):
         return f"predictor.kind {f.predictor.kind!r}: only 'history', 'paper' and 'none' have kernels"
-    if f.predictor.horizon != "known":
-        return f"predictor.horizon {f.predictor.horizon!r}: only 'known' has a kernel"
     if f.pilot.source != "profile":
         return f"pilot.source {f.pilot.source!r}: the pilot model has no kernel"
     if f.controller.kind not in ("spasm", "lqr", "dsmc", "direct"):
