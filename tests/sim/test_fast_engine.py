@@ -93,6 +93,15 @@ VARIANTS = {
     "vehicle_delay": ("case2", "predictor.vehicle_delay_s=0.05", "predictor.kind=paper"),
     "random_uncertainty": ("case2", "uncertainty.mode=random", "sim.seed=7"),
     "measured": ("case2", "predictor.horizon=measured"),
+    "smith": ("case2", "predictor.kind=smith"),
+    "filtered_smith": ("case2", "predictor.kind=filtered_smith"),
+    "filtered_smith_random": ("case2", "predictor.kind=filtered_smith", "uncertainty.mode=random", "sim.seed=3"),
+    "smith_dsmc_measured_jitter": ("case2", "predictor.kind=smith", "controller.kind=dsmc",
+                                   "predictor.horizon=measured", "link.uplink_netem=delay 250ms 30ms loss 5%",
+                                   "link.downlink_netem=delay 250ms 60ms loss 2%"),
+    "filtered_smith_measured_loss": ("case2", "predictor.kind=filtered_smith", "predictor.horizon=measured",
+                                     "link.uplink_netem=delay 250ms 10ms loss 10%",
+                                     "link.downlink_netem=delay 250ms 10ms loss 10%"),
     "measured_jitter_loss": ("case2", "predictor.horizon=measured", "link.uplink_netem=delay 250ms 30ms loss 5%",
                              "link.downlink_netem=delay 250ms 60ms loss 2%"),
     "measured_paper_preview_now": ("case2", "predictor.horizon=measured", "predictor.kind=paper",
@@ -222,7 +231,7 @@ def test_a_scenario_gives_the_same_numbers_alone_or_in_any_lane_group():
 def test_a_part_filled_lane_group_of_variants_matches_the_reference():
     """Controllers, predictors, references and an impaired link side by side, fewer than LANES."""
     names = ["lqr", "dsmc", "direct", "paper", "none", "reference_load", "preview_now", "doublet", "sweep",
-             "hold", "vehicle_delay", "random_uncertainty", "measured_jitter_loss", "measured_over_its_bound"]
+             "hold", "vehicle_delay", "random_uncertainty", "measured_jitter_loss", "filtered_smith"]
     cfgs = [_cfg(VARIANTS[n][0], "sim.duration_s=6", *VARIANTS[n][1:]) for n in names]
     cfgs.append(_cfg("case2", "sim.duration_s=6", "link.uplink_netem=delay 250ms 20ms loss 5%",
                      "link.downlink_netem=delay 250ms 30ms duplicate 2% reorder 5%"))
@@ -235,8 +244,6 @@ def test_a_part_filled_lane_group_of_variants_matches_the_reference():
 
 @pytest.mark.parametrize("sets, word", [
     (("vehicle.model=jsbsim",), "jsbsim"),
-    (("predictor.kind=smith",), "smith"),
-    (("predictor.kind=filtered_smith",), "filtered_smith"),
     (("predictor.kind=paper_implicit",), "paper_implicit"),
     (("pilot.source=model",), "pilot"),
 ])
@@ -377,8 +384,9 @@ def test_rps_sim_picks_the_engine_and_says_which(tmp_path, capsys):
     assert got["auto"].pop("engine") == "fast" and got["reference"].pop("engine") == "reference"
     got["auto"].pop("sim_wall_s"), got["reference"].pop("sim_wall_s")
     _same_metrics(got["reference"], got["auto"])
-    argv = ["configs/case2.toml", "--out", str(tmp_path / "x"), "--engine", "fast", "--set", "predictor.kind=smith"]
-    assert main(argv) == 2 and "smith" in capsys.readouterr().err
+    argv = ["configs/case2.toml", "--out", str(tmp_path / "x"), "--engine", "fast", "--set",
+            "predictor.kind=paper_implicit"]
+    assert main(argv) == 2 and "paper_implicit" in capsys.readouterr().err
 
 
 def test_the_kernel_cache_is_dropped_as_one_when_a_source_changes(tmp_path):

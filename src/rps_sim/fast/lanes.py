@@ -102,13 +102,15 @@ def _samples(p, j, W, t_veh, send, control, truth3, nt, row, sent, n_sent):
 @njit(cache=True, inline="always")
 def _work_arrays(wj, n_max):
     """A lane's row of ``work`` (WORK_ROWS * n_max + WORK_EXTRA floats) as station.tick's ``mem``,
-    (rt, ru, seg_d, seg_u, aim_t, aim_v): the station's command history (record r is tick r), the
-    history predictor's segment buffers and the aims (one a tick at most), for n_max ticks."""
+    (rt, ru, seg_d, seg_u, aim_t, aim_v, sm_tau, sm_x0, sm_x1): the station's command history
+    (record r is tick r), the predictors' segment buffers, the aims and the Smith model's stored
+    states (each one a tick at most), for n_max ticks."""
     return (wj[:n_max + 1], wj[n_max + 1:2 * n_max + 2], wj[2 * n_max + 2:3 * n_max + 5],
-            wj[3 * n_max + 5:4 * n_max + 8], wj[4 * n_max + 8:5 * n_max + 9], wj[5 * n_max + 9:6 * n_max + 10])
+            wj[3 * n_max + 5:4 * n_max + 8], wj[4 * n_max + 8:5 * n_max + 9], wj[5 * n_max + 9:6 * n_max + 10],
+            wj[6 * n_max + 10:7 * n_max + 11], wj[7 * n_max + 11:8 * n_max + 12], wj[8 * n_max + 12:9 * n_max + 13])
 
 
-WORK_ROWS, WORK_EXTRA = 6, 10
+WORK_ROWS, WORK_EXTRA = 9, 13
 
 
 @njit(cache=True, inline="always")

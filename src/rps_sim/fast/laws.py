@@ -18,12 +18,12 @@ from numba.extending import overload
 
 from rps_gcs.control import direct, dsmc, lqr, spasm, windup
 from rps_gcs.pilot import reference
-from rps_gcs.prediction import linear_model
+from rps_gcs.prediction import linear_model, smith
 from rps_sim.fast import layout as L
 
 HELPERS = (windup.pushes_past_limit, spasm.project, spasm.tanh, linear_model.linear_step)
 # the source files of the laws compiled here (jit_cache: the kernel's cache depends on them)
-LAW_MODULES = (windup, spasm, dsmc, lqr, direct, reference, linear_model)
+LAW_MODULES = (windup, spasm, dsmc, lqr, direct, reference, linear_model, smith)
 
 
 _COMPILED: set = set()
@@ -51,6 +51,7 @@ direct_step = njit(inline="always")(direct.direct_step)
 profile_command = njit(inline="always")(reference.profile_command)
 prefilter_accel = njit(inline="always")(reference.prefilter_accel)
 linear_step = njit(inline="always")(linear_model.linear_step)
+smith_step = njit(inline="always")(smith.smith_step)
 
 
 def _nested(nt: type, start: int, ns: dict, counter: list[int]) -> str:

@@ -16,6 +16,7 @@ from rps_gcs.control.lqr import LqrGains, LqrState
 from rps_gcs.control.spasm import SpasmGains, SpasmState
 from rps_gcs.pilot.reference import PrefilterGains, ProfileGains
 from rps_gcs.prediction.linear_model import StepGains
+from rps_gcs.prediction.smith import SmithGains, SmithState
 
 
 def flat_size(nt: type) -> int:
@@ -63,7 +64,7 @@ globals().update(PARAMS.names("DT N_STEPS SPT SPTM VEH_LO VEH_HI V_MIN V_MAX ENV
 # station: rates and delays, the model, the history predictor's keys, the controller's kind and limits
 globals().update(PARAMS.names("""
     CTRL_DT CTRL_KIND PRED_KIND PREVIEW UPLINK_S DOWNLINK_S VEH_DELAY PRED_HORIZON PRED_UPLINK MEASURED MAX_HORIZON
-    A00 A01 A10 A11 B0 B1 HIST_KEEP RUN_KEY STEP_QUANTUM U_LO U_HI AIMS_KEEP
+    A00 A01 A10 A11 B0 B1 HIST_KEEP RUN_KEY STEP_QUANTUM U_LO U_HI AIMS_KEEP SM_KEEP
 """))
 # the station's laws: each block holds its gains NamedTuple's fields in order
 PAPER = PARAMS.block("paper", StepGains)  # predictor.paper_step
@@ -75,16 +76,20 @@ SPASM_INIT = PARAMS.block("spasm_init", SpasmState)  # SpasmState.initial
 LQR = PARAMS.block("lqr", LqrGains)
 DSMC = PARAMS.block("dsmc", DsmcGains)
 DIRECT = PARAMS.block("direct", DirectGains)
+SMITH = PARAMS.block("smith", SmithGains)  # smith.smith_step (smith and filtered_smith)
+SMITH_INIT = PARAMS.block("smith_init", SmithState)  # SmithState.initial
 N_PARAMS = PARAMS.n
 
 STATE = Slots()
 # the station's state vector S: the prefilter, the last finite raw command, the latest telemetry,
-# the command history's extent, the aims' extent (station.Aims), then each law's state
+# the command history's extent, the aims' extent (station.Aims), the Smith model's stored states'
+# extent, then each law's state
 globals().update(STATE.names("ST_PF0 ST_PF1 ST_LAST_RAW ST_HAS_LATEST ST_LT_MEAS ST_LT_ARR ST_LTHETA ST_LNY "
-                             "ST_HBASE ST_HN ST_AIM_HEAD ST_AIM_N"))
+                             "ST_HBASE ST_HN ST_AIM_HEAD ST_AIM_N ST_SM_HEAD ST_SM_N"))
 ST_SPASM = STATE.block("spasm", SpasmState)
 ST_LQR = STATE.block("lqr", LqrState)
 ST_DSMC = STATE.block("dsmc", DsmcState)
+ST_SMITH = STATE.block("smith", SmithState)
 N_STATE = STATE.n
 
 LINK = Slots()
@@ -98,7 +103,7 @@ LINK_ROW = LINK.n
 # codes
 PLANT_NONLINEAR, PLANT_FIRST_ORDER = 0, 1
 CTRL_SPASM, CTRL_LQR, CTRL_DSMC, CTRL_DIRECT = 0, 1, 2, 3
-PRED_PAPER, PRED_HISTORY, PRED_NONE = 0, 1, 2
+PRED_PAPER, PRED_HISTORY, PRED_NONE, PRED_SMITH = 0, 1, 2, 3
 STOP_NONE, STOP_NAN, STOP_ENVELOPE = 0, 1, 2
 STOP_NAMES = (None, "nan", "envelope")
 

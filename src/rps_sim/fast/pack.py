@@ -97,11 +97,17 @@ def _block(P: np.ndarray, name: str, value: tuple) -> None:
 def _predictor(P: np.ndarray, st: Station) -> None:
     pr, m, pf = st.predictor, st.model, st.prefilter
     P[L.CTRL_DT] = st.dt_s
-    P[L.PRED_KIND] = {"paper": L.PRED_PAPER, "history": L.PRED_HISTORY, "none": L.PRED_NONE}[pr.kind]
+    P[L.PRED_KIND] = {"paper": L.PRED_PAPER, "history": L.PRED_HISTORY, "none": L.PRED_NONE,
+                      "smith": L.PRED_SMITH, "filtered_smith": L.PRED_SMITH}[pr.kind]
     P[L.UPLINK_S], P[L.DOWNLINK_S], P[L.VEH_DELAY] = st.uplink_s, st.downlink_s, st.vehicle_delay_s
     P[L.PRED_HORIZON], P[L.PRED_UPLINK] = pr.horizon_s, pr.uplink_s
     P[L.MEASURED], P[L.MAX_HORIZON] = float(st.measured_horizon), st.max_horizon_s
-    _block(P, "paper", pr.paper_step)
+    if pr.kind in ("smith", "filtered_smith"):
+        _block(P, "smith", pr.gains)
+        _block(P, "smith_init", pr.state)
+        P[L.SM_KEEP] = pr.keep_s
+    else:
+        _block(P, "paper", pr.paper_step)
     P[L.A00:L.A11 + 1] = m.A.ravel()
     P[L.B0:L.B1 + 1] = m.B
     _block(P, "prefilter", pf.gains)
@@ -133,7 +139,7 @@ def tables(st: Station) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     StepCache entry for one full period (other single steps: history.transition's closed form);
     memoised by model and period (pure functions of them)."""
     pr = st.predictor
-    if pr.kind != "history":
+    if pr.kind not in ("history", "smith", "filtered_smith"):  # the ones that propagate
         return empty_tables()
     m = st.model
     steps = pr.step_cache

@@ -1,11 +1,13 @@
 """Station.tick as a numba kernel, in Station.tick's order: profile, prefilter and its preview, the
-latest telemetry (its age known or measured), the predictor (paper, history, none) and the controllers (spasm, lqr, dsmc,
-direct). The laws are rps_gcs's own step functions (laws.py), on the gains pack.py reads from a
-Station; this file holds only the tick's sequence and the known-delay telemetry.
+latest telemetry (its age known or measured), the predictor (paper, history, none, smith, filtered
+smith) and the controllers (spasm, lqr, dsmc, direct). The laws are rps_gcs's own step functions
+(laws.py), on the gains pack.py reads from a Station; this file holds only the tick's sequence and
+the telemetry's age.
 
 The station's mutable state is the float64 vector ``S`` (layout.STATE) plus ``mem``, the arrays
-(rt, ru, seg_d, seg_u, aim_t, aim_v): the command history (history.py), the history predictor's
-segment buffers and the aims (station.Aims: what each tick aimed at, by when its command acts),
+(rt, ru, seg_d, seg_u, aim_t, aim_v, sm_tau, sm_x0, sm_x1): the command history (history.py), the
+predictors' segment buffers, the aims (station.Aims: what each tick aimed at, by when its command
+acts) and the Smith model's stored states (smith.py),
 each physical array never shifted, the kept part from an index in S on.
 """
 
@@ -17,9 +19,10 @@ from numba import njit
 
 from rps_sim.fast import laws
 from rps_sim.fast.history import propagate, propagate_window, record, segments, value_at, window_append
+from rps_sim.fast.smith import smith_predict
 from rps_sim.fast.layout import (AIMS_KEEP, CTRL_DSMC, CTRL_DT, CTRL_KIND, CTRL_LQR, CTRL_SPASM, DOWNLINK_S,
                                  HIST_KEEP, LINK_UP, LINK_USE, MAX_HORIZON, MEASURED, N_STATE, PRED_HISTORY,
-                                 PRED_HORIZON, PRED_KIND, PRED_NONE, PREVIEW, ST_AIM_HEAD, ST_AIM_N, ST_HAS_LATEST,
+                                 PRED_HORIZON, PRED_KIND, PRED_NONE, PRED_SMITH, PREVIEW, ST_AIM_HEAD, ST_AIM_N, ST_HAS_LATEST,
                                  ST_HBASE, ST_HN, ST_LAST_RAW, ST_LNY, ST_LT_ARR, ST_LT_MEAS, ST_LTHETA, ST_PF0,
                                  ST_PF1, ST_SPASM, U_HI, U_LO, UPLINK_S, VEH_DELAY)
 
@@ -31,6 +34,7 @@ def init_station(P, S):
     """The station state S at the run's start."""
     S[:] = 0.0
     laws.store_spasm_state(S, laws.load_spasm_init(P))
+    laws.store_smith_state(S, laws.load_smith_init(P))
 
 
 @njit(cache=True, inline="always")
@@ -63,6 +67,8 @@ def predict(P, S, win, mem, tabs, theta, n_y, age, now, up):
     kind = P[PRED_KIND]
     if kind == PRED_NONE:
         return theta, n_y, 0.0
+    if kind == PRED_SMITH:
+        return smith_predict(P, S, win, mem, tabs, theta, n_y, age, now, up)
     rt, ru, seg_d, seg_u = mem[0], mem[1], mem[2], mem[3]
     run_pow, run_w, step_tab = tabs
     base, n = int(S[ST_HBASE]), int(S[ST_HN])
