@@ -18,12 +18,12 @@ from numba.extending import overload
 
 from rps_gcs.control import direct, dsmc, lqr, spasm, windup
 from rps_gcs.pilot import reference
-from rps_gcs.prediction import linear_model
+from rps_gcs.prediction import linear_model, smith
 from rps_sim.fast import layout as L
 
 HELPERS = (windup.pushes_past_limit, spasm.project, spasm.tanh, linear_model.linear_step)
 # the source files of the laws compiled here (jit_cache: the kernel's cache depends on them)
-LAW_MODULES = (windup, spasm, dsmc, lqr, direct, reference, linear_model)
+LAW_MODULES = (windup, spasm, dsmc, lqr, direct, reference, linear_model, smith)
 
 
 _COMPILED: set = set()
@@ -51,6 +51,7 @@ direct_step = njit(inline="always")(direct.direct_step)
 profile_command = njit(inline="always")(reference.profile_command)
 prefilter_accel = njit(inline="always")(reference.prefilter_accel)
 linear_step = njit(inline="always")(linear_model.linear_step)
+smith_step = njit(inline="always")(smith.smith_step)
 
 
 def _nested(nt: type, start: int, ns: dict, counter: list[int]) -> str:
@@ -92,7 +93,9 @@ def flatten(value) -> list[float]:
 
 
 # load_<block>(P) for every block of the parameter layout (gains), load_<block>_state(S) and
-# store_<block>_state(S, state) for every block of the station state: generated, as the layout is
+# store_<block>_state(S, state) for every block of the station state, load_link_<block>(row) for
+# every block of a measured link's row: generated, as the layout is
 globals().update({f"load_{name}": loader(nt, start) for name, (start, nt) in L.PARAMS.blocks.items()})
 globals().update({f"load_{name}_state": loader(nt, start) for name, (start, nt) in L.STATE.blocks.items()})
+globals().update({f"load_link_{name}": loader(nt, start) for name, (start, nt) in L.LINK.blocks.items()})
 globals().update({f"store_{name}_state": storer(nt, start) for name, (start, nt) in L.STATE.blocks.items()})
