@@ -401,3 +401,29 @@ def test_the_auto_batch_size_fills_whole_lane_groups_and_every_worker():
     for n, w in ((1000, 2), (400, 2), (37, 1), (5000, 4)):
         b = auto_batch_size(n, w)
         assert b % BATCH_QUANTUM == 0 and (b == BATCH_MAX or -(-n // b) <= TASKS_PER_WORKER * w)
+
+
+def test_only_distributeds_cancel_race_is_kept_out_of_a_ctrl_c():
+    """distributed's sync() cancel callback can read its future before it exists when Ctrl-C comes
+    early; that NameError (raised in distributed/utils.py's cancel) is dropped, any other kept."""
+    import logging
+
+    from rps_sim.campaign.run import CancelRaceFilter
+
+    def record_of(filename: str, func: str, message: str) -> logging.LogRecord:
+        ns: dict = {}
+        exec(compile(f"def {func}():\n    raise NameError({message!r})\n", filename, "exec"), ns)
+        try:
+            ns[func]()
+        except NameError:
+            return logging.LogRecord("tornado.application", logging.ERROR, filename, 1, "callback", None,
+                                     sys.exc_info())
+        raise AssertionError("unreachable")
+
+    race = "cannot access free variable 'future' where it is not associated with a value in enclosing scope"
+    keep = CancelRaceFilter().filter
+    assert not keep(record_of("/venv/site-packages/distributed/utils.py", "cancel", race))
+    assert keep(record_of("/venv/site-packages/distributed/utils.py", "other", race))
+    assert keep(record_of("/venv/site-packages/ours/utils.py", "cancel", race))
+    assert keep(record_of("/venv/site-packages/distributed/utils.py", "cancel", "name 'x' is not defined"))
+    assert keep(logging.LogRecord("tornado.application", logging.ERROR, "f", 1, "plain", None, None))

@@ -14,6 +14,7 @@ import logging
 import platform
 import sys
 import time
+import traceback
 import uuid
 from collections import Counter
 from datetime import datetime, timezone
@@ -29,6 +30,27 @@ from rps_sim.campaign.spec import LoadedSpec, load_spec
 from rps_sim.campaign.table import combine, finished, row, set_aside_damaged, write_part, write_results
 
 VERSIONED = ("rps", "numpy", "scipy", "dask", "distributed", "pyarrow")
+
+
+class CancelRaceFilter(logging.Filter):
+    """Drops the one record distributed's ``sync`` leaves when Ctrl-C lands before its coroutine
+    has started: the ``cancel`` callback reads a ``future`` not yet assigned, and tornado logs the
+    NameError with its traceback after our own "interrupted" line. Nothing else is dropped."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        exc = record.exc_info[1] if record.exc_info else None
+        if not isinstance(exc, NameError) or "'future'" not in str(exc):
+            return True
+        last = traceback.extract_tb(exc.__traceback__)[-1:]
+        return not (last and last[0].name == "cancel"
+                    and Path(last[0].filename).parts[-2:] == ("distributed", "utils.py"))
+
+
+def quiet_the_cancel_race() -> None:
+    """Install CancelRaceFilter on tornado's callback logger, once."""
+    log = logging.getLogger("tornado.application")
+    if not any(isinstance(f, CancelRaceFilter) for f in log.filters):
+        log.addFilter(CancelRaceFilter())
 WORKER_WAIT_S = 60.0
 CONNECT_WAIT_S = 30.0
 
@@ -162,6 +184,7 @@ def run_campaign(spec_path: str | Path, out: str | Path, workers: int = 2, sched
     and returns campaign.json's content. ``extra_set``: overrides added to the spec's ``set``;
     ``batch_size``: scenarios per Dask task, None: auto_batch_size for the cluster's workers."""
     t0 = time.perf_counter()
+    quiet_the_cancel_race()
     loaded = load_spec(spec_path, list(extra_set))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
