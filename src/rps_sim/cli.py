@@ -70,7 +70,8 @@ def _run(argv: list[str]) -> int:
     print(f"{metrics['name']}: {metrics['controller']}/{metrics['predictor']} up {metrics['uplink_delay_s']} s "
           f"down {metrics['downlink_delay_s']} s -> {metrics['status']}; IAE {metrics['iae_theta_rad_s']:.3f} rad·s, "
           f"final |e| {metrics['final_abs_error_rad']:.4f} rad, n_yc p-p (last 5 s) "
-          f"{metrics['n_yc_peak_to_peak_last_5s_g']:.3f} g, lambda_hat {metrics['lambda_hat_final']}; "
+          f"{metrics['n_yc_peak_to_peak_last_5s_g']:.3f} g"
+          + ("" if metrics["lambda_hat_final"] is None else f", lambda_hat {metrics['lambda_hat_final']:.3f} s") + "; "
           f"{metrics['sim_wall_s']:.2f} s wall ({engine} engine)")
     print(f"outputs: {out / 'metrics.json'}" + ("" if a.no_figures else f", {out / 'figures'}/*.png")
           + ("" if a.no_rrd else f", {out / 'run.rrd'} (open with: {rerun_executable() or 'rerun'} {out / 'run.rrd'})"))

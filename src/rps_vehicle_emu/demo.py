@@ -89,8 +89,8 @@ def print_summary(s: dict, out: Path) -> None:
           f"{s['backlog_dropped']} read as a backlog")
     if s.get("status"):
         print(f"status {s['status']}: IAE {s['iae_theta_rad_s']:.3f} rad·s, final |γ_ref − γ| "
-              f"{s['final_abs_error_rad']:.4f} rad, n_yc p-p over the last 5 s {s['n_yc_peak_to_peak_last_5s_g']:.3f} g, "
-              f"λ̂ {s['lambda_hat_final']}")
+              f"{s['final_abs_error_rad']:.4f} rad, n_yc p-p over the last 5 s {s['n_yc_peak_to_peak_last_5s_g']:.3f} g"
+              + ("" if s["lambda_hat_final"] is None else f", λ̂ {s['lambda_hat_final']:.3f} s"))
     print(f"files: {summary_path}, {out / 'gcs.tlog'}, {out / 'run.rrd'}, {out / 'emu.log'}")
     print(f"open the quickened display: {rerun_executable() or 'rerun'} {out / 'run.rrd'}")
 
