@@ -65,14 +65,22 @@ def main(argv: list[str] | None = None) -> int:
         print(f"rps-demo: the ground station failed (exit {rc}); see {out}", file=sys.stderr)
         return 1
     s = json.loads(summary_path.read_text())
-    print_summary(s, out)
+    print_summary(s, out, plant_of(emu_toml))
     return 0 if s.get("status") else 1
 
 
-def print_summary(s: dict, out: Path) -> None:
-    """What the demo flight did, from its summary.json."""
+def plant_of(emu_toml: Path) -> str:
+    """What the emulator flies, in words: the paper's model of vehicle.toml or a JSBSim aircraft."""
+    from rps_vehicle_emu.emu.config import load_emu_config
+
+    v = load_emu_config(emu_toml).file.vehicle
+    return f"JSBSim {v.jsbsim.aircraft}" if v.model == "jsbsim" else "the paper's model, Case II"
+
+
+def print_summary(s: dict, out: Path, plant: str) -> None:
+    """What the demo flight did, from its summary.json; ``plant``: what the emulator flew."""
     summary_path = out / "summary.json"
-    print("\n=== rps demo: paper Case II over MAVLink/UDP on 127.0.0.1 ===")
+    print(f"\n=== rps demo: {plant}, over MAVLink/UDP on 127.0.0.1 ===")
     print(f"controller {s['controller']} / predictor {s['predictor']} ({s['predictor_horizon_mode']} horizon), "
           f"{s['control_rate_hz']:g} Hz")
     rtt = s.get("measured_rtt_s")
