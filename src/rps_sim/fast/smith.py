@@ -13,21 +13,15 @@ from numba import njit
 
 from rps_gcs.prediction.smith import PRUNE_AFTER
 from rps_sim.fast import laws
-from rps_sim.fast.history import propagate, segments
+from rps_sim.fast.history import bisect_right, propagate, segments
 from rps_sim.fast.layout import SM_KEEP, ST_HBASE, ST_HN, ST_SM_HEAD, ST_SM_N
 
 
 @njit(cache=True, inline="always")
 def _tau_right(tau, head, n, x):
-    """bisect.bisect_right over the kept states' times tau[head:n] (an index into tau)."""
-    lo, hi = head, n
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if x < tau[mid]:
-            hi = mid
-        else:
-            lo = mid + 1
-    return lo
+    """bisect.bisect_right over the kept states' times tau[head:n], as an index into tau (the
+    command history's search, whose logical index counts a -inf entry 0)."""
+    return head + bisect_right(tau, head, n, x) - 1
 
 
 @njit(cache=True, inline="always")
