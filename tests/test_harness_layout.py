@@ -1,6 +1,7 @@
 """Where the harness lives stays as tests/support/__init__.py says: one launcher and one port helper
 in tests/support/, imported by name (no sys.path edits but bench/_repo.py's, no file loaded by
-path from bench/ or tools/), and no test module imported by bench/, tools/ or tests/support/."""
+path from bench/ or tools/), and no test module imported by bench/, tools/, tests/support/ or
+another test module (what two test modules share is a helper in tests/support/)."""
 
 from __future__ import annotations
 
@@ -58,6 +59,13 @@ def test_bench_tools_and_support_import_no_test_module():
     imports = [f"{p.relative_to(ROOT)}: {name}" for p in shared for name in _imported(SOURCES[p])
                if any(part.startswith("test_") for part in name.split("."))]
     assert not imports, f"what a test module and another place share belongs in tests/support: {imports}"
+
+
+def test_no_test_module_imports_another():
+    tests = [p for p in SOURCES if p.name.startswith("test_")]
+    imports = [f"{p.relative_to(ROOT)}: {name}" for p in tests for name in _imported(SOURCES[p])
+               if name.startswith("tests.") and any(part.startswith("test_") for part in name.split("."))]
+    assert not imports, f"move what test modules share to tests/support: {imports}"
 
 
 def test_one_free_port_helper():

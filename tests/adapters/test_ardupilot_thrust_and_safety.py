@@ -7,29 +7,11 @@ import math
 
 import pytest
 
-from rps_gcs.adapters import VehicleView, make_adapter
 from rps_gcs.adapters.ardupilot import (TYPE_MASK_ROLL_PITCH_THRUST, ArduPilotAdapter, PitchLimits,
                                         ardupilot_taken_axes)
-from rps_gcs.config.gcs import AdapterConfig
 from rps_gcs.control.speed_hold import SpeedHoldParams
 from rps_vehicle_emu.emu.ardupilot import euler_pitch
-
-SITL_PARAMS = {"PTCH_LIM_MAX_DEG": 25.0, "PTCH_LIM_MIN_DEG": -20.0, "ROLL_LIMIT_DEG": 65.0, "AIRSPEED_MIN": 10.0,
-               "AIRSPEED_CRUISE": 22.0, "TRIM_THROTTLE": 50.0, "THR_MAX": 100.0}
-
-
-def view(pitch=0.05, airspeed=22.0, gamma=0.0, roll=0.0):
-    return VehicleView(1, 1, 22.0, gamma, pitch, roll, airspeed)
-
-
-def adapter(rolled_out: bool = True, **kw) -> ArduPilotAdapter:
-    """The SITL limits read; ``rolled_out``: past the roll-out after engaging (test_roll_out.py)."""
-    ad = make_adapter("ardupilot", AdapterConfig(**kw))
-    for name, value in SITL_PARAMS.items():
-        ad.apply_param(name, value)
-    ad.flying_pitch = rolled_out
-    return ad
-
+from tests.support.ardupilot_adapter import SITL_PARAMS, adapter, view
 
 def test_station_throttle_sends_thrust_with_roll_and_pitch_from_q():
     assert TYPE_MASK_ROLL_PITCH_THRUST == 0x84

@@ -12,7 +12,7 @@ import pytest
 from rps_gcs.adapters.ardupilot import (ROLL_OUT_HOLD_S, TYPE_MASK_ROLL_ONLY, TYPE_MASK_ROLL_PITCH_THRUST,
                                         ardupilot_taken_axes)
 from rps_vehicle_emu.emu.ardupilot import euler_pitch
-from tests.adapters.test_ardupilot_thrust_and_safety import adapter, view
+from tests.support.ardupilot_adapter import adapter, view
 
 
 def test_the_roll_out_mask_takes_roll_alone_and_leaves_pitch_and_throttle():
