@@ -36,6 +36,14 @@ WRITE = ("fcs/elevator-cmd-norm", "fcs/throttle-cmd-norm", "rps/axial-lbs", "rps
          "fcs/aileron-cmd-norm", "fcs/rudder-cmd-norm")
 
 
+def _node(pm, path: str, aircraft: str, create: bool = False):
+    """A JSBSim property node; a model without it is said by name (get_node returns None)."""
+    node = pm.get_node(path, create)
+    if node is None:
+        raise ValueError(f"JSBSim aircraft {aircraft!r} has no property {path!r}")
+    return node
+
+
 class JsbsimVehicle:
     """``sample()``, ``command(n_yc)``, ``advance(steps)``, ``dt_s``, ``steps``, ``t_s`` as ``Vehicle``;
     ``x`` is (V, alpha, gamma, q, H), the first five states of the nonlinear model, what the
@@ -50,8 +58,8 @@ class JsbsimVehicle:
         self.t0_s, self.steps, self.frames = t0_s, 0, 0
         self.fdm = load_fdm(plant.aircraft, self.frame_dt_s)
         pm = self.fdm.get_property_manager()
-        self._get = [pm.get_node(p).get_double_value for p in READ]
-        self._set = [pm.get_node(p, True).set_double_value for p in WRITE]
+        self._get = [_node(pm, p, plant.aircraft).get_double_value for p in READ]
+        self._set = [_node(pm, p, plant.aircraft, create=True).set_double_value for p in WRITE]
         self.trim = trim_jsbsim(self.fdm, plant, unc)
         self._read()
         self.mass_kg = self._raw[8] * SLUG_KG
@@ -144,7 +152,8 @@ class JsbsimSensors:
     def specific_force_body_mps2(self, s: VehicleSample) -> tuple[float, float, float]:
         """Accelerometer at the c.g., body FRD [m/s^2]: JSBSim's non-gravitational forces / mass."""
         fdm, m_slug = self.vehicle.fdm, self.vehicle._raw[8]  # the mass now (fuel burns)
-        return tuple(fdm[f"forces/fb{a}-total-lbs"] / m_slug * FT_M for a in "xyz")
+        fx, fy, fz = (fdm[f"forces/fb{a}-total-lbs"] / m_slug * FT_M for a in "xyz")
+        return fx, fy, fz
 
     def air_data(self, s: VehicleSample) -> tuple[float, float, float]:
         """(static pressure hPa, dynamic pressure hPa, temperature degC) of JSBSim's atmosphere."""
