@@ -1,5 +1,7 @@
 """The predictor forms against an exact simulation of the station's own linear model."""
 
+import math
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -61,7 +63,7 @@ def test_history_is_pruned_but_keeps_the_window():
     hist = CommandHistory(keep_s=1.0)
     for k in range(10_000):
         hist.record(k * 0.01, float(k))
-    assert len(hist._t) < 300  # bounded memory over a long session
+    assert hist.kept < 300 and hist.capacity <= 512  # bounded memory over a long session
     assert hist.value_at(99.985) == 9998.0
     segs = hist.segments(99.5, 99.99)
     assert sum(d for d, _ in segs) == pytest.approx(0.49)
@@ -72,3 +74,34 @@ def test_history_rejects_out_of_order_records():
     hist.record(1.0, 0.0)
     with pytest.raises(ValueError):
         hist.record(0.5, 0.0)
+
+
+def test_command_history_prunes_and_compacts_without_changing_an_answer():
+    """Against the unpruned list and bisect: every query within keep_s of the newest command, over
+    a session long enough to prune many times and to compact and grow the arrays."""
+    import bisect
+
+    rng = np.random.default_rng(7)
+    hist = CommandHistory(0.25, keep_s=0.5, capacity=8)
+    ts, us = [float("-inf")], [0.25]
+    for k in range(3000):
+        t = k * 0.02 + float(rng.uniform(0.0, 0.004))
+        u = float(rng.normal())
+        hist.record(t, u)
+        ts.append(t)
+        us.append(u)
+        for q in (t - 0.49, t - 0.2, t, t + 1.0):
+            assert hist.value_at(q) == us[bisect.bisect_right(ts, q) - 1]
+        t0 = t - 0.45
+        i = bisect.bisect_right(ts, t0) - 1
+        want, at = [], t0
+        while at < t + 0.1:
+            end = min(ts[i + 1] if i + 1 < len(ts) else math.inf, t + 0.1)
+            if end > at:
+                want.append((end - at, us[i]))
+            at, i = end, i + 1
+        assert hist.segments(t0, t + 0.1) == want
+    assert hist.first_record_s > 3000 * 0.02 - 0.5 - 64 * 0.024  # pruned (amortised: up to 64 extra)
+    assert hist.capacity <= 256  # compacted, not grown with the session
+    with pytest.raises(ValueError, match="time order"):
+        hist.record(t - 1.0, 0.0)

@@ -263,7 +263,8 @@ def test_closed_form_transition_equals_van_loan():
             assert np.allclose(fh.transition(P, tau), want, rtol=1e-13, atol=1e-16)
 
 
-def test_history_kernel_answers_like_command_history_across_pruning():
+def test_compiled_history_answers_like_command_history_across_pruning():
+    """The same functions, compiled over arrays and interpreted over CommandHistory's lists."""
     rng = np.random.default_rng(0)
     h, keep = CommandHistory(0.0, keep_s=1.0), 1.0
     rt, ru = np.empty(2000), np.empty(2000)
@@ -274,8 +275,8 @@ def test_history_kernel_answers_like_command_history_across_pruning():
         h.record(t, u)
         base, n = fh.record(rt, ru, base, n, t, u, keep)
         for q in (t - 3.0, t - 0.97, t - 0.2, t):
-            assert fh.value_at(rt, ru, base, n, q) == h.value_at(q)
-            m = fh.segments(rt, ru, base, n, q - 0.1234, t + 0.001, seg_d, seg_u)
+            assert fh.value_at(rt, ru, base, n, q, 0.0) == h.value_at(q)
+            m = fh.segments(rt, ru, base, n, q - 0.1234, t + 0.001, 0.0, seg_d, seg_u)
             assert list(zip(seg_d[:m], seg_u[:m])) == h.segments(q - 0.1234, t + 0.001)
     assert base > 0  # pruned on the way
     assert math.isfinite(seg_d[0])
@@ -357,7 +358,7 @@ def test_kept_run_sum_answers_like_propagating_every_segment():
         age = 0.25 + (k % 2) * 0.005 + (0.02 * rng.integers(0, 4) if k % 7 == 0 else 0.0)
         t0 = now - age - 0.25
         x = (float(rng.normal()), float(rng.normal()))
-        m = fh.segments(rt, ru, base, n, t0, now, seg_d, seg_u)
+        m = fh.segments(rt, ru, base, n, t0, now, 0.0, seg_d, seg_u)
         want = fh.propagate(P, memo, run_pow, run_w, step_tab, seg_d, seg_u, m, *x)
         done, y0, y1 = fh.propagate_window(P, win, run_pow, run_w, step_tab, rt, ru, base, n, t0, now, *x)
         if done:

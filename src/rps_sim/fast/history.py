@@ -1,10 +1,8 @@
 """The station's command history and the history predictor's propagation as numba kernels.
 
-CommandHistory (rps_gcs/prediction/history.py) is a list [(-inf, u0), (t_1, u_1), ...] pruned
-now and then; here the records live in two arrays ``rt``/``ru`` that are never shifted, and
-``base`` says where the kept part starts: logical entry 0 is (-inf, 0.0), logical entry i >= 1
-is record ``base + i - 1``. ``record`` prunes exactly when and where CommandHistory does, so
-``value_at`` and ``segments`` give the same answers, stale queries included.
+The history is rps_gcs/prediction/history.py's own functions compiled (the arrays ``rt``/``ru``
+never shifted, ``base`` where the kept part starts; the station's u0 is 0.0), so ``value_at``
+and ``segments`` give CommandHistory's answers, stale queries included.
 
 ``propagate`` is prediction/predictor.py's: runs of >= 4 equal durations (keyed to 1 µs) take
 RunCache's Phi^n and weights (``run_pow``/``run_w``, read from the station's own RunCache);
@@ -20,60 +18,18 @@ import math
 import numpy as np
 from numba import njit
 
-from rps_gcs.prediction.history import PRUNE_AFTER
+from rps_gcs.prediction import history as H
+from rps_sim.fast.laws import compile_calls_to
 from rps_sim.fast.layout import A00, A01, A11, B0, B1, RUN_KEY, STEP_QUANTUM
 
 
-@njit(cache=True, inline="always")
-def bisect_right(rt, base, n, x):
-    """bisect.bisect_right over the logical list (entry 0 is -inf)."""
-    lo, hi = base, n
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if x < rt[mid]:
-            hi = mid
-        else:
-            lo = mid + 1
-    return 1 + lo - base
-
-
-@njit(cache=True, inline="always")
-def value_at(rt, ru, base, n, t):
-    i = bisect_right(rt, base, n, t) - 1
-    return 0.0 if i == 0 else ru[base + i - 1]
-
-
-@njit(cache=True, inline="always")
-def record(rt, ru, base, n, t, u, keep_s):
-    """Append (t, u); returns the new (base, n)."""
-    rt[n] = t
-    ru[n] = u
-    n += 1
-    x = t - keep_s
-    # cut = bisect_right(x) - 1 > PRUNE_AFTER means record base + PRUNE_AFTER is <= x (sorted):
-    # one comparison a tick, the search only when it prunes
-    if n - base > PRUNE_AFTER and rt[base + PRUNE_AFTER] <= x:
-        base = base + bisect_right(rt, base, n, x) - 2
-    return base, n
-
-
-@njit(cache=True, inline="always")
-def segments(rt, ru, base, n, t0, t1, seg_d, seg_u):
-    """CommandHistory.segments(t0, t1) into seg_d/seg_u; returns their count."""
-    if t1 <= t0:
-        return 0
-    i = bisect_right(rt, base, n, t0) - 1
-    t, m, length = t0, 0, 1 + n - base
-    while t < t1:
-        t_next = rt[base + i] if i + 1 < length else math.inf
-        end = t_next if t_next < t1 else t1
-        if end > t:
-            seg_d[m] = end - t
-            seg_u[m] = 0.0 if i == 0 else ru[base + i - 1]
-            m += 1
-        t = end
-        i += 1
-    return m
+# the history itself: rps_gcs's functions, compiled (kept_value_at and kept_record call the
+# search: numba compiles those calls as the function's own body)
+compile_calls_to(H.kept_bisect_right)
+bisect_right = njit(inline="always")(H.kept_bisect_right)
+value_at = njit(inline="always")(H.kept_value_at)
+record = njit(inline="always")(H.kept_record)
+segments = njit(inline="always")(H.kept_segments)
 
 
 @njit(cache=True, inline="always")

@@ -18,12 +18,12 @@ from numba.extending import overload
 
 from rps_gcs.control import direct, dsmc, lqr, spasm, windup
 from rps_gcs.pilot import reference
-from rps_gcs.prediction import linear_model, smith
+from rps_gcs.prediction import history, linear_model, smith
 from rps_sim.fast import layout as L
 
 HELPERS = (windup.pushes_past_limit, spasm.project, spasm.tanh, linear_model.linear_step)
 # the source files of the laws compiled here (jit_cache: the kernel's cache depends on them)
-LAW_MODULES = (windup, spasm, dsmc, lqr, direct, reference, linear_model, smith)
+LAW_MODULES = (windup, spasm, dsmc, lqr, direct, reference, linear_model, smith, history)
 
 
 _COMPILED: set = set()

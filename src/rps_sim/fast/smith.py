@@ -32,11 +32,11 @@ def model_at(P, S, win, mem, tabs, t, up):
     base, n = int(S[ST_HBASE]), int(S[ST_HN])
     i = _tau_right(tau, int(S[ST_SM_HEAD]), int(S[ST_SM_N]), t) - 1
     if i >= int(S[ST_SM_HEAD]):
-        m = segments(rt, ru, base, n, tau[i] - up, t - up, seg_d, seg_u)
+        m = segments(rt, ru, base, n, tau[i] - up, t - up, 0.0, seg_d, seg_u)
         return propagate(P, win, run_pow, run_w, step_tab, seg_d, seg_u, m, xs0[i], xs1[i])
     if n == base or t - up <= rt[base]:  # before the first command kept: at rest
         return 0.0, 0.0
-    m = segments(rt, ru, base, n, rt[base], t - up, seg_d, seg_u)
+    m = segments(rt, ru, base, n, rt[base], t - up, 0.0, seg_d, seg_u)
     return propagate(P, win, run_pow, run_w, step_tab, seg_d, seg_u, m, 0.0, 0.0)
 
 

@@ -74,12 +74,12 @@ def predict(P, S, win, mem, tabs, theta, n_y, age, now, up):
     base, n = int(S[ST_HBASE]), int(S[ST_HN])
     t_meas = now - age
     if kind != PRED_HISTORY:  # paper: eq. (12) with the command acting at the measurement
-        u = value_at(rt, ru, base, n, t_meas - up)
+        u = value_at(rt, ru, base, n, t_meas - up, 0.0)
         x0, x1 = laws.linear_step(laws.load_paper(P), theta, n_y, u)
         return x0, x1, P[PRED_HORIZON]
     done, x0, x1 = propagate_window(P, win, run_pow, run_w, step_tab, rt, ru, base, n, t_meas - up, now, theta, n_y)
     if not done:
-        m = segments(rt, ru, base, n, t_meas - up, now, seg_d, seg_u)
+        m = segments(rt, ru, base, n, t_meas - up, now, 0.0, seg_d, seg_u)
         x0, x1 = propagate(P, win, run_pow, run_w, step_tab, seg_d, seg_u, m, theta, n_y)
     return x0, x1, age + up
 
