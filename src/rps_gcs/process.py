@@ -393,7 +393,7 @@ def snapshot_of(proc: GcsProcess, now: float) -> StationSnapshot:
     return StationSnapshot(
         t_s=now, target_system=proc.ep.target_system, vehicle=intake.vehicle, latest=proc.station.latest,
         latest_synced=intake.latest_synced, speed_mps=intake.speed_mps, phase=e.phase.name, engaged=e.engaged,
-        tick=proc.last_tick, n_yc_g=proc.last_n_yc, link=link.estimate, loss=link.loss(now),
+        tick=proc.last_tick, n_yc_g=proc.last_n_yc, link=link.estimate, loss=link.judged_loss(now),
         last_arrival_s=link.last_arrival_s, flowing=link.flowing(now), clock=proc.ep.sync.best(now),
         suspect=link.suspect, failsafe=link.failsafe, limits_known=proc.handover.ready(),
         alerts=proc.health.alerts(), age_bound_s=proc.age_bound_s)

@@ -15,7 +15,7 @@ class Status:
     phase: str  # the engagement: WAITING, FLYING, IN_MODE, OVERRIDDEN, ABORTED
     mode: str  # the vehicle's mode by name
     rtt_s: float  # measured round trip (NaN before TIMESYNC)
-    loss: float  # telemetry loss over the last second
+    loss: float  # telemetry loss over the loss window (NaN until it is full)
     gamma_rad: float  # the newest telemetry γ (NaN before any)
     gamma_ref_rad: float  # the pilot's reference (NaN before engagement)
     n_yc_g: float  # the last command, total g

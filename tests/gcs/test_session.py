@@ -120,3 +120,25 @@ def test_failsafe_enters_once_and_ends_on_the_next_sample():
         m.arrived(1.0 + k * 0.02)
     assert m.flowing(1.98) and not m.slow(1.98) and m.loss(1.98) == pytest.approx(0.0)
     assert m.slow(3.0) and m.loss(3.0) == 1.0
+
+
+def test_loss_is_judged_only_once_a_whole_window_lies_after_the_first_sample():
+    m = LinkMonitor(0.25, 0.25, telemetry_rate_hz=50.0, failsafe_timeout_s=0.5)
+    assert m.judged_loss(0.5) is None  # nothing heard yet
+    for k in range(16):  # the first 0.3 s of samples, from t = 0.8 s
+        m.arrived(0.8 + 0.02 * k)
+    assert m.loss(1.1) == pytest.approx(0.68)  # a part-filled window: "loss 68 %" at t = 1.1 s (issue 31)
+    assert m.judged_loss(1.1) is None
+    for k in range(16, 60):
+        m.arrived(0.8 + 0.02 * k)
+    assert m.judged_loss(1.8) == pytest.approx(0.0)  # a full second of them: a figure
+    assert m.judged_loss(2.5) == pytest.approx(0.5)  # the half second of silence since is real loss
+
+
+def test_at_a_low_rate_the_loss_window_is_long_enough_to_expect_twenty_samples():
+    m = LinkMonitor(0.25, 0.25, telemetry_rate_hz=4.0, failsafe_timeout_s=2.0)
+    assert m.loss_window_s == pytest.approx(5.0)
+    for k in range(1, 21):
+        if k != 10:  # one lost of 20: 5 %, not the 25 % one second would read
+            m.arrived(0.25 * k)
+    assert m.judged_loss(5.0) is None and m.judged_loss(5.25) == pytest.approx(0.05)

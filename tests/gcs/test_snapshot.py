@@ -61,3 +61,11 @@ def test_the_status_line_before_any_vehicle():
     assert not st.heard and st.waiting_for == "a vehicle's telemetry" and not st.failsafe  # no sample: no failsafe
     assert all(math.isnan(v) for v in (st.rtt_s, st.loss, st.gamma_rad, st.gamma_ref_rad, st.n_yc_g, st.lambda_hat,
                                        st.sample_age_s))
+
+
+def test_a_loss_not_judged_yet_is_printed_as_unknown_not_as_a_figure():
+    from rps_gcs.shell.console import status_line
+
+    assert math.isnan(ready(loss=None).status().loss)
+    assert "loss - |" in status_line(ready(loss=None).status())
+    assert "loss 3% |" in status_line(ready(loss=0.03).status())

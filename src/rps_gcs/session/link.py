@@ -35,6 +35,12 @@ SPLIT_TOLERANCE_S, SPLIT_TOLERANCE_REL = 0.05, 0.25
 RECENT_S = 2.0  # a refused offset leap or future-stamped samples keep the estimate suspect this long
 FUTURE_SUSPECT_COUNT = 3  # future-stamped samples within RECENT_S that make it suspect
 INTERVAL_WINDOW = 25  # sample intervals behind typical_interval_s
+# telemetry loss is counted over the last LOSS_WINDOW_S [s], or over as long as it takes to expect
+# LOSS_MIN_EXPECTED samples at the requested rate (at 4 Hz one lost sample of 4 would read 25 %),
+# and is judged only once that whole window lies after the first sample (a window holding only
+# the first few samples counts the time before them as lost: issue 31)
+LOSS_WINDOW_S = 1.0
+LOSS_MIN_EXPECTED = 20
 SPREAD_SAMPLES = 7200  # the estimate once a second: two hours for the summary's spread
 
 
@@ -112,7 +118,9 @@ class LinkMonitor:
         self.max_rtt_s = max_rtt_s  # the longest measured round trip the predictor may fly
         self.telemetry_rate_hz = telemetry_rate_hz
         self.failsafe_timeout_s = failsafe_timeout_s
-        self.arrivals = ArrivalWindow(1.0)
+        self.loss_window_s = max(LOSS_WINDOW_S, LOSS_MIN_EXPECTED / telemetry_rate_hz)
+        self.arrivals = ArrivalWindow(self.loss_window_s)
+        self.first_arrival_s: float | None = None
         self.last_arrival_s: float | None = None
         self._intervals: deque[float] = deque(maxlen=INTERVAL_WINDOW)
         self.failsafe = False
@@ -131,6 +139,8 @@ class LinkMonitor:
         if self.last_arrival_s is not None and now_s > self.last_arrival_s:
             self._intervals.append(now_s - self.last_arrival_s)
         self.last_arrival_s = now_s if self.last_arrival_s is None else max(now_s, self.last_arrival_s)
+        if self.first_arrival_s is None:
+            self.first_arrival_s = now_s
         self.arrivals.add(now_s)
         return regained
 
@@ -155,8 +165,17 @@ class LinkMonitor:
         return self.arrivals.count(now_s, 1.0) < 0.5 * self.telemetry_rate_hz
 
     def loss(self, now_s: float) -> float:
-        """The fraction of the requested samples missing over the last second."""
-        return max(0.0, 1.0 - self.arrivals.count(now_s, 1.0) / self.telemetry_rate_hz)
+        """The fraction of the requested samples missing over the loss window (``loss_window_s``),
+        however short the time since the first sample (the recording's raw series)."""
+        expected = self.telemetry_rate_hz * self.loss_window_s
+        return max(0.0, 1.0 - self.arrivals.count(now_s, self.loss_window_s) / expected)
+
+    def judged_loss(self, now_s: float) -> float | None:
+        """``loss``, once the whole loss window lies after the first sample; None before (what the
+        console and the HUD show: no figure rather than a figure from a part-filled window)."""
+        if self.first_arrival_s is None or now_s - self.first_arrival_s < self.loss_window_s:
+            return None
+        return self.loss(now_s)
 
     # ---- the delays ---------------------------------------------------------------------
     def round_trip(self, rtt_s: float) -> None:

@@ -30,7 +30,7 @@ class StationSnapshot:
     tick: StationTick | None  # the last control tick (None before the first)
     n_yc_g: float | None  # the command it sent, total g
     link: LinkEstimate  # the trusted estimate
-    loss: float  # telemetry loss over the last second
+    loss: float | None  # telemetry loss over the loss window; None until it is full (session.link)
     last_arrival_s: float | None
     flowing: bool  # telemetry comes at the requested rate
     clock: SyncSample | None  # the best TIMESYNC exchange (None: the vehicle's clock is unknown)
@@ -80,9 +80,10 @@ class StationSnapshot:
     def status(self) -> Status:
         """The console's status line."""
         nan, latest, tick = math.nan, self.latest, self.tick
+        loss = self.loss if latest is not None and self.loss is not None else nan  # None: not judged yet
         return Status(
             t_s=self.t_s, heard=self.heard, phase=self.phase, mode=self.mode,
-            rtt_s=self.link.rtt_s if self.link.valid else nan, loss=self.loss if latest is not None else nan,
+            rtt_s=self.link.rtt_s if self.link.valid else nan, loss=loss,
             gamma_rad=latest.theta_rad if latest is not None else nan,
             gamma_ref_rad=tick.theta_ref_rad if tick is not None else nan,
             n_yc_g=self.n_yc_g if self.n_yc_g is not None else nan,
