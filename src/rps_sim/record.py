@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rps_gcs.display.hud_geometry import HudFrame
+from rps_gcs.display.hud_geometry import LINK_TRUSTED, HudFrame
 from rps_gcs.display.rerun_display import DEG, Display
 
 
@@ -32,7 +32,8 @@ def hud_frames(r, hud_rate_hz: float) -> list[HudFrame]:
             t_s=k.t_s, gamma_delayed_rad=k.theta_delayed_rad, pitch_rad=s.pitch_rad, gamma_pred_rad=k.theta_pred_rad,
             gamma_cmd_rad=k.raw_command_rad, n_y_g=k.n_y_delayed_g + 1.0, n_yc_g=k.u_g + 1.0, airspeed_mps=s.V_mps,
             altitude_m=s.H_m, rtt_s=f.link.uplink_delay_s + f.link.downlink_delay_s, horizon_s=k.horizon_s,
-            age_s=k.telemetry_age_s, silence_s=0.0, engaged=True,
+            age_s=k.telemetry_age_s, silence_s=0.0, engaged=True, downlink_s=f.link.downlink_delay_s,
+            link_state=LINK_TRUSTED,  # the lockstep station is given its link: no TIMESYNC to converge
             position_enu_m=(0.0, float(north[j]), float(H[j])), speed_mps=s.V_mps))
     return frames
 

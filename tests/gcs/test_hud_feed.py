@@ -11,6 +11,7 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink
 
+from rps_gcs.display.hud_geometry import LINK_CONVERGING, LINK_SUSPECT, LINK_TRUSTED, hud_scene
 from rps_gcs.mavlink.endpoint import GcsEndpoint
 from rps_gcs.mavlink.vehicle import VehicleState, observe_all
 from rps_gcs.session.snapshot import StationSnapshot
@@ -53,16 +54,16 @@ def test_the_vehicle_state_keeps_attitude_air_data_and_position_for_the_display(
 
 
 def test_hud_frame_before_and_after_engagement():
-    assert hud_frame(snapshot(), 0.5, 0.0) is None
+    assert hud_frame(snapshot(), 0.5) is None
     latest = Telemetry(0.75, 0.95, 0.04, 1.1)
-    f = hud_frame(snapshot(latest=latest, last_arrival_s=0.95), 0.5, 0.02)
+    f = hud_frame(snapshot(latest=latest, last_arrival_s=0.95, loss=0.02), 0.5)
     assert f.gamma_pred_rad is None and not f.engaged  # drawn with a NOT ENGAGED banner
     assert f.age_s == pytest.approx(0.25) and f.silence_s == pytest.approx(0.05)
     assert f.rtt_s == 0.51 and f.altitude_m == 612.5 and f.airspeed_mps == 24.5
     assert f.position_enu_m == pytest.approx((-40.0, 120.0, 95.0))  # NED -> east, north, up
     assert f.heading_rad == pytest.approx(1.2) and f.n_y_g == 1.1
     invalid = LinkEstimate(False, 0.25, 0.25, float("nan"))
-    assert hud_frame(snapshot(latest=latest, link=invalid, last_arrival_s=0.95), 0.5, 0.0).rtt_s is None
+    assert hud_frame(snapshot(latest=latest, link=invalid, last_arrival_s=0.95), 0.5).rtt_s is None
 
 
 def test_non_finite_altitude_and_position_keep_the_last_good_ones():
@@ -80,17 +81,18 @@ def _feed():
     return HudFeed(25.0, 0.5, frames.append), frames
 
 
-def test_the_feed_shows_loss_only_once_a_full_second_of_arrivals_exists():
-    feed, frames = _feed()
+def test_the_frame_carries_the_loss_the_age_bound_and_the_link_estimate_s_state():
     latest = Telemetry(0.75, 0.95, 0.04, 1.1)
-    for k in range(60):  # 50 Hz ticks for 1.2 s from the first sample
-        t = 0.95 + 0.02 * k
-        feed.after_tick(t, lambda now: snapshot(now, latest, loss=0.3, last_arrival_s=now))
-    early = [f for f in frames if f.t_s < 1.9]
-    late = [f for f in frames if f.t_s >= 1.96]
-    assert early and all(f.loss is None for f in early)
-    assert late and all(f.loss == 0.3 for f in late)
-    assert all(f.alerts == () for f in frames)
+    f = hud_frame(snapshot(latest=latest, loss=None, last_arrival_s=0.99), 0.5)
+    assert f.loss is None and f.age_bound_s == 0.75 and f.downlink_s == 0.25
+    assert f.link_state == LINK_TRUSTED and hud_scene(f).badge.level == "ok" and "loss —" in hud_scene(f).badge.text
+    lossy = hud_frame(snapshot(latest=latest, loss=0.96, last_arrival_s=0.99), 0.5)
+    assert hud_scene(lossy).badge.level == "lost"  # issue 31: it was green at "loss 96 %"
+    converging = hud_frame(snapshot(latest=latest, link=LinkEstimate(False, 0.25, 0.25, math.nan),
+                                    last_arrival_s=0.99), 0.5)
+    assert converging.link_state == LINK_CONVERGING and hud_scene(converging).badge.level == "stale"
+    suspect = LinkEstimate(True, 0.26, 0.25, 0.51, "downlink 0.90 s does not fit in the round trip 0.51 s")
+    assert hud_frame(snapshot(latest=latest, link=suspect, last_arrival_s=0.99), 0.5).link_state == LINK_SUSPECT
 
 
 def test_the_feed_takes_a_snapshot_only_when_a_frame_is_due():
@@ -102,8 +104,6 @@ def test_the_feed_takes_a_snapshot_only_when_a_frame_is_due():
 
 
 def test_the_feed_draws_the_alerts_the_station_gives_and_the_badge_is_not_green():
-    from rps_gcs.display.hud_geometry import hud_scene
-
     feed, frames = _feed()
     snap = snapshot(1.0, Telemetry(0.75, 0.95, 0.04, 1.1), last_arrival_s=1.0, alerts=("station overloaded",))
     feed.after_tick(1.0, lambda now: dataclasses.replace(snap, t_s=now))

@@ -66,7 +66,7 @@ def test_markers_sit_at_their_gamma_and_differ():
 def test_scene_draws_both_markers_with_their_colours_and_the_caret():
     f = hg.HudFrame(1.0, math.radians(2.0), pitch_rad=math.radians(4.0), gamma_pred_rad=math.radians(6.0),
                     gamma_cmd_rad=math.radians(8.0), n_y_g=1.5, n_yc_g=2.0, airspeed_mps=246.0, altitude_m=8000.0,
-                    rtt_s=0.5, horizon_s=0.5, silence_s=0.0, engaged=True)
+                    rtt_s=0.5, horizon_s=0.5, silence_s=0.0, engaged=True, link_state=hg.LINK_TRUSTED)
     sc = hg.hud_scene(f)
     assert hg.HUD_STYLES["fpm/delayed"][0] == hg.DELAYED_COLOR != hg.HUD_STYLES["fpm/quickened"][0]
     assert hg.HUD_STYLES["fpm/quickened"][1] > hg.HUD_STYLES["fpm/delayed"][1]  # drawn thicker
@@ -102,11 +102,19 @@ def test_g_meter_scale_and_pointers():
     assert tri[0, 1] == pytest.approx(hg.g_meter_y(1.0))
 
 
+def _link(**kw) -> hg.HudFrame:
+    """A frame of a 0.5 s round trip flown well (measured, 2 % lost, the newest sample 0.27 s old),
+    changed by ``kw``."""
+    base = dict(rtt_s=0.5, horizon_s=0.5, loss=0.02, age_s=0.27, silence_s=0.01, failsafe_timeout_s=0.5,
+                age_bound_s=0.75, downlink_s=0.25, link_state=hg.LINK_TRUSTED, engaged=True)
+    return hg.HudFrame(1.0, 0.0, **{**base, **kw})
+
+
 @pytest.mark.parametrize("silence,failsafe,level", [(0.01, False, "ok"), (0.2, False, "stale"),
                                                     (0.6, False, "lost"), (0.01, True, "lost"),
                                                     (None, False, "lost")])
 def test_link_badge_turns_amber_then_red_with_staleness(silence, failsafe, level):
-    b = hg.link_badge(0.5, 0.5, 0.02, 0.3, silence, 0.5, failsafe)
+    b = hg.link_badge(_link(silence_s=silence, failsafe=failsafe))
     assert b.level == level
     assert b.color == {"ok": hg.GREEN, "stale": hg.AMBER, "lost": hg.RED}[level]
     assert "RTT 0.50 s" in b.text and "loss 2 %" in b.text
@@ -168,25 +176,35 @@ def test_markers_out_of_view_are_caged_at_the_window_edge():
     assert -hg.PITCH_WINDOW <= tip[1] < -hg.PITCH_WINDOW + 2.0  # pinned at the top of the window
 
 
-# ---- alerts and the link badge's colour (issue 26) -------------------------------------------
+# ---- alerts and the link badge's colour (issues 26, 31) ---------------------------------------
 
-@pytest.mark.parametrize("alerts, loss, age, level", [
-    ((), 0.02, 0.3, "ok"),
-    (("station overloaded",), 0.02, 0.3, "stale"),  # any alert: never green
-    ((), 0.25, 0.3, "stale"),  # a fifth of the samples lost in the last second
-    ((), 0.19, 0.3, "ok"),
-    ((), 0.02, 0.6, "stale"),  # samples older than the failsafe timeout (0.5 s), though arriving
-    ((), None, 0.3, "ok"),  # no full loss window yet
+@pytest.mark.parametrize("change, level", [
+    ({}, "ok"),  # a fresh, measured link losing little: green
+    ({"alerts": ("station overloaded",)}, "stale"),  # any alert: never green
+    ({"loss": 0.96}, "lost"),  # issue 31: it was green with "loss 96 %"
+    ({"loss": hg.LOSS_RED}, "lost"),
+    ({"loss": 0.25}, "stale"),  # a fifth of the samples missing
+    ({"loss": hg.LOSS_AMBER - 0.01}, "ok"),
+    ({"loss": None}, "ok"),  # no full loss window yet: it counts for nothing
+    ({"age_s": 0.25 + hg.LATE_AMBER * 0.5 + 0.01}, "stale"),  # late by a quarter of the failsafe timeout
+    ({"age_s": 0.8}, "lost"),  # older than the station flies (station.max_sample_age_s 0.75 s)
+    ({"age_s": math.inf}, "lost"),
+    ({"age_s": 1.1, "downlink_s": 1.0, "age_bound_s": 1.5}, "ok"),  # a long link's usual age is not stale
+    ({"link_state": hg.LINK_CONVERGING, "rtt_s": None}, "stale"),  # before TIMESYNC: the configured delays
+    ({"link_state": hg.LINK_SUSPECT}, "stale"),
 ])
-def test_the_link_badge_is_never_green_while_the_picture_is_doubtful(alerts, loss, age, level):
-    b = hg.link_badge(0.5, 0.5, loss, age, 0.01, 0.5, False, alerts)
+def test_the_link_badge_is_green_only_for_a_fresh_measured_link_losing_little(change, level):
+    b = hg.link_badge(_link(**change))
     assert b.level == level
-    assert (b.color == hg.GREEN) == (level == "ok")
+    assert b.color == {"ok": hg.GREEN, "stale": hg.AMBER, "lost": hg.RED}[level]
 
 
-def test_loss_is_shown_only_once_its_window_is_full():
-    assert "loss — " in hg.link_badge(0.5, 0.5, None, 0.3, 0.01, 0.5).text
-    assert "loss 25 %" in hg.link_badge(0.5, 0.5, 0.25, 0.3, 0.01, 0.5).text
+def test_loss_is_shown_only_once_its_window_is_full_and_the_link_state_until_it_is_trusted():
+    assert "loss — " in hg.link_badge(_link(loss=None)).text
+    assert "loss 96 %" in hg.link_badge(_link(loss=0.96)).text
+    converging = hg.link_badge(_link(link_state=hg.LINK_CONVERGING, rtt_s=None)).text
+    assert converging.startswith("RTT — ") and converging.endswith("link converging")
+    assert "link" not in hg.link_badge(_link()).text.split("age")[1]
 
 
 def test_alerts_are_drawn_large_and_red_and_the_frame_clock_with_a_wall_time():

@@ -33,7 +33,17 @@ G_METER_X = -30.0
 TAPE_HALF_HEIGHT = 14.0
 
 GREEN, AMBER, RED = (80, 220, 100), (255, 190, 0), (255, 60, 60)
-LOSS_AMBER = 0.20  # a fifth of the samples lost in the last second: the badge is not green
+# the link badge's thresholds (README, "The link badge"): loss as a fraction of the requested
+# samples missing over the loss window (rps_gcs.session.link), silence and lateness as fractions
+# of the failsafe timeout
+LOSS_AMBER = 0.20  # a fifth of the samples missing: not green
+LOSS_RED = 0.50  # half of them missing: red (the picture is mostly holes)
+SILENCE_AMBER = 0.25  # no sample for a quarter of the failsafe timeout: amber (red at the timeout)
+LATE_AMBER = 0.25  # the newest sample older than the expected downlink by a quarter of the timeout: amber
+# the link estimate's states (the station's snapshot: LinkEstimate.valid and suspect)
+LINK_TRUSTED = "trusted"  # measured (TIMESYNC and sample ages) and consistent
+LINK_CONVERGING = "converging"  # not measured yet: the configured delays stand
+LINK_SUSPECT = "suspect"  # measured, but it does not add up: the configured delays stand
 
 
 def rotation2(roll_rad: float) -> np.ndarray:
@@ -232,23 +242,38 @@ class Badge:
     color: tuple[int, int, int]
 
 
-def link_badge(rtt_s: float | None, horizon_s: float, loss: float | None, age_s: float, silence_s: float | None,
-               failsafe_timeout_s: float, failsafe: bool = False, alerts: tuple[str, ...] = ()) -> Badge:
-    """The link badge: measured RTT, the prediction horizon used, loss and telemetry age. Red at
-    the failsafe timeout of silence or in failsafe; amber once the newest sample arrived more than
-    a quarter of the timeout ago (several samples missing), and never green while the picture
-    itself is doubtful: any alert, loss of LOSS_AMBER or more, or a sample older than the failsafe
-    timeout (a late link the silence alone does not show). ``loss`` None: no full 1 s window yet,
-    so no loss figure (a first-second 'loss 50 %' from two samples would be noise)."""
-    rtt = "—" if rtt_s is None or not math.isfinite(rtt_s) else f"{rtt_s:.2f} s"
-    lost = "—" if loss is None or not math.isfinite(loss) else f"{100.0 * loss:.0f} %"
-    text = f"RTT {rtt}  horizon {horizon_s:.2f} s  loss {lost}  age {age_s:.2f} s"
-    if failsafe or silence_s is None or silence_s > failsafe_timeout_s:
-        return Badge(text, "lost", RED)
-    doubtful = alerts or (loss is not None and loss >= LOSS_AMBER) or not age_s <= failsafe_timeout_s
-    if silence_s > 0.25 * failsafe_timeout_s or doubtful:
-        return Badge(text, "stale", AMBER)
-    return Badge(text, "ok", GREEN)
+def link_badge(f: HudFrame) -> Badge:
+    """The link badge of frame ``f`` (pure): the measured RTT, the horizon flown, the loss and the
+    newest sample's age, coloured by link_level. ``f.loss`` None (its window not full yet) and an
+    RTT not measured yet are shown as "—", never as a number."""
+    rtt = "—" if f.rtt_s is None or not math.isfinite(f.rtt_s) else f"{f.rtt_s:.2f} s"
+    lost = "—" if f.loss is None or not math.isfinite(f.loss) else f"{100.0 * f.loss:.0f} %"
+    text = f"RTT {rtt}  horizon {f.horizon_s:.2f} s  loss {lost}  age {f.age_s:.2f} s"
+    if f.link_state != LINK_TRUSTED:
+        text += f"  link {f.link_state}"
+    level = link_level(f)
+    return Badge(text, level, {"ok": GREEN, "stale": AMBER, "lost": RED}[level])
+
+
+def link_level(f: HudFrame) -> str:
+    """How far the pilot's picture can be trusted: "lost" (red) in failsafe, after the failsafe
+    timeout of silence, with LOSS_RED of the samples missing, or when the newest sample is older
+    than the station flies (``age_bound_s``: it treats it as loss); "stale" (amber) with any alert,
+    while the link estimate is not trusted (not converged, or suspect), with LOSS_AMBER missing,
+    after SILENCE_AMBER of the timeout without a sample, or when the newest sample is LATE_AMBER of
+    the timeout older than the expected downlink; "ok" (green) otherwise. A loss not judged yet
+    (None) counts for nothing either way."""
+    timeout, age, loss = f.failsafe_timeout_s, f.age_s, f.loss
+    judged = loss is not None and math.isfinite(loss)
+    bound = f.age_bound_s if f.age_bound_s is not None else math.inf
+    if (f.failsafe or f.silence_s is None or not f.silence_s <= timeout or (judged and loss >= LOSS_RED)
+            or not age <= bound):
+        return "lost"
+    expected_age = f.downlink_s if f.downlink_s is not None and math.isfinite(f.downlink_s) else 0.0
+    if (f.alerts or f.link_state != LINK_TRUSTED or (judged and loss >= LOSS_AMBER)
+            or f.silence_s > SILENCE_AMBER * timeout or age > expected_age + LATE_AMBER * timeout):
+        return "stale"
+    return "ok"
 
 
 def banner(engaged: bool, failsafe: bool) -> tuple[str, tuple[int, int, int]] | None:
@@ -361,10 +386,13 @@ class HudFrame:
     altitude_m: float | None = None
     rtt_s: float | None = None
     horizon_s: float = 0.0
-    loss: float | None = 0.0  # None: no full 1 s window yet (no figure shown)
-    age_s: float = 0.0
-    silence_s: float | None = None
+    loss: float | None = 0.0  # None: its window is not full yet (no figure shown)
+    age_s: float = 0.0  # the newest sample's age
+    silence_s: float | None = None  # since the last sample arrived; None: none has
     failsafe_timeout_s: float = 0.5
+    age_bound_s: float | None = None  # the oldest sample the station flies; None: no bound (a simulation)
+    downlink_s: float | None = None  # the age a sample is expected to have (the link estimate's downlink)
+    link_state: str = LINK_CONVERGING  # LINK_TRUSTED, LINK_CONVERGING or LINK_SUSPECT
     engaged: bool = False
     failsafe: bool = False
     # the 3D view (ENU metres); None: no position telemetry
@@ -462,8 +490,7 @@ def hud_scene(f: HudFrame) -> HudScene:
     if f.wall_s is not None:  # the frame's clock beside its timecode: how old the picture is
         lab_p.append([TIMECODE_X[0] - 6.0, TIMECODE_Y])
         lab_t.append(frame_clock(f.wall_s))
-    badge = link_badge(f.rtt_s, f.horizon_s, f.loss, f.age_s, f.silence_s, f.failsafe_timeout_s, f.failsafe,
-                       f.alerts)
+    badge = link_badge(f)
     return HudScene({k: as_segments(v) for k, v in strips.items()},
                     np.array(lab_p) if lab_p else np.zeros((0, 2)), lab_t, badge, banner(f.engaged, f.failsafe),
                     [a.upper() for a in f.alerts], q_c, d_c)

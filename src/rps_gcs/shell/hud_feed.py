@@ -12,14 +12,22 @@ from __future__ import annotations
 import math
 from typing import Callable
 
-from rps_gcs.display.hud_geometry import HudFrame, ned_to_enu
+from rps_gcs.display.hud_geometry import LINK_CONVERGING, LINK_SUSPECT, LINK_TRUSTED, HudFrame, ned_to_enu
 from rps_gcs.session.snapshot import StationSnapshot
 
 
-def hud_frame(snap: StationSnapshot, failsafe_timeout_s: float, loss: float | None) -> HudFrame | None:
-    """The frame of ``snap``; None before the first sample (nothing to draw yet). ``loss``:
-    None while no full 1 s window of arrivals exists. The station's alerts ("station
-    overloaded", "link suspect") are drawn large on the HUD."""
+def link_state(snap: StationSnapshot) -> str:
+    """The link estimate's state as the badge shows it: suspect, converging (not measured yet:
+    the configured delays stand) or trusted."""
+    if snap.suspect or snap.link.suspect:
+        return LINK_SUSPECT
+    return LINK_TRUSTED if snap.link.valid else LINK_CONVERGING
+
+
+def hud_frame(snap: StationSnapshot, failsafe_timeout_s: float) -> HudFrame | None:
+    """The frame of ``snap``; None before the first sample (nothing to draw yet). The loss is the
+    snapshot's (None until its window is full: rps_gcs.session.link). The station's alerts
+    ("station overloaded", "link suspect") are drawn large on the HUD."""
     latest, v = snap.latest, snap.vehicle
     if latest is None:
         return None
@@ -41,10 +49,13 @@ def hud_frame(snap: StationSnapshot, failsafe_timeout_s: float, loss: float | No
         altitude_m=v.altitude_m,
         rtt_s=snap.link.rtt_s if snap.link.valid else None,
         horizon_s=tick.horizon_s if tick is not None else 0.0,
-        loss=loss,
+        loss=snap.loss,
         age_s=age,
         silence_s=silence,
         failsafe_timeout_s=failsafe_timeout_s,
+        age_bound_s=snap.age_bound_s,
+        downlink_s=snap.link.downlink_s,
+        link_state=link_state(snap),
         engaged=snap.engaged,
         failsafe=snap.failsafe,
         position_enu_m=tuple(ned_to_enu(pos)) if pos is not None else None,
@@ -57,12 +68,11 @@ def hud_frame(snap: StationSnapshot, failsafe_timeout_s: float, loss: float | No
 class HudFeed:
     """The HUD's schedule and memory in rps-gcs: a frame every 1/rate_hz, drawn right after a
     control tick, once the command is out: in the slack before the next tick
-    (docs/performance.md), from the station's snapshot then; and when the loss window started
-    to fill. ``draw`` takes each frame (the outputs' HUD)."""
+    (docs/performance.md), from the station's snapshot then. ``draw`` takes each frame (the
+    outputs' HUD)."""
 
     def __init__(self, rate_hz: float, failsafe_timeout_s: float, draw: Callable[[HudFrame], None]):
         self.rate_hz, self.failsafe_timeout_s, self.draw = rate_hz, failsafe_timeout_s, draw
-        self.first_sample_s: float | None = None  # when the loss window started to fill
         self.next_s = 0.0
 
     def due(self, now_s: float) -> bool:
@@ -75,10 +85,7 @@ class HudFeed:
 
     def show(self, snap: StationSnapshot) -> None:
         """Draw the frame of ``snap`` (none before the first sample)."""
-        if self.first_sample_s is None and snap.latest is not None:
-            self.first_sample_s = snap.latest.t_arrival_s
-        full_window = self.first_sample_s is not None and snap.t_s - self.first_sample_s >= 1.0
-        frame = hud_frame(snap, self.failsafe_timeout_s, snap.loss if full_window else None)
+        frame = hud_frame(snap, self.failsafe_timeout_s)
         if frame is not None:
             self.draw(frame)
 
