@@ -3,6 +3,7 @@ wrong states, the status line (pure parts)."""
 
 from __future__ import annotations
 
+import io
 import math
 
 import pytest
@@ -144,3 +145,78 @@ def test_the_console_summary_rounds_what_the_file_keeps():
 
     assert _sig4(0.023146245940889806) == 0.02315 and _sig4(0.5282034957107169) == 0.5282
     assert _sig4("settled") == "settled" and _sig4(None) is None and math.isnan(_sig4(math.nan))
+
+
+class _FakeTerminal(io.StringIO):
+    """A terminal's bytes: a stream that says it is a tty, where another writer (Rerun's logger on
+    the same terminal) can write too."""
+
+    def isatty(self) -> bool:
+        return True
+
+
+def test_on_a_terminal_stderr_shares_every_status_line_is_a_line_of_its_own():
+    term = _FakeTerminal()
+    c = Console(term, stderr_tty=True)
+    assert not c.live
+    c.status(_status(t_s=1.0))
+    term.write("[2026-12-25T13:20:36Z WARN  re_grpc_server] a client went away\n")  # fd 2, mid-run
+    c.event("[rps-gcs 1.5] INFO: an event")
+    c.status(_status(t_s=2.0))
+    c.close()
+    lines = term.getvalue().splitlines()
+    assert [line[:12] for line in lines] == ["status: t   ", "[2026-12-25T", "[rps-gcs 1.5", "status: t   "]
+    assert "\r" not in term.getvalue()  # nothing rewritten in place: no other line can land on one
+
+
+def test_the_status_line_stays_at_the_bottom_only_when_stderr_goes_elsewhere():
+    assert Console(_FakeTerminal(), stderr_tty=False).live
+    assert not Console(_FakeTerminal(), stderr_tty=True).live
+    assert not Console(io.StringIO(), stderr_tty=False).live  # a pipe or a file: plain lines
+
+
+CHILD = """
+import os, sys
+from rps_gcs.shell.console import Console
+from rps_gcs.status import Status
+st = Status(t_s=1.0, heard=True, phase="FLYING", mode="REMOTE", rtt_s=0.5, loss=0.0, gamma_rad=0.0,
+            gamma_ref_rad=0.0, n_yc_g=1.0, lambda_hat=0.0, failsafe=False)
+c = Console()
+c.status(st)
+os.write(2, b"[WARN  re_grpc_server] written to fd 2 as Rerun's Rust logger does\\n")
+c.status(st)
+c.close()
+print("live" if c.live else "lines", flush=True)
+"""
+
+
+def test_on_a_real_terminal_rerun_s_stderr_lines_start_a_line_of_their_own():
+    import os
+    import pty
+    import select
+    import subprocess
+    import sys
+    import time
+
+    master, slave = pty.openpty()
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    p = subprocess.Popen([sys.executable, "-c", CHILD], stdin=slave, stdout=slave, stderr=slave, env=env)
+    os.close(slave)
+    out, t_end = b"", time.monotonic() + 60.0
+    while time.monotonic() < t_end:
+        ready, _, _ = select.select([master], [], [], 0.5)
+        if ready:
+            try:
+                chunk = os.read(master, 65536)
+            except OSError:  # the child closed the terminal
+                break
+            if not chunk:
+                break
+            out += chunk
+        elif p.poll() is not None:
+            break
+    os.close(master)
+    assert p.wait(timeout=30) == 0, out
+    lines = out.decode().replace("\r\n", "\n").split("\n")
+    assert "[WARN  re_grpc_server] written to fd 2 as Rerun's Rust logger does" in lines
+    assert sum(line.startswith("status: t    1.0 s | REMOTE") for line in lines) == 2 and "lines" in lines
