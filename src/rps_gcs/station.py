@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import copy
 import math
-from collections import deque
 from dataclasses import dataclass
 
 from rps_gcs.config.schema import ControllerConfig, PredictorConfig, ReferenceConfig
+from rps_gcs.control.aims import Aims
 from rps_gcs.control.direct import DirectGains, direct_step
 from rps_gcs.control.dsmc import Dsmc
 from rps_gcs.control.lqr import Lqr
@@ -72,34 +72,6 @@ class StationTick:
     non_finite: bool = False  # an input or the prediction was NaN/inf this tick: level 1 g commanded
     sample_age_s: float = math.nan  # the newest sample's age on the vehicle's clock (now - t_meas)
     stale: bool = False  # that sample was older than the bound, or the horizon over its bound: level 1 g
-
-
-class Aims:
-    """What the station aimed the vehicle at, by the time each command acts on it (sent + uplink
-    + the vehicle's dead time): a sample measured at t is judged against the reference the station
-    flew for t, so an integral of the *measured* error removes a real steady offset, whatever the
-    prediction's own bias, and does not count the link's unavoidable lag as error."""
-
-    def __init__(self, keep_s: float = 30.0):
-        self._q: deque[tuple[float, float]] = deque()
-        self.keep_s = keep_s  # bounded while no sample comes to consume them (telemetry lost)
-
-    def record(self, acts_at_s: float, theta_c_rad: float) -> None:
-        q = self._q
-        if not q or acts_at_s > q[-1][0]:
-            q.append((acts_at_s, theta_c_rad))
-        while len(q) > 1 and q[1][0] < acts_at_s - self.keep_s:
-            q.popleft()
-
-    def __len__(self) -> int:
-        return len(self._q)
-
-    def at(self, t_s: float) -> float | None:
-        """The aim in force at ``t_s`` (None before the first); ``t_s`` never decreases."""
-        q = self._q
-        while len(q) > 1 and q[1][0] <= t_s:
-            q.popleft()
-        return q[0][1] if q and q[0][0] <= t_s else None
 
 
 class Station:

@@ -11,6 +11,7 @@ import math
 from collections import deque
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from rps_gcs.config.gcs import load_gcs_config
@@ -100,11 +101,30 @@ def test_the_integral_holds_at_the_command_limit():
 
 def test_the_aims_stay_bounded_while_no_sample_consumes_them():
     """Telemetry lost for an hour must not grow the aim log by 50 entries a second."""
-    from rps_gcs.station import Aims
+    from rps_gcs.control.aims import Aims
 
     aims = Aims(keep_s=30.0)
     for k in range(50 * 3600):
         aims.record(k * 0.02, 0.01)
-    assert len(aims) <= 30 * 50 + 2
+    assert len(aims) <= 30 * 50 + 2 and aims.capacity <= 4096  # compacted, not grown with the hour
     assert aims.at(1.0) is None  # an aim older than keep_s is forgotten (such a sample is stale anyway)
     assert aims.at(3599.0) == 0.01
+
+
+def test_the_aims_answer_like_a_plain_list_across_compaction():
+    """Against a list of every aim and a linear search, over many compactions of the arrays."""
+    from rps_gcs.control.aims import Aims
+
+    rng = np.random.default_rng(3)
+    aims, every = Aims(keep_s=0.5, capacity=4), []
+    t_query = 0.0
+    for k in range(2000):
+        acts = k * 0.02 + (0.0 if k % 7 else -0.03)  # now and then not later than the newest: not kept
+        theta = float(rng.normal())
+        aims.record(acts, theta)
+        if not every or acts > every[-1][0]:
+            every.append((acts, theta))
+        t_query = max(t_query, acts - float(rng.uniform(0.0, 0.4)))
+        want = [v for t, v in every if t <= t_query]
+        assert aims.at(t_query) == (want[-1] if want else None)
+    assert aims.capacity <= 256

@@ -39,7 +39,7 @@ class SpasmParams(ConfigModel):
     # cannot see (an IMU's angle of attack, a trim offset) leaves no steady angle error; on s = 0
     # the error obeys (V/g) e'' + c e' + c k_i e = 0 (two equal roots at k_i = g c / (4 V)). The
     # Station integrates the newest *measured* error against what it aimed at for that instant
-    # (rps_gcs.station.Aims); the integral holds while the command sits at a limit and pushes further.
+    # (rps_gcs.control.aims); the integral holds while the command sits at a limit and pushes further.
     k_i: float = Field(0.0, ge=0, le=100.0, description="integral of the measured angle error in the surface [1/s]")
 
     @model_validator(mode="after")

@@ -16,14 +16,14 @@ import typing
 from numba import njit
 from numba.extending import overload
 
-from rps_gcs.control import direct, dsmc, lqr, spasm, windup
+from rps_gcs.control import aims, direct, dsmc, lqr, spasm, windup
 from rps_gcs.pilot import reference
 from rps_gcs.prediction import history, linear_model, smith
 from rps_sim.fast import layout as L
 
 HELPERS = (windup.pushes_past_limit, spasm.project, spasm.tanh, linear_model.linear_step)
 # the source files of the laws compiled here (jit_cache: the kernel's cache depends on them)
-LAW_MODULES = (windup, spasm, dsmc, lqr, direct, reference, linear_model, smith, history)
+LAW_MODULES = (windup, spasm, dsmc, lqr, direct, reference, linear_model, smith, history, aims)
 
 
 _COMPILED: set = set()
@@ -52,6 +52,8 @@ profile_command = njit(inline="always")(reference.profile_command)
 prefilter_accel = njit(inline="always")(reference.prefilter_accel)
 linear_step = njit(inline="always")(linear_model.linear_step)
 smith_step = njit(inline="always")(smith.smith_step)
+aims_record = njit(inline="always")(aims.aims_record)
+aims_at = njit(inline="always")(aims.aims_at)
 
 
 def _nested(nt: type, start: int, ns: dict, counter: list[int]) -> str:

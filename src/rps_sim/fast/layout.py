@@ -82,7 +82,7 @@ N_PARAMS = PARAMS.n
 
 STATE = Slots()
 # the station's state vector S: the prefilter, the last finite raw command, the latest telemetry,
-# the command history's extent, the aims' extent (station.Aims), the Smith model's stored states'
+# the command history's extent, the aims' extent (control.aims.Aims), the Smith model's stored states'
 # extent, then each law's state
 globals().update(STATE.names("ST_PF0 ST_PF1 ST_LAST_RAW ST_HAS_LATEST ST_LT_MEAS ST_LT_ARR ST_LTHETA ST_LNY "
                              "ST_HBASE ST_HN ST_AIM_HEAD ST_AIM_N ST_SM_HEAD ST_SM_N"))

@@ -6,7 +6,7 @@ the telemetry's age.
 
 The station's mutable state is the float64 vector ``S`` (layout.STATE) plus ``mem``, the arrays
 (rt, ru, seg_d, seg_u, aim_t, aim_v, sm_tau, sm_x0, sm_x1): the command history (history.py), the
-predictors' segment buffers, the aims (station.Aims: what each tick aimed at, by when its command
+predictors' segment buffers, the aims (control.aims.Aims: what each tick aimed at, by when its command
 acts) and the Smith model's stored states (smith.py),
 each physical array never shifted, the kept part from an index in S on.
 """
@@ -85,27 +85,18 @@ def predict(P, S, win, mem, tabs, theta, n_y, age, now, up):
 
 
 @njit(cache=True, inline="always")
-def aims_record(P, S, aim_t, aim_v, acts_at, theta_c):
-    """Aims.record: the aims are records [head, n) of aim_t/aim_v."""
-    head, n = int(S[ST_AIM_HEAD]), int(S[ST_AIM_N])
-    if n == head or acts_at > aim_t[n - 1]:
-        aim_t[n], aim_v[n] = acts_at, theta_c
-        n += 1
-    while n - head > 1 and aim_t[head + 1] < acts_at - P[AIMS_KEEP]:
-        head += 1
-    S[ST_AIM_HEAD], S[ST_AIM_N] = head, n
+def record_aim(P, S, aim_t, aim_v, acts_at, theta_c):
+    """Aims.record, its extent in S."""
+    S[ST_AIM_HEAD], S[ST_AIM_N] = laws.aims_record(aim_t, aim_v, int(S[ST_AIM_HEAD]), int(S[ST_AIM_N]), acts_at,
+                                                   theta_c, P[AIMS_KEEP])
 
 
 @njit(cache=True, inline="always")
-def aims_at(S, aim_t, aim_v, t):
-    """Aims.at(t): (found, the aim in force at t); t never decreases."""
-    head, n = int(S[ST_AIM_HEAD]), int(S[ST_AIM_N])
-    while n - head > 1 and aim_t[head + 1] <= t:
-        head += 1
+def aim_at(S, aim_t, aim_v, t):
+    """Aims.at(t): (found, the aim in force at t), its extent in S."""
+    head, found, aim = laws.aims_at(aim_t, aim_v, int(S[ST_AIM_HEAD]), int(S[ST_AIM_N]), t)
     S[ST_AIM_HEAD] = head
-    if n > head and aim_t[head] <= t:
-        return True, aim_v[head]
-    return False, 0.0
+    return found, aim
 
 
 @njit(cache=True, inline="always")
@@ -113,7 +104,7 @@ def measured_error(S, aim_t, aim_v):
     """Station._measured_error: (found, the newest sample's angle error against its instant's aim)."""
     if S[ST_HAS_LATEST] == 0.0:
         return False, 0.0
-    found, aim = aims_at(S, aim_t, aim_v, S[ST_LT_MEAS])
+    found, aim = aim_at(S, aim_t, aim_v, S[ST_LT_MEAS])
     return found, S[ST_LTHETA] - aim
 
 
@@ -178,7 +169,7 @@ def tick(P, S, win, mem, tabs, lrow, now, out, r):
     else:
         u, s, lam = command(P, S, mem, th, ny, tc, tcd, tcdd)
     if P[CTRL_KIND] == CTRL_SPASM and laws.load_spasm(P).k_i > 0:  # only the integral reads the aims
-        aims_record(P, S, mem[4], mem[5], now + up, tc)
+        record_aim(P, S, mem[4], mem[5], now + up, tc)
     if not math.isfinite(u):
         bad, u = True, 0.0
     u_lim = min(max(u, P[U_LO]), P[U_HI])
