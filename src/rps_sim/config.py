@@ -8,7 +8,7 @@ from typing import Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from rps_gcs.config import ConfigError, apply_overrides, build, load_toml
+from rps_gcs.config import ConfigError, apply_overrides, blame, build, load_toml
 from rps_gcs.config.model import ConfigModel
 from rps_gcs.config.gcs import GcsStation
 from rps_gcs.config.schema import ControllerConfig, LinkDelays, PredictorConfig, ReferenceConfig, StationConfig
@@ -156,9 +156,12 @@ def load_sim_config(path: str | Path, overrides: list[str] = (), seed: int | Non
     for name, rate in rates:
         ratio = s.plant_rate_hz / rate
         if abs(ratio - round(ratio)) > 1e-9:
-            raise ConfigError(path, name, f"must divide sim.plant_rate_hz ({s.plant_rate_hz})")
+            who = blame(name, None, overrides) or blame("sim.plant_rate_hz", path, overrides)
+            raise ConfigError(who, name, f"must divide sim.plant_rate_hz ({s.plant_rate_hz})")
     per_sync = file_cfg.station.control_rate_hz / file_cfg.link.timesync_hz
     if abs(per_sync - round(per_sync)) > 1e-9:
-        raise ConfigError(path, "link.timesync_hz", f"must divide station.control_rate_hz ({file_cfg.station.control_rate_hz:g})")
+        who = blame("link.timesync_hz", None, overrides) or blame("station.control_rate_hz", path, overrides)
+        raise ConfigError(who, "link.timesync_hz",
+                          f"must divide station.control_rate_hz ({file_cfg.station.control_rate_hz:g})")
     airframe_path = resolve_relative(path, file_cfg.vehicle.file)
     return SimConfig(str(path), file_cfg, load_airframe(airframe_path))

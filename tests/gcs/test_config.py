@@ -102,3 +102,56 @@ def test_a_typo_in_a_set_override_is_blamed_on_the_override_not_the_file():
         with pytest.raises(ConfigError) as e:
             load_gcs_config(packaged, ["link.downlink_delay_s=0.3", override])
         assert e.value.file == f"--set {override}" and e.value.key == key, str(e.value)
+
+
+def _packaged(name: str) -> Path:
+    return Path(__file__).resolve().parents[2] / "configs" / name
+
+
+def test_an_unknown_key_names_the_closest_known_one_in_a_set_and_in_a_file(tmp_path, configs_dir):
+    from rps_gcs.config.gcs import load_gcs_config
+
+    for override, hint in (("controler.kind=lqr", "did you mean controller?"),
+                           ("controller.kidn=lqr", "did you mean controller.kind?"),
+                           ("controller.spasm.lamda_max=0.4", "did you mean controller.spasm.lambda_max?")):
+        with pytest.raises(ConfigError) as e:
+            load_gcs_config(_packaged("gcs.toml"), [override])
+        assert e.value.file == f"--set {override}" and hint in e.value.reason, str(e.value)
+        assert "(known keys: " in e.value.reason
+    p = _write(tmp_path, configs_dir, lambda s: s.replace("[link]\n", "[link]\nuplink_dely_s = 0.3\n"))
+    with pytest.raises(ConfigError) as e:
+        load_sim_config(p, ["controller.kind=lqr"])  # an override elsewhere does not take the blame
+    assert e.value.file == str(p) and "did you mean link.uplink_delay_s?" in e.value.reason
+    with pytest.raises(ConfigError) as e:
+        load_sim_config(_packaged("case2.toml"), ["zzz.q=1"])
+    assert "did you mean" not in e.value.reason  # nothing close: no guess
+
+
+@pytest.mark.parametrize("override, key", [("nope", "nope"), ("=3", "<empty>"),
+                                           ("link.uplink_delay_s.x=1", "link.uplink_delay_s.x")])
+def test_a_malformed_set_is_told_against_itself(override, key):
+    from rps_gcs.config.gcs import load_gcs_config
+
+    with pytest.raises(ConfigError) as e:
+        load_gcs_config(_packaged("gcs.toml"), ["link.downlink_delay_s=0.3", override])
+    assert (e.value.file, e.value.key) == (f"--set {override}", key)
+    assert str(e.value).startswith(f"--set {override}: {key}: ")
+
+
+def test_the_checks_after_validation_blame_the_set_that_broke_them(tmp_path, configs_dir):
+    """The rules checked after the model (a rate that must divide, an airframe profile that must
+    exist) named the packaged file for a value a --set gave."""
+    from rps_gcs.config.gcs import load_gcs_config
+
+    for load, name, override, key in (
+            (load_sim_config, "case2.toml", "station.control_rate_hz=300", "station.control_rate_hz"),
+            (load_sim_config, "case2.toml", "link.timesync_hz=7", "link.timesync_hz"),
+            (load_gcs_config, "gcs.toml", "airframe.profile=nope.toml", "airframe.profile")):
+        with pytest.raises(ConfigError) as e:
+            load(_packaged(name), [override])
+        assert (e.value.file, e.value.key) == (f"--set {override}", key), str(e.value)
+    p = _write(tmp_path, configs_dir, lambda s: s.replace("control_rate_hz = 200.0", "control_rate_hz = 300.0"))
+    with pytest.raises(ConfigError) as e:
+        load_sim_config(p, ["link.uplink_delay_s=0.3"])
+    assert (e.value.file, e.value.key) == (str(p), "station.control_rate_hz")  # the file's own value
+

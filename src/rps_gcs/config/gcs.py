@@ -7,7 +7,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from rps_gcs.config_base import ConfigError, apply_overrides, build, load_toml
+from rps_gcs.config_base import ConfigError, apply_overrides, blame, build, load_toml
 from rps_gcs.config_base import ConfigModel
 from rps_gcs.config.schema import ControllerConfig, LinkDelays, PredictorConfig, ReferenceConfig
 from rps_gcs.control.speed_hold import SpeedHoldParams
@@ -154,16 +154,19 @@ def load_gcs_config(path: str | Path, overrides: list[str] = ()) -> GcsFile:
         from rps_gcs.airframe import derive_settings, load_profile
 
         if not isinstance(profile_ref, str):
-            raise ConfigError(path, "airframe.profile", f"expected a string, got {profile_ref!r}")
+            raise ConfigError(blame("airframe.profile", path, overrides), "airframe.profile",
+                              f"expected a string, got {profile_ref!r}")
         ppath = Path(profile_ref)
         if not ppath.is_absolute():
             ppath = Path(path).parent / ppath
         if not ppath.is_file():
-            raise ConfigError(path, "airframe.profile", f"no such profile file: {ppath}")
+            raise ConfigError(blame("airframe.profile", path, overrides), "airframe.profile",
+                              f"no such profile file: {ppath}")
         raw = _merge(raw, derive_settings(load_profile(ppath)))
     cfg = build(GcsFile, apply_overrides(raw, list(overrides)), path, overrides=overrides)
     if profile_ref and cfg.controller.kind == "lqr":
-        raise ConfigError(path, "controller.kind", "lqr with an airframe.profile: the airframe rule "
+        who = blame("controller.kind", None, overrides) or blame("airframe.profile", path, overrides)
+        raise ConfigError(who, "controller.kind", "lqr with an airframe.profile: the airframe rule "
                           "(rps_gcs.airframe.rules) scales spasm and dsmc, not LQR weights; fly one of those, "
                           "or drop airframe.profile and set [predictor] and [controller.lqr] for this airframe")
     return cfg

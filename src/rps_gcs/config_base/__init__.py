@@ -5,7 +5,9 @@ A leaf: it imports nothing of rps_gcs, so every package that declares its own pa
 (control, pilot, airframe, the emulator's and the simulation's files) builds on it, and
 ``rps_gcs.config`` (the station's sections, which gather those parameters) sits above them."""
 
-from rps_gcs.config_base.loader import ConfigError, apply_overrides, build, load_toml, parse_override
+from rps_gcs.config_base.loader import (ConfigError, apply_overrides, blame, build, load_toml, override_help,
+                                        parse_override)
 from rps_gcs.config_base.model import ConfigModel
 
-__all__ = ["ConfigError", "ConfigModel", "build", "load_toml", "apply_overrides", "parse_override"]
+__all__ = ["ConfigError", "ConfigModel", "build", "load_toml", "apply_overrides", "parse_override", "blame",
+           "override_help"]

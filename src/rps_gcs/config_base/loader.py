@@ -9,6 +9,7 @@ dotted key and the reason, in the wording users already get (``must lie in [0, 5
 
 from __future__ import annotations
 
+import difflib
 import json
 import tomllib
 import types
@@ -19,7 +20,7 @@ from typing import Any, get_args, get_origin
 from annotated_types import Ge, Gt, Le, Lt
 from pydantic import BaseModel, ValidationError
 
-__all__ = ["ConfigError", "load_toml", "build", "parse_override", "apply_overrides"]
+__all__ = ["ConfigError", "load_toml", "build", "parse_override", "apply_overrides", "blame", "override_help"]
 
 
 class ConfigError(ValueError):
@@ -59,19 +60,17 @@ def build(cls: type[BaseModel], table: dict[str, Any], file: str | Path | None =
         return cls.model_validate(table)
     except ValidationError as exc:
         err = config_error(exc, cls, file, prefix)
-        culprit = _override_of(err.key, overrides)
-        if culprit is not None:
-            err = ConfigError(f"--set {culprit}", err.key, err.reason)
-        raise err from None
+        raise ConfigError(blame(err.key, file, overrides), err.key, err.reason) from None
 
 
-def _override_of(key: str, overrides) -> str | None:
-    """The last override that set ``key`` or a key inside it (or that made up the section)."""
+def blame(key: str, file: str | Path | None, overrides: list[str] | tuple[str, ...] = ()) -> str | Path | None:
+    """Whom an error in ``key`` is told against: ``--set TEXT``, the last override that set
+    ``key``, a key inside it or made up its section; else ``file`` (the file's own value)."""
     for text in reversed(list(overrides)):
         dotted = text.partition("=")[0].strip()
         if dotted == key or dotted.startswith(key + ".") or key.startswith(dotted + "."):
-            return text
-    return None
+            return f"--set {text}"
+    return file
 
 
 def config_error(exc: ValidationError, cls: type[BaseModel], file: str | Path | None, prefix: str = "") -> ConfigError:
@@ -85,8 +84,9 @@ def config_error(exc: ValidationError, cls: type[BaseModel], file: str | Path | 
         if sep and reason and field in rule_owner.model_fields:  # a model_validator's "field: reason"
             return ConfigError(file, _join(prefix, _join(key, field)), reason)
     same = [e for e in errors if _locate(cls, e["loc"], e["type"] == "extra_forbidden")[0] == key]
-    reasons = list(dict.fromkeys(_reason(e, owner, name) for e in same))  # a union: one reason per member
-    return ConfigError(file, _join(prefix, key) or "<root>", " or ".join(reasons))
+    dotted = _join(prefix, key)
+    reasons = list(dict.fromkeys(_reason(e, owner, name, dotted) for e in same))  # a union: one reason per member
+    return ConfigError(file, dotted or "<root>", " or ".join(reasons))
 
 
 def _is_model(tp: Any) -> bool:
@@ -169,12 +169,15 @@ _TYPE_REASONS = {
 _BOUND_TYPES = ("greater_than", "greater_than_equal", "less_than", "less_than_equal")
 
 
-def _reason(err: dict[str, Any], owner: type[BaseModel] | None, name: str | None) -> str:
+def _reason(err: dict[str, Any], owner: type[BaseModel] | None, name: str | None, key: str = "") -> str:
     kind, value = err["type"], err.get("input")
     if kind == "missing":
         return "required key is missing"
     if kind == "extra_forbidden":
-        return f"unknown key (known keys: {', '.join(sorted(owner.model_fields)) if owner else ''})"
+        known = sorted(owner.model_fields) if owner else []
+        close = difflib.get_close_matches(str(err["loc"][-1]), known, n=1)  # the typo's likely intent
+        hint = f"; did you mean {_join(key.rpartition('.')[0], close[0])}?" if close else ""
+        return f"unknown key{hint} (known keys: {', '.join(known)})"
     if kind in _TYPE_REASONS:
         return f"{_TYPE_REASONS[kind]}, got {value!r}"
     if kind == "literal_error":
@@ -200,11 +203,11 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     The value is read as a TOML value (numbers, booleans, quoted strings, arrays); a bare
     word that is not valid TOML is taken as a string, so ``controller.kind=lqr`` works."""
     if "=" not in text:
-        raise ConfigError(None, text, "an override must look like section.key=value")
+        raise ConfigError(f"--set {text}", text.strip() or "<empty>", "an override must look like section.key=value")
     dotted, _, raw = text.partition("=")
     path = [p for p in dotted.strip().split(".") if p]
     if not path:
-        raise ConfigError(None, text, "an override needs a key before '='")
+        raise ConfigError(f"--set {text}", "<empty>", "an override needs a key before '='")
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:
@@ -221,7 +224,14 @@ def apply_overrides(table: dict[str, Any], overrides: list[str]) -> dict[str, An
         for part in path[:-1]:
             child = node.setdefault(part, {})
             if not isinstance(child, dict):
-                raise ConfigError(None, ".".join(path), f"{part!r} is a value, not a section")
+                raise ConfigError(f"--set {text}", ".".join(path), f"{part!r} is a value, not a section")
             node = child
         node[path[-1]] = value
     return out
+
+
+def override_help(example: str, what: str = "config value") -> str:
+    """The help of a ``--set`` option: its grammar, with ``example`` (a working override)."""
+    return (f"override one {what}, the key dotted as in the TOML file ([section] key -> section.key), the "
+            f"value a TOML value (0.5, true, \"text\", [1, 2]; a bare word is a string); repeatable, applied in "
+            f"order after the file (e.g. --set {example})")
