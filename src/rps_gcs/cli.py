@@ -3,6 +3,7 @@
     rps-gcs [--config FILE] [--connect udpin:127.0.0.1:14550] --out DIR
             [--adapter auto|rps|ardupilot|px4] [--engage] [--signing-key-file PATH]
             [--viewer spawn|web|none] [--display pilot|hud|engineer|both] [--duration S]
+            [--web-port PORT] [--grpc-port PORT]
             [--set section.key=value ...] [--realtime [PRIORITY]] [--realtime-policy fifo|rr]
     rps-gcs [--config FILE] [--set ...] --print-config
 
@@ -25,8 +26,8 @@ import math
 import sys
 from pathlib import Path
 
-from rps_gcs.config import ConfigError
-from rps_gcs.preflight import check_out_dir  # rps-gcs checks --out before it flies
+from rps_gcs.config import ConfigError, override_help
+from rps_gcs.preflight import check_out_dir, tcp_port  # rps-gcs checks --out before it flies
 
 CONNECT_HELP = ("where the vehicle is: udpin:HOST:PORT (listen; udp: is the same here), udpout:HOST:PORT, "
                 "tcp:HOST:PORT, tcpin:HOST:PORT or /dev/ttyX:BAUD (default %(default)s: loopback, so nothing "
@@ -71,13 +72,16 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
     ap.add_argument("--pilot", default=None, metavar="udpin:HOST:PORT",
                     help="where a joystick GCS sends MANUAL_CONTROL (with pilot.source = manual_control)")
-    ap.add_argument("--web-port", type=int, default=None, metavar="PORT",
-                    help="--viewer web: the page's HTTP port (default: display.web_port, 9090)")
-    ap.add_argument("--grpc-port", type=int, default=None, metavar="PORT",
-                    help="the live viewer's gRPC port (default: display.grpc_port, 9876)")
+    ap.add_argument("--web-port", "--web-viewer-port", dest="web_port", type=tcp_port, default=None, metavar="PORT",
+                    help="--viewer web: the page's HTTP port, rerun's --web-viewer-port (default: display.web_port, "
+                         "9090)")
+    ap.add_argument("--grpc-port", type=tcp_port, default=None, metavar="PORT",
+                    help="the live viewer's gRPC port, rerun's --port and the SDK's grpc_port: --viewer web serves "
+                         "it, --viewer spawn starts (or reuses) a native viewer there (default: display.grpc_port, "
+                         "9876)")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                    help="override one config value, repeatable (e.g. --set link.uplink_delay_s=0.5); "
-                         "--print-config shows every key, docs/configuration.md what each means")
+                    help=override_help("link.uplink_delay_s=0.5 --set controller.kind=lqr")
+                    + "; --print-config shows every key, docs/configuration.md what each means")
     ap.add_argument("--print-config", action="store_true", help="write the effective config as TOML and exit")
     add_realtime_arguments(ap)
     return ap

@@ -3,6 +3,7 @@ option and exit 2 rather than a traceback later (the rerun viewer, its ports, --
 
 from __future__ import annotations
 
+import argparse
 import os
 import shutil
 import socket
@@ -19,6 +20,25 @@ def positive_seconds(value: float | None, option: str = "--duration") -> float |
     if value is not None and not value > 0:
         raise ValueError(f"{option} {value:g}: must be > 0 seconds")
     return value
+
+
+def bounded_int(lo: int, hi: int | None = None):
+    """An argparse type: an integer in [lo, hi] (hi None: >= lo), told against the option, so
+    ``--web-port 0`` is not reported against the config key it stands for."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r}: expected an integer") from None
+        if value < lo or (hi is not None and value > hi):
+            raise argparse.ArgumentTypeError(f"{text}: must {f'lie in [{lo}, {hi}]' if hi is not None else f'be >= {lo}'}")
+        return value
+    return parse
+
+
+tcp_port = bounded_int(1, 65535)  # rerun's 0 (a random port) would leave the station no URL to print
+seed = bounded_int(0)  # numpy's SeedSequence takes no negative seed
+sysid = bounded_int(1, 255)  # a MAVLink system id
 
 
 def rerun_executable() -> str | None:
@@ -49,15 +69,35 @@ def check_viewer(viewer: str, web_port: int, grpc_port: int) -> None:
     bindir = str(Path(exe).parent)
     if bindir not in os.environ.get("PATH", "").split(os.pathsep):
         os.environ["PATH"] = bindir + os.pathsep + os.environ.get("PATH", "")
-    if viewer != "web":  # spawn: a native viewer already on grpc_port is reused, as rerun intends
+    if viewer == "web":  # spawn: a native viewer already on grpc_port is reused, as rerun intends
+        _check_web_ports(web_port, grpc_port)
+
+
+def _check_web_ports(web_port: int, grpc_port: int) -> None:
+    """Both ports of ``rerun --serve-web`` free and distinct; else one ValueError naming both
+    ports, which of them is taken, and a pair free now (two failures to learn both, issue 31)."""
+    needs = (f"the web viewer needs two free ports, gRPC {grpc_port} (--grpc-port, display.grpc_port) and "
+             f"web {web_port} (--web-port, display.web_port)")
+    if web_port == grpc_port:
+        raise ValueError(f"--viewer web: {needs}: they are the same port; give them two different ones")
+    taken = {port: _port_taken(port) for port in (grpc_port, web_port)}
+    if not any(taken.values()):
         return
-    ports = ((grpc_port, "--grpc-port", "display.grpc_port"), (web_port, "--web-port", "display.web_port"))
-    taken = [p for p in ports if _port_taken(p[0])]
-    if taken:  # both named at once: a user learns every port to move in one try, not two
-        named = " and ".join(f"{port} ({flag}, {key})" for port, flag, key in taken)
-        fix = " ".join(f"{flag} {port + 2}" for port, flag, _ in taken)
-        raise ValueError(f"--viewer {viewer}: port{'s' if len(taken) > 1 else ''} {named} in use (another "
-                         f"station's viewer?); a second station: {fix}")
+    said = ", ".join(f"{port} {'in use' if busy else 'free'}" for port, busy in taken.items())
+    free_grpc = _free_port_from(grpc_port, avoid={web_port}) if taken[grpc_port] else grpc_port
+    free_web = _free_port_from(web_port, avoid={free_grpc}) if taken[web_port] else web_port
+    fix = (f"free now: --grpc-port {free_grpc} --web-port {free_web}" if free_grpc and free_web else
+           "no free port found near them; choose two with --grpc-port and --web-port")
+    raise ValueError(f"--viewer web: {needs}; {said} (another station's viewer?); {fix}")
+
+
+def _free_port_from(port: int, avoid: set[int | None], tries: int = 50) -> int | None:
+    """The first free port after ``port`` in steps of 2 (9876 -> 9878: a second viewer's pair
+    stays apart from the first's), not in ``avoid``; None after ``tries``."""
+    for candidate in range(port + 2, min(port + 2 * tries, 65535) + 1, 2):
+        if candidate not in avoid and not _port_taken(candidate):
+            return candidate
+    return None
 
 
 def check_out_dir(text: str) -> Path:

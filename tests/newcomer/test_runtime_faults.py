@@ -5,12 +5,15 @@ another directory, on 127.0.0.1 only, each bounded."""
 from __future__ import annotations
 
 import os
+import re
 import socket
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from tests.support.ports import free_port
 
 BIN = Path(sys.executable).parent
 
@@ -64,33 +67,61 @@ def test_unwritable_out_names_the_path(tmp_path, tool, args):
     assert r.returncode == 2 and "--out /proc/nope: not writable" in _error_line(r)
 
 
-def test_a_second_web_viewer_is_refused_naming_the_port(tmp_path, taken_tcp):
-    r = _run("rps-gcs", "--viewer", "web", "--set", f"display.grpc_port={taken_tcp}", "--out", "o",
-             "--duration", "1", cwd=tmp_path)
+def _suggested(line: str) -> tuple[int, int]:
+    m = re.search(r"free now: --grpc-port (\d+) --web-port (\d+)$", line)
+    assert m, line
+    return int(m[1]), int(m[2])
+
+
+def test_a_second_web_viewer_is_refused_naming_both_ports(tmp_path, taken_tcp):
+    """One port taken: the line still names both (what the viewer needs), says which is taken,
+    and gives a pair to use that keeps the free one."""
+    web = free_port("tcp")
+    r = _run("rps-gcs", "--viewer", "web", "--set", f"display.grpc_port={taken_tcp}", "--web-port", str(web),
+             "--out", "o", "--duration", "1", cwd=tmp_path)
+    line = _error_line(r)
     assert r.returncode == 2
-    assert f"port {taken_tcp} (--grpc-port, display.grpc_port) in use" in _error_line(r)
+    assert (f"needs two free ports, gRPC {taken_tcp} (--grpc-port, display.grpc_port) and web {web} "
+            f"(--web-port, display.web_port); {taken_tcp} in use, {web} free") in line
+    grpc_fix, web_fix = _suggested(line)
+    assert grpc_fix not in (taken_tcp, web) and web_fix == web
 
 
 def test_both_taken_viewer_ports_are_named_in_one_error(tmp_path):
     """Issue 31, item 3: the error named one port at a time (two failures to learn both); the
-    ports are options, as rerun's own CLI has them."""
-    import socket as so
-
-    socks = [so.socket(so.AF_INET, so.SOCK_STREAM) for _ in range(2)]
+    ports are options, as rerun's own CLI has them (--web-viewer-port is rerun's name)."""
+    socks = [socket.socket(socket.AF_INET, socket.SOCK_STREAM) for _ in range(2)]
     try:
         for s in socks:
             s.bind(("127.0.0.1", 0))
             s.listen()
         grpc, web = (s.getsockname()[1] for s in socks)
-        r = _run("rps-gcs", "--viewer", "web", "--grpc-port", str(grpc), "--web-port", str(web), "--out", "o",
+        r = _run("rps-gcs", "--viewer", "web", "--grpc-port", str(grpc), "--web-viewer-port", str(web), "--out", "o",
                  "--duration", "1", cwd=tmp_path)
     finally:
         for s in socks:
             s.close()
     line = _error_line(r)
     assert r.returncode == 2
-    assert f"ports {grpc} (--grpc-port, display.grpc_port) and {web} (--web-port, display.web_port) in use" in line
-    assert f"--grpc-port {grpc + 2} --web-port {web + 2}" in line
+    assert (f"gRPC {grpc} (--grpc-port, display.grpc_port) and web {web} (--web-port, display.web_port); "
+            f"{grpc} in use, {web} in use") in line
+    grpc_fix, web_fix = _suggested(line)
+    assert len({grpc, web, grpc_fix, web_fix}) == 4
+
+
+def test_one_port_for_both_viewer_ports_is_refused(tmp_path):
+    port = str(free_port("tcp"))
+    r = _run("rps-gcs", "--viewer", "web", "--grpc-port", port, "--web-port", port, "--out", "o",
+             "--duration", "1", cwd=tmp_path)
+    assert r.returncode == 2 and "they are the same port" in _error_line(r)
+
+
+@pytest.mark.parametrize("flag", ["--web-port", "--web-viewer-port", "--grpc-port"])
+def test_a_port_out_of_range_is_told_against_the_option(tmp_path, flag):
+    r = _run("rps-gcs", "--viewer", "web", flag, "0", "--out", "o", "--duration", "1", cwd=tmp_path)
+    assert r.returncode == 2
+    named = "--grpc-port" if "grpc" in flag else "--web-port/--web-viewer-port"
+    assert r.stderr.splitlines()[-1] == f"rps-gcs: error: argument {named}: 0: must lie in [1, 65535]"
 
 
 def test_spawn_finds_the_viewer_beside_python_without_an_activated_venv(tmp_path, monkeypatch):
