@@ -19,10 +19,10 @@ import json
 import sys
 from pathlib import Path
 
-from rps_gcs.config import ConfigError
+from rps_gcs.config import ConfigError, override_help
 from rps_gcs.config.packaged import SIM_PACKAGE, resolve_config
 from rps_gcs.safe_files import UnsafePath, write_atomic
-from rps_gcs.preflight import check_out_dir, positive_seconds, rerun_executable
+from rps_gcs.preflight import check_out_dir, positive_seconds, rerun_executable, seed
 
 
 def _config(text: str) -> Path:
@@ -38,12 +38,14 @@ def _run(argv: list[str]) -> int:
     ap.add_argument("config", help="a case file, e.g. configs/case2.toml")
     ap.add_argument("--out", required=True, help="output directory (metrics.json, figures/, run.rrd)")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                    help="override a config value (repeatable)")
-    ap.add_argument("--seed", type=int, default=None, help="random seed (overrides sim.seed)")
+                    help=override_help("link.uplink_delay_s=0.5 --set controller.kind=lqr"))
+    ap.add_argument("--seed", type=seed, default=None, metavar="N",
+                    help="random seed, >= 0 (default: the config's sim.seed)")
     ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     ap.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
     ap.add_argument("--engine", choices=("auto", "fast", "reference"), default="auto",
-                    help="auto: the fast (numba) engine where it covers the config, else the reference loop")
+                    help="auto (default): the fast (numba) engine where it covers the config, else the reference "
+                         "loop")
     a = ap.parse_args(argv)
     from rps_sim.config import load_sim_config
     from rps_sim.simulation import fast_engine_missing, simulate
@@ -87,7 +89,7 @@ def _margin(argv: list[str]) -> int:
                                  "(rps_sim.margin; docs/results.md, Delay margins).")
     ap.add_argument("config", help="a simulation config, e.g. configs/case2.toml (the packaged ones by name)")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                    help="override one config value, repeatable (e.g. --set controller.kind=lqr)")
+                    help=override_help("controller.kind=lqr"))
     ap.add_argument("--max-delay", type=float, default=3.0, help="largest total delay tried [s] (default 3)")
     ap.add_argument("--step", type=float, default=0.25, help="coarse scan step [s] (default 0.25; bisection "
                     "to 0.01 s)")
@@ -100,7 +102,7 @@ def _margin(argv: list[str]) -> int:
                          "the station rate (docs/results.md, Margins as stability); long: the envelope of a "
                          "long run (--long-s) decays; settled / stable: one run's last 5 s look calm (a slow "
                          "settle fails them: not a stability margin)")
-    ap.add_argument("--long-s", type=float, default=120.0, help="run length of --criterion long [s]")
+    ap.add_argument("--long-s", type=float, default=120.0, help="run length of --criterion long [s] (default 120)")
     ap.add_argument("--json", action="store_true", help="print the result as JSON")
     a = ap.parse_args(argv)
     from rps_sim.margin import delay_margin
@@ -138,7 +140,8 @@ def _campaign(argv: list[str]) -> int:
     ap.add_argument("--batch-size", type=int, default=None,
                     help="scenarios per Dask task (default: 8 tasks a worker, in multiples of 8, 8 to 200)")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                    help="a fixed override for every scenario, added to the spec's set (so to its hash)")
+                    help=override_help("controller.kind=lqr", "config value of every scenario")
+                    + "; added to the spec's set (so to its hash)")
     a = ap.parse_args(argv)
     if why := missing_extra("campaign", "dask", "distributed", "pyarrow"):
         raise ValueError(f"campaign: {why}")

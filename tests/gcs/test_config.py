@@ -155,3 +155,17 @@ def test_the_checks_after_validation_blame_the_set_that_broke_them(tmp_path, con
         load_sim_config(p, ["link.uplink_delay_s=0.3"])
     assert (e.value.file, e.value.key) == (str(p), "station.control_rate_hz")  # the file's own value
 
+
+def test_the_command_lines_print_the_override_not_the_packaged_file(capsys):
+    from rps_gcs.cli import main as gcs
+    from rps_vehicle_emu.emu.cli import main as emu
+
+    assert gcs(["--set", "controler.kind=lqr", "--print-config"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("rps-gcs: --set controler.kind=lqr: controler: unknown key; did you mean controller?")
+    assert "gcs.toml" not in err
+    assert emu(["--uplink", "delay 250ms bogus 3"]) == 2  # refused before any socket is opened
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("rps-emu: config error: --uplink delay 250ms bogus 3: link.uplink: 'bogus'"), err
+    assert emu(["--set", 'link.downlink="bogus 3"']) == 2
+    assert capsys.readouterr().err.startswith("rps-emu: config error: --set link.downlink=\"bogus 3\": link.downlink:")

@@ -24,7 +24,8 @@ import math  # noqa: E402
 import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from rps_gcs.config import ConfigError  # noqa: E402
+from rps_gcs.config import ConfigError, override_help  # noqa: E402
+from rps_gcs.preflight import sysid  # noqa: E402
 from rps_gcs.safe_files import write_atomic  # noqa: E402
 from rps_gcs.constants import G_MPS2  # noqa: E402
 
@@ -119,31 +120,39 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="rps-ident", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="rps-ident", description=__doc__.splitlines()[0],
+                                 epilog="rps-ident fly --help, rps-ident tlog --help: each mode's options")
     sub = ap.add_subparsers(dest="mode", required=True)
-    fly = sub.add_parser("fly", help="fly the excitation, then fit")
+    fly = sub.add_parser("fly", help="fly the excitation, then fit", description="Take control, fly the excitation "
+                         "(doublets of --amplitude-g), hand control back, fit the flight's own tlog.")
     fly.add_argument("--config", default=None, help="station config (default: the packaged gcs_arduplane.toml)")
     fly.add_argument("--connect", default="udpin:127.0.0.1:14550",
                      help="where the vehicle is, as rps-gcs --connect (default %(default)s)")
-    fly.add_argument("--out", required=True, help="output directory: the flight's gcs.tlog, summary.json, run.rrd")
+    fly.add_argument("--out", required=True, metavar="DIR",
+                     help="output directory: the flight's gcs.tlog, summary.json, run.rrd (required)")
     fly.add_argument("--engage", action="store_true",
                      help="take control: request GUIDED (ArduPlane) / OFFBOARD (PX4), hand back on exit")
-    fly.add_argument("--amplitude-g", type=float, default=0.15,
-                     help="the excitation's load amplitude about 1 g [g] (default %(default)s)")
-    fly.add_argument("--start-s", type=float, default=8.0,
+    fly.add_argument("--amplitude-g", type=float, default=0.15, metavar="G",
+                     help=f"the excitation's load amplitude about 1 g [g], in (0, {MAX_AMPLITUDE_G}] "
+                          "(default %(default)s)")
+    fly.add_argument("--start-s", type=float, default=8.0, metavar="S",
                      help="level flight after engaging, before the excitation [s] (default %(default)s)")
     fly.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                     help="override one station config value, repeatable (as rps-gcs --set)")
+                     help=override_help("predictor.V_mps=22", "station config value") + "; as rps-gcs --set")
     add_realtime_arguments(fly)  # as rps-gcs: the excitation is flown by the same station loop
-    tl = sub.add_parser("tlog", help="fit an existing tlog")
+    tl = sub.add_parser("tlog", help="fit an existing tlog", description="Fit the load response in a tlog that "
+                        "holds an excitation (rps-ident fly's, or any flight with the station's commands in it).")
     tl.add_argument("tlog", help="a telemetry log holding the station's commands and the telemetry (the gcs.tlog of "
                          "rps-gcs or rps-ident fly)")
-    tl.add_argument("--station-sysid", type=int, default=255,
-                    help="the sysid whose SET_ATTITUDE_TARGETs in the tlog are the commands (default %(default)s)")
+    tl.add_argument("--station-sysid", type=sysid, default=255, metavar="SYSID",
+                    help="the MAVLink system id (1-255) whose SET_ATTITUDE_TARGETs in the tlog are the commands; "
+                         "rps-gcs's station.sysid (default %(default)s)")
     for p in (fly, tl):
         p.add_argument("--profile-out", required=True, metavar="PATH",
-                       help="the airframe profile to write (TOML; a PATH.fit.json beside it holds the fit report)")
-        p.add_argument("--name", default="airframe", help="the profile's name (default %(default)s)")
+                       help="the airframe profile to write (TOML; a PATH.fit.json beside it holds the fit report; "
+                            "required)")
+        p.add_argument("--name", default="airframe",
+                       help="the profile's name, written into it (default %(default)s)")
     return ap
 
 

@@ -20,7 +20,8 @@ import sys
 import time
 from pathlib import Path
 
-from rps_gcs.config_base import ConfigError
+from rps_gcs.config_base import ConfigError, blame, override_help
+from rps_gcs.preflight import seed as seed_arg
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -31,10 +32,15 @@ def _parser() -> argparse.ArgumentParser:
                         "station's address) or tcpin:HOST:PORT (listen) (default udpout:127.0.0.1:14550). "
                         "Repeatable: more udpout: stations get the same telemetry (QGroundControl beside rps-gcs)")
     p.add_argument("--json", action="store_true", help="print the ready/stats/exit records as JSON lines")
-    p.add_argument("--uplink", help="uplink impairment, tc-netem syntax, e.g. 'delay 250ms 20ms loss 1%%'")
-    p.add_argument("--downlink", help="downlink impairment, tc-netem syntax")
-    p.add_argument("--seed", type=int, help="overrides the config's seed")
-    p.add_argument("--duration", type=float, help="stop after this many seconds")
+    p.add_argument("--uplink", metavar="SPEC",
+                   help="uplink impairment, tc-netem syntax, e.g. 'delay 250ms 20ms loss 1%%' (docs/netem.md; "
+                        "default: the config's link.uplink)")
+    p.add_argument("--downlink", metavar="SPEC",
+                   help="downlink impairment, tc-netem syntax (default: the config's link.downlink)")
+    p.add_argument("--seed", type=seed_arg, metavar="N",
+                   help="the seed of the uncertainty draws and the link models, >= 0 (default: the config's seed)")
+    p.add_argument("--duration", type=float, metavar="S", help="stop after this many seconds (default: run until "
+                   "SIGINT/SIGTERM)")
     p.add_argument("--personality", choices=["rps", "ardupilot"],
                    help="the autopilot to look like (overrides the config's personality)")
     p.add_argument("--signing-key-file", metavar="PATH",
@@ -43,18 +49,39 @@ def _parser() -> argparse.ArgumentParser:
                    help="where the signing replay table is kept across restarts "
                         "(default with a key: KEYFILE.streams.json; 'none': not kept)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                   help="override a config value (repeatable)")
+                   help=override_help("failsafe.timeout_s=2 --set personality=ardupilot")
+                   + "; docs/configuration.md lists the keys")
     add_realtime_arguments(p)
     return p
 
 
-def _build_link(spec, seed: int, direction: str, cfg_path: str):
+def _build_link(spec, seed: int, direction: str, source: str):
+    """The link model of one direction; a bad spec is told against ``source``: the --uplink or
+    --downlink flag, the --set that gave it, or the config file."""
     from rps_vehicle_emu.link.factory import build_link
 
     try:
         return build_link(dict(spec) if hasattr(spec, "keys") else spec, seed, direction)
     except ValueError as exc:
-        raise ConfigError(cfg_path, f"link.{direction}", str(exc)) from None
+        raise ConfigError(source, f"link.{direction}", str(exc)) from None
+
+
+def _link_source(args, direction: str, sets: list[str], cfg_path: str) -> str:
+    flag = getattr(args, direction)
+    return f"--{direction} {flag}" if flag is not None else str(blame(f"link.{direction}", cfg_path, sets))
+
+
+def _links(cfg, args, sets: list[str]):
+    """(make_uplink, the downlink model); a bad spec of either direction raises before the run."""
+    seed = cfg.file.seed
+    downlink = _build_link(cfg.link.downlink, seed, "downlink", _link_source(args, "downlink", sets, cfg.path))
+    up_source = _link_source(args, "uplink", sets, cfg.path)
+    _build_link(cfg.link.uplink, seed, "uplink", up_source)
+
+    def make_uplink(channel: str):
+        # one model per input channel; every channel of a run draws the same stream
+        return _build_link(cfg.link.uplink, seed, "uplink", up_source)
+    return make_uplink, downlink
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -80,14 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         cfg = load_emu_config(config, sets, seed=args.seed, uplink=args.uplink, downlink=args.downlink)
         key_file = args.signing_key_file or cfg.file.signing.key_file
         key = load_key(key_file) if key_file else None
-        seed = cfg.file.seed
-        downlink = _build_link(cfg.link.downlink, seed, "downlink", cfg.path)
-        _build_link(cfg.link.uplink, seed, "uplink", cfg.path)  # reject a bad spec before starting
-
-        def make_uplink(channel: str):
-            # one model per input channel; every channel of a run draws the same stream
-            return _build_link(cfg.link.uplink, seed, "uplink", cfg.path)
-
+        make_uplink, downlink = _links(cfg, args, sets)
         core = make_emulated_vehicle(cfg.file, cfg.airframe, boot_unix_s=time.time(), signing_key=key)
     except ConfigError as exc:
         print(f"rps-emu: config error: {exc.file}: {exc.key}: {exc.reason}", file=sys.stderr)
