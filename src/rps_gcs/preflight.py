@@ -12,7 +12,7 @@ import tempfile
 from pathlib import Path
 
 # what rps-gcs and rps-sim write into --out; none may be a symlink (issue 28)
-OUTPUT_FILES = ("gcs.tlog", "run.rrd", "run.backup.rrd", "summary.json", "summary.json.tmp", "metrics.json")
+OUTPUT_FILES = ("gcs.tlog", "run.rrd", "summary.json", "summary.json.tmp", "metrics.json")
 
 
 def positive_seconds(value: float | None, option: str = "--duration") -> float | None:
