@@ -427,3 +427,32 @@ def test_only_distributeds_cancel_race_is_kept_out_of_a_ctrl_c():
     assert keep(record_of("/venv/site-packages/ours/utils.py", "cancel", race))
     assert keep(record_of("/venv/site-packages/distributed/utils.py", "cancel", "name 'x' is not defined"))
     assert keep(logging.LogRecord("tornado.application", logging.ERROR, "f", 1, "plain", None, None))
+
+
+# --- the cluster's edges ----------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_a_local_campaign_ends_without_a_killed_worker(tmp_path):
+    """The LocalCluster's workers leave within the nanny's 4 s: no "still alive ... killing"."""
+    spec = write(tmp_path, GRID)
+    p = subprocess.run([sys.executable, "-m", "rps_sim.cli", "campaign", str(spec), "--out", str(tmp_path / "out"),
+                        "--workers", "2", "--batch-size", "1"], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "4 scenarios (4 run, 0 resumed) on 2 workers (LocalCluster)" in p.stdout
+    assert "still alive after" not in p.stderr and "killing" not in p.stderr, p.stderr
+
+
+def test_a_stopping_worker_freezes_its_objects_out_of_the_exit_collections():
+    """Why the workers exit in time: worker_setup's teardown moves the heap numba leaves to the
+    permanent generation, which the interpreter's shutdown collections do not walk."""
+    import gc
+
+    from rps_sim.campaign import worker_setup
+
+    assert gc.get_freeze_count() == 0
+    try:
+        worker_setup.dask_teardown(None)
+        assert gc.get_freeze_count() > 1000
+    finally:
+        gc.unfreeze()
+

@@ -101,6 +101,8 @@ def open_client(client=None, scheduler: str | None = None, workers: int = 2) -> 
                                            f"{WORKER_WAIT_S:g} s (start one: dask worker {scheduler})") from None
             yield c, scheduler
         return
+    # The documented shape: the client closes before its cluster. Why the workers' exit needed
+    # worker_setup.dask_teardown: docs/campaigns.md, Closing the local cluster.
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None, silence_logs=logging.WARNING,
                       preload=["rps_sim.campaign.worker_setup"]) as cluster, Client(cluster) as c:
