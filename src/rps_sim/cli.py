@@ -4,7 +4,8 @@
             [--engine auto|fast|reference]
     rps-sim margin CONFIG [--set ...] [--max-delay S] [--step S] [--fixed-predictor]
                    [--criterion settled|stable|linear|long] [--long-s S]
-    rps-sim campaign SPEC --out DIR [--workers N] [--scheduler ADDRESS] [--batch-size B] [--set ...]
+    rps-sim campaign SPEC --out DIR [--workers N] [--scheduler ADDRESS [--connect-timeout S]] [--batch-size B]
+                     [--set ...]
     rps-sim plot DIR
 
 CONFIG: a case file; a docs-style path such as configs/case2.toml that does not exist here is read
@@ -135,6 +136,8 @@ def _campaign(argv: list[str]) -> int:
     ap.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
     ap.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786, instead of a LocalCluster")
+    ap.add_argument("--connect-timeout", type=float, default=None, metavar="S",
+                    help="seconds the --scheduler has to answer (default 10)")
     ap.add_argument("--batch-size", type=int, default=None,
                     help="scenarios per Dask task (default: 8 tasks a worker, in multiples of 8, 8 to 200)")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
@@ -146,8 +149,10 @@ def _campaign(argv: list[str]) -> int:
 
     if a.workers < 1 or (a.batch_size is not None and a.batch_size < 1):
         raise ValueError(f"--{'workers' if a.workers < 1 else 'batch-size'}: must be >= 1")
+    positive_seconds(a.connect_timeout, "--connect-timeout")
     out = check_out_dir(a.out)
-    s = run_campaign(_config(a.spec), out, a.workers, a.scheduler, a.batch_size, extra_set=a.sets)
+    s = run_campaign(_config(a.spec), out, a.workers, a.scheduler, a.batch_size, extra_set=a.sets,
+                     connect_timeout_s=a.connect_timeout)
     rate = s["throughput_scenario_s_per_wall_s"]
     where = f"on {s['workers']} workers ({s['scheduler']})" if s["scheduler"] else "(all done before: no cluster)"
     print(f"{s['scenario_count']} scenarios ({s['scenarios_run']} run, {s['scenarios_resumed']} resumed) {where}: "

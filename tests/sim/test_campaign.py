@@ -456,3 +456,25 @@ def test_a_stopping_worker_freezes_its_objects_out_of_the_exit_collections():
     finally:
         gc.unfreeze()
 
+
+def test_a_dead_scheduler_is_said_at_once_and_refused_within_the_connect_timeout(tmp_path):
+    port = free_port("tcp")  # nothing listens there
+    address = f"tcp://127.0.0.1:{port}"
+    p = subprocess.run([sys.executable, "-m", "rps_sim.cli", "campaign", str(write(tmp_path, GRID)),
+                        "--out", str(tmp_path / "out"), "--scheduler", address, "--connect-timeout", "1"],
+                       capture_output=True, text=True, timeout=120)
+    lines = p.stderr.splitlines()
+    assert p.returncode == 2, p.stderr
+    assert lines[0] == f"rps-sim campaign: connecting to {address} (timeout 1 s, --connect-timeout)"
+    assert lines[-1].startswith(f"rps-sim: --scheduler {address}: cannot connect within 1 s"), p.stderr
+    assert "Traceback" not in p.stderr
+
+
+def test_the_connect_timeout_defaults_to_10_s_and_must_be_positive(tmp_path, capsys):
+    from rps_sim.campaign.run import CONNECT_WAIT_S
+    from rps_sim.cli import main
+
+    assert CONNECT_WAIT_S == 10.0
+    assert main(["campaign", str(write(tmp_path, GRID)), "--out", str(tmp_path / "out"),
+                 "--scheduler", "tcp://127.0.0.1:1", "--connect-timeout", "0"]) == 2
+    assert "--connect-timeout 0: must be > 0 seconds" in capsys.readouterr().err

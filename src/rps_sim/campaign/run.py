@@ -51,8 +51,10 @@ def quiet_the_cancel_race() -> None:
     log = logging.getLogger("tornado.application")
     if not any(isinstance(f, CancelRaceFilter) for f in log.filters):
         log.addFilter(CancelRaceFilter())
+
+
 WORKER_WAIT_S = 60.0
-CONNECT_WAIT_S = 30.0
+CONNECT_WAIT_S = 10.0  # a scheduler on a reachable machine answers in well under a second
 
 
 class CampaignDirError(ValueError):
@@ -79,21 +81,21 @@ def claim_dir(out: Path, loaded: LoadedSpec) -> None:
 
 
 @contextlib.contextmanager
-def open_client(client=None, scheduler: str | None = None, workers: int = 2) -> Iterator[tuple[Any, str]]:
-    """(a distributed.Client, where it runs): the given client, the scheduler at ``scheduler``,
-    or a LocalCluster of ``workers`` single-threaded processes on 127.0.0.1."""
+def open_client(client=None, scheduler: str | None = None, workers: int = 2,
+                connect_timeout_s: float = CONNECT_WAIT_S) -> Iterator[tuple[Any, str]]:
+    """(a distributed.Client, where it runs): the given client, the scheduler at ``scheduler``
+    (given ``connect_timeout_s`` to answer, said on stderr first), or a LocalCluster of
+    ``workers`` single-threaded processes on 127.0.0.1."""
     if client is not None:
         yield client, str(client.scheduler.address)
         return
     from distributed import Client, LocalCluster
 
     if scheduler:
-        try:
-            c = Client(scheduler, timeout=f"{CONNECT_WAIT_S:g}s")
-        except (OSError, TimeoutError, ValueError) as exc:  # refused, unreachable, a malformed address
-            raise CampaignClusterError(f"--scheduler {scheduler}: cannot connect ({type(exc).__name__}: {exc})") \
-                from None
-        with c:
+        with _connect(Client, scheduler, connect_timeout_s) as c:
+            if not c.scheduler_info()["workers"]:
+                print(f"rps-sim campaign: connected to {scheduler}; waiting up to {WORKER_WAIT_S:g} s for a worker",
+                      file=sys.stderr, flush=True)
             try:
                 c.wait_for_workers(1, timeout=WORKER_WAIT_S)
             except TimeoutError:
@@ -107,6 +109,17 @@ def open_client(client=None, scheduler: str | None = None, workers: int = 2) -> 
                       dashboard_address=None, silence_logs=logging.WARNING,
                       preload=["rps_sim.campaign.worker_setup"]) as cluster, Client(cluster) as c:
         yield c, "LocalCluster"
+
+
+def _connect(client_cls, scheduler: str, timeout_s: float):
+    """A Client of the scheduler at ``scheduler``, or CampaignClusterError within ``timeout_s``."""
+    print(f"rps-sim campaign: connecting to {scheduler} (timeout {timeout_s:g} s, --connect-timeout)",
+          file=sys.stderr, flush=True)
+    try:
+        return client_cls(scheduler, timeout=f"{timeout_s:g}s")
+    except (OSError, TimeoutError, ValueError) as exc:  # refused, unreachable, a malformed address
+        raise CampaignClusterError(f"--scheduler {scheduler}: cannot connect within {timeout_s:g} s "
+                                   f"({type(exc).__name__}: {exc})") from None
 
 
 def _submit(client, loaded: LoadedSpec, todo: list[Scenario], batch_size: int) -> dict:
@@ -181,10 +194,11 @@ def auto_batch_size(n_todo: int, n_workers: int) -> int:
 
 def run_campaign(spec_path: str | Path, out: str | Path, workers: int = 2, scheduler: str | None = None,
                  batch_size: int | None = None, client=None, progress_stream=None,
-                 extra_set: list[str] = ()) -> dict[str, Any]:
+                 extra_set: list[str] = (), connect_timeout_s: float | None = None) -> dict[str, Any]:
     """Run (or resume) a campaign; writes DIR/parts/, DIR/results.parquet, DIR/campaign.json
     and returns campaign.json's content. ``extra_set``: overrides added to the spec's ``set``;
-    ``batch_size``: scenarios per Dask task, None: auto_batch_size for the cluster's workers."""
+    ``batch_size``: scenarios per Dask task, None: auto_batch_size for the cluster's workers;
+    ``connect_timeout_s``: how long a ``scheduler`` has to answer, None: CONNECT_WAIT_S."""
     t0 = time.perf_counter()
     quiet_the_cancel_race()
     loaded = load_spec(spec_path, list(extra_set))
@@ -199,7 +213,7 @@ def run_campaign(spec_path: str | Path, out: str | Path, workers: int = 2, sched
     todo = [s for s in scenarios if s.index not in done]
     ran, where, n_workers, started = {"ran": 0, "sim_s": 0.0, "run_wall_s": 0.0, "failed_chunks": []}, None, 0, t0
     if todo:  # everything done already: no cluster is started
-        with open_client(client, scheduler, workers) as (c, where):
+        with open_client(client, scheduler, workers, connect_timeout_s or CONNECT_WAIT_S) as (c, where):
             n_workers = len(c.scheduler_info()["workers"])
             batch_size = batch_size or auto_batch_size(len(todo), n_workers)
             started = time.perf_counter()
