@@ -81,6 +81,8 @@ def without_wall(table):
      "unexpected '*'"),
     ('[[axis]]\nkey = "x"\nvalues = [9.0]\n[tie]\n"link.uplink_delay_s" = "x"', 'tie."link.uplink_delay_s"',
      "must lie in [0, 5]"),
+    ('[plot]\niae_vmin = 0.6\niae_vmax = 0.5', "plot.iae_vmax", "must be > plot.iae_vmin (0.6), got 0.5"),
+    ('[plot]\niae_max = 1.0', "plot.iae_max", "unknown key"),
 ])
 def test_a_bad_spec_is_refused_with_the_file_the_key_and_the_reason(tmp_path, extra, key, reason):
     spec = write(tmp_path, f'base = "{CASE2}"\n{extra}\n')
@@ -108,6 +110,41 @@ def test_the_spec_hash_follows_the_spec_and_the_base_case_not_the_comments(tmp_p
     assert load_spec(write(tmp_path, text.replace("seed = 5", "seed = 6"), "reseeded.toml")).spec_hash != h
     (tmp_path / "case2.toml").write_text((tmp_path / "case2.toml").read_text().replace("seed = 1", "seed = 2"))
     assert load_spec(tmp_path / "spec.toml").spec_hash != h
+
+
+def test_a_plot_scale_is_read_into_the_tables_metadata_and_leaves_the_hash_alone(tmp_path):
+    from rps_sim.campaign.run import table_meta
+
+    plain = load_spec(write(tmp_path, GRID))
+    scaled = load_spec(write(tmp_path, GRID + "[plot]\niae_vmin = 0.5\niae_vmax = 0.6\n", "scaled.toml"))
+    assert scaled.spec_hash == plain.spec_hash  # a new scale redraws the results already there
+    assert table_meta(scaled)["plot"] == {"iae_vmin": 0.5, "iae_vmax": 0.6}
+    assert table_meta(plain)["plot"] == {"iae_vmin": None, "iae_vmax": None}
+
+
+def test_the_iae_scale_starts_at_0_and_says_its_range_unless_the_spec_sets_it():
+    from rps_sim.campaign.plot import iae_scale
+
+    sc = iae_scale([[0.507, 0.544], [np.nan, 0.52]])  # the issue's "dramatic" map
+    assert (sc.vmin, sc.vmax, sc.data_range, sc.extend) == (0.0, 0.544, (0.507, 0.544), "neither")
+    assert (0.544 - 0.507) / (sc.vmax - sc.vmin) < 0.07  # 7 % of the scale: nearly one colour
+    assert "scale 0 to 0.544 (0 to the largest cell)\ncells 0.507 to 0.544" in sc.label("iae_theta_rad_s")
+    given = iae_scale([0.507, 0.98], vmin=0.5, vmax=0.6)
+    assert (given.vmin, given.vmax, given.extend) == (0.5, 0.6, "max")  # the limit cycle overruns it
+    assert "(plot.iae_vmin to plot.iae_vmax)\ncells 0.507 to 0.98" in given.label("iae_theta_rad_s")
+    assert (iae_scale([0.2], vmin=0.5).extend, iae_scale([0.2], vmin=0.5).vmax) == ("min", 1.5)
+    empty = iae_scale([np.nan])
+    assert (empty.vmin, empty.vmax, empty.data_range) == (0.0, 1.0, None)
+    assert "no finite cell" in empty.label("iae_theta_rad_s")
+
+
+def test_the_status_map_has_one_fixed_colour_per_status_whatever_the_cells_hold():
+    from rps_sim.campaign.plot import COLOURS, STATUSES, status_norm
+
+    norm = status_norm()
+    assert list(norm(np.arange(len(STATUSES)))) == list(range(len(STATUSES))) and len(COLOURS) == len(STATUSES)
+    assert norm.vmin == -0.5 and norm.vmax == len(STATUSES) - 0.5  # not from the data: a map of only
+    # "settled" cells is green, not the colour map's first and last colour
 
 
 def test_tie_expressions_are_arithmetic_and_nothing_else():

@@ -8,6 +8,7 @@ histogram with its CDF, and the status counts."""
 from __future__ import annotations
 
 from collections import Counter, defaultdict
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +17,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.colors import ListedColormap
+from matplotlib.colors import BoundaryNorm, ListedColormap
 
 from rps_sim.campaign.table import read_results
 from rps_sim.figures import save_png
@@ -26,6 +27,50 @@ COLOURS = ("#2ca02c", "#ff7f0e", "#d62728", "#9467bd", "#222222")
 IAE = "iae_theta_rad_s"
 MAX_LABELLED_CELLS = 150  # a heatmap with more cells than this is read by its colours alone
 MAX_FACETS = 6  # a third grid axis with more values than this is pooled into the cells
+
+
+@dataclass(frozen=True)
+class ColourScale:
+    """A heatmap's colour scale: [vmin, vmax], where it came from, the data's range, and which
+    ends the data overrun (matplotlib's colour bar ``extend``)."""
+
+    vmin: float
+    vmax: float
+    source: str
+    data_range: tuple[float, float] | None
+
+    @property
+    def extend(self) -> str:
+        if self.data_range is None:
+            return "neither"
+        below, above = self.data_range[0] < self.vmin, self.data_range[1] > self.vmax
+        return {(False, False): "neither", (True, False): "min", (False, True): "max"}.get((below, above), "both")
+
+    def label(self, metric: str) -> str:
+        cells = ("no finite cell" if self.data_range is None else
+                 f"cells {self.data_range[0]:.4g} to {self.data_range[1]:.4g}")
+        return f"{metric} (median)\nscale {self.vmin:.4g} to {self.vmax:.4g} ({self.source})\n{cells}"
+
+
+def iae_scale(cells, vmin: float | None = None, vmax: float | None = None) -> ColourScale:
+    """The IAE heatmap's scale: ``vmin`` (the spec's plot.iae_vmin) or 0, to ``vmax`` (plot.iae_vmax)
+    or the largest finite cell; never empty (a map with no cell above the low end spans 1)."""
+    finite = np.asarray(cells, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    data = (float(finite.min()), float(finite.max())) if finite.size else None
+    lo = 0.0 if vmin is None else float(vmin)
+    hi = float(vmax) if vmax is not None else (data[1] if data else lo + 1.0)
+    if hi <= lo:
+        hi = lo + 1.0
+    upper = ("plot.iae_vmax" if vmax is not None else
+             "the largest cell" if data and hi == data[1] else "the low end + 1")
+    source = f"{'plot.iae_vmin' if vmin is not None else '0'} to {upper}"
+    return ColourScale(lo, hi, source, data)
+
+
+def status_norm() -> BoundaryNorm:
+    """The status map's fixed categories: STATUSES[i] is colour COLOURS[i] whatever the data holds."""
+    return BoundaryNorm(np.arange(len(STATUSES) + 1) - 0.5, len(STATUSES))
 
 
 def _iae(r: dict[str, Any]) -> float:
@@ -47,7 +92,9 @@ def _ticks(ax, xs, ys) -> None:
     ax.set_yticks(range(len(ys)), [f"{v:g}" if isinstance(v, float) else str(v) for v in ys])
 
 
-def heatmaps(rows, x: str, y: str, title: str, figs: Path, suffix: str = "") -> list[Path]:
+def heatmaps(rows, x: str, y: str, title: str, figs: Path, suffix: str = "",
+             scale: dict[str, float | None] | None = None) -> list[Path]:
+    """The IAE and status heatmaps over x and y; ``scale``: the spec's [plot] (iae_vmin, iae_vmax)."""
     xs, ys, cells = _cells(rows, x, y)
     iae = np.full((len(ys), len(xs)), np.nan)
     status = np.full((len(ys), len(xs)), np.nan)
@@ -56,10 +103,11 @@ def heatmaps(rows, x: str, y: str, title: str, figs: Path, suffix: str = "") -> 
         iae[j, i] = np.median(vals) if vals else np.nan
         common = Counter(r["status"] for r in rs).most_common(1)[0][0]
         status[j, i] = STATUSES.index(common) if common in STATUSES else np.nan
+    sc = iae_scale(iae, (scale or {}).get("iae_vmin"), (scale or {}).get("iae_vmax"))
     out = []
     fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
-    im = ax.imshow(iae, origin="lower", aspect="auto", cmap="viridis")
-    fig.colorbar(im, ax=ax, label=f"{IAE} (median)")
+    im = ax.imshow(iae, origin="lower", aspect="auto", cmap="viridis", vmin=sc.vmin, vmax=sc.vmax)
+    fig.colorbar(im, ax=ax, label=sc.label(IAE), extend=sc.extend)
     if iae.size <= MAX_LABELLED_CELLS:
         for (j, i), v in np.ndenumerate(iae):
             if np.isfinite(v):
@@ -68,8 +116,8 @@ def heatmaps(rows, x: str, y: str, title: str, figs: Path, suffix: str = "") -> 
     ax.set(xlabel=x, ylabel=y, title=f"{title}: IAE")
     out.append(_save(fig, figs / f"heatmap_iae{suffix}.png"))
     fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
-    ax.imshow(status, origin="lower", aspect="auto", cmap=ListedColormap(COLOURS), vmin=-0.5,
-              vmax=len(STATUSES) - 0.5)
+    im = ax.imshow(status, origin="lower", aspect="auto", cmap=ListedColormap(COLOURS), norm=status_norm())
+    fig.colorbar(im, ax=ax, ticks=range(len(STATUSES)), label="status (fixed categories)").ax.set_yticklabels(STATUSES)
     for (i, j), rs in cells.items():
         ax.text(i, j, Counter(r["status"] for r in rs).most_common(1)[0][0].replace("_", "\n"),
                 ha="center", va="center", fontsize=7, color="white")
@@ -143,13 +191,14 @@ def plot_campaign(out_dir: Path) -> list[Path]:
         raise ValueError(f"{path}: no scenarios in the table")
     grid = [a["key"] for a in meta.get("axes", []) if a["kind"] == "grid"]
     title = meta.get("name") or out_dir.name
+    scale = meta.get("plot") or {}
     written = []
     if len(grid) >= 3 and len(third := sorted({r[grid[2]] for r in rows}, key=str)) <= MAX_FACETS:
         for v in third:  # one pair per value of the third axis (known vs measured, say); the rest pooled
             written += heatmaps([r for r in rows if r[grid[2]] == v], grid[0], grid[1], f"{title}, {grid[2]} = {v}",
-                                out_dir / "figures", f"_{grid[2]}={v}")
+                                out_dir / "figures", f"_{grid[2]}={v}", scale)
     elif len(grid) >= 2:
-        written += heatmaps(rows, grid[0], grid[1], title, out_dir / "figures")
+        written += heatmaps(rows, grid[0], grid[1], title, out_dir / "figures", scale=scale)
     elif len(grid) == 1:
         written += curves(rows, grid[0], title, out_dir / "figures")
     if meta.get("draws", 1) > 1 or any(a["kind"] == "monte_carlo" for a in meta.get("axes", [])) or not grid:

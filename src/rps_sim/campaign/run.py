@@ -172,7 +172,7 @@ def _versions() -> dict[str, str | None]:
 def table_meta(loaded: LoadedSpec) -> dict[str, Any]:
     """What plot.py needs to know of the spec, stored in results.parquet's schema."""
     s = loaded.spec
-    return {"name": s.name, "draws": s.draws, "ties": list(loaded.ties),
+    return {"name": s.name, "draws": s.draws, "ties": list(loaded.ties), "plot": s.plot.model_dump(),
             "axes": [{"key": a.key, "kind": "grid" if a.is_grid else "monte_carlo",
                       "config_key": a.is_config_key} for a in s.axis]}
 

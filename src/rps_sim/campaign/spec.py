@@ -22,6 +22,10 @@ dotted key and the reason, as every config file's do (rps_gcs.config).
     [tie]                               # derived keys: arithmetic over axis keys (expr.py)
     "link.uplink_delay_s" = "total_delay_s / 2"
 
+    [plot]                              # rps-sim plot's IAE colour scale (default: 0 to the largest cell)
+    iae_vmin = 0.5
+    iae_vmax = 0.6
+
 The keys are checked against the base case when the spec is read: every fixed override, every
 grid value, each Monte Carlo axis's bounds (a normal draw's tails are checked per scenario: an
 out-of-range draw is that scenario's error row) and the ties at the first grid point.
@@ -152,6 +156,17 @@ def _one_type(values: list[Value]) -> list[Value]:
     return list(values)
 
 
+class PlotScales(ConfigModel):
+    """[plot]: fixed colour scales of rps-sim plot's heatmaps. Not part of the spec's hash: a new
+    scale is drawn from the results already there (rps-sim campaign again rewrites the table's
+    metadata, runs nothing, and rps-sim plot reads it)."""
+
+    iae_vmin: float | None = Field(None, ge=0, **FINITE, description="the IAE heatmap's lowest colour [rad s] "
+                                   "(default 0)")
+    iae_vmax: float | None = Field(None, gt=0, **FINITE, description="the IAE heatmap's highest colour [rad s] "
+                                   "(default: the largest cell)")
+
+
 class CampaignSpec(ConfigModel):
     """A campaign SPEC file (configs/campaigns/*.toml, docs/campaigns.md)."""
 
@@ -163,6 +178,7 @@ class CampaignSpec(ConfigModel):
     draws: int = Field(1, ge=1, le=MAX_SCENARIOS, description="Monte Carlo draws per grid point")
     axis: list[Axis] = Field(default_factory=list)
     tie: dict[str, str] = Field(default_factory=dict, description="derived keys: arithmetic over axis keys")
+    plot: PlotScales = Field(default_factory=PlotScales, description="the figures' colour scales")
 
 
 @dataclass(frozen=True)
@@ -215,9 +231,12 @@ def load_spec(path: str | Path, extra_set: list[str] = ()) -> LoadedSpec:
     ties = _parse_ties(path, spec)
     if (n := math.prod(len(a.grid_values()) for a in spec.axis if a.is_grid) * spec.draws) > MAX_SCENARIOS:
         raise ConfigError(path, "draws", f"{n} scenarios: more than {MAX_SCENARIOS}")
+    lo, hi = spec.plot.iae_vmin, spec.plot.iae_vmax
+    if lo is not None and hi is not None and not hi > lo:
+        raise ConfigError(path, "plot.iae_vmax", f"must be > plot.iae_vmin ({lo:g}), got {hi:g}")
     base = _resolve_base(path, spec.base)
     _check_against_base(path, spec, base, ties)
-    digest = hashlib.sha256(json.dumps({"spec": spec.model_dump(mode="json"),
+    digest = hashlib.sha256(json.dumps({"spec": spec.model_dump(mode="json", exclude={"plot"}),
                                         "base_sha256": hashlib.sha256(base.read_bytes()).hexdigest()},
                                        sort_keys=True).encode()).hexdigest()
     return LoadedSpec(path, spec, base, ties, digest)
