@@ -63,16 +63,31 @@ def prediction(r, title: str, path: Path) -> None:
 
 
 def series(results, attr: str, ylabel: str, title: str, path: Path, offset: float = 0.0) -> None:
-    """Figs. 7 (s), 8 and 12 (n_yc), 9 (lambda_hat)."""
+    """Figs. 7 (s), 8 and 12 (n_yc), 9 (lambda_hat). A command whose peak is its first tick says so."""
     fig, ax = plt.subplots(figsize=(7, 3.5))
     for r in results:
-        ax.plot(r.array("t_s"), r.array(attr) + offset, lw=1.2, label=_label(r))
+        t, y = r.array("t_s"), r.array(attr) + offset
+        ax.plot(t, y, lw=1.2, label=_label(r))
+        if attr == "u_g":
+            _mark_first_tick(ax, t, y)
     ax.set(xlabel="time [s]", ylabel=ylabel, title=title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
     save_png(fig, path)
     plt.close(fig)
+
+
+def _mark_first_tick(ax, t, y) -> None:
+    """The first tick's command, when it is the run's peak: the reference previewed over the
+    uplink (preview "hold") meets a vehicle at rest, and the switching term answers the whole
+    surface at once (docs/results.md, Figures: Fig. 8's spike at t = 0)."""
+    if y.size < 2 or int(np.argmax(y)) != 0:
+        return
+    ax.annotate(f"t = 0: {y[0]:.2f} g for one tick, the step\npreviewed over the uplink (docs/results.md)",
+                xy=(t[0], y[0]), xytext=(0.12, 0.93), textcoords="axes fraction", fontsize=7, va="top",
+                bbox={"boxstyle": "round", "fc": "white", "alpha": 0.9},
+                arrowprops={"arrowstyle": "->", "lw": 0.8})
 
 
 def run_figures(r, out_dir: Path) -> list[Path]:

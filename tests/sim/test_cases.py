@@ -5,6 +5,7 @@ measurement disagrees with the paper, the test asserts the measurement and says 
 """
 
 import json
+import math
 
 import pytest
 
@@ -47,6 +48,31 @@ def test_case2_spasm_history_settles_with_bounded_command(configs_dir):
     assert m["final_abs_error_rad"] < 0.01
     assert m["n_yc_max_abs_g"] < 8.0
     assert m["n_yc_peak_to_peak_last_5s_g"] < 0.5
+
+
+def test_case2_command_peak_is_the_first_tick_answering_the_step_previewed_over_the_uplink(configs_dir):
+    """Fig. 8's 5.25 g at t = 0 (docs/results.md, Figures): not a start-up defect. With preview
+    "hold" the station aims at the prefiltered step one uplink ahead, theta_c(0) = A (1 - (1 +
+    w tau) e^(-w tau)) for the critically damped prefilter; the vehicle is at rest (theta_hat =
+    n_y_hat = 0, lambda_hat = 0), so s(0) = -c theta_c(0) and eq. (29) commands eta tanh(-s/eps) -
+    k_s s, the peak of the run. With preview "now" the same first tick commands nothing."""
+    cfg = load_sim_config(configs_dir / "case2.toml", ["sim.duration_s=1"])
+    f, p = cfg.file, cfg.file.controller.spasm
+    w, tau, amp = f.reference.prefilter.omega_n_radps, f.link.uplink_delay_s, f.reference.profile.amplitude_rad
+    assert (f.reference.preview, f.reference.prefilter.zeta, f.reference.profile.start_s) == ("hold", 1.0, 0.0)
+    r = run(cfg)
+    first = r.ticks[0]
+    theta_c0 = amp * (1 - (1 + w * tau) * math.exp(-w * tau))
+    assert first.theta_c_rad == pytest.approx(theta_c0, rel=1e-9)
+    assert (first.theta_pred_rad, first.n_y_pred_g, first.lambda_hat) == pytest.approx((0, 0, 0), abs=1e-12)
+    s0 = -p.c * theta_c0
+    assert first.s == pytest.approx(s0, rel=1e-9)  # over a boundary layer away
+    assert first.u_g == pytest.approx(p.eta * math.tanh(-s0 / p.epsilon) - p.k_s * s0, rel=1e-9)
+    u = r.array("u_g")
+    assert int(u.argmax()) == 0 and u[3] < first.u_g / 4  # a one-tick spike
+    now = run(load_sim_config(configs_dir / "case2.toml", ["sim.duration_s=1", "reference.preview=now"]))
+    before_echo = now.array("t_s") < f.link.uplink_delay_s + f.link.downlink_delay_s  # before the first command's echo
+    assert now.ticks[0].u_g == pytest.approx(0.0, abs=1e-12) and now.array("u_g")[before_echo].max() < first.u_g / 4
 
 
 def test_case2_spasm_paper_predictor_does_not_converge(configs_dir):
