@@ -81,6 +81,8 @@ def without_wall(table):
      "unexpected '*'"),
     ('[[axis]]\nkey = "x"\nvalues = [9.0]\n[tie]\n"link.uplink_delay_s" = "x"', 'tie."link.uplink_delay_s"',
      "must lie in [0, 5]"),
+    ('[plot]\niae_vmin = 0.6\niae_vmax = 0.5', "plot.iae_vmax", "must be > plot.iae_vmin (0.6), got 0.5"),
+    ('[plot]\niae_max = 1.0', "plot.iae_max", "unknown key"),
 ])
 def test_a_bad_spec_is_refused_with_the_file_the_key_and_the_reason(tmp_path, extra, key, reason):
     spec = write(tmp_path, f'base = "{CASE2}"\n{extra}\n')
@@ -108,6 +110,41 @@ def test_the_spec_hash_follows_the_spec_and_the_base_case_not_the_comments(tmp_p
     assert load_spec(write(tmp_path, text.replace("seed = 5", "seed = 6"), "reseeded.toml")).spec_hash != h
     (tmp_path / "case2.toml").write_text((tmp_path / "case2.toml").read_text().replace("seed = 1", "seed = 2"))
     assert load_spec(tmp_path / "spec.toml").spec_hash != h
+
+
+def test_a_plot_scale_is_read_into_the_tables_metadata_and_leaves_the_hash_alone(tmp_path):
+    from rps_sim.campaign.run import table_meta
+
+    plain = load_spec(write(tmp_path, GRID))
+    scaled = load_spec(write(tmp_path, GRID + "[plot]\niae_vmin = 0.5\niae_vmax = 0.6\n", "scaled.toml"))
+    assert scaled.spec_hash == plain.spec_hash  # a new scale redraws the results already there
+    assert table_meta(scaled)["plot"] == {"iae_vmin": 0.5, "iae_vmax": 0.6}
+    assert table_meta(plain)["plot"] == {"iae_vmin": None, "iae_vmax": None}
+
+
+def test_the_iae_scale_starts_at_0_and_says_its_range_unless_the_spec_sets_it():
+    from rps_sim.campaign.plot import iae_scale
+
+    sc = iae_scale([[0.507, 0.544], [np.nan, 0.52]])  # the issue's "dramatic" map
+    assert (sc.vmin, sc.vmax, sc.data_range, sc.extend) == (0.0, 0.544, (0.507, 0.544), "neither")
+    assert (0.544 - 0.507) / (sc.vmax - sc.vmin) < 0.07  # 7 % of the scale: nearly one colour
+    assert "scale 0 to 0.544 (0 to the largest cell)\ncells 0.507 to 0.544" in sc.label("iae_theta_rad_s")
+    given = iae_scale([0.507, 0.98], vmin=0.5, vmax=0.6)
+    assert (given.vmin, given.vmax, given.extend) == (0.5, 0.6, "max")  # the limit cycle overruns it
+    assert "(plot.iae_vmin to plot.iae_vmax)\ncells 0.507 to 0.98" in given.label("iae_theta_rad_s")
+    assert (iae_scale([0.2], vmin=0.5).extend, iae_scale([0.2], vmin=0.5).vmax) == ("min", 1.5)
+    empty = iae_scale([np.nan])
+    assert (empty.vmin, empty.vmax, empty.data_range) == (0.0, 1.0, None)
+    assert "no finite cell" in empty.label("iae_theta_rad_s")
+
+
+def test_the_status_map_has_one_fixed_colour_per_status_whatever_the_cells_hold():
+    from rps_sim.campaign.plot import COLOURS, STATUSES, status_norm
+
+    norm = status_norm()
+    assert list(norm(np.arange(len(STATUSES)))) == list(range(len(STATUSES))) and len(COLOURS) == len(STATUSES)
+    assert norm.vmin == -0.5 and norm.vmax == len(STATUSES) - 0.5  # not from the data: a map of only
+    # "settled" cells is green, not the colour map's first and last colour
 
 
 def test_tie_expressions_are_arithmetic_and_nothing_else():
@@ -427,3 +464,54 @@ def test_only_distributeds_cancel_race_is_kept_out_of_a_ctrl_c():
     assert keep(record_of("/venv/site-packages/ours/utils.py", "cancel", race))
     assert keep(record_of("/venv/site-packages/distributed/utils.py", "cancel", "name 'x' is not defined"))
     assert keep(logging.LogRecord("tornado.application", logging.ERROR, "f", 1, "plain", None, None))
+
+
+# --- the cluster's edges ----------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_a_local_campaign_ends_without_a_killed_worker(tmp_path):
+    """The LocalCluster's workers leave within the nanny's 4 s: no "still alive ... killing"."""
+    spec = write(tmp_path, GRID)
+    p = subprocess.run([sys.executable, "-m", "rps_sim.cli", "campaign", str(spec), "--out", str(tmp_path / "out"),
+                        "--workers", "2", "--batch-size", "1"], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "4 scenarios (4 run, 0 resumed) on 2 workers (LocalCluster)" in p.stdout
+    assert "still alive after" not in p.stderr and "killing" not in p.stderr, p.stderr
+
+
+def test_a_stopping_worker_freezes_its_objects_out_of_the_exit_collections():
+    """Why the workers exit in time: worker_setup's teardown moves the heap numba leaves to the
+    permanent generation, which the interpreter's shutdown collections do not walk."""
+    import gc
+
+    from rps_sim.campaign import worker_setup
+
+    assert gc.get_freeze_count() == 0
+    try:
+        worker_setup.dask_teardown(None)
+        assert gc.get_freeze_count() > 1000
+    finally:
+        gc.unfreeze()
+
+
+def test_a_dead_scheduler_is_said_at_once_and_refused_within_the_connect_timeout(tmp_path):
+    port = free_port("tcp")  # nothing listens there
+    address = f"tcp://127.0.0.1:{port}"
+    p = subprocess.run([sys.executable, "-m", "rps_sim.cli", "campaign", str(write(tmp_path, GRID)),
+                        "--out", str(tmp_path / "out"), "--scheduler", address, "--connect-timeout", "1"],
+                       capture_output=True, text=True, timeout=120)
+    lines = p.stderr.splitlines()
+    assert p.returncode == 2, p.stderr
+    assert lines[0] == f"rps-sim campaign: connecting to {address} (timeout 1 s, --connect-timeout)"
+    assert lines[-1].startswith(f"rps-sim: --scheduler {address}: cannot connect within 1 s"), p.stderr
+    assert "Traceback" not in p.stderr
+
+
+def test_the_connect_timeout_defaults_to_10_s_and_must_be_positive(tmp_path, capsys):
+    from rps_sim.campaign.run import CONNECT_WAIT_S
+    from rps_sim.cli import main
+
+    assert CONNECT_WAIT_S == 10.0
+    assert main(["campaign", str(write(tmp_path, GRID)), "--out", str(tmp_path / "out"),
+                 "--scheduler", "tcp://127.0.0.1:1", "--connect-timeout", "0"]) == 2
+    assert "--connect-timeout 0: must be > 0 seconds" in capsys.readouterr().err
