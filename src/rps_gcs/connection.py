@@ -8,7 +8,8 @@
                        rps-netem --forward); the same string therefore joins the two ends
     tcp:HOST:PORT      connect (and retry)
     tcpin:HOST:PORT    listen
-    /dev/ttyX[:BAUD], serial:/dev/ttyX[:BAUD], COMn[:BAUD]   a serial device (57600 baud by default)
+    /dev/ttyX[:BAUD], COMn[:BAUD], serial:PATH[:BAUD]   a serial device (57600 baud by default;
+                       serial: takes any path, e.g. a link socat made to a pseudo-terminal)
 
 Each option says which kinds it takes; an error names the option, the string and the reason.
 """
@@ -73,9 +74,9 @@ def parse_connection(text: str, option: str = "connection", allowed: tuple[str, 
     Raises ValueError with one line naming the option, the string and the reason."""
     where = f"{option} {text!r}"
     body = text.strip()
-    if body.startswith("serial:"):
-        body = body[len("serial:"):]
-    if body.startswith("/dev/") or body.upper().startswith("COM"):
+    if body.startswith("serial:"):  # any path: a socat pty's link, a device outside /dev
+        ep = _serial(text, body[len("serial:"):], where)
+    elif body.startswith("/dev/") or body.upper().startswith("COM"):
         ep = _serial(text, body, where)
     else:
         kind, sep, rest = body.partition(":")

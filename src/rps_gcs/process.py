@@ -34,12 +34,13 @@ import sys
 import time
 from pathlib import Path
 
-from rps_gcs.adapters import VehicleView
+from rps_gcs.adapters import VehicleView, make_adapter
 from rps_gcs.config.gcs import GcsFile, sample_age_bound_s
 from rps_gcs.connection import Endpoint
 from rps_gcs.mavlink import signing
 from rps_gcs.mavlink.endpoint import GcsEndpoint
 from rps_gcs.realtime import RealtimeMode, RealtimeRequest, enter_realtime
+from rps_gcs.session.budget import RatePlan, end_notices, link_budget, plan_rates
 from rps_gcs.session.checks import RunChecks, pilot_notices, signing_notices
 from rps_gcs.session.handover import Handover
 from rps_gcs.session.health import Health
@@ -59,6 +60,20 @@ from rps_gcs.station import Station, StationTick
 from rps_gcs.summary import RunParts, flight_summary
 
 STREAM_WATCH_S = 0.05  # how often the station looks for samples that stopped (StreamWatch)
+ADAPTER_KINDS = ("rps", "ardupilot", "px4")  # adapter.kind = "auto": any of them may be chosen
+
+
+def fit_telemetry(cfg: GcsFile, endpoint: Endpoint, signed: bool) -> tuple[GcsFile, RatePlan]:
+    """The config with the telemetry rate that fits the link's budget (rps_gcs.session.budget),
+    and the plan saying so; the configured rate where the link's bytes/s are not known."""
+    st, link = cfg.station, cfg.link
+    kinds = ADAPTER_KINDS if cfg.adapter.kind == "auto" else (cfg.adapter.kind,)
+    wanted = tuple(make_adapter(k, cfg.adapter).wanted for k in kinds)
+    plan = plan_rates(st.telemetry_rate_hz, wanted, link_budget(endpoint.kind, endpoint.port, link.bandwidth_Bps),
+                      link.telemetry_share, st.control_rate_hz, st.heartbeat_hz, st.timesync_hz, signed)
+    if plan.rate_hz == st.telemetry_rate_hz:
+        return cfg, plan
+    return cfg.model_copy(update={"station": st.model_copy(update={"telemetry_rate_hz": plan.rate_hz})}), plan
 
 
 def stop_on_signals(loop, stop: asyncio.Event) -> None:
@@ -97,6 +112,8 @@ async def open_pipes(proc: "GcsProcess", loop):
     if pe is not None:
         proc.event(f"pilot stick: MANUAL_CONTROL on {pe}")
     proc.event(f"listening on {proc.conn}; writing {proc.outputs.out}")
+    for text, level, key in proc.rate_plan.notices():
+        proc.event(text, level, key)
     c = proc.cfg.controller  # the limits bound the increment over 1 g: say the totals they allow
     proc.event(f"commands n_yc within {1 + c.n_yc_min_g:+.1f} .. {1 + c.n_yc_max_g:+.1f} g total "
                f"(controller.n_yc_min_g / n_yc_max_g = {c.n_yc_min_g:+g} / {c.n_yc_max_g:+g} g over 1 g)")
@@ -126,10 +143,11 @@ class GcsProcess:
     def __init__(self, cfg: GcsFile, endpoint: Endpoint, out_dir: Path, viewer: str | None = None,
                  clock=time.monotonic, pilot_endpoint: Endpoint | None = None, signing_key: bytes | None = None,
                  console: Console | None = None):
-        self.cfg, self.conn, self.clock, self.pilot_endpoint = cfg, endpoint, clock, pilot_endpoint
-        st = cfg.station
         if signing_key is None and cfg.signing.key_file:
             signing_key = signing.load_key(cfg.signing.key_file)
+        cfg, self.rate_plan = fit_telemetry(cfg, endpoint, signing_key is not None)
+        self.cfg, self.conn, self.clock, self.pilot_endpoint = cfg, endpoint, clock, pilot_endpoint
+        st = cfg.station
         self.t0 = clock()
         self.stop = asyncio.Event()
         self.outputs = Outputs(out_dir, cfg.display, viewer, self.now,
@@ -355,6 +373,10 @@ class GcsProcess:
         for text, level, key in self.checks.at_end(self.ep.target_system is not None, str(self.conn)):
             self.event(text, level, key)
         summary = self.summary()
+        lb = summary["link_budget"]
+        for text, level, key in end_notices(self.rate_plan, lb["rx_Bps"], lb["samples_per_s"],
+                                            summary["measured_downlink_s"], self.cfg.link.downlink_delay_s):
+            self.event(text, level, key)
         self.outputs.close(summary)
         return summary
 
@@ -366,7 +388,7 @@ def run_parts(proc: GcsProcess) -> RunParts:
     """The parts the summary reports over the whole run."""
     return RunParts(proc.cfg, proc.station, proc.ep, proc.link, proc.transport, proc.handover, proc.seat,
                     proc.record, proc.intake.counts, proc.health, proc.outputs, proc.intake.stream_watch.requests,
-                    proc.errors + proc.transport.errors, proc.realtime, proc.age_bound_s)
+                    proc.errors + proc.transport.errors, proc.realtime, proc.age_bound_s, proc.rate_plan)
 
 
 def take_in(proc: GcsProcess, now: float, batch: list, stream: bool) -> None:

@@ -10,6 +10,7 @@ from dataclasses import asdict, dataclass
 from rps_gcs.config.gcs import GcsFile
 from rps_gcs.mavlink.endpoint import GcsEndpoint
 from rps_gcs.realtime import RealtimeMode
+from rps_gcs.session.budget import RatePlan
 from rps_gcs.session.handover import Handover
 from rps_gcs.session.health import Health
 from rps_gcs.session.intake import IntakeCounts
@@ -41,6 +42,7 @@ class RunParts:
     internal_errors: int  # caught by the loops, the transport's included
     realtime: RealtimeMode | None  # None: not asked for
     age_bound_s: float
+    rate_plan: RatePlan  # the telemetry rate chosen for the link's budget (rps_gcs.session.budget)
 
 
 def _configuration(cfg: GcsFile, station: Station) -> dict:
@@ -77,6 +79,14 @@ def _link(final: StationSnapshot, run: RunParts) -> dict:
     }
 
 
+def _link_budget(final: StationSnapshot, run: RunParts) -> dict:
+    """The plan, and what the link carried: bytes/s received, samples/s, bytes the port refused."""
+    t_s = max(final.t_s, 1e-9)
+    return {**run.rate_plan.as_dict(), "rx_Bps": run.ep.counters.rx_bytes / t_s,
+            "samples_per_s": run.record.sample_count / t_s,
+            "tx_bytes_dropped": run.transport.tx_bytes_dropped}
+
+
 def _autopilot(final: StationSnapshot, run: RunParts) -> dict:
     ho = run.handover
     ad = ho.adapter
@@ -106,7 +116,7 @@ def flight_summary(final: StationSnapshot, run: RunParts) -> dict:
         "non_finite_ticks": station.non_finite_ticks,
         "sample_age_bound_s": run.age_bound_s,
         "samples_over_age": run.received.samples_over_age, "backlog_dropped": run.received.backlog_dropped,
-        "stream_rerequests": run.stream_rerequests,
+        "stream_rerequests": run.stream_rerequests, "link_budget": _link_budget(final, run),
         "stale_ticks": station.stale_ticks,
         "health": run.health.as_dict(),
         "events": out.events, "events_coalesced": out.event_log.coalesced, "events_dropped": out.event_log.dropped,

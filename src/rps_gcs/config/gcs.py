@@ -49,6 +49,18 @@ def sample_age_bound_s(cfg: "GcsFile") -> float:
     return expected + st.failsafe_timeout_s
 
 
+class GcsLink(LinkDelays):
+    """The known delays (the paper's) and, for a slow link (a telemetry radio), its bytes/s."""
+
+    # rps_gcs.session.budget: the telemetry rate asked of the vehicle is the highest that fits
+    bandwidth_Bps: float | None = Field(
+        None, gt=0, le=1e9, description="the link's bytes/s each way; unset: a serial device's baud / 10 "
+                                        "(8N1), else not limited (docs/serial.md)")
+    telemetry_share: float = Field(0.75, gt=0, le=1.0,
+                                   description="of bandwidth_Bps the requested telemetry streams may use (the rest: "
+                                               "heartbeats, TIMESYNC, parameters, the autopilot's other streams)")
+
+
 class PilotConfig(ConfigModel):
     source: Literal["profile", "manual_control", "model"] = Field(
         "profile", description="model: a crossover pilot model flies the profile as its task (rps_gcs.pilot.model)")
@@ -127,7 +139,7 @@ class GcsFile(ConfigModel):
     """A ground-station config file (configs/gcs*.toml)."""
 
     station: GcsStation = Field(default_factory=GcsStation)
-    link: LinkDelays = Field(default_factory=LinkDelays, description="the known delays (the paper's)")
+    link: GcsLink = Field(default_factory=GcsLink, description="the known delays (the paper's), the link's bytes/s")
     predictor: PredictorConfig = Field(default_factory=PredictorConfig)
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
     reference: ReferenceConfig = Field(default_factory=ReferenceConfig)

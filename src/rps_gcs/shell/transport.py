@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import asyncio
 import errno
+import os
 import socket
 import struct
 import sys
@@ -90,6 +91,7 @@ class Transport:
         self.errors = 0  # writes/reads the OS refused
         self.full_reads = 0  # wake-ups that found a full slice waiting (a backlog or a flood; datagrams)
         self.peer_changes_refused = 0  # udpin: another address claiming to be the vehicle
+        self.tx_bytes_dropped = 0  # serial: bytes the port did not take (its buffer full: a stalled radio)
 
     async def open(self, loop) -> None:
         raise NotImplementedError
@@ -289,12 +291,27 @@ class SerialTransport(Transport):
             self.on_bytes(data, None, True)
 
     def send(self, frames: list[bytes]) -> int:
-        if self.serial is not None:
-            try:
-                self.serial.write(b"".join(frames))
-            except OSError:
-                self.errors += 1
-        return 0
+        """Non-blocking: what the port's buffer does not take now is dropped,
+        never queued behind newer commands; a frame cut short counts as dropped (and its tail
+        as junk to the autopilot's parser, which resynchronises on the next frame)."""
+        if self.serial is None or not frames:
+            return 0
+        data = b"".join(frames)
+        try:  # os.write on pyserial's non-blocking descriptor: its write() spins while the buffer is full
+            written = os.write(self.serial.fileno(), data)
+        except BlockingIOError:
+            written = 0
+        except OSError:
+            self.errors += 1
+            written = 0
+        if written >= len(data):
+            return 0
+        self.tx_bytes_dropped += len(data) - written
+        ends, n = [], 0
+        for fr in frames:
+            n += len(fr)
+            ends.append(n)
+        return sum(1 for end in ends if end > written)
 
     def close(self) -> None:
         if self.serial is not None:

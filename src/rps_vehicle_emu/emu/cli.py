@@ -1,6 +1,6 @@
 """``rps-emu``: the vehicle emulator process (docs/protocol.md).
 
-    rps-emu [--config FILE] [--gcs udpout:127.0.0.1:14550 [--gcs udpout:HOST:PORT ...]] \
+    rps-emu [--config FILE] [--gcs udpout:127.0.0.1:14550 [--gcs udpout:HOST:PORT ...] | --gcs /dev/ttyX:BAUD] \
             [--uplink "delay 250ms 20ms loss 1%"] [--downlink "..."] [--seed N] [--duration S]
             [--personality rps|ardupilot] [--signing-key-file PATH] [--json] [--realtime [PRIORITY]]
 
@@ -28,7 +28,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--config", default=None, help="emulator config file (default: the packaged emu.toml)")
     p.add_argument("--gcs", action="append", default=None,
                    help="udpout:HOST:PORT or udp:HOST:PORT (send there), udpin:HOST:PORT (bind, reply to the "
-                        "station's address) or tcpin:HOST:PORT (listen) (default udpout:127.0.0.1:14550). "
+                        "station's address), tcpin:HOST:PORT (listen) or /dev/ttyX:BAUD (a serial device, pyserial; "
+                        "docs/serial.md) (default udpout:127.0.0.1:14550). "
                         "Repeatable: more udpout: stations get the same telemetry (QGroundControl beside rps-gcs)")
     p.add_argument("--json", action="store_true", help="print the ready/stats/exit records as JSON lines")
     p.add_argument("--uplink", help="uplink impairment, tc-netem syntax, e.g. 'delay 250ms 20ms loss 1%%'")

@@ -24,9 +24,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from rps_gcs.mavlink import signing
 from rps_gcs.realtime import RealtimeRequest, enter_realtime
 from rps_vehicle_emu.emu.mavlink_vehicle import MavlinkVehicle
+from rps_vehicle_emu.emu.serial_port import SERIAL, SerialPort
+from rps_vehicle_emu.emu.signing_state import SigningStateFile
 from rps_vehicle_emu.emu.tick_stats import TickStats
 from rps_vehicle_emu.emu.uplinks import UplinkQueues
 
@@ -47,26 +48,29 @@ TCP_WRITE_BUFFER_LIMIT = 1 << 20  # a TCP client that stops reading is disconnec
 class Endpoint:
     """A pymavlink/MAVProxy-style connection string."""
 
-    kind: str  # "udpout" | "udpin" | "tcpin"
-    host: str
-    port: int
+    kind: str  # "udpout" | "udpin" | "tcpin" | "serial"
+    host: str  # serial: the device
+    port: int  # serial: the baud rate
 
     def validate(self) -> None:
+        if self.kind == "serial":
+            return
         if self.kind not in ("udpout", "udpin", "tcpin"):
-            raise ValueError(f"kind: must be udpout, udpin or tcpin, got {self.kind!r}")
+            raise ValueError(f"kind: must be udpout, udpin, tcpin or serial, got {self.kind!r}")
         if not 0 <= self.port <= 65535 or (self.kind == "udpout" and self.port == 0):
             raise ValueError(f"port: invalid port {self.port}")
 
     def __str__(self) -> str:
-        return f"{self.kind}:{self.host}:{self.port}"
+        return f"{self.host}:{self.port}" if self.kind == "serial" else f"{self.kind}:{self.host}:{self.port}"
 
 
 def parse_endpoint(text: str, option: str = "--gcs") -> Endpoint:
     """``udpout:127.0.0.1:14550``, ``udp:`` (= udpout: the emulator names its station),
-    ``udpin:0.0.0.0:14560``, ``tcpin:127.0.0.1:5760`` (the grammar of rps_gcs.connection)."""
+    ``udpin:0.0.0.0:14560``, ``tcpin:127.0.0.1:5760``, ``/dev/ttyUSB0:57600`` (the grammar of
+    rps_gcs.connection)."""
     from rps_gcs.connection import parse_connection
 
-    ep = parse_connection(text, option, ("udpout", "udpin", "tcpin"), udp_means="udpout")
+    ep = parse_connection(text, option, ("udpout", "udpin", "tcpin", "serial"), udp_means="udpout")
     return Endpoint(ep.kind, ep.host, ep.port)
 
 
@@ -99,20 +103,19 @@ class EmuProcess:
                  also_to: tuple[Endpoint, ...] = ()):
         """``also_to``: more udpout stations (rps-emu --gcs repeated) sent every downlink frame from
         the same UDP socket; what they send back reaches the core as the main station's does."""
-        if also_to and (endpoint.kind == "tcpin" or any(e.kind != "udpout" for e in also_to)):
+        if also_to and (endpoint.kind in ("tcpin", "serial") or any(e.kind != "udpout" for e in also_to)):
             raise ValueError("--gcs: a second station must be udpout:HOST:PORT, beside a udp first one")
         self.also_to = tuple((e.host, e.port) for e in also_to)
         self.core = core
         self.realtime_request = realtime
         self.realtime = None  # the RealtimeMode, once the run has started
-        self.signing_state = Path(signing_state) if signing_state is not None else None
-        self._signing_save_failed = False
         self.endpoint = endpoint
         self.make_uplink = make_uplink
         self.downlink = downlink
         self.duration_s = duration_s
         self.stats_interval_s = stats_interval_s
         self.log = log or (lambda line: print(line, file=sys.stderr, flush=True))
+        self.signing_file = SigningStateFile(signing_state, core, self.log)
         self.clock = clock
         self.io = {"rx_datagrams": 0, "rx_dropped_queue": 0, "rx_oversized": 0, "rx_deferred_ticks": 0, "tx_datagrams": 0,
                    "tx_no_peer": 0, "tx_errors": 0, "internal_errors": 0, "tcp_clients": 0}
@@ -125,6 +128,7 @@ class EmuProcess:
         # of the station's frame replayed from another port is not taken for the station's
         self._addr_of: dict[str, OrderedDict[int, tuple[bytes, tuple]]] = {UDP: OrderedDict(), UDP_OTHERS: OrderedDict()}
         self._tcp_writers: dict[str, asyncio.StreamWriter] = {}
+        self._serial: SerialPort | None = None
         self._stop: asyncio.Event | None = None
         self._t_boot = 0.0
         self.bound_port: int | None = None
@@ -184,6 +188,8 @@ class EmuProcess:
 
     def _transmit(self, frame: bytes) -> None:
         kind = self.endpoint.kind
+        if self._serial is not None:
+            return self._serial.write(frame)
         if kind == "tcpin":
             if not self._tcp_writers:
                 self.io["tx_no_peer"] += 1
@@ -209,6 +215,10 @@ class EmuProcess:
     async def _open(self) -> Any:
         loop = asyncio.get_running_loop()
         ep = self.endpoint
+        if ep.kind == "serial":  # a byte stream as a TCP client's: frames may span reads
+            self._serial = SerialPort(ep.host, ep.port, lambda data: self.uplinks.offer(self._now(), SERIAL, data),
+                                      self.io)
+            return self._serial.open(loop)
         if ep.kind == "tcpin":
             server = await asyncio.start_server(self._serve_tcp_client, ep.host, ep.port)
             self.bound_port = server.sockets[0].getsockname()[1]
@@ -311,27 +321,10 @@ class EmuProcess:
                 break
 
     def load_signing_state(self) -> None:
-        """Restore the replay table a previous run saved: a signed frame it accepted (or an
-        older one) is a replay now too, not a new stream within signing's 60 s window."""
-        if self.signing_state is None or self.core.signing_key is None:
-            return
-        try:
-            streams = signing.load_streams(self.signing_state)
-        except ValueError as exc:
-            self.log(json.dumps({"event": "signing_state", "error": str(exc)}))
-            return
-        self.core.restore_signing_streams(streams)
-        self.log(json.dumps({"event": "signing_state", "loaded": str(self.signing_state), "streams": len(streams)}))
+        self.signing_file.load()
 
     def save_signing_state(self) -> None:
-        if self.signing_state is None or self.core.signing_key is None or not self.core.signing_streams:
-            return
-        try:
-            signing.save_streams(self.signing_state, self.core.signing_streams)
-        except OSError as exc:
-            if not self._signing_save_failed:  # said once; the vehicle keeps flying
-                self._signing_save_failed = True
-                self.log(json.dumps({"event": "signing_state", "error": f"{self.signing_state}: {exc}"}))
+        self.signing_file.save()
 
     def stats(self, event: str) -> dict:
         out = self.tick_stats.summary(event, self._now(), self.core, self.io, self.downlink, self.uplinks.models)
