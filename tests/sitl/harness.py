@@ -40,6 +40,31 @@ SERIAL1_PROTOCOL 2
 """
 
 
+SERIAL_BAUD = 57600
+
+
+class SerialLink:
+    """Two pseudo-terminals joined by socat (apt-get install socat): SITL opens one as its SERIAL1
+    device (``vehicle_device``), the station the other (``station_connection``)."""
+
+    def __init__(self, where: Path, timeout_s: float = 10.0):
+        where.mkdir(parents=True, exist_ok=True)
+        ends = (where / "vehicle", where / "station")
+        self.p = subprocess.Popen(["socat", "-d", "-d", *(f"pty,raw,echo=0,link={e}" for e in ends)],
+                                  stdout=(where / "socat.log").open("w"), stderr=subprocess.STDOUT)
+        deadline = time.monotonic() + timeout_s
+        while not all(e.exists() for e in ends) and time.monotonic() < deadline and self.p.poll() is None:
+            time.sleep(0.05)
+        if not all(e.exists() for e in ends):
+            self.close()
+            raise RuntimeError(f"socat made no pty pair: {(where / 'socat.log').read_text()}")
+        self.vehicle_device = os.path.realpath(ends[0])  # /dev/pts/N: SITL's uart: takes a device path
+        self.station_connection = f"serial:{ends[1]}:{SERIAL_BAUD}"
+
+    def close(self) -> None:
+        stop(self.p, signal.SIGTERM)
+
+
 def in_private_netns() -> bool:
     """True when the only network interface is loopback (``unshare -n``). /proc/net/dev is per
     namespace (/sys/class/net is not, unless sysfs is remounted)."""
@@ -198,21 +223,27 @@ def fly(a) -> dict:
     scratch = out / "sitl"
     scratch.mkdir(exist_ok=True)
     extra = scratch / "rps-extra.parm"
-    extra.write_text(EXTRA_DEFAULTS)
+    pty = SerialLink(out / "pty") if a.serial else None  # SITL's SERIAL1 on a pty, the station on its pair
+    extra.write_text(EXTRA_DEFAULTS.replace("SERIAL1_BAUD 921", "SERIAL1_BAUD 57") if pty else EXTRA_DEFAULTS)
     binary, defaults = os.environ["ARDUPLANE_BIN"], os.environ["ARDUPLANE_DEFAULTS"]
+    serial1 = f"uart:{pty.vehicle_device}:{SERIAL_BAUD}" if pty else f"udpclient:127.0.0.1:{VEHICLE_PORT}"
     sitl = subprocess.Popen([binary, "--model", "plane", "--speedup", "1", "--defaults", f"{defaults},{extra}",
-                             "-I0", "--wipe", "--serial1", f"udpclient:127.0.0.1:{VEHICLE_PORT}"],
+                             "-I0", "--wipe", "--serial1", serial1],
                             cwd=scratch, stdout=(out / "sitl.out").open("w"), stderr=subprocess.STDOUT)
     obs = relay = station = None
-    result: dict = {"scenario": a.scenario, "one_way_ms": a.one_way_ms, "station_kind": a.station}
+    result: dict = {"scenario": a.scenario, "one_way_ms": a.one_way_ms, "station_kind": a.station,
+                    "serial1": serial1}
     try:
         obs = Observer(out / "observer.jsonl")
         take_off(obs)
         result["takeoff_done_s"] = obs.now()
         spec = a.netem or f"delay {a.one_way_ms}ms"
-        relay = start([sys.executable, "-m", "rps_vehicle_emu.link.cli", "--listen", f"udp:127.0.0.1:{VEHICLE_PORT}",
-                       "--listen-faces", "vehicle", "--forward", f"udp:127.0.0.1:{STATION_PORT}",
-                       "--uplink", spec, "--downlink", spec, "--stats-interval", "0"], out, "netem")
+        relay = None if pty else start(
+            [sys.executable, "-m", "rps_vehicle_emu.link.cli", "--listen", f"udp:127.0.0.1:{VEHICLE_PORT}",
+             "--listen-faces", "vehicle", "--forward", f"udp:127.0.0.1:{STATION_PORT}",
+             "--uplink", spec, "--downlink", spec, "--stats-interval", "0"], out, "netem")
+        if pty:
+            a.connect = pty.station_connection
         if a.scenario == "stall":  # AIRSPEED_MIN just under cruise: the guard (+2 m/s) sits above it
             obs.m.mav.param_set_send(1, 1, b"AIRSPEED_MIN", STALL_TEST_AIRSPEED_MIN, 9)
             time.sleep(1.0)
@@ -244,6 +275,8 @@ def fly(a) -> dict:
         if obs is not None:
             obs.close()
         stop(sitl, signal.SIGTERM)
+        if pty is not None:
+            pty.close()
     summary_path = out / ("ident" if a.scenario == "ident" else "gcs") / "summary.json"
     if summary_path.exists():
         result["station"] = json.loads(summary_path.read_text())
@@ -397,17 +430,17 @@ def station_command(a, out: Path) -> list[str]:
         sets += ["--set", s]
     if a.scenario == "ident":
         return [sys.executable, "-m", "rps_gcs.ident", "fly", "--config", a.config, "--connect",
-                f"udpin:127.0.0.1:{STATION_PORT}", "--out", str(out / "ident"), "--profile-out",
+                a.connect, "--out", str(out / "ident"), "--profile-out",
                 str(out / "profile.toml"), "--engage", *sets]
     kind = a.scenario if a.scenario in ("doublet", "sweep") else "step"
     if a.station == "pi":  # the baseline of docs/real-autopilot.md (bench/pi_station.py)
-        return [sys.executable, str(ROOT / "bench" / "pi_station.py"), "--connect", f"udpin:127.0.0.1:{STATION_PORT}",
+        return [sys.executable, str(ROOT / "bench" / "pi_station.py"), "--connect", a.connect,
                 "--out", str(out / "gcs"), "--duration", str(a.duration), "--kind", kind, "--kp", str(a.pi_kp),
                 "--ki", str(a.pi_ki), *(["--speed-hold", a.config] if a.pi_speed_hold else [])]
     profile = [f"reference.profile.kind={kind}"]
     for s in profile:
         sets += ["--set", s]
-    return [sys.executable, "-m", "rps_gcs.cli", "--config", a.config, "--connect", f"udpin:127.0.0.1:{STATION_PORT}",
+    return [sys.executable, "-m", "rps_gcs.cli", "--config", a.config, "--connect", a.connect,
             "--out", str(out / "gcs"), "--duration", str(a.duration), "--engage", *sets]
 
 
@@ -425,7 +458,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--pi-ki", type=float, default=0.3, help="the baseline's Ki")
     ap.add_argument("--pi-speed-hold", action="store_true", help="the baseline's thrust from --config's airspeed hold")
     ap.add_argument("--netem", help='the rps-netem spec each way (default "delay <one-way-ms>ms")')
+    ap.add_argument("--serial", action="store_true",
+                    help="SITL's SERIAL1 on a pty at 57600 baud (--serial1 uart:), the station on its socat pair; "
+                         "no rps-netem (--one-way-ms is not flown)")
     a = ap.parse_args(argv)
+    a.connect = f"udpin:127.0.0.1:{STATION_PORT}"
     for var in ("ARDUPLANE_BIN", "ARDUPLANE_DEFAULTS"):
         if not os.path.exists(os.environ.get(var, "")):
             print(f"harness: {var} is not set to an existing file", file=sys.stderr)
