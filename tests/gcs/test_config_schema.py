@@ -40,7 +40,7 @@ def test_the_schema_carries_bounds_and_descriptions():
     import json
 
     gcs = json.loads((SCHEMAS / "gcs.schema.json").read_text())
-    link = gcs["$defs"]["LinkDelays"]["properties"]["uplink_delay_s"]
+    link = gcs["$defs"]["GcsLink"]["properties"]["uplink_delay_s"]
     assert (link["minimum"], link["maximum"]) == (0, 5.0)
     assert gcs["additionalProperties"] is False
     assert "description" in gcs["$defs"]["GcsStation"]["properties"]["target_system"]
