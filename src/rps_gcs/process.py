@@ -174,6 +174,7 @@ class GcsProcess:
         self.streaming = False  # command frames are going out (a real autopilot: stopped on failsafe)
         self.errors = 0  # internal errors caught by the loops
         self._used_arrival: float | None = None
+        self._slot_s = -math.inf  # the grid time the last control tick ran at
 
     def now(self) -> float:
         return self.clock() - self.t0
@@ -238,6 +239,9 @@ class GcsProcess:
         # matrix product in the predictor) instead of one per scheduler-jittered interval
         period = 1.0 / self.cfg.station.control_rate_hz
         now = round(self.now() / period) * period
+        if now <= self._slot_s:  # a wake-up more than a period late lands on the slot just flown
+            return  # (every() then calls at once): that tick is done, one per station time
+        self._slot_s = now
         watch(self, now)
         if not self._engaged(now) or self.ep.target_system is None:
             return

@@ -6,6 +6,7 @@ is a status, and summary.json's status covers the whole flight."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -330,3 +331,28 @@ def test_a_take_over_starts_the_reference_where_the_vehicle_is():
     cold = station()  # not taken over: the reference starts at 0, the first commands push down
     cold.ingest(Telemetry(-DOWN, 0.0, gamma, 1.0))
     assert min(cold.tick(k / RATE, 0.0).u_g for k in range(25)) < -0.3
+
+
+def test_a_late_wake_up_does_not_fly_the_same_slot_twice(tmp_path, monkeypatch):
+    """every() calls at once after an overrun; a wake-up more than a period late then rounds to
+    the slot the last tick flew. That slot is done: one control tick per station time (a second
+    one would step the controller's state twice for one instant and log two rows at one time)."""
+    from rps_gcs import process
+    from rps_gcs.config.gcs import load_gcs_config
+    from rps_gcs.connection import parse_connection
+
+    cfg = load_gcs_config(Path(__file__).resolve().parents[2] / "configs" / "gcs.toml", [])
+    period = 1.0 / cfg.station.control_rate_hz
+    t = [0.0]
+    proc = process.GcsProcess(cfg, parse_connection("udpout:127.0.0.1:9"), tmp_path, viewer="none",
+                              clock=lambda: t[0])
+    slots: list[float] = []
+    monkeypatch.setattr(process, "watch", lambda _proc, now: slots.append(now))
+    try:
+        base = proc.now()
+        for late in (0.0, 2.4, 2.45, 3.0, 3.49, 4.0):  # in periods past the first slot
+            t[0] += (base + late * period - proc.now())
+            proc.control_tick()
+    finally:
+        proc.outputs.display.close()
+    assert len(slots) == 4 and slots == sorted(set(slots))  # slots 0, 2, 3, 4: no slot twice
