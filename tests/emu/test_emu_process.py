@@ -17,6 +17,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mv
 
 from rps_gcs.mavlink.carrier import TYPE_MASK_PITCH_RATE_ONLY
+from rps_vehicle_emu.emu.modes import Mode
 from tests.support.busy_host import arrival_s, realtime, stamp_arrivals
 from tests.support.ports import free_port
 
@@ -202,11 +203,11 @@ def test_streamed_pitch_rate_moves_the_vehicle_then_failsafe():
         # on q_cmd (that is the station's job); the CAS does pull to the ~2 g the rate stands for.
         assert statistics.mean(m.pitchspeed for m in att) > 0.25 * q_cmd
         assert statistics.mean(m.zacc for m in imu) < -1600  # ~2 g of specific force
-        assert any(m.custom_mode == 1 for m in hb)
+        assert any(m.custom_mode == Mode.REMOTE for m in hb)
         # stop commanding: the failsafe must announce itself and switch mode
         text = gcs.wait_for("STATUSTEXT", 3.0, lambda m: m.text.startswith("failsafe"))
         assert text.text == "failsafe: no command for 0.5 s, holding 1 g"
-        assert gcs.wait_for("HEARTBEAT", 2.0).custom_mode == 2
+        assert gcs.wait_for("HEARTBEAT", 2.0).custom_mode == Mode.FAILSAFE
     finally:
         err = stop(proc)
         gcs.close()

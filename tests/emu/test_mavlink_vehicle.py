@@ -13,6 +13,7 @@ from pymavlink.dialects.v20 import common as mv
 
 from rps_gcs.constants import G_MPS2
 from rps_gcs.mavlink.carrier import TYPE_MASK_PITCH_RATE_ONLY, n_yc_to_pitch_rate, pitch_rate_to_n_yc
+from rps_gcs.mavlink.modes import mode_name
 from rps_vehicle_emu.emu.config import load_emu_config
 from rps_vehicle_emu.emu.modes import FAILSAFE_TRANSITIONS, FsEvent, Mode
 from rps_vehicle_emu.emu.personalities import make_emulated_vehicle
@@ -75,7 +76,7 @@ def test_heartbeat_says_fixed_wing_autopilot_with_documented_mode():
     for flag in (mv.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mv.MAV_MODE_FLAG_GUIDED_ENABLED,
                  mv.MAV_MODE_FLAG_SAFETY_ARMED):
         assert hb.base_mode & flag
-    assert hb.custom_mode == Mode.HOLD == 0
+    assert hb.custom_mode == Mode.HOLD and mode_name(hb.autopilot, hb.custom_mode) == "HOLD"
     assert hb.mavlink_version == 3
 
 

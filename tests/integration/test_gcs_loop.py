@@ -12,12 +12,13 @@ import numpy as np
 import pytest
 
 from rps_gcs.display.rerun_display import DEG, read_series
+from rps_vehicle_emu.emu.modes import Mode
 from tests.support.procs import free_port, realtime, start_emu, start_gcs, stop, wait_for_line
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil
 
-FAILSAFE_MODE = 2  # the emulator's HEARTBEAT.custom_mode in its failsafe (docs/protocol.md)
+FAILSAFE_MODE = Mode.FAILSAFE  # the emulator's HEARTBEAT.custom_mode in its failsafe (docs/protocol.md)
 
 # Alone (make test's second part): these flights measure the link they fly through (TIMESYNC, the
 # samples' ages) and time a restart. Beside the first files, the fast engine's background compile
@@ -126,7 +127,7 @@ def test_station_killed_engages_vehicle_failsafe(tmp_path):
         texts, modes = [], []
         deadline = time.monotonic() + 6.0
         # the one-shot STATUSTEXT may go out before the port is ours again; the 1 Hz heartbeat's
-        # custom_mode (docs/protocol.md: 2 = FAILSAFE) repeats
+        # custom_mode (docs/protocol.md: FAILSAFE) repeats
         while time.monotonic() < deadline and not (any("failsafe" in t for t in texts) or FAILSAFE_MODE in modes):
             try:
                 data = sock.recv(4096)

@@ -37,7 +37,7 @@ def test_the_relay_and_the_emulator_parse_with_the_same_grammar():
 
 
 @pytest.mark.parametrize("autopilot, custom_mode, name", [
-    (0, 1, "REMOTE"), (3, 15, "GUIDED"), (3, 5, "FBWA"), (12, 6 << 16, "OFFBOARD"),
+    (0, 0x101, "REMOTE"), (0, 1, "mode 1"), (3, 15, "GUIDED"), (3, 5, "FBWA"), (12, 6 << 16, "OFFBOARD"),
     (12, (4 << 16) | (3 << 24), "AUTO.LOITER"), (3, 99, "mode 99"), (3, None, "-")])
 def test_modes_have_names_in_the_three_dialects(autopilot, custom_mode, name):
     assert mode_name(autopilot, custom_mode) == name

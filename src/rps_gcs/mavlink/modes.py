@@ -1,6 +1,7 @@
 """HEARTBEAT.custom_mode as a name, for the three dialects the station flies (pure data).
 
-- rps (MAV_AUTOPILOT_GENERIC, the emulator's own personality): docs/protocol.md;
+- rps (MAV_AUTOPILOT_GENERIC, the emulator's own personality): docs/protocol.md, which the
+  emulator also announces by MAVLink's standard modes protocol (AVAILABLE_MODES);
 - ArduPlane (MAV_AUTOPILOT_ARDUPILOTMEGA): ArduPlane/mode.h, ``Mode::Number``;
 - PX4 (MAV_AUTOPILOT_PX4): src/modules/commander/px4_custom_mode.h, main mode in bits 16-23 and
   sub mode in bits 24-31.
@@ -10,7 +11,12 @@ from __future__ import annotations
 
 from pymavlink.dialects.v20 import common as mavlink
 
-RPS_MODES = {0: "HOLD", 1: "REMOTE", 2: "FAILSAFE"}
+# Numbers no other table claims: pymavlink's mode_string_v10 (so MAVProxy) names any non-PX4
+# autopilot's custom_mode by ArduPilot's table for its MAV_TYPE (a fixed wing's 0, 1, 2 read as
+# MANUAL, CIRCLE, STABILIZE), and ArduPilot's mode numbers are uint8; below 0x10000 the PX4
+# reading (main mode in bits 16-23) finds no mode either. Not 0: CURRENT_MODE's
+# intended_custom_mode says "unknown" with 0.
+RPS_MODES = {0x100: "HOLD", 0x101: "REMOTE", 0x102: "FAILSAFE"}
 
 # ArduPlane/mode.h, Mode::Number
 PLANE_MODES = {0: "MANUAL", 1: "CIRCLE", 2: "STABILIZE", 3: "TRAINING", 4: "ACRO", 5: "FBWA", 6: "FBWB",

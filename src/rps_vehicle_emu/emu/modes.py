@@ -11,14 +11,18 @@ import enum
 from pymavlink.dialects.v20 import common as mavlink
 
 from rps_gcs.mavlink.modes import PLANE_MODES  # ArduPlane/mode.h, Mode::Number (the station names them too)
+from rps_gcs.mavlink.modes import RPS_MODES  # the numbers, in the one table the station reads them by
+
+_NUMBER = {name: number for number, name in RPS_MODES.items()}
 
 
 class Mode(enum.IntEnum):
-    """HEARTBEAT.custom_mode. HOLD and FAILSAFE fly the same law (CAS holds n_yc = 1 g)."""
+    """HEARTBEAT.custom_mode (why these numbers: rps_gcs.mavlink.modes). HOLD and FAILSAFE fly
+    the same law (CAS holds n_yc = 1 g)."""
 
-    HOLD = 0  # boot: no command received yet
-    REMOTE = 1  # following the ground station's n_yc (SET_ATTITUDE_TARGET body pitch rate)
-    FAILSAFE = 2  # commands stopped for longer than the failsafe timeout
+    HOLD = _NUMBER["HOLD"]  # boot: no command received yet
+    REMOTE = _NUMBER["REMOTE"]  # following the ground station's n_yc (SET_ATTITUDE_TARGET body pitch rate)
+    FAILSAFE = _NUMBER["FAILSAFE"]  # commands stopped for longer than the failsafe timeout
 
 
 class FsEvent(enum.Enum):
