@@ -20,6 +20,13 @@ EARTH_RADIUS_M = 6_371_000.0
 SENSORS = (mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
            | mavlink.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE | mavlink.MAV_SYS_STATUS_SENSOR_DIFFERENTIAL_PRESSURE
            | mavlink.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | mavlink.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION)
+# A 0 in SYS_STATUS.onboard_control_sensors_health says "error" (common.xml), so a subsystem the
+# vehicle does not have reads healthy, as ArduPilot sends its absent fence (GCS_Common.cpp,
+# update_sensor_status_flags): MAVProxy's fence module announced "fence breach" at a 0 GEOFENCE
+# bit. EXTENSION_USED is a flag of the present word only.
+SUBSYSTEMS = sum(bit for bit in mavlink.enums["MAV_SYS_STATUS_SENSOR"]
+                 if bit not in (mavlink.MAV_SYS_STATUS_EXTENSION_USED, mavlink.MAV_SYS_STATUS_SENSOR_ENUM_END))
+ABSENT = SUBSYSTEMS & ~SENSORS
 CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT | mavlink.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
                 | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
 # HIGHRES_IMU.fields_updated: acc (0-2), gyro (3-5), abs pressure (9), diff pressure (10),
@@ -87,7 +94,7 @@ class TelemetryComposer:
         c = self.counters
         total = c.rx_frames + c.rx_bad
         drop = _int(1e4 * c.rx_bad / total, 0, 10000) if total else 0
-        health = SENSORS if self.vehicle.is_finite() else 0
+        health = (SENSORS if self.vehicle.is_finite() else 0) | ABSENT
         return self.tx.sys_status_encode(SENSORS, SENSORS, health, _int(self.load_permille, 0, 1000),
                                          65535, -1, -1, drop, c.rx_bad % 65536, 0, 0, 0, 0)
 
