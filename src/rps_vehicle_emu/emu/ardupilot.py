@@ -107,6 +107,14 @@ class ArduPlaneVehicle(MavlinkVehicle):
     def _streamable(self, msg_id: int) -> bool:
         return super()._streamable(msg_id) and msg_id not in NOT_STREAMABLE
 
+    # ArduPlane names its modes by the number (MAVProxy, QGC and the station know the table): the
+    # personality sends no AVAILABLE_MODES / CURRENT_MODE (the rps personality's standard_modes)
+    def _requested(self, msg_id: int, param2: float) -> int | None:
+        return None
+
+    def _send_current_mode(self) -> None:
+        pass
+
     # ---------------------------------------------------------------- modes
 
     def _set_plane_mode(self, mode: int) -> int:

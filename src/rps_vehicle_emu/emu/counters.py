@@ -25,6 +25,7 @@ class Counters:
     params_set: int = 0
     params_refused: int = 0
     replies_suppressed: int = 0  # refusal STATUSTEXTs and parameter lists over their budget
+    ftp_refused: int = 0  # FILE_TRANSFER_PROTOCOL requests answered with a NAK (no FTP here: emu/ftp.py)
     nyc_logged: int = 0  # NAMED_VALUE_FLOAT "NYC" seen (logging only, never flown)
     signing: dict = field(default_factory=dict)  # with a key: accepted_signed, rejected_* by reason
 

@@ -9,6 +9,8 @@
     command_intake  SET_ATTITUDE_TARGET -> n_yc, with the hostile-input checks (emu/command_intake.py)
     commands        COMMAND_LONG/_INT: message intervals, requested messages   (emu/commands.py)
     modes           the failsafe state machine and mode tables                 (emu/modes.py)
+    standard_modes  the modes by name: AVAILABLE_MODES, CURRENT_MODE           (emu/standard_modes.py)
+    ftp             FILE_TRANSFER_PROTOCOL, not offered: a NAK to each request (emu/ftp.py)
 
 and keeps what ties them: the plant clock, the mode, the dispatch table, the flight command.
 The shell feeds it ``receive(now_s, datagram)`` (or ``receive_stream`` for TCP) and asks
@@ -34,15 +36,18 @@ from rps_vehicle_emu.emu.command_intake import addressing_refusal, rate_target
 from rps_vehicle_emu.emu.commands import CommandProtocol
 from rps_vehicle_emu.emu.config import EmuFile
 from rps_vehicle_emu.emu.counters import Counters
+from rps_vehicle_emu.emu import ftp
 from rps_vehicle_emu.emu.modes import BASE_MODE, SYSTEM_STATUS, FsEvent, Mode, next_mode
 from rps_vehicle_emu.emu.param_protocol import Param, ParamProtocol, rps_param_table
+from rps_vehicle_emu.emu.standard_modes import CurrentModeSchedule, current_mode, requested
 from rps_vehicle_emu.emu.streams import EPS_S, STREAMS, StreamSchedule
 from rps_vehicle_emu.emu.telemetry import TelemetryComposer
 from rps_vehicle_emu.emu.wire import Wire
 from rps_vehicle_emu.vehicle.vehicle import Vehicle, VehicleSample
 
 # messages whose target_system/component must be us (0: broadcast) before they are handled
-ADDRESSED = frozenset({"COMMAND_LONG", "COMMAND_INT", "PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"})
+ADDRESSED = frozenset({"COMMAND_LONG", "COMMAND_INT", "PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET",
+                       "FILE_TRANSFER_PROTOCOL"})
 
 
 class MavlinkVehicle:
@@ -50,7 +55,7 @@ class MavlinkVehicle:
     ``receive_stream``, ``poll``, ``counters``, ``mode``, ``vehicle``, ``interval_s(msg_id)``,
     ``params``. A personality subclasses the hooks: ``_param_table``, ``_init_param_values``,
     ``_streamable``, ``_heartbeat``, ``_after_step``, ``_on_set_attitude_target``,
-    ``_personality_command``."""
+    ``_personality_command``, ``_requested``, ``_send_current_mode``."""
 
     GCS_SYSID_PARAM = "GCS_SYSID"
 
@@ -76,7 +81,8 @@ class MavlinkVehicle:
         self.param_protocol = ParamProtocol(table, self.params, self.streams, self.wire, self.counters,
                                             self.GCS_SYSID_PARAM)
         self.commands = CommandProtocol(self.wire, self.streams, self._build, self.telemetry.autopilot_version,
-                                        self._streamable, self._personality_command)
+                                        self._streamable, self._personality_command, self._requested)
+        self.current_mode_schedule = CurrentModeSchedule()
         pp = self.param_protocol
         self._handlers: dict[str, Callable] = {
             "SET_ATTITUDE_TARGET": self._on_set_attitude_target,
@@ -87,6 +93,7 @@ class MavlinkVehicle:
             "PARAM_REQUEST_LIST": pp.on_request_list,
             "PARAM_REQUEST_READ": pp.on_request_read,
             "PARAM_SET": pp.on_set,
+            "FILE_TRANSFER_PROTOCOL": lambda now_s, m: ftp.refuse(m, self.wire, self.counters),
             "HEARTBEAT": lambda now_s, m: None,  # peers' heartbeats: nothing to do
         }
 
@@ -169,6 +176,7 @@ class MavlinkVehicle:
         else:
             self.wire.statustext(mavlink.MAV_SEVERITY_INFO, "remote n_yc control active")
         self.wire.send(self._heartbeat())  # a mode change is announced at once
+        self._send_current_mode()
 
     def _heartbeat(self):
         return self.wire.tx.heartbeat_encode(mavlink.MAV_TYPE_FIXED_WING, mavlink.MAV_AUTOPILOT_GENERIC, BASE_MODE,
@@ -247,6 +255,15 @@ class MavlinkVehicle:
     def _streamable(self, msg_id: int) -> bool:
         return msg_id in STREAMS
 
+    def _requested(self, msg_id: int, param2: float) -> int | None:
+        """MAV_CMD_REQUEST_MESSAGE of a message that is no stream (AVAILABLE_MODES, CURRENT_MODE):
+        sent, and the result; None when the personality has no such message."""
+        return requested(msg_id, param2, self.mode, self.wire.send)
+
+    def _send_current_mode(self) -> None:
+        self.current_mode_schedule.sent(self.t_s)
+        self.wire.send(current_mode(self.mode))
+
     # ---------------------------------------------------------------- parameters
 
     def _param_table(self) -> list[Param]:
@@ -270,6 +287,8 @@ class MavlinkVehicle:
         self.wire.refresh_signing(now_s)
         for msg_id in self.streams.due(self.t_s):
             self.wire.send(self._build(msg_id))
+        if self.current_mode_schedule.due(self.t_s):
+            self._send_current_mode()
         return self.wire.take_frames()
 
     def _build(self, msg_id: int):
