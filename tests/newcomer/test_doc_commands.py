@@ -6,7 +6,9 @@ rps-netem, a station without --duration, rps-ident fly) is left running while th
 a finite command is waited for; at the end of the block every server still running gets SIGINT,
 as a user's Ctrl-C. A command passes when it prints no traceback and exits 0, or exits as the
 interrupted server it is (rps-gcs says "no vehicle was ever heard" with exit 1 when its vehicle
-was not part of the block). Blocks that need SITL, PX4 or make are skipped (listed below)."""
+was not part of the block). MAVProxy (make install brings it) is a server too, its stdin a pipe
+nobody writes to, as a terminal nobody types into (at end of input it quits). Blocks that need
+SITL, PX4, mavlink-router or make are skipped (listed below)."""
 
 from __future__ import annotations
 
@@ -26,11 +28,12 @@ from tests.support.browser import interrupt
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-TOOLS = ("rps-gcs", "rps-emu", "rps-netem", "rps-sim", "rps-ident")
+TOOLS = ("rps-gcs", "rps-emu", "rps-netem", "rps-sim", "rps-ident", "mavproxy.py")
 # a block with one of these needs what this machine may lack (SITL, PX4, the clone's Makefile)
 NEEDS_MORE = {"make": "runs in the clone (make demo / make test are this suite's own entry points)",
               "arduplane": "ArduPlane SITL", "export": "PX4 SIH paths", "python": "a SITL harness",
-              "pytest": "the SITL tests", "PX4_SIMULATOR=sihsim": "PX4 SIH"}
+              "pytest": "the SITL tests", "PX4_SIMULATOR=sihsim": "PX4 SIH",
+              "mavlink-routerd": "mavlink-router (a C++ program built from its own repository)"}
 # finite commands that need an input an earlier command of a real flight would have made
 NEEDS_INPUT = {("rps-ident", "tlog"): "fits the tlog of a flown excitation (an interrupted fly has none)"}
 SERVER_WAIT_S = 6.0  # a server runs this long before the next command of its block starts
@@ -40,7 +43,8 @@ BLOCK_RUN_S = 12.0  # a block's servers run at least this long in all
 # seconds given): the two-terminal flight's station, started last, flies a few seconds after its
 # start, later on a loaded machine (a run beside a busy machine was interrupted 1.4 s into its flight)
 FLYING = r"status: t +\d+\.\d s \| REMOTE \(flying\) \| RTT 0\.\d\d s"
-BLOCK_UNTIL = {"README.md#2": ("rps-gcs", FLYING, 30.0)}
+# (the router block's station flies through MAVProxy: tests/integration/test_router_live.py checks more)
+BLOCK_UNTIL = {"README.md#2": ("rps-gcs", FLYING, 30.0), "README.md#4": ("rps-gcs", FLYING, 30.0)}
 
 
 def sh_blocks(path: Path) -> list[list[str]]:
@@ -65,6 +69,8 @@ def is_server(cmd: str) -> bool:
     w = _words(cmd)
     if w[0] in ("rps-emu", "rps-netem"):
         return "--duration" not in w
+    if w[0] == "mavproxy.py":
+        return True
     if w[0] == "rps-gcs":
         return "--duration" not in w and "--print-config" not in w
     return w[:2] == ["rps-ident", "fly"]
@@ -94,8 +100,9 @@ def _skip_reason(cmds: list[str]) -> str | None:
 def _start(cmd: str, cwd: Path, n: int):
     env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}", "PYTHONUNBUFFERED": "1"}
     log = (cwd / f"cmd{n}.log").open("w")
+    stdin = subprocess.PIPE if _words(cmd)[0] == "mavproxy.py" else subprocess.DEVNULL
     p = subprocess.Popen(cmd, shell=True, cwd=cwd, env=env, stdout=log, stderr=subprocess.STDOUT,
-                         stdin=subprocess.DEVNULL, start_new_session=True)
+                         stdin=stdin, start_new_session=True)
     return p, cwd / f"cmd{n}.log"
 
 
@@ -148,12 +155,17 @@ def test_doc_commands_run_as_written_from_another_directory(request, tmp_path, w
         running = {id(p) for _, p, _ in started if p.poll() is None or p.returncode in (-2, 130)}
         for _, p, _ in started:
             interrupt(p)  # a user's Ctrl-C to the process group, SIGKILL if it hangs
+            if p.stdin is not None:
+                p.stdin.close()
     failures = [f"{cmd}: {why}" for cmd, p, log in started
                 if (why := _verdict(cmd, p.returncode, log.read_text(), id(p) in running))]
     assert not failures, "\n".join(failures)
+    if where in BLOCK_UNTIL:  # what the block's servers had to print, they printed
+        tool, pattern, _ = BLOCK_UNTIL[where]
+        out = next(log.read_text() for cmd, _, log in started if cmd.startswith(tool))
+        assert re.search(pattern, out), out[-3000:]
     if where == "README.md#2":  # the two-terminal flight: the live console and the viewer URL
         gcs = next(log.read_text() for cmd, _, log in started if cmd.startswith("rps-gcs"))
-        assert re.search(FLYING, gcs), gcs
         assert "web viewer: http://127.0.0.1:9090/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A9876%2Fproxy" in gcs
         verify = subprocess.run([str(BIN / "rerun"), "rrd", "verify", str(tmp_path / "out/flight/run.rrd")],
                                 capture_output=True, text=True, timeout=120)
