@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib.util
 import re
+import shutil
 import socket
 import subprocess
 import time
@@ -18,7 +19,8 @@ from pymavlink.dialects.v20 import development as dev  # it has AVAILABLE_MODES,
 
 from rps_gcs.mavlink.modes import PLANE_MODES, RPS_MODES
 from rps_vehicle_emu.emu.modes import Mode
-from tests.support.procs import HOST, free_port, realtime, start, start_emu, start_gcs, stop, summary, wait_bound
+from tests.support.procs import (HOST, can_realtime, free_port, realtime, start, start_emu, start_gcs, stop, summary,
+                                 wait_bound)
 
 # Alone (make test's second part), as tests/integration/test_gcs_loop.py: the flight's settling and
 # its measured round trip are what a loaded machine spoils.
@@ -81,11 +83,14 @@ class Listener:
 
 
 def start_mavproxy(tmp_path: Path, master_port: int, *outs: int) -> subprocess.Popen:
-    """MAVProxy headless with its default modules (those that said "fence breach" and timed FTP out)."""
+    """MAVProxy headless with its default modules (those that said "fence breach" and timed FTP out).
+    In the flight's path, so at the real-time priority the flight's own processes take where
+    permitted (busy_host.realtime): MAVProxy has no such option, chrt gives it (a select loop)."""
     args = ["MAVProxy.mavproxy", "--master", f"udpin:{HOST}:{master_port}",
             *(a for port in outs for a in ("--out", f"udpout:{HOST}:{port}")),
             "--daemon", "--non-interactive", f"--state-basedir={tmp_path}"]
-    return start("mavproxy", args, tmp_path / "mavproxy.out", cwd=tmp_path)
+    prefix = ("chrt", "--fifo", "20") if can_realtime() and shutil.which("chrt") else ()
+    return start("mavproxy", args, tmp_path / "mavproxy.out", prefix, cwd=tmp_path)
 
 
 def test_a_flight_through_mavproxy_with_a_second_listener(tmp_path):
