@@ -1,8 +1,9 @@
 """COMMAND_LONG / COMMAND_INT: the message services every personality shares (set/get a
-stream's interval, request one message or AUTOPILOT_VERSION, or one the personality offers
-besides); any other command goes to the personality. Every command is answered with COMMAND_ACK, also one whose parameters are NaN, inf
-or out of range (DENIED by the handler that checks them, FAILED if a handler raised). The dispatcher has already checked
-that the command is addressed to us.
+stream's interval, request one message: a stream's, AUTOPILOT_VERSION, or one the personality
+offers besides); any other command goes to the personality. Every command is answered with
+COMMAND_ACK, also one whose parameters are NaN, inf or out of range (DENIED by the handler that
+checks them, FAILED if a handler raised). The dispatcher has already checked that the command
+is addressed to us.
 """
 
 from __future__ import annotations
