@@ -74,7 +74,7 @@ def plant_of(emu_toml: Path) -> str:
     from rps_vehicle_emu.emu.config import load_emu_config
 
     v = load_emu_config(emu_toml).file.vehicle
-    return f"JSBSim {v.jsbsim.aircraft}" if v.model == "jsbsim" else "the paper's model, Case II"
+    return v.describe() if v.model == "jsbsim" else "the paper's model, Case II"
 
 
 def print_summary(s: dict, out: Path, plant: str) -> None:

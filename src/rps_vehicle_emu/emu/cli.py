@@ -16,6 +16,7 @@ from rps_gcs.realtime import add_realtime_arguments, realtime_request, run_loop,
 single_threaded_blas()  # before numpy is imported (docs/performance.md)
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -124,6 +125,8 @@ def main(argv: list[str] | None = None) -> int:
 
     def log(record: str) -> None:
         print(record if args.json else human_line(record), file=sys.stderr, flush=True)
+
+    log(json.dumps({"event": "plant", "flies": cfg.file.vehicle.describe(), "config": str(config)}))
 
     try:
         shell = EmuProcess(core, endpoint, make_uplink, downlink, duration_s=args.duration,

@@ -32,6 +32,12 @@ class VehicleSection(ConfigModel):
                                  "([vehicle.jsbsim], docs/jsbsim.md)")
     jsbsim: JsbsimPlant = Field(default_factory=JsbsimPlant, description="used when model = 'jsbsim'")
 
+    def describe(self) -> str:
+        """What the emulator flies, in words (its log's first line, the demo's banner)."""
+        if self.model == "jsbsim":
+            return f"JSBSim {self.jsbsim.aircraft}"
+        return f"the paper's model (eqs. 1-3 of {self.file})"
+
     @model_validator(mode="after")
     def _fdm_divides_plant(self) -> "VehicleSection":
         if self.model == "jsbsim" and self.plant_rate_hz % self.jsbsim.fdm_rate_hz:
