@@ -27,15 +27,13 @@ not lower ω_c as a delay grows (real pilots partly do: crossover regression).
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 from pydantic import Field
 
 from rps_gcs.config_base import ConfigModel
 from rps_gcs.constants import G_MPS2
-
 
 
 class PilotModelParams(ConfigModel):
@@ -87,52 +85,104 @@ def pio_onset_delay_s(p: PilotModelParams) -> float:
     return max(math.radians(phase_margin_deg(p)) / p.crossover_radps, 0.0)
 
 
+class PilotGains(NamedTuple):
+    """The sampled crossover pilot's numbers as floats (``integrate``, ``quickened``: 1.0 or 0.0),
+    for crossover_step and pilot_error. ``delay_ticks``: τ_e/dt; ``line_len``: the delay line's
+    length (ceil(τ_e/dt) + 2 past errors); ``lag_a``: e^{-dt/T_I} (0 without a lag)."""
+
+    gain: float
+    lead_s: float
+    integrate: float
+    lag_s: float
+    lag_a: float
+    delay_ticks: float
+    line_len: float
+    dt_s: float
+    output_limit: float
+    quickened: float
+
+    @classmethod
+    def of(cls, p: PilotModelParams, eq: Equalisation, dt_s: float) -> "PilotGains":
+        n = p.effective_delay_s / dt_s
+        return cls(eq.gain, eq.lead_s, float(eq.integrate), p.lag_s, math.exp(-dt_s / p.lag_s) if p.lag_s > 0 else 0.0,
+                   n, float(int(math.ceil(n)) + 2), dt_s, p.output_limit, float(p.looks_at == "quickened"))
+
+
+class PilotState(NamedTuple):
+    """What the pilot carries from tick to tick besides its delay line: the line's oldest slot
+    (``head``, an index), the previous delayed error (the backward-difference lead), the lag
+    filter's state, the integrator and the last output."""
+
+    head: float
+    prev: float
+    lag: float
+    integ: float
+    output: float
+
+    @classmethod
+    def initial(cls) -> "PilotState":
+        return cls(0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def crossover_step(g: PilotGains, st: PilotState, line, error: float) -> tuple[float, PilotState]:
+    """(the stick for this tick, the new state) from the error the pilot sees now. ``line``: the
+    delay line, ``line_len`` past errors in a ring that is never shifted (the oldest at ``head``;
+    all 0 at the start), written here. Arithmetic only (the fast engine compiles it:
+    rps_sim.fast.laws)."""
+    n_line = int(g.line_len)
+    head = int(st.head)
+    line[head] = error  # the newest replaces the oldest: the line moves on by one
+    head = head + 1 if head + 1 < n_line else 0
+    i = n_line - 1 - g.delay_ticks  # the error τ_e ago, between two entries (linear interpolation)
+    lo = int(math.floor(i))
+    f = i - lo
+    e = line[(head + lo) % n_line] * (1.0 - f) + line[(head + min(lo + 1, n_line - 1)) % n_line] * f
+    lag = st.lag
+    if g.lag_s > 0:  # (T_L s + 1)/(T_I s + 1) = T_L/T_I + (1 - T_L/T_I)/(T_I s + 1)
+        r = g.lead_s / g.lag_s
+        lag = g.lag_a * lag + (1.0 - g.lag_a) * e
+        shaped = r * e + (1.0 - r) * lag
+    else:
+        shaped = e + g.lead_s * (e - st.prev) / g.dt_s
+    lim = g.output_limit
+    integ = st.integ
+    if g.integrate != 0.0:
+        integ = min(max(integ + g.gain * shaped * g.dt_s, -lim), lim)
+        out = integ
+    else:
+        out = min(max(g.gain * shaped, -lim), lim)
+    return out, PilotState(float(head), e, lag, integ, out)
+
+
+def pilot_error(g: PilotGains, target_rad: float, delayed_rad: float, quickened_rad: float) -> float:
+    """The error the pilot flies: the target minus the marker it looks at (0 when that marker
+    is not finite). Arithmetic only (compiled by rps_sim.fast.laws)."""
+    shown = quickened_rad if g.quickened != 0.0 else delayed_rad
+    return target_rad - shown if math.isfinite(shown) else 0.0
+
+
 class CrossoverPilot:
     """Y_p = K_p (T_L s + 1)/(T_I s + 1) e^{-τ_e s} [· 1/s], sampled every ``dt_s``.
 
     The delay is a line of past errors read with linear interpolation (τ_e need not be a
     multiple of dt); the lead/lag is exact for a piecewise-linear error when T_I > 0 (ZOH of
-    the lag part), a backward difference when T_I = 0; the integrator stops at the limit."""
+    the lag part), a backward difference when T_I = 0; the integrator stops at the limit.
+    The step is crossover_step's (written once: the fast engine compiles the same function)."""
 
     def __init__(self, p: PilotModelParams, eq: Equalisation, dt_s: float):
         self.p, self.eq, self.dt_s = p, eq, dt_s
         self.gain, self.lead_s = eq.gain, eq.lead_s
-        self._n = p.effective_delay_s / dt_s
-        self._line: deque[float] = deque([0.0] * (int(math.ceil(self._n)) + 2), maxlen=int(math.ceil(self._n)) + 2)
-        self._prev = 0.0  # the previous delayed error (the backward-difference lead)
-        self._lag = 0.0  # the lag filter's state
-        self._a = math.exp(-dt_s / p.lag_s) if p.lag_s > 0 else 0.0
-        self._int = 0.0
-        self.output = 0.0
+        self.gains = PilotGains.of(p, eq, dt_s)
+        self.state = PilotState.initial()
+        self.line = [0.0] * int(self.gains.line_len)
 
-    def _delayed(self) -> float:
-        """The error τ_e ago (the newest error is at the right end of the line)."""
-        line = self._line
-        i = len(line) - 1 - self._n
-        lo = int(math.floor(i))
-        f = i - lo
-        return line[lo] * (1.0 - f) + line[min(lo + 1, len(line) - 1)] * f
+    @property
+    def output(self) -> float:
+        return self.state.output
 
     def step(self, error: float) -> float:
         """Take the error the pilot sees now; return the stick for this tick."""
-        p = self.p
-        self._line.append(error)
-        e = self._delayed()
-        if p.lag_s > 0:  # (T_L s + 1)/(T_I s + 1) = T_L/T_I + (1 - T_L/T_I)/(T_I s + 1)
-            r = self.lead_s / p.lag_s
-            self._lag = self._a * self._lag + (1.0 - self._a) * e
-            shaped = r * e + (1.0 - r) * self._lag
-        else:
-            shaped = e + self.lead_s * (e - self._prev) / self.dt_s
-        self._prev = e
-        lim = p.output_limit
-        if self.eq.integrate:
-            nxt = self._int + self.gain * shaped * self.dt_s
-            self._int = min(max(nxt, -lim), lim)
-            out = self._int
-        else:
-            out = min(max(self.gain * shaped, -lim), lim)
-        self.output = out
+        out, self.state = crossover_step(self.gains, self.state, self.line, error)
         return out
 
 
@@ -150,8 +200,7 @@ class ModelPilot:
         self.error = 0.0
 
     def step(self, raw_target_rad: float, delayed_rad: float, quickened_rad: float) -> float:
-        shown = quickened_rad if self.p.looks_at == "quickened" else delayed_rad
         target = self.target.x_c
         self.target.step(raw_target_rad)
-        self.error = target - shown if math.isfinite(shown) else 0.0
+        self.error = pilot_error(self.core.gains, target, delayed_rad, quickened_rad)
         return self.core.step(self.error)
