@@ -1,12 +1,16 @@
 """Smith, filtered Smith and the implicit eq. (12) against an exact simulation of the linear model."""
 
+import math
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 from rps_gcs.prediction.factory import make_predictor
 from rps_gcs.prediction.history import CommandHistory
-from rps_gcs.prediction.implicit import ImplicitPredictor, solve_fixed_point
+from rps_gcs.prediction.implicit import (MAX_ITERATIONS, SOLVED, ImplicitPredictor, fixed_point_next,
+                                         fixed_point_start, solve_fixed_point)
 from rps_gcs.prediction.linear_model import LinearModel
 
 UP, DOWN, H, T_END = 0.25, 0.25, 0.01, 3.0
@@ -71,3 +75,40 @@ def test_fixed_point_solves_the_limited_equation():
     f = lambda u: 3.0 - 4.0 * u  # noqa: E731  a feedback law: the root of u = 3 - 4u is 0.6
     assert solve_fixed_point(f, -3.0, 7.0) == pytest.approx(0.6, abs=1e-9)
     assert solve_fixed_point(lambda u: 50.0 - u, -3.0, 7.0) == 7.0  # clipped at the limit
+
+
+def _laws(seed: int, n: int):
+    """Feedback laws of the shapes the station's controllers have: a falling gain with a
+    saturating (tanh, as SPASM's switching) and a smooth nonlinear part, roots inside the limits,
+    at them and beyond them."""
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        a, k, c, d = rng.normal(0.0, 4.0), rng.uniform(0.05, 20.0), rng.normal(), rng.uniform(0.0, 3.0)
+        yield lambda u, a=a, k=k, c=c, d=d: a - k * u + c * math.sin(u) - d * math.tanh(5.0 * u)
+
+
+def test_the_fixed_point_solve_is_brentq_on_the_limited_equation():
+    """solve_fixed_point is written out (so the fast engine compiles it) and must answer as scipy's
+    brentq does on g(u) = u - clip(f(u)): the oracle here. Its iterations are brentq's, so the
+    answers agree to the last bit; a stated tolerance of 1e-12 is what the test needs."""
+    lo, hi, tol = -3.0, 7.0, 1e-10
+    inside = 0
+    for f in _laws(11, 400):
+        g = lambda u, f=f: u - min(max(f(u), lo), hi)  # noqa: E731
+        want = lo if g(lo) >= 0 else hi if g(hi) <= 0 else brentq(g, lo, hi, xtol=tol)
+        got = solve_fixed_point(f, lo, hi, tol)
+        assert got == pytest.approx(want, abs=1e-12)
+        assert abs(g(got)) <= 1e-9 or got in (lo, hi)
+        inside += lo < want < hi
+    assert inside > 300  # most roots lie inside: Brent's iterations, not the end tests, were tried
+
+
+def test_the_fixed_point_solve_stops_within_its_tolerance_and_its_iteration_bound():
+    """A law steep enough that interpolation is poor falls back to bisection and still ends."""
+    s = fixed_point_start(-3.0, 7.0, 1e-10)
+    calls = 0
+    while s.phase != SOLVED:
+        s = fixed_point_next(s, 1.0 - 1e6 * (s.u - 0.3) ** 3)
+        calls += 1
+    assert calls <= MAX_ITERATIONS + 2
+    assert s.u == pytest.approx(0.3 + np.cbrt((1.0 - s.u) / 1e6), abs=1e-9)
