@@ -25,6 +25,7 @@ from rps_sim.fast.lanes import LANES
 from rps_sim.fast.pack import fixed_delay_counters, fixed_delay_schedules, prepare
 from rps_sim.fast.result import FastResult
 from rps_sim.metrics import compute
+from rps_sim.pilot_metrics import pilot_metrics
 from rps_sim.schedule import LinkSchedule
 from rps_vehicle_emu.vehicle.vehicle import VehicleSample
 
@@ -109,6 +110,30 @@ VARIANTS = {
                                    "link.downlink_netem=delay 250ms 40ms"),
     "measured_over_its_bound": ("case2", "predictor.horizon=measured", "predictor.max_horizon_s=0.55",
                                 "link.uplink_netem=delay 250ms 100ms", "link.downlink_netem=delay 250ms 100ms"),
+    # eq. (12) read implicitly: the command a fixed point (prediction.implicit's solve, compiled)
+    "paper_implicit": ("case2", "predictor.kind=paper_implicit"),
+    "paper_implicit_lqr": ("case3_short", "predictor.kind=paper_implicit", "controller.kind=lqr"),
+    "paper_implicit_dsmc_measured": ("case2", "predictor.kind=paper_implicit", "controller.kind=dsmc",
+                                     "predictor.horizon=measured", "link.uplink_netem=delay 250ms 30ms loss 5%",
+                                     "link.downlink_netem=delay 250ms 60ms"),
+    "paper_implicit_integral_at_the_limit": ("case2", "predictor.kind=paper_implicit", "controller.spasm.k_i=2.0",
+                                             "controller.n_yc_max_g=1.0", "controller.spasm.surface=reference_load"),
+    "paper_implicit_pilot": ("case2", "predictor.kind=paper_implicit", "pilot.source=model",
+                             "pilot.model.crossover_radps=0.25"),
+    # the crossover pilot model in the loop (rps_gcs.pilot.model): flying n_yc itself, commanding
+    # gamma to a station loop, its delay a whole number of ticks or none, the output limit reached
+    "pilot_direct": ("case2", "pilot.source=model", "controller.kind=direct"),
+    "pilot_direct_delayed_lag": ("case2", "pilot.source=model", "controller.kind=direct", "pilot.model.looks_at=delayed",
+                                 "pilot.model.lag_s=0.1", "pilot.model.crossover_radps=1.5"),
+    "pilot_spasm": ("case2", "pilot.source=model", "pilot.model.crossover_radps=0.25", "pilot.model.lag_s=0.1"),
+    "pilot_spasm_integral_limited": ("case2", "pilot.source=model", "pilot.model.effective_delay_s=0.2",
+                                     "pilot.model.output_limit=0.2", "controller.spasm.k_i=0.5"),
+    "pilot_lqr_no_delay": ("case3_short", "pilot.source=model", "controller.kind=lqr",
+                           "pilot.model.effective_delay_s=0", "pilot.model.looks_at=delayed"),
+    "pilot_dsmc_first_order": ("case2", "pilot.source=model", "controller.kind=dsmc", "vehicle.model=first_order"),
+    "pilot_smith_measured_jitter": ("case2", "pilot.source=model", "controller.kind=direct", "predictor.kind=smith",
+                                    "predictor.horizon=measured", "link.uplink_netem=delay 250ms 30ms loss 5%",
+                                    "link.downlink_netem=delay 250ms 60ms loss 2%"),
 }
 
 
@@ -117,7 +142,48 @@ def test_variants_match_the_reference(name):
     case, *sets = VARIANTS[name]
     cfg = _cfg(case, "sim.duration_s=6", *sets)
     assert supports(cfg) is None
-    assert_same_run(lockstep.run(cfg), run(cfg))
+    ref, fast = lockstep.run(cfg), run(cfg)
+    assert_same_run(ref, fast)
+    assert_same_pilot(ref, fast)
+
+
+def assert_same_pilot(ref, fast) -> None:
+    """The pilot model's task per tick (NaN without one) within TOL."""
+    a, b = np.asarray(ref.pilot_target_rad, dtype=float), np.asarray(fast.pilot_target_rad, dtype=float)
+    assert a.shape == b.shape and np.array_equal(np.isnan(a), np.isnan(b))
+    assert np.max(np.abs(a - b), initial=0.0, where=~np.isnan(a)) <= TOL
+    assert np.isnan(a).all() == (ref.config.file.pilot.source == "profile")
+
+
+@pytest.mark.parametrize("looks_at,delay_s", [("delayed", 1.0), ("quickened", 1.0), ("delayed", 0.0),
+                                              ("quickened", 0.0)])
+def test_the_pilot_in_the_loop_runs_match_the_reference(looks_at, delay_s):
+    """tests/sim/test_pilot_in_the_loop.py's runs, full length (the delayed marker's PIO at 1 s
+    included): every tick, the truth, the pilot's task and pilot_metrics on the fast engine."""
+    cfg = _cfg("case2", "pilot.source=model", f"pilot.model.looks_at={looks_at}", "pilot.model.crossover_radps=1.5",
+               "pilot.model.lag_s=0.1", "controller.kind=direct", f"link.uplink_delay_s={delay_s / 2}",
+               f"link.downlink_delay_s={delay_s / 2}", "sim.duration_s=30", "sim.plant_rate_hz=500",
+               "station.control_rate_hz=100", "sim.telemetry_rate_hz=100")
+    assert supports(cfg) is None
+    ref, fast = lockstep.run(cfg), run(cfg)
+    assert_same_run(ref, fast)
+    assert_same_pilot(ref, fast)
+    _same_metrics(pilot_metrics(ref), pilot_metrics(fast))
+
+
+def test_pilot_and_implicit_runs_share_a_lane_group():
+    """Each lane's pilot reads its own delay line (of its own length) beside lanes without a pilot,
+    and an implicit solve's trials leave its neighbours' laws alone."""
+    cfgs = [_cfg("case2", "sim.duration_s=4", *sets) for sets in
+            (["pilot.source=model", "controller.kind=direct", "pilot.model.effective_delay_s=0.5"], [],
+             ["pilot.source=model", "pilot.model.crossover_radps=0.25", "pilot.model.effective_delay_s=0.05"],
+             ["pilot.source=model", "controller.kind=direct", "pilot.model.looks_at=delayed",
+              "uncertainty.mode=random", "sim.seed=2"], ["predictor.kind=paper_implicit", "controller.kind=lqr"],
+             ["predictor.kind=paper_implicit", "pilot.source=model", "pilot.model.crossover_radps=0.25"])]
+    for cfg, fast in zip(cfgs, _lane_results(cfgs), strict=True):
+        ref = lockstep.run(cfg)
+        assert_same_run(ref, fast)
+        assert_same_pilot(ref, fast)
 
 
 def test_an_envelope_stop_ends_both_runs_at_the_same_tick():
@@ -244,8 +310,6 @@ def test_a_part_filled_lane_group_of_variants_matches_the_reference():
 
 @pytest.mark.parametrize("sets, word", [
     (("vehicle.model=jsbsim",), "jsbsim"),
-    (("predictor.kind=paper_implicit",), "paper_implicit"),
-    (("pilot.source=model",), "pilot"),
 ])
 def test_supports_names_the_reason_for_a_fallback(sets, word):
     reason = supports(_cfg("case2", *sets))
@@ -385,9 +449,8 @@ def test_rps_sim_picks_the_engine_and_says_which(tmp_path, capsys):
     assert got["auto"].pop("engine") == "fast" and got["reference"].pop("engine") == "reference"
     got["auto"].pop("sim_wall_s"), got["reference"].pop("sim_wall_s")
     _same_metrics(got["reference"], got["auto"])
-    argv = ["configs/case2.toml", "--out", str(tmp_path / "x"), "--engine", "fast", "--set",
-            "predictor.kind=paper_implicit"]
-    assert main(argv) == 2 and "paper_implicit" in capsys.readouterr().err
+    argv = ["configs/case2.toml", "--out", str(tmp_path / "x"), "--engine", "fast", "--set", "vehicle.model=jsbsim"]
+    assert main(argv) == 2 and "jsbsim" in capsys.readouterr().err
 
 
 def test_the_kernel_cache_is_dropped_as_one_when_a_source_changes(tmp_path):

@@ -29,10 +29,11 @@ from rps_gcs.config.schema import ControllerConfig, PredictorConfig, ReferenceCo
 from rps_gcs.control.dsmc import DsmcGains, DsmcParams, DsmcState, dsmc_step
 from rps_gcs.control.lqr import LqrGains, LqrParams
 from rps_gcs.control.spasm import SpasmGains, SpasmParams, SpasmState
+from rps_gcs.pilot.model import PilotGains, PilotModelParams, equalisation
 from rps_gcs.pilot.reference import Prefilter, PrefilterParams, ProfileGains, ProfileParams
 from rps_gcs.prediction.linear_model import LinearModel
 from rps_sim import lockstep
-from rps_sim.config import load_sim_config
+from rps_sim.config import PilotSection, load_sim_config
 from rps_sim.fast import laws, layout, run, supports
 
 TOL = 1e-9
@@ -53,11 +54,15 @@ BASES: dict[str, tuple[tuple[str, ...], ...]] = {
     "reference.prefilter": ((),),
     "reference": ((),),
     "predictor": ((), ("predictor.kind=paper",)),
+    "pilot.model": (("pilot.source=model", "controller.kind=direct"),
+                    ("pilot.source=model", "pilot.model.lag_s=0.1", "pilot.model.crossover_radps=0.25"),
+                    ("pilot.source=model", "controller.kind=direct", "pilot.model.output_limit=1.0")),  # at the limit
+    "pilot": ((),),
 }
 MODELS: dict[str, type[ConfigModel]] = {
     "controller.spasm": SpasmParams, "controller.dsmc": DsmcParams, "controller.lqr": LqrParams,
     "controller": ControllerConfig, "reference.profile": ProfileParams, "reference.prefilter": PrefilterParams,
-    "reference": ReferenceConfig, "predictor": PredictorConfig,
+    "reference": ReferenceConfig, "predictor": PredictorConfig, "pilot.model": PilotModelParams, "pilot": PilotSection,
 }
 # fields a law does not read on the fast path, each with the word supports() names it by (refused),
 # or why it does not move a known-horizon simulation (not read there)
@@ -68,7 +73,7 @@ NOT_READ = {
     "predictor.max_horizon_s": "bounds the measured horizon only",
     "controller.lqr": "a sub-model: its own section", "controller.spasm": "a sub-model",
     "controller.dsmc": "a sub-model",
-    "reference.profile": "a sub-model", "reference.prefilter": "a sub-model",
+    "reference.profile": "a sub-model", "reference.prefilter": "a sub-model", "pilot.model": "a sub-model",
 }
 
 
@@ -150,6 +155,8 @@ LAW_INPUTS: dict[type[ConfigModel], typing.Callable] = {
     LqrParams: lambda p: LqrGains.of(p, MODEL),
     ProfileParams: ProfileGains.of,
     PrefilterParams: lambda p: Prefilter(p, 0.02).gains,
+    PilotModelParams: lambda p: (PilotGains.of(p, equalisation(p, "n_yc", 246.0, 0.28, 0.928), 0.02),
+                                 PilotGains.of(p, equalisation(p, "gamma", 246.0, 0.28, 0.928), 0.02)),
 }
 
 
@@ -246,7 +253,7 @@ def test_the_kernels_laws_are_rps_gcs_functions_compiled():
     """Each compiled law in fast.laws wraps a function of an rps_gcs module (the one the Python
     classes call); fast/ itself defines no law arithmetic under a law's name."""
     compiled = {n: getattr(laws, n) for n in ("spasm_step", "dsmc_step", "lqr_step", "direct_step", "profile_command",
-                                              "prefilter_accel", "linear_step")}
+                                              "prefilter_accel", "linear_step", "crossover_step", "pilot_error")}
     for name, dispatcher in compiled.items():
         assert dispatcher.py_func.__module__.startswith("rps_gcs."), name
         assert dispatcher.py_func.__name__ == name

@@ -64,7 +64,7 @@ def _lane_buffers(n_ticks: int) -> tuple[np.ndarray, np.ndarray]:
     ones (7 MB for 20 s) cost their page faults in every chunk."""
     held = getattr(_buffers, "lanes", None)
     if held is None or held[0].shape[1] != n_ticks:
-        held = (np.empty((LANES, n_ticks, len(L.TICK_FIELDS))), np.empty((LANES, n_ticks, len(L.TRUTH_FIELDS))))
+        held = (np.empty((LANES, n_ticks, len(L.ROW_FIELDS))), np.empty((LANES, n_ticks, len(L.TRUTH_FIELDS))))
         _buffers.lanes = held
     return held
 

@@ -31,7 +31,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from rps_sim.fast.layout import (DT, EPS, MEASURED, N_STEPS, PLANT_FIRST_ORDER, PLANT_KIND, SPT, SPTM,
+from rps_gcs.pilot.model import PilotGains
+from rps_sim.fast.layout import (DT, EPS, MEASURED, N_STEPS, PILOT, PLANT_FIRST_ORDER, PLANT_KIND, SPT, SPTM,
                                              VEH_HI, VEH_LO)
 from rps_sim.fast.history import WIN_SIZE, window_init
 from rps_sim.fast.loop import left_envelope, sample, telemetry_sends
@@ -62,15 +63,16 @@ def first_order_lane(p, W, lane, t, h):
 
 
 @njit(cache=True, inline="always")
-def _init_lanes(P, W, S, win, live, dt):
-    """W's rows (plant.init_lanes), the station state and history window of each scenario, every
-    scenario live."""
+def _init_lanes(P, W, S, win, work, n_ticks, live, dt):
+    """W's rows (plant.init_lanes), the station state, history window and pilot delay line (all
+    0, as CrossoverPilot's starts) of each scenario, every scenario live."""
     init_lanes(P, W, dt)
     n = P.shape[0]
     for j in range(LANES):
         if j < n:
             init_station(P[j], S[j])
             window_init(win[j])
+            _work_arrays(work[j], n_ticks)[9][:] = 0.0
         live[j] = 1 if j < n else 0
 
 
@@ -101,16 +103,28 @@ def _samples(p, j, W, t_veh, send, control, truth3, nt, row, sent, n_sent):
 
 @njit(cache=True, inline="always")
 def _work_arrays(wj, n_max):
-    """A lane's row of ``work`` (WORK_ROWS * n_max + WORK_EXTRA floats) as station.tick's ``mem``,
-    (rt, ru, seg_d, seg_u, aim_t, aim_v, sm_tau, sm_x0, sm_x1): the station's command history
-    (record r is tick r), the predictors' segment buffers, the aims and the Smith model's stored
-    states (each one a tick at most), for n_max ticks."""
+    """A lane's row of ``work`` (WORK_ROWS * n_max + WORK_EXTRA floats, then the longest pilot delay
+    line of the group) as station.tick's ``mem``, (rt, ru, seg_d, seg_u, aim_t, aim_v, sm_tau, sm_x0,
+    sm_x1, line): the station's command history (record r is tick r), the predictors' segment
+    buffers, the aims and the Smith model's stored states (each one a tick at most), for n_max
+    ticks, and the pilot model's delay line (pilot.model.PilotGains.line_len of it read)."""
     return (wj[:n_max + 1], wj[n_max + 1:2 * n_max + 2], wj[2 * n_max + 2:3 * n_max + 5],
             wj[3 * n_max + 5:4 * n_max + 8], wj[4 * n_max + 8:5 * n_max + 9], wj[5 * n_max + 9:6 * n_max + 10],
-            wj[6 * n_max + 10:7 * n_max + 11], wj[7 * n_max + 11:8 * n_max + 12], wj[8 * n_max + 12:9 * n_max + 13])
+            wj[6 * n_max + 10:7 * n_max + 11], wj[7 * n_max + 11:8 * n_max + 12], wj[8 * n_max + 12:9 * n_max + 13],
+            wj[9 * n_max + 13:])
+
+
+@njit(cache=True, inline="always")
+def _line_floats(P):
+    """The longest pilot delay line of the group's scenarios (0 without a pilot model)."""
+    n = 0
+    for j in range(P.shape[0]):
+        n = max(n, int(P[j, PILOT + LINE_LEN]))
+    return n
 
 
 WORK_ROWS, WORK_EXTRA = 9, 13
+LINE_LEN = PilotGains._fields.index("line_len")
 
 
 @njit(cache=True, inline="always")
@@ -156,8 +170,9 @@ def lanes_kernel(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all
     N_STEPS, SPT, SPTM), each on its slices of pack.stack's inputs, into ticks[i] and truth[i]
     ([>= n, rows, fields]; rows filled: n_rows[i], stop codes: stops[i])."""
     n, n_ticks = P.shape[0], ticks.shape[1]
-    work, sent, row, win, S = (np.empty((n, WORK_ROWS * n_ticks + WORK_EXTRA)), np.empty((n, telemetry_sends(P[0]), 3)),
-                               np.empty((1, 12)), np.empty((n, WIN_SIZE)), np.empty((n, N_STATE)))
+    work, sent, row, win, S = (np.empty((n, WORK_ROWS * n_ticks + WORK_EXTRA + _line_floats(P))),
+                               np.empty((n, telemetry_sends(P[0]), 3)), np.empty((1, 12)), np.empty((n, WIN_SIZE)),
+                               np.empty((n, N_STATE)))
     counters = np.zeros((4, LANES), np.int64)
     lanes_body(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all, step_all, tab_off, down_tm, link_all,
                link_off, ticks, truth, n_rows, stops, work, sent, row, win, S, counters)
@@ -179,7 +194,7 @@ def lanes_body(P_, up_t_, up_p_, up_off_, down_t_, down_p_, down_off_, pow_all_,
     W = np.zeros((N_ROWS, LANES))
     dt, n_steps, spt, sptm = P[0, DT], int(P[0, N_STEPS]), int(P[0, SPT]), int(P[0, SPTM])
     n_ticks = ticks3.shape[1]
-    _init_lanes(P, W, S, win, live, dt)
+    _init_lanes(P, W, S, win, work, n_ticks, live, dt)
     stops[:n] = 0
     n_live = n
     n_sent, tm_in, tick_in = 0, 0, 0

@@ -17,13 +17,15 @@ from numba import njit
 from numba.extending import overload
 
 from rps_gcs.control import aims, direct, dsmc, lqr, spasm, windup
+from rps_gcs.pilot import model as pilot_model
 from rps_gcs.pilot import reference
-from rps_gcs.prediction import history, linear_model, smith
+from rps_gcs.prediction import history, implicit, linear_model, smith
 from rps_sim.fast import layout as L
 
-HELPERS = (windup.pushes_past_limit, spasm.project, spasm.tanh, linear_model.linear_step)
+HELPERS = (windup.pushes_past_limit, spasm.project, spasm.tanh, linear_model.linear_step, implicit.brent_step)
 # the source files of the laws compiled here (jit_cache: the kernel's cache depends on them)
-LAW_MODULES = (windup, spasm, dsmc, lqr, direct, reference, linear_model, smith, history, aims)
+LAW_MODULES = (windup, spasm, dsmc, lqr, direct, reference, linear_model, smith, history, aims, pilot_model,
+               implicit)
 
 
 _COMPILED: set = set()
@@ -54,6 +56,10 @@ linear_step = njit(inline="always")(linear_model.linear_step)
 smith_step = njit(inline="always")(smith.smith_step)
 aims_record = njit(inline="always")(aims.aims_record)
 aims_at = njit(inline="always")(aims.aims_at)
+crossover_step = njit(inline="always")(pilot_model.crossover_step)
+pilot_error = njit(inline="always")(pilot_model.pilot_error)
+fixed_point_start = njit(inline="always")(implicit.fixed_point_start)
+fixed_point_next = njit(inline="always")(implicit.fixed_point_next)
 
 
 def _nested(nt: type, start: int, ns: dict, counter: list[int]) -> str:

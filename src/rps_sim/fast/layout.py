@@ -14,6 +14,7 @@ from rps_gcs.control.direct import DirectGains
 from rps_gcs.control.dsmc import DsmcGains, DsmcState
 from rps_gcs.control.lqr import LqrGains, LqrState
 from rps_gcs.control.spasm import SpasmGains, SpasmState
+from rps_gcs.pilot.model import PilotGains, PilotState
 from rps_gcs.pilot.reference import PrefilterGains, ProfileGains
 from rps_gcs.prediction.linear_model import StepGains
 from rps_gcs.prediction.smith import SmithGains, SmithState
@@ -64,10 +65,10 @@ globals().update(PARAMS.names("DT N_STEPS SPT SPTM VEH_LO VEH_HI V_MIN V_MAX ENV
 # station: rates and delays, the model, the history predictor's keys, the controller's kind and limits
 globals().update(PARAMS.names("""
     CTRL_DT CTRL_KIND PRED_KIND PREVIEW UPLINK_S DOWNLINK_S VEH_DELAY PRED_HORIZON PRED_UPLINK MEASURED MAX_HORIZON
-    A00 A01 A10 A11 B0 B1 HIST_KEEP RUN_KEY STEP_QUANTUM U_LO U_HI AIMS_KEEP SM_KEEP
+    A00 A01 A10 A11 B0 B1 HIST_KEEP RUN_KEY STEP_QUANTUM U_LO U_HI AIMS_KEEP SM_KEEP PILOT_KIND
 """))
 # the station's laws: each block holds its gains NamedTuple's fields in order
-PAPER = PARAMS.block("paper", StepGains)  # predictor.paper_step
+PAPER = PARAMS.block("paper", StepGains)  # predictor.paper_step (paper_implicit: ImplicitPredictor.step)
 PREFILTER = PARAMS.block("prefilter", PrefilterGains)
 PREVIEW_STEP = PARAMS.block("preview", StepGains)  # Prefilter.preview_gains at the known horizon
 PROFILE = PARAMS.block("profile", ProfileGains)
@@ -78,18 +79,22 @@ DSMC = PARAMS.block("dsmc", DsmcGains)
 DIRECT = PARAMS.block("direct", DirectGains)
 SMITH = PARAMS.block("smith", SmithGains)  # smith.smith_step (smith and filtered_smith)
 SMITH_INIT = PARAMS.block("smith_init", SmithState)  # SmithState.initial
+PILOT = PARAMS.block("pilot", PilotGains)  # pilot.model.crossover_step (pilot.source "model")
+PILOT_INIT = PARAMS.block("pilot_init", PilotState)  # PilotState.initial
+PILOT_TARGET = PARAMS.block("pilot_target", StepGains)  # the pilot's task: its own prefilter's step
 N_PARAMS = PARAMS.n
 
 STATE = Slots()
 # the station's state vector S: the prefilter, the last finite raw command, the latest telemetry,
 # the command history's extent, the aims' extent (control.aims.Aims), the Smith model's stored states'
-# extent, then each law's state
+# extent, the pilot model's task (its prefilter), then each law's state
 globals().update(STATE.names("ST_PF0 ST_PF1 ST_LAST_RAW ST_HAS_LATEST ST_LT_MEAS ST_LT_ARR ST_LTHETA ST_LNY "
-                             "ST_HBASE ST_HN ST_AIM_HEAD ST_AIM_N ST_SM_HEAD ST_SM_N"))
+                             "ST_HBASE ST_HN ST_AIM_HEAD ST_AIM_N ST_SM_HEAD ST_SM_N ST_PT0 ST_PT1"))
 ST_SPASM = STATE.block("spasm", SpasmState)
 ST_LQR = STATE.block("lqr", LqrState)
 ST_DSMC = STATE.block("dsmc", DsmcState)
 ST_SMITH = STATE.block("smith", SmithState)
+ST_PILOT = STATE.block("pilot", PilotState)
 N_STATE = STATE.n
 
 LINK = Slots()
@@ -103,15 +108,18 @@ LINK_ROW = LINK.n
 # codes
 PLANT_NONLINEAR, PLANT_FIRST_ORDER = 0, 1
 CTRL_SPASM, CTRL_LQR, CTRL_DSMC, CTRL_DIRECT = 0, 1, 2, 3
-PRED_PAPER, PRED_HISTORY, PRED_NONE, PRED_SMITH = 0, 1, 2, 3
+PRED_PAPER, PRED_HISTORY, PRED_NONE, PRED_SMITH, PRED_IMPLICIT = 0, 1, 2, 3, 4
+PILOT_NONE, PILOT_GAMMA, PILOT_NYC = 0, 1, 2  # the profile flies; a pilot model commands gamma; it flies n_yc
 STOP_NONE, STOP_NAN, STOP_ENVELOPE = 0, 1, 2
 STOP_NAMES = (None, "nan", "envelope")
 
-# output rows: the StationTick fields and the VehicleSample fields, in their order
+# output rows: the StationTick fields and the VehicleSample fields, in their order; a tick row
+# (ROW_FIELDS) also holds the pilot model's target (SimResult.pilot_target_rad, NaN without one)
 TICK_FIELDS = ("t_s", "theta_ref_rad", "theta_c_rad", "theta_c_dot_radps", "raw_command_rad", "theta_delayed_rad",
                "n_y_delayed_g", "telemetry_age_s", "theta_pred_rad", "n_y_pred_g", "horizon_s", "s", "lambda_hat",
                "u_unlimited_g", "u_g", "non_finite", "sample_age_s", "stale")
 TRUTH_FIELDS = ("t_s", "V_mps", "alpha_rad", "gamma_rad", "q_radps", "H_m", "pitch_rad", "n_y_g", "elevator_rad",
                 "thrust_n", "n_yc_g", "mach")
-globals().update({"T_" + f.upper(): i for i, f in enumerate(TICK_FIELDS)})
+ROW_FIELDS = TICK_FIELDS + ("pilot_target_rad",)
+globals().update({"T_" + f.upper(): i for i, f in enumerate(ROW_FIELDS)})
 globals().update({"S_" + f.upper(): i for i, f in enumerate(TRUTH_FIELDS)})

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rps_gcs.session.pilot_seat import model_pilot
 from rps_gcs.station import Station
 from rps_vehicle_emu.link.delay import EPS_S
 from rps_sim import lockstep
@@ -98,7 +99,7 @@ def _predictor(P: np.ndarray, st: Station) -> None:
     pr, m, pf = st.predictor, st.model, st.prefilter
     P[L.CTRL_DT] = st.dt_s
     P[L.PRED_KIND] = {"paper": L.PRED_PAPER, "history": L.PRED_HISTORY, "none": L.PRED_NONE,
-                      "smith": L.PRED_SMITH, "filtered_smith": L.PRED_SMITH}[pr.kind]
+                      "smith": L.PRED_SMITH, "filtered_smith": L.PRED_SMITH, "paper_implicit": L.PRED_IMPLICIT}[pr.kind]
     P[L.UPLINK_S], P[L.DOWNLINK_S], P[L.VEH_DELAY] = st.uplink_s, st.downlink_s, st.vehicle_delay_s
     P[L.PRED_HORIZON], P[L.PRED_UPLINK] = pr.horizon_s, pr.uplink_s
     P[L.MEASURED], P[L.MAX_HORIZON] = float(st.measured_horizon), st.max_horizon_s
@@ -106,6 +107,8 @@ def _predictor(P: np.ndarray, st: Station) -> None:
         _block(P, "smith", pr.gains)
         _block(P, "smith_init", pr.state)
         P[L.SM_KEEP] = pr.keep_s
+    elif pr.kind == "paper_implicit":
+        _block(P, "paper", pr.step)
     else:
         _block(P, "paper", pr.paper_step)
     P[L.A00:L.A11 + 1] = m.A.ravel()
@@ -117,7 +120,7 @@ def _predictor(P: np.ndarray, st: Station) -> None:
     P[L.HIST_KEEP] = st.history.keep_s
     P[L.AIMS_KEEP] = st.aims.keep_s
     P[L.RUN_KEY] = round(st.dt_s * 1e6)
-    P[L.STEP_QUANTUM] = pr.step_cache.quantum_s
+    P[L.STEP_QUANTUM] = pr.step_cache.quantum_s if pr.kind != "paper_implicit" else 0.0  # it keeps none
 
 
 def _controller(P: np.ndarray, st: Station) -> None:
@@ -132,6 +135,20 @@ def _controller(P: np.ndarray, st: Station) -> None:
         _block(P, "lqr", st.lqr.gains)
     if st.dsmc is not None:
         _block(P, "dsmc", st.dsmc.gains)
+
+
+def _pilot(P: np.ndarray, f) -> None:
+    """The pilot model lockstep.run flies (session.pilot_seat.model_pilot) when pilot.source is
+    "model": its gains, its initial state and its task's prefilter step (its prefilter starts at
+    rest at 0, as the station state S does)."""
+    pilot = model_pilot(f)
+    if pilot is None:
+        P[L.PILOT_KIND] = L.PILOT_NONE
+        return
+    P[L.PILOT_KIND] = L.PILOT_NYC if f.controller.kind == "direct" else L.PILOT_GAMMA
+    _block(P, "pilot", pilot.core.gains)
+    _block(P, "pilot_init", pilot.core.state)
+    _block(P, "pilot_target", pilot.target.gains.step)
 
 
 def tables(st: Station) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -155,12 +172,12 @@ def tables(st: Station) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _station_part(cfg: SimConfig) -> tuple[np.ndarray, Station, tuple]:
-    """(P with the station's numbers, the Station read, its tables), memoised by what the Station is
-    built from: a batch of scenarios that differ in seed or plant builds one Station (each build
+    """(P with the station's numbers, the pilot model's included, the Station read, its tables),
+    memoised by what they are built from: a batch of scenarios that differ in seed or plant builds one Station (each build
     costs a few scipy expm calls, ~10 ms each when OpenBLAS threads meet a loaded machine)."""
     f = cfg.file
     key = (f.controller.model_dump_json(), f.predictor.model_dump_json(), f.reference.model_dump_json(),
-           f.station.control_rate_hz, cfg.predictor_uplink_s, cfg.predictor_downlink_s)
+           f.pilot.model_dump_json(), f.station.control_rate_hz, cfg.predictor_uplink_s, cfg.predictor_downlink_s)
     got = _STATIONS.get(key)  # as in tables(): one read, the value kept
     if got is None:
         station = Station(f.controller, f.predictor, f.reference, f.station.control_rate_hz,
@@ -168,6 +185,7 @@ def _station_part(cfg: SimConfig) -> tuple[np.ndarray, Station, tuple]:
         P = np.zeros(L.N_PARAMS)
         _predictor(P, station)
         _controller(P, station)
+        _pilot(P, f)
         if len(_STATIONS) >= 256:
             _STATIONS.clear()
         got = _STATIONS[key] = (P, station, tables(station))

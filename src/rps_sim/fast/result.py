@@ -11,7 +11,7 @@ import numpy as np
 
 from rps_gcs.station import StationTick
 from rps_sim.config import SimConfig
-from rps_sim.fast.layout import T_NON_FINITE, T_SAMPLE_AGE_S, T_STALE, TICK_FIELDS, TRUTH_FIELDS
+from rps_sim.fast.layout import T_NON_FINITE, T_PILOT_TARGET_RAD, T_SAMPLE_AGE_S, T_STALE, TICK_FIELDS, TRUTH_FIELDS
 from rps_vehicle_emu.vehicle.model import ResolvedUncertainty
 from rps_vehicle_emu.vehicle.vehicle import VehicleSample
 
@@ -23,7 +23,7 @@ _TRUTH_COL = {name: i for i, name in enumerate(TRUTH_FIELDS)}
 @dataclass
 class FastResult:
     config: SimConfig
-    tick_rows: np.ndarray  # float64[n, 18], StationTick's field order
+    tick_rows: np.ndarray  # float64[n, 19], layout.ROW_FIELDS: StationTick's field order, the pilot's target
     truth_rows: np.ndarray  # float64[n, 12], VehicleSample's field order
     resolved_uncertainty: ResolvedUncertainty
     stopped_early: str | None
@@ -50,4 +50,4 @@ class FastResult:
 
     @property
     def pilot_target_rad(self) -> list[float]:
-        return [float("nan")] * len(self.tick_rows)  # no pilot model in the fast engine
+        return self.tick_rows[:, T_PILOT_TARGET_RAD].tolist()  # NaN without a pilot model

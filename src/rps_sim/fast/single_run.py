@@ -18,7 +18,7 @@ from rps_sim.schedule import LinkSchedule
 
 def _kernel(sc: PackedRun, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int, float]:
     """lanes_kernel on this one scenario with the parameters P: (ticks, truth, rows, stop code, wall s)."""
-    ticks = np.zeros((1, sc.n_ticks, len(L.TICK_FIELDS)))
+    ticks = np.zeros((1, sc.n_ticks, len(L.ROW_FIELDS)))
     truth = np.zeros((1, sc.n_ticks, len(L.TRUTH_FIELDS)))
     n_rows, stops = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
     args = stack([dataclasses.replace(sc, P=P)])

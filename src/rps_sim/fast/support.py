@@ -13,10 +13,6 @@ def supports(cfg: SimConfig) -> str | None:
     f = cfg.file
     if f.vehicle.model not in ("nonlinear", "first_order"):
         return f"vehicle.model {f.vehicle.model!r}: only 'nonlinear' and 'first_order' have kernels"
-    if f.predictor.kind not in ("history", "paper", "none", "smith", "filtered_smith"):
-        return f"predictor.kind {f.predictor.kind!r}: 'paper_implicit' has no kernel"
-    if f.pilot.source != "profile":
-        return f"pilot.source {f.pilot.source!r}: the pilot model has no kernel"
     if f.controller.kind not in ("spasm", "lqr", "dsmc", "direct"):
         return f"controller.kind {f.controller.kind!r}: no kernel"
     if f.reference.preview not in ("hold", "now"):
