@@ -6,7 +6,8 @@
         [--json docs/data/pilot_delay.json] [--from-json]
     .venv/bin/python bench/pilot_delay.py --live    # rps-gcs against rps-emu, 1 s round trip
 
-Each run is the lockstep simulation of configs/case2.toml (the nonlinear vehicle with the
+Each run is the lockstep simulation (the fast engine when numba is installed, the reference
+loop's numbers within 1e-9: tests/sim/test_fast_engine.py) of configs/case2.toml (the nonlinear vehicle with the
 Case II uncertainties, the history predictor) with ``pilot.source = "model"``; the delay is
 split equally between uplink and downlink. Prints one JSON line per run and the markdown table
 for docs/results.md; writes the figure and the JSON.
@@ -34,14 +35,14 @@ LAG_S = 0.1  # the neuromuscular lag (docs/results.md)
 
 def run_one(controller: str, crossover: float, looks_at: str, delay_s: float, duration_s: float) -> dict:
     from rps_sim.config import load_sim_config
-    from rps_sim.lockstep import run
     from rps_sim.pilot_metrics import pilot_metrics
+    from rps_sim.simulation import simulate
 
     sets = ["pilot.source=model", f"pilot.model.looks_at={looks_at}", f"pilot.model.crossover_radps={crossover}",
             f"pilot.model.lag_s={LAG_S}", f"controller.kind={controller}", "predictor.kind=history",
             f"link.uplink_delay_s={delay_s / 2}", f"link.downlink_delay_s={delay_s / 2}",
             f"sim.duration_s={duration_s}"]
-    r = run(load_sim_config(ROOT / "configs" / "case2.toml", sets))
+    r, _engine = simulate(load_sim_config(ROOT / "configs" / "case2.toml", sets))  # the fast engine, where present
     m = pilot_metrics(r)
     return {"controller": controller, "crossover_radps": crossover, "looks_at": looks_at, "delay_s": delay_s, **m}
 
