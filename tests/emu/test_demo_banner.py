@@ -15,11 +15,12 @@ def test_the_banner_names_the_paper_model_or_the_jsbsim_aircraft():
 
 
 def test_the_emulator_log_names_its_plant_first(capsys):
-    """emu.log (the emulator's stderr) says what it flies before anything else."""
+    """emu.log (the emulator's stderr) says what it flies in its first line, the ready line."""
     from rps_vehicle_emu.emu.cli import main
 
     for config, flies in (("emu.toml", "the paper's model (eqs. 1-3 of vehicle.toml)"),
                           ("emu_jsbsim_c172p.toml", "JSBSim c172p")):
         assert main(["--config", str(CONFIGS / config), "--duration", "0.1", "--gcs", "udpout:127.0.0.1:9"]) == 0
         first = capsys.readouterr().err.splitlines()[0]
-        assert first == f"rps-emu: plant: flies {flies}, config {CONFIGS / config}"
+        assert first.startswith("rps-emu: ready on udpout:127.0.0.1:9 ")
+        assert first.endswith(f", plant 500 Hz: {flies}, config {CONFIGS / config}")

@@ -40,6 +40,5 @@ def test_two_gcs_outputs_both_hear_the_vehicle(tmp_path):
     finally:
         _, err = emu.communicate(timeout=30)
     assert "HEARTBEAT" in heard[0] and "HEARTBEAT" in heard[1], (heard, err)
-    first, second = err.splitlines()[:2]
-    assert emu.returncode == 0 and first.startswith("rps-emu: plant: flies "), err
-    assert second.startswith("rps-emu: ready on udpout:127.0.0.1:"), err
+    assert emu.returncode == 0 and err.startswith("rps-emu: ready on udpout:127.0.0.1:"), err
+    assert ", plant 500 Hz: the paper's model" in err.splitlines()[0], err

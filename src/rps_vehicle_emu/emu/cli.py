@@ -16,7 +16,6 @@ from rps_gcs.realtime import add_realtime_arguments, realtime_request, run_loop,
 single_threaded_blas()  # before numpy is imported (docs/performance.md)
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -126,13 +125,11 @@ def main(argv: list[str] | None = None) -> int:
     def log(record: str) -> None:
         print(record if args.json else human_line(record), file=sys.stderr, flush=True)
 
-    log(json.dumps({"event": "plant", "flies": cfg.file.vehicle.describe(), "config": str(config)}))
-
     try:
         shell = EmuProcess(core, endpoint, make_uplink, downlink, duration_s=args.duration,
                            stats_interval_s=cfg.file.stats.interval_s, log=log,
                            signing_state=None if state in (None, "none") else state, realtime=rt,
-                           also_to=tuple(also_to))
+                           also_to=tuple(also_to), plant=f"{cfg.file.vehicle.describe()}, config {config}")
         return run_loop(shell.run(), rt)
     except ValueError as exc:  # a second --gcs that is not udpout
         print(f"rps-emu: {exc}", file=sys.stderr)

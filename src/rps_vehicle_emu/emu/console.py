@@ -25,8 +25,9 @@ def human_line(record: str) -> str:
         return record
     ev = d.get("event")
     if ev == "ready":
+        plant = f": {d['plant']}" if d.get("plant") else ""
         return (f"rps-emu: ready on {d.get('endpoint')} (local port {d.get('bound_port')}), sysid {d.get('sysid')}, "
-                f"plant {d.get('plant_rate_hz', 0):.0f} Hz")
+                f"plant {d.get('plant_rate_hz', 0):.0f} Hz{plant}")
     if ev in ("stats", "exit"):
         return f"rps-emu: {'exit' if ev == 'exit' else 'stats'}: {_stats(d)}"
     if ev == "internal_error":

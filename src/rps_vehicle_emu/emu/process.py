@@ -100,12 +100,13 @@ class EmuProcess:
                  downlink: Any, duration_s: float | None = None, stats_interval_s: float = 5.0,
                  log: Callable[[str], None] | None = None, clock: Callable[[], float] = time.monotonic,
                  signing_state: str | Path | None = None, realtime: RealtimeRequest | None = None,
-                 also_to: tuple[Endpoint, ...] = ()):
+                 also_to: tuple[Endpoint, ...] = (), plant: str = ""):
         """``also_to``: more udpout stations (rps-emu --gcs repeated) sent every downlink frame from
-        the same UDP socket; what they send back reaches the core as the main station's does."""
+        the same UDP socket; what they send back reaches the core as the main station's does.
+        ``plant``: what the core flies, in words (the ready line says it)."""
         if also_to and (endpoint.kind in ("tcpin", "serial") or any(e.kind != "udpout" for e in also_to)):
             raise ValueError("--gcs: a second station must be udpout:HOST:PORT, beside a udp first one")
-        self.also_to = tuple((e.host, e.port) for e in also_to)
+        self.also_to, self.plant = tuple((e.host, e.port) for e in also_to), plant
         self.core = core
         self.realtime_request = realtime
         self.realtime = None  # the RealtimeMode, once the run has started
@@ -287,7 +288,8 @@ class EmuProcess:
         self._t_boot = self.clock()
         self.tick_stats.start()
         self.log(json.dumps({"event": "ready", "endpoint": str(self.endpoint), "bound_port": self.bound_port,
-                             "sysid": self.core.sysid, "plant_rate_hz": 1.0 / self.core.vehicle.dt_s}))
+                             "sysid": self.core.sysid, "plant_rate_hz": 1.0 / self.core.vehicle.dt_s,
+                             "plant": self.plant}))
         try:
             await self._tick_loop()
         finally:
