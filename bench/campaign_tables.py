@@ -33,7 +33,8 @@ def grid(rows: list[dict], x: str, y: str) -> list[str]:
             iae = r.get("iae_theta_rad_s") if r else None
             parts.append("–" if r is None else f"{iae:.3f} {LETTER.get(r['status'], '?')}" if iae is not None
                          else LETTER.get(r["status"], "?"))
-        out.append(f"| {a:g} | " + " | ".join(parts) + " |" if isinstance(a, float) else f"| {a} | " + " | ".join(parts) + " |")
+        out.append(f"| {a:g} | " + " | ".join(parts) + " |" if isinstance(a, float)
+                   else f"| {a} | " + " | ".join(parts) + " |")
     return out
 
 

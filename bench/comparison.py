@@ -101,7 +101,8 @@ def print_runs(pairs, res) -> None:
         for d in DELAYS:
             h, n = res[(c, p, d, "hold")], res[(c, p, d, "now")]
             print(f"| {c} | {p} | {d} | {h['status']} | {h['iae_theta_rad_s']:.3f} | {n['iae_theta_rad_s']:.3f} | "
-                  f"{h['n_yc_peak_to_peak_last_5s_g']:.3f} | {h['n_yc_total_variation_g']:.1f} | {h['n_yc_max_abs_g']:.2f} |")
+                  f"{h['n_yc_peak_to_peak_last_5s_g']:.3f} | {h['n_yc_total_variation_g']:.1f} | "
+                  f"{h['n_yc_max_abs_g']:.2f} |")
 
 
 if __name__ == "__main__":

@@ -182,7 +182,8 @@ def plant_speed(steps: int = 20_000, reps: int = 9) -> None:
     from rps_sim.fast import plant
     from rps_sim.fast.pack import prepare
 
-    P = np.stack([prepare(load_sim_config(ROOT / "configs" / "case2.toml", [f"sim.seed={j}", "uncertainty.mode=random"])).P
+    P = np.stack([prepare(load_sim_config(ROOT / "configs" / "case2.toml",
+                                          [f"sim.seed={j}", "uncertainty.mode=random"])).P
                   for j in range(plant.LANES)])
     dt = float(P[0, L.DT])
     W0 = np.zeros((plant.N_ROWS, plant.LANES))

@@ -378,8 +378,8 @@ def case_replay(base: Path) -> dict:
             time.sleep(1.0)
         sigint_and_time(e)
         c = core_of(exit_stats(log))
-        res[name] = {"replayed": replayed, "oldest_frame_age_s": frame_age_s(all_copied[0]) if all_copied else None, **c,
-                     "accepted_replays": c["commands_accepted"]}
+        res[name] = {"replayed": replayed, "oldest_frame_age_s": frame_age_s(all_copied[0]) if all_copied else None,
+                     **c, "accepted_replays": c["commands_accepted"]}
     res["frames_copied_at_unix_s"] = round(t_copied, 1)
     res["scan"] = {"a1_gcs_tlog": scan_tlog(base / "a1_gcs" / "gcs.tlog"),
                    "a2_gcs_tlog": scan_tlog(base / "a2_gcs" / "gcs.tlog")}
@@ -545,10 +545,13 @@ def case_junk_flood(base: Path) -> dict:
     s = summary(base / "gcs")
     res.update({
         "emu_io": st.get("io"), "emu_overruns": st.get("overruns"),
-        "emu_overruns_cumulative_at_phase_end": overruns, "emu_max_stats_gap_s": stats_gap(e.log), "emu_late_ms_max": (st.get("late_ms") or {}).get("max"),
-        "emu_late_ms_p99": (st.get("late_ms") or {}).get("p99"), "emu_commands_accepted": (st.get("core") or {}).get("commands_accepted"),
+        "emu_overruns_cumulative_at_phase_end": overruns, "emu_max_stats_gap_s": stats_gap(e.log),
+        "emu_late_ms_max": (st.get("late_ms") or {}).get("max"),
+        "emu_late_ms_p99": (st.get("late_ms") or {}).get("p99"),
+        "emu_commands_accepted": (st.get("core") or {}).get("commands_accepted"),
         "emu_links": st.get("links"), "netem_exit": netem_stats(base / "netem.log"),
-        "station_ticks": s["ticks"], "station_failsafe_events": sum("failsafe" in ev.get("text", "") for ev in s["events"]),
+        "station_ticks": s["ticks"],
+        "station_failsafe_events": sum("failsafe" in ev.get("text", "") for ev in s["events"]),
         "rss_mib": rss.table(), "sigint_s": ints, "scan": {"gcs_tlog": scan_tlog(base / "gcs" / "gcs.tlog")},
     })
     r = res["rss_mib"]

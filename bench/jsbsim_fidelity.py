@@ -178,7 +178,8 @@ def print_tables(results: list, quick: bool) -> None:
     by = {(c, p, label): m for c, p, label, m in results}
     for case in CASES:
         for label, _ in pairs(quick):
-            print(f"| {case} | {label} | {fmt(by[(case, 'derived', label)])} | {fmt(by[(case, 'JSBSim F-16', label)])} |")
+            print(f"| {case} | {label} | {fmt(by[(case, 'derived', label)])} | "
+                  f"{fmt(by[(case, 'JSBSim F-16', label)])} |")
 
 
 def main() -> None:

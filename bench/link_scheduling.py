@@ -134,7 +134,8 @@ def max_rate(direction: str, rates: list[int], step_s: float) -> dict:
     best = None
     for rate in rates:
         r = RelayProc(spec if direction == "uplink" else "", spec if direction == "downlink" else "", "select")
-        tx, dest, rx_sock = (r.client, r.listen, r.sink) if direction == "uplink" else (r.sink, r.forward_local, r.client)
+        tx, dest, rx_sock = ((r.client, r.listen, r.sink) if direction == "uplink"
+                             else (r.sink, r.forward_local, r.client))
         rx = Receiver(rx_sock)
         rx.start()
         t0 = time.monotonic()
@@ -172,13 +173,15 @@ def write_doc(result: dict, command: str) -> None:
         "The host has 2 vCPUs shared with other work (see loadavg); tails above a few ms come from the",
         "relay process not being scheduled, which `SCHED_FIFO` removes.",
         "",
-        "| selector | relay priority | loadavg | direction | packets | received | min ms | p50 ms | p99 ms | p99.9 ms | max ms |",
+        "| selector | relay priority | loadavg | direction | packets | received "
+        "| min ms | p50 ms | p99 ms | p99.9 ms | max ms |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for run in result["scheduling"]:
         for d in ("uplink", "downlink"):
             e = run[d]["sched_error_ms"]
-            lines.append(f"| {run['selector']} | {run['priority']} | {run['loadavg_1min']} | {d} | {run[d]['sent']} | {run[d]['received']} | {e['min']} | "
+            lines.append(f"| {run['selector']} | {run['priority']} | {run['loadavg_1min']} | {d} | "
+                         f"{run[d]['sent']} | {run[d]['received']} | {e['min']} | "
                          f"{e['p50']} | {e['p99']} | {e['p999']} | {e['max']} |")
     lines += [
         "",
@@ -206,7 +209,8 @@ def main() -> int:
     ap.add_argument("--step", type=float, default=2.0, help="seconds per rate step")
     ap.add_argument("--rates", default="1000,4000,8000,16000,24000,32000,48000,64000")
     ap.add_argument("--repeat", type=int, default=2, help="scheduling runs per selector (host load varies)")
-    ap.add_argument("--rt", action="store_true", help="also run the relay with --realtime 20 (SCHED_FIFO needs privileges)")
+    ap.add_argument("--rt", action="store_true",
+                    help="also run the relay with --realtime 20 (SCHED_FIFO needs privileges)")
     ap.add_argument("--no-doc", action="store_true")
     args = ap.parse_args()
     runs = [("select", False), ("default", False)] * args.repeat

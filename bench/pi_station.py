@@ -144,7 +144,8 @@ def main(argv=None) -> int:
                "control_rate_hz": a.rate_hz, "profile_duration_s": a.profile_duration_s,
                "reference": {"profile": profile.model_dump(), "prefilter": pre.model_dump()},
                "events": events, "mode": {"before": mode_before}, "internal_errors": 0, "stall_protections": 0,
-               "speed_hold": hold.p.model_dump() if hold is not None else None, "autopilot_params": {}, "controller": f"pi kp={a.kp} ki={a.ki}"}
+               "speed_hold": hold.p.model_dump() if hold is not None else None, "autopilot_params": {},
+               "controller": f"pi kp={a.kp} ki={a.ki}"}
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     return 0
 

@@ -12,8 +12,8 @@ SITL PI), and the flight path follows the pitch, gamma' = (theta - gamma) / T_ga
 TRIM_ERROR_RAD (0.01 rad, the size SITL shows), so the integral has work to do: the flight is 8 s
 of hold from engagement, then the prefiltered 0.08 rad step, 30 s. The gains minimise the worst
 IAE of those 38 s over the vehicle dead time x 0.6, 1, 1.4 (a PI tuned on the nominal model alone
-rings on SITL), Nelder-Mead from Kp = Ki = 0.3, bounded to [0, 3]. The bound A (tau_up + d) is printed beside each delay: no
-station that cannot see the pilot's future command does better.
+rings on SITL), Nelder-Mead from Kp = Ki = 0.3, bounded to [0, 3]. The bound A (tau_up + d) is
+printed beside each delay: no station that cannot see the pilot's future command does better.
 """
 
 from __future__ import annotations

@@ -82,7 +82,8 @@ def run(mode: str, seconds: float, trim: bool, trace: bool, rrd: Path, flush: bo
     d.close()
     r = np.array(rows, dtype=float)
     keep = r[:, 0] >= r[-1, 0] / 3
-    return {"mode": mode, "trim": trim, "flush": flush, "slope_KiBps": round(float(np.polyfit(r[keep, 0], r[keep, 1], 1)[0]), 2),
+    return {"mode": mode, "trim": trim, "flush": flush,
+            "slope_KiBps": round(float(np.polyfit(r[keep, 0], r[keep, 1], 1)[0]), 2),
             "anon_start_KiB": r[0, 1], "anon_end_KiB": r[-1, 1], "python_heap_top_growth": top}
 
 

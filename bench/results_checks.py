@@ -37,7 +37,8 @@ def metrics(job):
 
 def margin(job):
     sets, = job
-    return delay_margin(str(ROOT / "configs" / "case2.toml"), list(sets), max_s=2.0, step_s=0.1, tol_s=0.01, criterion="settled")
+    return delay_margin(str(ROOT / "configs" / "case2.toml"), list(sets), max_s=2.0, step_s=0.1, tol_s=0.01,
+                        criterion="settled")
 
 
 def delays(total_s: float) -> list[str]:
@@ -46,7 +47,8 @@ def delays(total_s: float) -> list[str]:
 
 def lqr_linear_margins() -> list[str]:
     out = []
-    for label, p in (("LQR (q_θ=60, q_i=8)", LqrParams()), ("stiff LQR (600, 80)", LqrParams(q_theta=600, q_integral=80)),
+    for label, p in (("LQR (q_θ=60, q_i=8)", LqrParams()),
+                     ("stiff LQR (600, 80)", LqrParams(q_theta=600, q_integral=80)),
                      ("Fig. 4 LQR (6000, 800)", LqrParams(q_theta=6000, q_integral=800))):
         model = LinearModel.paper(246.0, 0.28)
         lqr = Lqr(p, model)
@@ -132,10 +134,12 @@ def main() -> None:
     for c in ("case1", "case2"):
         for pk in ("none", "history"):
             m = res[("fig4", c, pk)]
-            print(f"| {c} | {pk} | {m['status']} | {m['iae_theta_rad_s']:.4f} | {m['n_yc_peak_to_peak_last_5s_g']:.2f} |")
+            print(f"| {c} | {pk} | {m['status']} | {m['iae_theta_rad_s']:.4f} | "
+                  f"{m['n_yc_peak_to_peak_last_5s_g']:.2f} |")
 
     print("\n### preview = now vs hold, Case II delays split half/half; limit = IAE0 + 0.35·τ_up\n")
-    print("| controller | total delay [s] | IAE now | IAE0 + 0.35·τ_up | now / limit | IAE hold |\n|---|---|---|---|---|---|")
+    print("| controller | total delay [s] | IAE now | IAE0 + 0.35·τ_up | now / limit | IAE hold |\n"
+          "|---|---|---|---|---|---|")
     for ctl in ("SPASM ε=1.0", "LQR"):
         iae0 = res[("preview", ctl, "now", 0.0)]["iae_theta_rad_s"]
         for tot in (0.0, 0.5, 1.0, 2.0):
@@ -146,7 +150,8 @@ def main() -> None:
     print("\n### true link 0.1 up / 0.4 down; predictor told the truth or 0.4 / 0.1 (SPASM ε = 0.1)\n")
     print("| preview | told the truth | told 0.4 / 0.1 |\n|---|---|---|")
     for pv in ("hold", "now"):
-        print(f"| {pv} | {res[('told', pv, False)]['iae_theta_rad_s']:.4f} | {res[('told', pv, True)]['iae_theta_rad_s']:.4f} |")
+        print(f"| {pv} | {res[('told', pv, False)]['iae_theta_rad_s']:.4f} | "
+              f"{res[('told', pv, True)]['iae_theta_rad_s']:.4f} |")
 
     print("\n### Final offset vs horizon (SPASM ε = 0.1 + history)\n")
     slope = G_MPS2 / 246.0 * (1.0 - math.cos(0.35))

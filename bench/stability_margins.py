@@ -80,7 +80,8 @@ def mis_estimated(cases: list[str], only: list[str] | None, long_s: float) -> No
             for follow in (True, False):
                 r = delay_margin(config, sets + ["sim.duration_s=60"], max_s=MIS_MAX_S, step_s=MIS_STEP_S,
                                  tol_s=0.01, criterion="stable", follow_predictor=follow)
-                bad = [f"{d:g}" for d, st in r.trace if st != "settled" and abs(d / MIS_STEP_S - round(d / MIS_STEP_S)) < 1e-9]
+                bad = [f"{d:g}" for d, st in r.trace
+                       if st != "settled" and abs(d / MIS_STEP_S - round(d / MIS_STEP_S)) < 1e-9]
                 cells.append(r.label + (f" (grid not stable: {', '.join(bad)})" if bad else ""))
             print(f"| {case} | {name} | " + " | ".join(cells) + f" | {time.time() - t0:.0f} |", flush=True)
 

@@ -18,7 +18,8 @@ def test_every_config_has_an_identical_packaged_copy_and_nothing_else_is_package
             assert copy.is_file(), f"configs/{rel} is not packaged: run make sync-configs"
             assert copy.read_bytes() == (ROOT / "configs" / rel).read_bytes(), \
                 f"{copy} differs from configs/{rel}: run make sync-configs"
-    packaged = {p for pkg in ("rps_gcs", "rps_vehicle_emu", "rps_sim") for p in (ROOT / "src" / pkg / "configs").rglob("*.toml")}
+    packaged = {p for pkg in ("rps_gcs", "rps_vehicle_emu", "rps_sim")
+                for p in (ROOT / "src" / pkg / "configs").rglob("*.toml")}
     assert packaged == {copy for rel in repo for copy in sync.destinations(rel)}
 
 

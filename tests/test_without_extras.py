@@ -36,7 +36,8 @@ def _run(code: str, *args: str, timeout: float = 120) -> subprocess.CompletedPro
 
 def test_every_station_and_emulator_module_imports_without_the_extras():
     names = sorted(".".join(p.relative_to(SRC).with_suffix("").parts).removesuffix(".__init__")
-                   for pkg in ("rps_gcs", "rps_vehicle_emu") for p in (SRC / pkg).rglob("*.py") if p.name != "__main__.py")
+                   for pkg in ("rps_gcs", "rps_vehicle_emu") for p in (SRC / pkg).rglob("*.py")
+                   if p.name != "__main__.py")
     assert len(names) > 50
     r = _run("""
         import importlib, sys

@@ -1,5 +1,6 @@
-"""Copy configs/ into the packages (make sync-configs: python -m tools.sync_configs): the packaged files are the defaults when
---config is absent (rps_gcs/config/packaged.py). tests/test_packaged_configs.py checks they match."""
+"""Copy configs/ into the packages (make sync-configs: python -m tools.sync_configs): the packaged
+files are the defaults when --config is absent (rps_gcs/config/packaged.py).
+tests/test_packaged_configs.py checks they match."""
 
 from __future__ import annotations
 

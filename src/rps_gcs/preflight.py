@@ -31,7 +31,8 @@ def bounded_int(lo: int, hi: int | None = None):
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r}: expected an integer") from None
         if value < lo or (hi is not None and value > hi):
-            raise argparse.ArgumentTypeError(f"{text}: must {f'lie in [{lo}, {hi}]' if hi is not None else f'be >= {lo}'}")
+            bound = f"lie in [{lo}, {hi}]" if hi is not None else f"be >= {lo}"
+            raise argparse.ArgumentTypeError(f"{text}: must {bound}")
         return value
     return parse
 

@@ -202,7 +202,8 @@ class RealtimeMode:
         thr = d["rt_throttle"]
         guard = (f"RT throttling {thr['sched_rt_runtime_us']}/{thr['sched_rt_period_us']} us" if thr["on"]
                  else "RT throttling OFF")
-        return (f"real-time mode: {d['policy']} {d['priority']}, memory {'locked' if d['memory_locked'] else 'NOT locked'}"
+        return (f"real-time mode: {d['policy']} {d['priority']}, "
+                f"memory {'locked' if d['memory_locked'] else 'NOT locked'}"
                 f", {d['gc_frozen_objects']} objects frozen out of the GC, {guard}"
                 + (f", watchdog RLIMIT_RTTIME {self.request.watchdog_soft_s:g}/{self.request.watchdog_hard_s:g} s"
                    if self.watchdog else ""))

@@ -33,7 +33,8 @@ def _config(text: str) -> Path:
 def _run(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(prog="rps-sim", description="Deterministic lockstep simulation of the rps loop.",
                                  epilog="rps-sim margin CONFIG [--set ...] [--max-delay S] [--step S]: the largest "
-                                        "total link delay that still settles (rps-sim margin --help); rps-sim campaign SPEC "
+                                        "total link delay that still settles (rps-sim margin --help); "
+                                        "rps-sim campaign SPEC "
                                         "--out DIR, rps-sim plot DIR: many scenarios on a Dask cluster "
                                         "(docs/campaigns.md)")
     ap.add_argument("config", help="a case file, e.g. configs/case2.toml")

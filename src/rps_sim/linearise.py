@@ -2,8 +2,9 @@
 
 Pieces, each linearised by central differences of the objects the simulation itself runs:
 - the plant: the vehicle (CAS included, its RK4 at the plant rate) advanced over one tick's
-  plant steps from its trim at the operating flight-path angle, with the command held; the altitude is left out of the state (a parameter: level flight at
-  any nearby altitude is an equilibrium, an eigenvalue 1 that says nothing about the loop);
+  plant steps from its trim at the operating flight-path angle, with the command held; the
+  altitude is left out of the state (a parameter: level flight at any nearby altitude is an
+  equilibrium, an eigenvalue 1 that says nothing about the loop);
 - the downlink: the plant's outputs (γ, n_y) at past ticks as a shift register; the sample the
   station holds at tick k is the newest one sent at a telemetry instant j with j·h + d_down ≤ k·h;
 - the predictor: exactly linear in the sample and in the command history, taken by superposition
@@ -141,7 +142,8 @@ class PlantMap:
         return np.array(cols).T
 
 
-def predictor_rows(station: Station, age_s: float, up_s: float, n_hist: int, h_s: float) -> tuple[np.ndarray, np.ndarray]:
+def predictor_rows(station: Station, age_s: float, up_s: float, n_hist: int,
+                   h_s: float) -> tuple[np.ndarray, np.ndarray]:
     """(P, W): x̂ = P·(θ_m, n_m) + W·(u_{k-1}, ..., u_{k-n_hist}), by superposition (the predictor
     is linear in both): W's column j is the prediction after a unit command pulse sent at
     tick k-j and replaced by 0 at the next tick."""

@@ -94,7 +94,8 @@ def _counters(link, sch: LinkSchedule, corrupted: int) -> dict:
         late += p < newest
         newest = max(newest, p)
     own = link.counters() if isinstance(link, NetemLink) else {}
-    return {"sent": link.sent, "delivered": len(sch), "lost": own.get("lost", 0) + corrupted + own.get("dropped_limit", 0),
+    return {"sent": link.sent, "delivered": len(sch),
+            "lost": own.get("lost", 0) + corrupted + own.get("dropped_limit", 0),
             "corrupted": corrupted, "dropped_limit": own.get("dropped_limit", 0),
             "duplicated": own.get("duplicated", 0), "reordered": late}
 
@@ -128,5 +129,7 @@ def link_plan(cfg, dt_s: float) -> LinkPlan:
     down_index = _within_kind_index(down_kind)
     exchange = TimesyncExchange(request_t, _split(down_sch, down_kind, down_index, 1), requests.packet,
                                 reply_steps * dt_s)
-    counters = {"uplink": _counters(up_link, up_sch, up_corrupt), "downlink": _counters(down_link, down_sch, down_corrupt)}
-    return LinkPlan(_split(up_sch, up_kind, up_index, 0), _split(down_sch, down_kind, down_index, 0), exchange, counters)
+    counters = {"uplink": _counters(up_link, up_sch, up_corrupt),
+                "downlink": _counters(down_link, down_sch, down_corrupt)}
+    return LinkPlan(_split(up_sch, up_kind, up_index, 0), _split(down_sch, down_kind, down_index, 0),
+                    exchange, counters)

@@ -54,7 +54,8 @@ def tick_matrices(cfg: SimConfig, lambda_hat: float | None = None, gamma_op_rad:
     """The m tick matrices ξ_{k+1} = M_p ξ_k (p = k mod m), ξ = [x, y_{k-1..}, u_{k-1..}, z]."""
     f, t = cfg.file, timing(cfg)
     if f.predictor.kind not in LINEAR_PREDICTORS:  # smith keeps its own state; the implicit one solves a fixed point
-        raise ValueError(f"the linear judge covers predictor.kind {', '.join(LINEAR_PREDICTORS)}, not {f.predictor.kind!r}")
+        raise ValueError(f"the linear judge covers predictor.kind {', '.join(LINEAR_PREDICTORS)}, "
+                         f"not {f.predictor.kind!r}")
     plant = PlantMap(cfg, gamma_op_rad)
     station = Station(f.controller, f.predictor, f.reference, f.station.control_rate_hz,
                       cfg.predictor_uplink_s, cfg.predictor_downlink_s)

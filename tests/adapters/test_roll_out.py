@@ -35,7 +35,8 @@ def test_pitch_is_taken_only_after_the_wings_were_level_for_the_hold_time():
     level_from = next(k * dt for k, phi in enumerate(bank) if abs(phi) <= math.radians(3.0))
     assert taken_at == pytest.approx(level_from + ROLL_OUT_HOLD_S, abs=dt + 1e-9)
     first_pitch = masks.index(TYPE_MASK_ROLL_PITCH_THRUST)
-    assert set(masks[:first_pitch]) == {TYPE_MASK_ROLL_ONLY} and set(masks[first_pitch:]) == {TYPE_MASK_ROLL_PITCH_THRUST}
+    assert (set(masks[:first_pitch]) == {TYPE_MASK_ROLL_ONLY}
+            and set(masks[first_pitch:]) == {TYPE_MASK_ROLL_PITCH_THRUST})
     assert ad.flying_pitch
 
 

@@ -19,8 +19,10 @@ def _write(tmp_path, configs_dir, text_edit):
 
 @pytest.mark.parametrize("edit, key, reason", [
     (lambda s: s.replace("[link]\n", "[link]\nuplink_dely_s = 0.3\n"), "link.uplink_dely_s", "unknown key"),
-    (lambda s: s.replace("uplink_delay_s = 0.25", 'uplink_delay_s = "fast"'), "link.uplink_delay_s", "expected a number"),
-    (lambda s: s.replace("uplink_delay_s = 0.25", "uplink_delay_s = -0.1"), "link.uplink_delay_s", "must lie in [0, 5]"),
+    (lambda s: s.replace("uplink_delay_s = 0.25", 'uplink_delay_s = "fast"'), "link.uplink_delay_s",
+     "expected a number"),
+    (lambda s: s.replace("uplink_delay_s = 0.25", "uplink_delay_s = -0.1"), "link.uplink_delay_s",
+     "must lie in [0, 5]"),
     (lambda s: s.replace('kind = "spasm"', 'kind = "pid"'), "controller.kind", "must be one of"),
     (lambda s: s.replace("plant_rate_hz = 1000", "plant_rate_hz = 100"), "sim.plant_rate_hz", ">= 500"),
     (lambda s: s.replace("enabled = true", "enabled = 1"), "uncertainty.enabled", "true or false"),

@@ -304,7 +304,8 @@ def test_unsigned_beyond_loopback_is_said_at_the_start():
 
     assert signing_notices("udpin", "127.0.0.1", "udpin:127.0.0.1:14550", signed=False) == []
     assert signing_notices("udpin", "0.0.0.0", "udpin:0.0.0.0:14550", signed=True) == []
-    for kind, host in (("udpin", "0.0.0.0"), ("udpout", "192.168.1.20"), ("tcp", "10.0.0.2"), ("serial", "/dev/ttyUSB0")):
+    for kind, host in (("udpin", "0.0.0.0"), ("udpout", "192.168.1.20"), ("tcp", "10.0.0.2"),
+                       ("serial", "/dev/ttyUSB0")):
         (text, level, _), = signing_notices(kind, host, f"{kind}:{host}", signed=False)
         assert level == "WARN" and "UNSIGNED" in text and "signing" in text
 

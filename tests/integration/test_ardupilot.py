@@ -36,7 +36,8 @@ def gcs(out: Path, connect: str, duration_s: float, *args: str) -> subprocess.Po
 
 
 def emu(log: Path, to: str, duration_s: float, *args: str, link: str = "delay 250ms") -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--json", "--config", str(CONFIGS / "emu.toml"), "--gcs", to,
+    cmd = [sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--json",
+           "--config", str(CONFIGS / "emu.toml"), "--gcs", to,
            "--duration", str(duration_s), "--uplink", link, "--downlink", link, "--set", "stats.interval_s=0",
            *realtime(), *args]
     return subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT)

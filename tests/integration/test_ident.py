@@ -28,7 +28,8 @@ def test_ident_flies_the_emulator_through_the_link_and_writes_a_profile(tmp_path
          "--engage", "--start-s", "2", "--set", "adapter.kind=ardupilot", "--set", "predictor.horizon=measured",
          "--name", "emulated-arduplane", *realtime()], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     time.sleep(0.3)
-    emu = subprocess.Popen([sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--json", "--config", str(CONFIGS / "emu.toml"),
+    emu = subprocess.Popen([sys.executable, "-m", "rps_vehicle_emu.emu.cli", "--json",
+                            "--config", str(CONFIGS / "emu.toml"),
                             "--gcs", f"udpout:127.0.0.1:{port}", "--duration", "60", "--uplink", "delay 250ms",
                             "--downlink", "delay 250ms", "--personality", "ardupilot", "--set", "stats.interval_s=0",
                             # both real-time where permitted: at normal priority beside two CPU hogs

@@ -48,7 +48,8 @@ def _slow_every_stream(port: int) -> None:
         s.bind(("127.0.0.1", 0))
         for msg_id in SLOWED:
             cap.buf = b""
-            mav.send(mav.command_long_encode(1, 1, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id, 10e6, 0, 0, 0, 0, 0))
+            mav.send(mav.command_long_encode(1, 1, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id, 10e6,
+                                             0, 0, 0, 0, 0))
             s.sendto(cap.buf, ("127.0.0.1", port))
 
 

@@ -48,7 +48,8 @@ def _read_json_line(proc: subprocess.Popen, timeout_s: float) -> dict:
         line = proc.stdout.readline()
     finally:
         sel.close()
-    assert line, f"rps-netem exited early: rc={proc.poll()} stderr={proc.stderr.read() if proc.poll() is not None else ''}"
+    assert line, (f"rps-netem exited early: rc={proc.poll()} "
+                  f"stderr={proc.stderr.read() if proc.poll() is not None else ''}")
     return json.loads(line)
 
 
@@ -136,7 +137,8 @@ def relay_factory():
         r.kill()
 
 
-def send_and_measure(tx: socket.socket, dest, rx: socket.socket, n: int, rate_hz: float, expect_s: float) -> tuple[np.ndarray, set]:
+def send_and_measure(tx: socket.socket, dest, rx: socket.socket, n: int, rate_hz: float,
+                     expect_s: float) -> tuple[np.ndarray, set]:
     """Send n stamped datagrams at rate_hz; collect until all arrive or expect_s after the last."""
     rx.setblocking(False)
     stamp_arrivals(rx)  # each datagram timed at its arrival, not at this (normal-priority) reader's wake-up

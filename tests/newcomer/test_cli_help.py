@@ -98,7 +98,8 @@ def _loader(prog: str):
 
 
 def test_every_set_says_its_grammar_and_its_example_works(monkeypatch):
-    with_set = {prog: a for prog, p in _parsers(monkeypatch).items() for a in _options(p) if "--set" in a.option_strings}
+    with_set = {prog: a for prog, p in _parsers(monkeypatch).items() for a in _options(p)
+                if "--set" in a.option_strings}
     assert {"rps-gcs", "rps-ident fly", "rps-emu", "rps-sim", "rps-sim margin", "rps-sim campaign"} <= set(with_set)
     for prog, action in with_set.items():
         text = " ".join(action.help.split())

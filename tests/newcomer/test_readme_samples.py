@@ -43,4 +43,5 @@ def test_the_readme_gives_the_link_badge_thresholds_the_code_uses():
     for fraction in (hg.SILENCE_AMBER, hg.LATE_AMBER):
         assert f"{fraction:g} of the failsafe timeout" in text
     assert LOSS_WINDOW_S == 1.0 and "over the last second" in text
-    assert f"expects {LOSS_MIN_EXPECTED} samples" in text and f"under {LOSS_MIN_EXPECTED / LOSS_WINDOW_S:.0f} Hz" in text
+    assert (f"expects {LOSS_MIN_EXPECTED} samples" in text
+            and f"under {LOSS_MIN_EXPECTED / LOSS_WINDOW_S:.0f} Hz" in text)

@@ -22,7 +22,8 @@ from rps_vehicle_emu.config import AirframeFile, load_airframe
 from rps_vehicle_emu.emu.config import EmuFile, load_emu_config
 from rps_sim.config import SimConfigFile, load_sim_config
 from tests.support import CONFIGS
-from tests.support.config_walk import candidate_values, is_numeric, leaves, schema_leaves, set_path, write, wrong_type_value
+from tests.support.config_walk import (candidate_values, is_numeric, leaves, schema_leaves, set_path, write,
+                                       wrong_type_value)
 
 VEHICLE = str(CONFIGS / "vehicle.toml")
 

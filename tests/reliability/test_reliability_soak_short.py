@@ -25,9 +25,10 @@ SLOPE_LIMIT_BPS = 20 * 1024
 # soak measured 20 KiB/s over the run and 6.8 KiB/s in its last third; this one minute measured
 # 14-35 KiB/s (35 in a fresh clone on an idle machine). Its Python heap does not grow
 # (tracemalloc); the station's Rerun logging alone grows 3.6-6.5 KiB/s over 300 s
-# (bench/rerun_memory.py); in 240 s flights (bench/soak_hud_pair.py) it grew 4.5 MiB in the first minute and 5 KiB/s after,
-# so 40-60 s is still its warm-up. Above SLOPE_LIMIT_BPS the station's slope is reported as that open
-# finding (xfail, with the number); above STATION_HARD_LIMIT_BPS it fails as a new leak.
+# (bench/rerun_memory.py); in 240 s flights (bench/soak_hud_pair.py) it grew 4.5 MiB in the first
+# minute and 5 KiB/s after, so 40-60 s is still its warm-up. Above SLOPE_LIMIT_BPS the station's
+# slope is reported as that open finding (xfail, with the number); above STATION_HARD_LIMIT_BPS it
+# fails as a new leak.
 STATION_HARD_LIMIT_BPS = 100 * 1024
 
 

@@ -123,7 +123,8 @@ VARIANTS = {
     # the crossover pilot model in the loop (rps_gcs.pilot.model): flying n_yc itself, commanding
     # gamma to a station loop, its delay a whole number of ticks or none, the output limit reached
     "pilot_direct": ("case2", "pilot.source=model", "controller.kind=direct"),
-    "pilot_direct_delayed_lag": ("case2", "pilot.source=model", "controller.kind=direct", "pilot.model.looks_at=delayed",
+    "pilot_direct_delayed_lag": ("case2", "pilot.source=model", "controller.kind=direct",
+                                 "pilot.model.looks_at=delayed",
                                  "pilot.model.lag_s=0.1", "pilot.model.crossover_radps=1.5"),
     "pilot_spasm": ("case2", "pilot.source=model", "pilot.model.crossover_radps=0.25", "pilot.model.lag_s=0.1"),
     "pilot_spasm_integral_limited": ("case2", "pilot.source=model", "pilot.model.effective_delay_s=0.2",

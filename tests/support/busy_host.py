@@ -222,7 +222,9 @@ class BusyHost:
         psi1 = psi_cpu_some_us()
         share = None if psi1 is None or self.test_psi0 is None else (psi1 - self.test_psi0) / 1e6 / wall
         busy = (late["p99"] or 0) > BUSY_P99_MS or (share or 0) > BUSY_PSI_SHARE
-        out = [f"verdict: the host was {'BUSY: timing failures here may be the load, not the code' if busy else 'quiet: a timing failure here is likely a real one'}"
+        verdict = ("BUSY: timing failures here may be the load, not the code" if busy
+                   else "quiet: a timing failure here is likely a real one")
+        out = [f"verdict: the host was {verdict}"
                f" (busy: a 10 ms sleep woke p99 > {BUSY_P99_MS} ms late, or CPU pressure > {BUSY_PSI_SHARE:.0%})",
                f"load average (1, 5, 15 min) {loadavg()} on {os.cpu_count()} CPUs",
                f"a 10 ms sleep in this pytest process over the test's {wall:.1f} s woke late: {_fmt(late)}"
@@ -231,7 +233,8 @@ class BusyHost:
                f"... and since this test file began ({now - self.file_t0:.1f} s ago): "
                f"{_fmt(self._ensure_sampler().late_ms(self.file_t0, now))}",
                "CPU pressure (/proc/pressure/cpu some): "
-               + ("not available" if share is None else f"some task waited for a CPU {min(share, 1.0):.0%} of the test's time")]
+               + ("not available" if share is None
+                  else f"some task waited for a CPU {min(share, 1.0):.0%} of the test's time")]
         tmp = getattr(self.config, "_tmp_path_factory", None)
         if tmp is not None:
             try:

@@ -45,7 +45,8 @@ def fly_hostile(out, duration_s: float = 18.0) -> dict:
     port = free_port()
     gcs = start_gcs(out, f"udpin:127.0.0.1:{port}", duration_s, extra=RT)
     time.sleep(0.3)
-    emu = start_emu(out / "emu.log", f"udpout:127.0.0.1:{port}", duration_s + VEHICLE_MORE_S, HOSTILE, HOSTILE, 3, extra=RT)
+    emu = start_emu(out / "emu.log", f"udpout:127.0.0.1:{port}", duration_s + VEHICLE_MORE_S, HOSTILE, HOSTILE, 3,
+                    extra=RT)
     t_start = time.monotonic()
     try:
         assert wait_engaged(out), "the station never engaged on the hostile link"

@@ -242,7 +242,8 @@ def summarise(m: dict, work: Path, fly_s: float, load: bool, display: str, sets:
     lo = [s["lag_lo_s"] for s in shots if s["lag_lo_s"] is not None]
     out = {"load": "stress-ng --cpu 2" if load else "no hogs of ours", "display": display, "sets": sets,
            "flown_s": round(fly_s, 1),
-           "viewer_up_s": m["viewer_up_s"], "shots": len(shots), "decoded": len(hi), "lag_s": percentiles(hi), "lag_lo_s": percentiles(lo),
+           "viewer_up_s": m["viewer_up_s"], "shots": len(shots), "decoded": len(hi),
+           "lag_s": percentiles(hi), "lag_lo_s": percentiles(lo),
            "screenshot_s": percentiles([s["shot_s"] for s in shots]), "waiting_shot_s": m["waiting_shot_s"],
            "loadavg": [round(x, 2) for x in os.getloadavg()]}
     summary = work / "out" / "summary.json"

@@ -38,7 +38,8 @@ class DsmcParams(ConfigModel):
     kappa: float = Field(4.0, ge=0, le=1000.0, description="reaching rate of s [1/s]")
     # off by default: sized for the first-order model it chatters on the three-loop CAS
     # (0.66 g p-p in Case I at eta = 1)
-    eta: float = Field(0.0, ge=0, le=100.0, description="switching gain [g/s] in a boundary layer sized for the control period")
+    eta: float = Field(0.0, ge=0, le=100.0,
+                       description="switching gain [g/s] in a boundary layer sized for the control period")
 
 
 @dataclass(frozen=True)

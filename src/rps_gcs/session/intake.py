@@ -209,7 +209,8 @@ class Intake:
             self.asm = Assembler(tol)
         if not self.telemetry_requested:  # the first heartbeat of *our* vehicle (others do not count)
             self.telemetry_requested = True
-            self.event(f"vehicle sysid {ev.sysid} (autopilot {ev.autopilot}, mode {mode_name(ev.autopilot, ev.custom_mode)}) "
+            self.event(f"vehicle sysid {ev.sysid} (autopilot {ev.autopilot}, "
+                       f"mode {mode_name(ev.autopilot, ev.custom_mode)}) "
                        f"heard; adapter {ad.name}; requesting telemetry")
             self.ep.request_intervals(rate_hz, ad.wanted, now_s)
             self.handover.request_params(now_s)  # at once: the limits are a round trip away

@@ -10,9 +10,10 @@ The exit: a nanny gives its worker process 4 s (its close timeout, 5 s, times 0.
 setting) to end after the worker has closed, then kills it with "Worker process still alive
 after 4.0 seconds, killing". A spawned worker ends through the interpreter's full shutdown, and
 its garbage collections walk every object numba and the fast engine leave behind, pass after
-pass: on a busy machine that outlasts the 4 s (docs/campaigns.md, Closing the local cluster). ``gc.freeze()`` in ``dask_teardown`` (Dask calls it as the worker stops)
-moves them to the permanent generation, which those collections skip; what the closing worker
-still allocates is collected as usual."""
+pass: on a busy machine that outlasts the 4 s (docs/campaigns.md, Closing the local cluster).
+``gc.freeze()`` in ``dask_teardown`` (Dask calls it as the worker stops) moves them to the
+permanent generation, which those collections skip; what the closing worker still allocates is
+collected as usual."""
 
 from __future__ import annotations
 

@@ -180,7 +180,8 @@ def lanes_kernel(P, up_t, up_p, up_off, down_t, down_p, down_off, pow_all, w_all
 
 @njit(cache=True, nogil=True, fastmath=FMA, error_model="numpy")
 def lanes_body(P_, up_t_, up_p_, up_off_, down_t_, down_p_, down_off_, pow_all_, w_all_, step_all_, tab_off_,
-               down_tm_, link_all_, link_off_, ticks_, truth_, n_rows_, stops_, work_, sent_, row_, win_, S_, counters_):
+               down_tm_, link_all_, link_off_, ticks_, truth_, n_rows_, stops_, work_, sent_, row_, win_, S_,
+               counters_):
     """lanes_kernel's body on buffers it owns for the call (the body runs on raw.view views of them)."""
     n = P_.shape[0]
     P, up_t, up_p, up_off, down_t, down_p, down_off = (view(P_), view(up_t_), view(up_p_), view(up_off_),

@@ -173,8 +173,9 @@ def tables(st: Station) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def _station_part(cfg: SimConfig) -> tuple[np.ndarray, Station, tuple]:
     """(P with the station's numbers, the pilot model's included, the Station read, its tables),
-    memoised by what they are built from: a batch of scenarios that differ in seed or plant builds one Station (each build
-    costs a few scipy expm calls, ~10 ms each when OpenBLAS threads meet a loaded machine)."""
+    memoised by what they are built from: a batch of scenarios that differ in seed or plant builds
+    one Station (each build costs a few scipy expm calls, ~10 ms each when OpenBLAS threads meet a
+    loaded machine)."""
     f = cfg.file
     key = (f.controller.model_dump_json(), f.predictor.model_dump_json(), f.reference.model_dump_json(),
            f.pilot.model_dump_json(), f.station.control_rate_hz, cfg.predictor_uplink_s, cfg.predictor_downlink_s)
@@ -229,7 +230,8 @@ def fixed_delay_counters(cfg: SimConfig) -> dict:
     n_sync = n_steps // (spt * round(f.station.control_rate_hz / f.link.timesync_hz)) + 1
     n_up, n_down = n_steps // spt + 1 + n_sync, n_steps // (f.sim.plant_rate_hz // f.sim.telemetry_rate_hz) + 1 + n_sync
     zero = {"lost": 0, "corrupted": 0, "dropped_limit": 0, "duplicated": 0, "reordered": 0}
-    return {"uplink": {"sent": n_up, "delivered": n_up, **zero}, "downlink": {"sent": n_down, "delivered": n_down, **zero}}
+    return {"uplink": {"sent": n_up, "delivered": n_up, **zero},
+            "downlink": {"sent": n_down, "delivered": n_down, **zero}}
 
 
 def prepare(cfg: SimConfig, schedules: tuple[LinkSchedule, LinkSchedule] | None = None) -> PackedRun:
@@ -247,7 +249,8 @@ def prepare(cfg: SimConfig, schedules: tuple[LinkSchedule, LinkSchedule] | None 
     measured = None
     if station.measured_horizon:  # the TIMESYNC exchange too: the very plan lockstep.run drives
         if schedules is not None:
-            raise ValueError("the measured horizon needs the config's link plan (its TIMESYNC), not hand-made schedules")
+            raise ValueError("the measured horizon needs the config's link plan (its TIMESYNC), "
+                             "not hand-made schedules")
         plan = link_plan(cfg, vehicle.dt_s)
         schedules, counters = (plan.uplink, plan.downlink), plan.counters
         measured = measured_link(station, plan, f.sim.telemetry_rate_hz, vehicle.dt_s, n_ticks, int(P[L.SPT]),

@@ -134,7 +134,8 @@ def lanes_derivative(W, rx, rk, ra, ro):
     """dx/dt of eqs. (1)-(3) with the CAS and the speed hold for every lane: x at rows rx, air() at
     ra (rho, 1/sqrt(R T), sin gamma, cos gamma), the d_i oscillator at ro, into rows rk."""
     for l1 in range(LANES):
-        v, alpha, q, z, thrust, ev = W[rx, l1], W[rx + 1, l1], W[rx + 3, l1], W[rx + 5, l1], W[rx + 6, l1], W[rx + 7, l1]
+        v, alpha, q, z, thrust, ev = (W[rx, l1], W[rx + 1, l1], W[rx + 3, l1], W[rx + 5, l1], W[rx + 6, l1],
+                                      W[rx + 7, l1])
         rho, inv_a, sg, cg = W[ra, l1], W[ra + 1, l1], W[ra + 2, l1], W[ra + 3, l1]
         m, g = W[M_KG, l1], W[G, l1]
         inv_v = 1.0 / v

@@ -117,8 +117,8 @@ class EmuProcess:
         self.log = log or (lambda line: print(line, file=sys.stderr, flush=True))
         self.signing_file = SigningStateFile(signing_state, core, self.log)
         self.clock = clock
-        self.io = {"rx_datagrams": 0, "rx_dropped_queue": 0, "rx_oversized": 0, "rx_deferred_ticks": 0, "tx_datagrams": 0,
-                   "tx_no_peer": 0, "tx_errors": 0, "internal_errors": 0, "tcp_clients": 0}
+        self.io = {"rx_datagrams": 0, "rx_dropped_queue": 0, "rx_oversized": 0, "rx_deferred_ticks": 0,
+                   "tx_datagrams": 0, "tx_no_peer": 0, "tx_errors": 0, "internal_errors": 0, "tcp_clients": 0}
         self.tick_stats = TickStats()
         self.uplinks = UplinkQueues(make_uplink, clock, self.io)
         self._udp: asyncio.DatagramTransport | None = None
@@ -126,7 +126,8 @@ class EmuProcess:
         self._udp_peer_heard_s = -math.inf
         # per UDP channel, id(datagram) -> (datagram, sender): by identity, not content, so a copy
         # of the station's frame replayed from another port is not taken for the station's
-        self._addr_of: dict[str, OrderedDict[int, tuple[bytes, tuple]]] = {UDP: OrderedDict(), UDP_OTHERS: OrderedDict()}
+        self._addr_of: dict[str, OrderedDict[int, tuple[bytes, tuple]]] = {UDP: OrderedDict(),
+                                                                           UDP_OTHERS: OrderedDict()}
         self._tcp_writers: dict[str, asyncio.StreamWriter] = {}
         self._serial: SerialPort | None = None
         self._stop: asyncio.Event | None = None

@@ -28,15 +28,20 @@ def _parser() -> argparse.ArgumentParser:
         epilog='Spec example: "delay 250ms 20ms 25% distribution normal loss 1% duplicate 0.5% '
         'reorder 10% 50% gap 5 corrupt 0.1% rate 1mbit 20 limit 1000" (units required). See docs/netem.md.',
     )
-    p.add_argument("--listen", required=True, help="udp:HOST:PORT (or udpin:) to bind; the client (ground station) sends here")
-    p.add_argument("--forward", required=True, help="udp:HOST:PORT (or udpout:) to forward uplink datagrams to (the vehicle)")
-    p.add_argument("--uplink", default="", help="tc-netem style spec for client -> forward (default empty: no impairment)")
-    p.add_argument("--downlink", default="", help="tc-netem style spec for forward -> client (default empty: no impairment)")
+    p.add_argument("--listen", required=True,
+                   help="udp:HOST:PORT (or udpin:) to bind; the client (ground station) sends here")
+    p.add_argument("--forward", required=True,
+                   help="udp:HOST:PORT (or udpout:) to forward uplink datagrams to (the vehicle)")
+    p.add_argument("--uplink", default="",
+                   help="tc-netem style spec for client -> forward (default empty: no impairment)")
+    p.add_argument("--downlink", default="",
+                   help="tc-netem style spec for forward -> client (default empty: no impairment)")
     p.add_argument("--seed", type=int, default=0, help="seed of every random stream (default 0)")
     p.add_argument("--stats-interval", type=float, default=5.0, metavar="S",
                    help="print stats to stderr every S seconds (0: only at exit; default %(default)s)")
     p.add_argument("--client", default=None, help="udp:HOST:PORT of the client, if it must receive before it sends")
-    p.add_argument("--forward-bind", default=None, help="udp:HOST:PORT for the relay's forward-side socket (default: ephemeral)")
+    p.add_argument("--forward-bind", default=None,
+                   help="udp:HOST:PORT for the relay's forward-side socket (default: ephemeral)")
     p.add_argument("--listen-faces", choices=("gcs", "vehicle"), default="gcs",
                    help="which side sends to --listen (default gcs); 'vehicle' swaps which spec applies each way")
     p.add_argument("--selector", choices=("select", "default"), default="select",

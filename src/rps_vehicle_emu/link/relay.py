@@ -5,9 +5,9 @@ model to the forward address. The client's address (preset, or learned) changes 
 datagram holding a valid MAVLink frame of the followed system (the first sysid heard on the
 listen side), and only after the current address has been silent for ``CLIENT_HOLD_S``: one
 junk byte, or a spoofed frame from another port while the client talks, used to redirect the
-downlink. Every datagram is still relayed untouched. Datagrams arriving on the relay's own forward-side socket go through the downlink
-model back to the client. (``listen_faces="vehicle"`` swaps which model each way uses, for
-setups where the autopilot is the side that sends first.)
+downlink. Every datagram is still relayed untouched. Datagrams arriving on the relay's own
+forward-side socket go through the downlink model back to the client. (``listen_faces="vehicle"``
+swaps which model each way uses, for setups where the autopilot is the side that sends first.)
 
 Timing: the model's clock is the loop's clock (``time.monotonic``). Each direction keeps
 one timer at its model's ``next_delivery_s()``. asyncio's default epoll selector rounds
@@ -126,7 +126,8 @@ class _Direction:
 
     def stats(self) -> dict[str, Any]:
         m = self.model
-        counters = m.counters() if hasattr(m, "counters") else {"sent": m.sent, "delivered": m.delivered, "queued": len(m)}
+        counters = (m.counters() if hasattr(m, "counters")
+                    else {"sent": m.sent, "delivered": m.delivered, "queued": len(m)})
         spec = getattr(m, "spec", None)
         return {
             "spec": spec.to_tc() if spec is not None else f"delay {getattr(m, 'delay_s', 0.0)!r}s",

@@ -348,7 +348,8 @@ def _fraction(tok: str, what: str) -> float:
         raise _err(tok, f"{what} must be a percentage such as 1%")
     value, unit = parsed
     if unit != "%":
-        raise _err(tok, f"{what} needs a '%' sign (e.g. {tok}%)" if unit == "" else f"{what} must be a percentage such as 1%")
+        raise _err(tok, f"{what} needs a '%' sign (e.g. {tok}%)" if unit == ""
+                   else f"{what} must be a percentage such as 1%")
     if not 0.0 <= value <= 100.0:
         raise _err(tok, f"{what} must lie in [0%, 100%]")
     return value / 100.0
