@@ -29,7 +29,12 @@ DURATIONS = ROOT / "tests" / "durations.json"
 SECONDS: Counter[str] = Counter()  # this session's, by node id (pytest_runtest_logreport)
 
 WARM_DONE_ENV, WARM_PID_ENV = "RPS_TEST_NUMBA_WARM_DONE", "RPS_TEST_NUMBA_WARM_PID"
-WARM_WAIT_S = 150.0  # then a test compiles what it needs itself, as without the warm-up
+WARM_WAIT_S = 600.0  # then a test compiles what it needs itself, as without the warm-up
+# The kernels take ~2.5 min of CPU to compile (docs/performance.md), ~7 min beside two CPU hogs:
+# a test that waited for the warm-up and then compiled anyway (two compiles at once) outran the
+# 300 s timeout. So the files whose first test may wait for the warm-up (WARM_FILES) have the
+# wait added to their timeout, and the wait lasts while the warm-up is alive, up to WARM_WAIT_S.
+WARM_FILES = ("tests/sim/", "tests/newcomer/test_doc_commands.py")
 
 
 def pytest_configure(config):
@@ -67,6 +72,12 @@ def pytest_collection_modifyitems(config, items):
     """The selected tests (trylast: after -m and -k took theirs), file by file: the files whose
     tests took longest first, then those with the most tests (DURATIONS says why)."""
     seconds = json.loads(DURATIONS.read_text()) if DURATIONS.exists() else {}
+    base_s = float(config.getini("timeout") or 0.0)
+    for item in items:
+        own = item.get_closest_marker("timeout")
+        own_s = float(own.args[0]) if own is not None and own.args else base_s
+        if item.nodeid.startswith(WARM_FILES) and own_s > 0:
+            item.add_marker(pytest.mark.timeout(own_s + WARM_WAIT_S), append=False)
     file_s, per_file = Counter(), Counter()
     for item in items:
         path = item.nodeid.split("::")[0]
@@ -81,10 +92,7 @@ def _fast_cache_is_warm() -> bool:
     spec = importlib.util.spec_from_file_location("_rps_jit_cache", FAST / "jit_cache.py")
     jit_cache = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(jit_cache)
-    cache = FAST / "__pycache__"
-    stamp = cache / jit_cache.STAMP
-    return (stamp.exists() and stamp.read_text() == jit_cache.sources_digest()
-            and all(any(cache.glob(f"{kernel}-*.nbi")) for kernel in ("lanes.lanes_kernel", "lanes.lanes_body")))
+    return jit_cache.is_warm(FAST / "__pycache__")
 
 
 def pytest_sessionstart(session):

@@ -1,7 +1,8 @@
 """Fills numba's on-disk cache of the fast engine (src/rps_sim/fast/__pycache__) before
 the tests that run it: ``python -m tools.numba_warmup DONE_FILE`` runs a 2 s Case II through
-``run`` and ``run_batch``, compiling the one kernel both use (lanes.lanes_kernel: 30-47 s of CPU in a fresh clone),
-then writes DONE_FILE, also when it failed (the tests then compile what they need themselves).
+``run`` and ``run_batch``, compiling the one kernel both use (lanes.lanes_kernel; its compile
+time: docs/performance.md), then writes DONE_FILE, also when it failed (the tests then compile
+what they need themselves).
 
 tests/conftest.py starts it in the background when a session starts and the cache is not warm,
 at the session's priority (at SCHED_IDLE it took 105 s on a loaded machine); the tests that run

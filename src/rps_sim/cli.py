@@ -57,6 +57,8 @@ def _run(argv: list[str]) -> int:
     cfg = load_sim_config(_config(a.config), a.sets, a.seed)
     if a.engine == "auto" and (why := fast_engine_missing()):
         print(f"rps-sim: the reference engine: {why}", file=sys.stderr)
+    elif a.engine != "reference" and not fast_engine_missing():
+        _say_if_compiling(cfg)
     if not a.no_figures and (why := missing_extra("sim", "matplotlib")):
         print(f"rps-sim: no figures: {why}", file=sys.stderr)
         a.no_figures = True
@@ -183,6 +185,16 @@ def _plot(argv: list[str]) -> int:
     written = plot_campaign(Path(a.dir))
     print(f"figures: {', '.join(str(p) for p in written)}")
     return 0
+
+
+def _say_if_compiling(cfg) -> None:
+    """The first fast run after an install or an update compiles the kernels: minutes, said."""
+    from rps_sim.fast import jit_cache, supports
+
+    if supports(cfg) is None and not jit_cache.is_warm():
+        print("rps-sim: compiling the fast engine's kernels: once after an install or an update, about 2.5 min "
+              "on 2 idle cores and longer on a busy machine (--engine reference runs without them)",
+              file=sys.stderr, flush=True)
 
 
 def missing_extra(extra: str, *modules: str) -> str | None:

@@ -128,3 +128,19 @@ def test_margin_default_is_the_linear_criterion_and_says_so(configs_dir):
     last = p.stdout.strip().splitlines()[-1]
     assert last.startswith("delay margin (criterion linear: the linearised sampled loop): 2.31"), last
     assert "first failure at 2.320 s" in last
+
+
+def test_a_cold_fast_engine_is_said_before_it_compiles(configs_dir, monkeypatch, capsys):
+    """The first fast run after an install or an update compiles for minutes: rps-sim says so
+    (and nothing when the cache is warm, or when the config runs on the reference engine)."""
+    from rps_sim import cli
+    from rps_sim.config import load_sim_config
+    from rps_sim.fast import jit_cache
+
+    case2 = load_sim_config(configs_dir / "case2.toml", [])
+    for warm, cfg, said in ((False, case2, True), (True, case2, False),
+                            (False, load_sim_config(configs_dir / "jsbsim_f16_case2.toml", []), False)):
+        monkeypatch.setattr(jit_cache, "is_warm", lambda warm=warm: warm)
+        cli._say_if_compiling(cfg)
+        err = capsys.readouterr().err
+        assert ("compiling the fast engine's kernels" in err) is said, (warm, err)

@@ -38,3 +38,17 @@ def drop_stale_cache(cache_dir: Path = HERE / "__pycache__") -> bool:
     except OSError:
         return False
     return True
+
+
+KERNELS = ("lanes.lanes_kernel", "lanes.lanes_body")  # the compiled entry points numba caches
+
+
+def is_warm(cache_dir: Path = HERE / "__pycache__") -> bool:
+    """The kernels are cached for the present sources: a run loads them instead of compiling
+    (the first run after an install or an update compiles, minutes: docs/performance.md)."""
+    stamp = cache_dir / STAMP
+    try:
+        return (stamp.exists() and stamp.read_text() == sources_digest()
+                and all(any(cache_dir.glob(f"{kernel}-*.nbi")) for kernel in KERNELS))
+    except OSError:
+        return False
