@@ -16,6 +16,7 @@ from rps_vehicle_emu.emu.config import load_emu_config
 from rps_vehicle_emu.emu.personalities import make_emulated_vehicle
 from rps_vehicle_emu.emu.streams import STREAMS
 from rps_vehicle_emu.vehicle.model import GAMMA
+from tests.support.mav_peer import MavPeer
 
 STREAM_BUDGET_HZ = 1000.0  # rps_vehicle_emu.emu.streams.STREAM_BUDGET_HZ (a literal: the test must run on old code)
 CONFIG = Path(__file__).resolve().parents[2] / "configs" / "emu.toml"
@@ -29,23 +30,7 @@ def make_core(*sets: str, key: bytes | None = None):
     return make_emulated_vehicle(cfg.file, cfg.airframe, boot_unix_s=UNIX0, signing_key=key)
 
 
-class Gcs:
-    def __init__(self, sysid: int = 255, compid: int = 190):
-        self.mav = mv.MAVLink(None, sysid, compid)
-        self.rx = mv.MAVLink(None, 0, 0)
-        self.rx.robust_parsing = True
-
-    def frame(self, msg) -> bytes:
-        buf = msg.pack(self.mav)
-        self.mav.seq = (self.mav.seq + 1) % 256
-        return buf
-
-    def parse(self, frames: list[bytes]) -> list:
-        out = []
-        for f in frames:
-            out.extend(self.rx.parse_buffer(f) or [])
-        return out
-
+class Gcs(MavPeer):
     def interval(self, msg_id: float, interval_us: float) -> bytes:
         return self.frame(self.mav.command_long_encode(1, 1, mv.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id,
                                                        interval_us, 0, 0, 0, 0, 0))

@@ -13,6 +13,7 @@ from pymavlink.dialects.v20 import common as mv
 from rps_vehicle_emu.emu.cli import main as emu_main
 from rps_vehicle_emu.emu.config import load_emu_config
 from rps_vehicle_emu.emu.personalities import make_emulated_vehicle
+from tests.support.mav_peer import MavPeer
 
 CONFIG = Path(__file__).resolve().parents[2] / "configs" / "emu.toml"
 UNIX0 = 1.75e9
@@ -26,22 +27,12 @@ def make_core(personality: str):
     return make_emulated_vehicle(cfg.file, cfg.airframe, boot_unix_s=UNIX0)
 
 
-class Gcs:
-    def __init__(self, sysid: int = 255, compid: int = 190):
-        self.mav = mv.MAVLink(None, sysid, compid)
-        self.rx = mv.MAVLink(None, 0, 0)
-        self.rx.robust_parsing = True
-
+class Gcs(MavPeer):
     def send(self, msg) -> bytes:
-        buf = msg.pack(self.mav)
-        self.mav.seq = (self.mav.seq + 1) % 256
-        return buf
+        return self.frame(msg)
 
     def acks(self, frames: list[bytes]) -> list:
-        out = []
-        for f in frames:
-            out.extend(m for m in self.rx.parse_buffer(f) or [] if m.get_type() == "COMMAND_ACK")
-        return out
+        return [m for m in self.parse(frames) if m.get_type() == "COMMAND_ACK"]
 
 
 def command(gcs: Gcs, kind: str, cmd: int, p1: float, p2: float) -> bytes:

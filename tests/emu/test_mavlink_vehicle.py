@@ -17,6 +17,7 @@ from rps_gcs.mavlink.modes import mode_name
 from rps_vehicle_emu.emu.config import load_emu_config
 from rps_vehicle_emu.emu.modes import FAILSAFE_TRANSITIONS, FsEvent, Mode
 from rps_vehicle_emu.emu.personalities import make_emulated_vehicle
+from tests.support.mav_peer import MavPeer
 
 CONFIG = Path(__file__).resolve().parents[2] / "configs" / "emu.toml"
 RATE_HZ = 500
@@ -27,24 +28,8 @@ def make_core(*overrides: str):
     return make_emulated_vehicle(cfg.file, cfg.airframe)
 
 
-class Gcs:
+class Gcs(MavPeer):
     """The test's side of the link: packs frames as sysid/compid and parses the replies."""
-
-    def __init__(self, sysid: int = 255, compid: int = 190):
-        self.mav = mv.MAVLink(None, sysid, compid)
-        self.rx = mv.MAVLink(None, 0, 0)
-        self.rx.robust_parsing = True
-
-    def frame(self, msg) -> bytes:
-        buf = msg.pack(self.mav)
-        self.mav.seq = (self.mav.seq + 1) % 256
-        return buf
-
-    def parse(self, frames: list[bytes]) -> list:
-        out = []
-        for f in frames:
-            out.extend(self.rx.parse_buffer(f) or [])
-        return out
 
     def pitch_rate(self, q_radps: float, target_system: int = 1) -> bytes:
         return self.frame(self.mav.set_attitude_target_encode(0, target_system, 1, TYPE_MASK_PITCH_RATE_ONLY,

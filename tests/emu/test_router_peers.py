@@ -21,6 +21,7 @@ from rps_vehicle_emu.emu.modes import Mode
 from rps_vehicle_emu.emu.personalities import make_emulated_vehicle
 from rps_vehicle_emu.emu.standard_modes import CURRENT_MODE_INTERVAL_S
 from rps_gcs.mavlink.carrier import TYPE_MASK_PITCH_RATE_ONLY
+from tests.support.mav_peer import MavPeer
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # after MAVLINK20: mavutil reads it at import
@@ -34,21 +35,11 @@ def make_core(personality: str = "rps"):
     return make_emulated_vehicle(cfg.file, cfg.airframe)
 
 
-class Peer:
+class Peer(MavPeer):
     """A ground station on the development dialect (it has AVAILABLE_MODES and CURRENT_MODE)."""
 
     def __init__(self, sysid: int = 255, compid: int = 190):
-        self.mav = dev.MAVLink(None, sysid, compid)
-        self.rx = dev.MAVLink(None, 0, 0)
-        self.rx.robust_parsing = True
-
-    def frame(self, msg) -> bytes:
-        buf = msg.pack(self.mav)
-        self.mav.seq = (self.mav.seq + 1) % 256
-        return buf
-
-    def parse(self, frames: list[bytes]) -> list:
-        return [m for f in frames for m in (self.rx.parse_buffer(f) or [])]
+        super().__init__(sysid, compid, dev)
 
     def request(self, msg_id: int, param2: float = 0.0) -> bytes:
         return self.frame(self.mav.command_long_encode(1, 1, mv.MAV_CMD_REQUEST_MESSAGE, 0, msg_id, param2,
