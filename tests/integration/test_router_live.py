@@ -133,5 +133,6 @@ def test_a_flight_through_mavproxy_with_a_second_listener(tmp_path):
     assert named and not set(named) & set(PLANE_MODES.values()), named
     assert "fence breach" not in console
     assert "FTP: request timed out" not in console
-    assert re.search(r"^Received \d+ parameters$", console, flags=re.M), console  # PARAM_* after the NAK
+    # PARAM_* after the NAK; MAVProxy may print it after its prompt, on the prompt's line
+    assert re.search(r"^(?:\S+> )?Received \d+ parameters$", console, flags=re.M), console
     assert "ARMED" in console.split() and "DISARMED" not in console  # the vehicle flies, engine on
