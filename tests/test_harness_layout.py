@@ -64,7 +64,8 @@ def test_bench_tools_and_support_import_no_test_module():
 def test_no_test_module_imports_another():
     tests = [p for p in SOURCES if p.name.startswith("test_")]
     imports = [f"{p.relative_to(ROOT)}: {name}" for p in tests for name in _imported(SOURCES[p])
-               if name.startswith("tests.") and any(part.startswith("test_") for part in name.split("."))]
+               if (name.startswith("tests.") or name.startswith("test_"))  # by package, or by bare name
+               and any(part.startswith("test_") for part in name.split("."))]
     assert not imports, f"move what test modules share to tests/support: {imports}"
 
 

@@ -17,7 +17,7 @@ from rps_gcs.mavlink.vehicle import VehicleState, observe_all
 from rps_gcs.session.snapshot import StationSnapshot
 from rps_gcs.shell.hud_feed import HudFeed, hud_frame
 from rps_gcs.station import LinkEstimate, Telemetry
-from test_manual_and_endpoint import frame, vehicle
+from tests.support.frames import frame, vehicle
 
 
 def _frames(*encode):

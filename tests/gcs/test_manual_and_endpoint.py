@@ -10,25 +10,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from rps_gcs.mavlink.endpoint import Assembler, GcsEndpoint, Kinematics, Load, Synced, VehicleHeartbeat
 from rps_gcs.pilot.manual import ManualControlInput, stick_to_theta_c
-
-
-class _Cap:
-    def __init__(self):
-        self.buf = b""
-
-    def write(self, b):
-        self.buf += bytes(b)
-
-
-def vehicle(sysid=1):
-    cap = _Cap()
-    return mavlink.MAVLink(cap, srcSystem=sysid, srcComponent=1), cap
-
-
-def frame(mav, cap, msg):
-    cap.buf = b""
-    mav.send(msg)
-    return cap.buf
+from tests.support.frames import frame, vehicle
 
 
 def test_stick_back_commands_a_climb():

@@ -10,33 +10,8 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink
 
 from rps_gcs.mavlink.endpoint import GcsEndpoint, Kinematics, Load
+from tests.support.frames import OFFSET_S, ONE_WAY_S, Vehicle
 
-OFFSET_S = -100.0  # station clock - vehicle clock (the vehicle booted 100 s before the station)
-ONE_WAY_S = 0.25
-
-
-class _Cap:
-    def __init__(self):
-        self.buf = b""
-
-    def write(self, b):
-        self.buf += bytes(b)
-
-
-class Vehicle:
-    def __init__(self, sysid=1):
-        self.cap = _Cap()
-        self.mav = mavlink.MAVLink(self.cap, srcSystem=sysid, srcComponent=1)
-
-    def frame(self, msg) -> bytes:
-        self.cap.buf = b""
-        self.mav.send(msg)
-        return self.cap.buf
-
-    def pair(self, t_vehicle_s: float) -> list[bytes]:
-        ms = round(t_vehicle_s * 1e3)
-        return [self.frame(self.mav.local_position_ned_encode(ms, 0, 0, 0, 240.0, 0, -10.0)),
-                self.frame(self.mav.highres_imu_encode(ms * 1000, 0, 0, -9.80665, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0))]
 
 
 def synced_endpoint(now_s: float = 10.0) -> tuple[GcsEndpoint, Vehicle]:

@@ -206,7 +206,9 @@ def test_a_flight_that_tumbles_after_the_profile_is_not_settled():
 def test_a_backlog_is_counted_and_only_its_newest_sample_flown(tmp_path):
     from pathlib import Path
 
-    from test_spoofed_time import OFFSET_S, ONE_WAY_S, Vehicle, mavlink
+    from pymavlink.dialects.v20 import common as mavlink
+
+    from tests.support.frames import OFFSET_S, ONE_WAY_S, Vehicle
 
     from rps_gcs.config.gcs import load_gcs_config
     from rps_gcs.connection import parse_connection
@@ -248,14 +250,14 @@ def test_a_backlog_is_counted_and_only_its_newest_sample_flown(tmp_path):
 
 # ---- which vehicle: first-heard capture (issue 28, item 1) -------------------------------
 def _heartbeat(v, autopilot=None):
-    from test_spoofed_time import mavlink
+    from pymavlink.dialects.v20 import common as mavlink
 
     return v.frame(v.mav.heartbeat_encode(mavlink.MAV_TYPE_FIXED_WING, autopilot or mavlink.MAV_AUTOPILOT_GENERIC,
                                           0, 0, 4))
 
 
 def test_a_strangers_heartbeats_before_the_vehicle_do_not_capture_the_station():
-    from test_spoofed_time import Vehicle
+    from tests.support.frames import Vehicle
 
     from rps_gcs.mavlink.endpoint import GcsEndpoint
 
@@ -275,7 +277,7 @@ def test_a_strangers_heartbeats_before_the_vehicle_do_not_capture_the_station():
 
 
 def test_the_first_autopilot_that_streams_is_the_vehicle():
-    from test_spoofed_time import Vehicle
+    from tests.support.frames import Vehicle
 
     from rps_gcs.mavlink.endpoint import GcsEndpoint
 
@@ -290,7 +292,7 @@ def test_the_first_autopilot_that_streams_is_the_vehicle():
 
 
 def test_a_configured_target_is_never_replaced():
-    from test_spoofed_time import Vehicle
+    from tests.support.frames import Vehicle
 
     from rps_gcs.mavlink.endpoint import GcsEndpoint
 

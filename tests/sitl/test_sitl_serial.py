@@ -7,23 +7,15 @@ tests/integration/test_serial_radio.py). Skipped with the reason without SITL, r
 
 from __future__ import annotations
 
-import os
 import shutil
 
 import pytest
 
-from test_sitl_arduplane import BIN, DEFAULTS, flight  # the same flight runner and binaries
+from arduplane_flight import ARDUPLANE_MARKS, flight  # the same flight runner and marks
 
-pytestmark = [
-    pytest.mark.sitl,
-    pytest.mark.skipif(not (os.path.isfile(BIN) and os.path.isfile(DEFAULTS)),
-                       reason="ArduPlane SITL not built: set ARDUPLANE_BIN and ARDUPLANE_DEFAULTS "
-                              "(../shared/sitl/README.md, `make test-sitl`)"),
-    pytest.mark.skipif(hasattr(os, "geteuid") and os.geteuid() != 0,
-                       reason="SITL binds 0.0.0.0: the flights need root for a private network namespace"),
-    pytest.mark.skipif(shutil.which("socat") is None, reason="needs socat for the pty pair (apt-get install socat)"),
-    pytest.mark.timeout(600),
-]
+pytestmark = [*ARDUPLANE_MARKS,
+              pytest.mark.skipif(shutil.which("socat") is None,
+                                 reason="needs socat for the pty pair (apt-get install socat)")]
 
 
 def test_station_flies_arduplane_over_a_57600_baud_serial_port(tmp_path):
