@@ -103,6 +103,10 @@ class Dsmc:
     def integral(self) -> float:
         return self.state.integral
 
+    @integral.setter
+    def integral(self, value: float) -> None:
+        self.state = DsmcState(value)
+
     def update(self, theta_hat: float, n_y_hat: float, theta_c: float, theta_c_dot: float,
                dt_s: float, theta_c_ddot: float = 0.0) -> DsmcOutput:
         """The command for this tick from the predicted state and the previewed reference."""

@@ -81,6 +81,10 @@ class Lqr:
     def integral(self) -> float:
         return self.state.integral
 
+    @integral.setter
+    def integral(self, value: float) -> None:
+        self.state = LqrState(value)
+
     def closed_loop_poles(self) -> np.ndarray:
         A, B = self.model.A, self.model.B
         Aa = np.array([[A[0, 0], A[0, 1], 0.0], [A[1, 0], A[1, 1], 0.0], [1.0, 0.0, 0.0]])

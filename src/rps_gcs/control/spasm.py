@@ -172,6 +172,10 @@ class Spasm:
         """Of the angle error given to update() [rad s], with k_i > 0."""
         return self.state.integral
 
+    @integral.setter
+    def integral(self, value: float) -> None:
+        self.state = self.state._replace(integral=value)
+
     @property
     def V_over_g_s(self) -> float:
         return self.gains.V_over_g_s
